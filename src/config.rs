@@ -1,0 +1,103 @@
+//! Every tunable parameter in one place, shared by the command line, the app and the JSON
+//! export so that the three cannot disagree.
+
+use serde::{Deserialize, Serialize};
+
+use crate::evaluate::EvalConfig;
+use crate::motion::Side;
+use crate::pose::Conventions;
+use crate::select::{LbgConfig, Method, Metric};
+use crate::solve::Solver;
+
+/// The parameters of one calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    /// Pose directions and mounting.
+    pub conventions: Conventions,
+    /// Pre-selection keeps rotation angles in (θt, 180°-θt); degrees.
+    pub theta_t_deg: f64,
+    /// The selection method.
+    pub select: Method,
+    /// Codebook size for vq.
+    pub codebook: usize,
+    /// Pairs kept by exhaustive search; `None` means the codebook size.
+    pub pairs: Option<usize>,
+    /// Exhaustive search: use each motion once even when it is in several kept pairs.
+    pub dedup: bool,
+    /// Whose rotation axes are clustered and scored.
+    pub axes: Side,
+    /// How axes are compared in vq.
+    pub metric: Metric,
+    /// The solver of `A X = X B`.
+    pub solver: Solver,
+    /// Seed of the LBG splitting.
+    pub seed: u64,
+    /// LBG's convergence parameters.
+    pub lbg: LbgConfig,
+    /// The Table 1 evaluation.
+    pub eval: EvalConfig,
+    /// Pairing drops eye poses further than this from a hand sample, seconds.
+    pub max_gap_s: Option<f64>,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            conventions: Conventions::default(),
+            theta_t_deg: 15.0,
+            select: Method::Vq,
+            codebook: 500,
+            pairs: None,
+            dedup: false,
+            axes: Side::Eye,
+            metric: Metric::Hemisphere,
+            solver: Solver::Daniilidis,
+            seed: 1,
+            lbg: LbgConfig::default(),
+            eval: EvalConfig::default(),
+            max_gap_s: None,
+        }
+    }
+}
+
+impl Config {
+    /// θt in radians.
+    pub fn theta_t(&self) -> f64 {
+        self.theta_t_deg.to_radians()
+    }
+
+    /// The number of pairs exhaustive search keeps.
+    pub fn exhaustive_pairs(&self) -> usize {
+        self.pairs.unwrap_or(self.codebook)
+    }
+
+    /// Checks ranges a user can get wrong.
+    pub fn validate(&self) -> crate::Result<()> {
+        use crate::Error::InvalidParameter;
+        if !(0.0..90.0).contains(&self.theta_t_deg) {
+            return Err(InvalidParameter(format!(
+                "θt = {}° is outside [0°, 90°): the kept interval (θt, 180°-θt) would be empty",
+                self.theta_t_deg
+            )));
+        }
+        if self.codebook == 0 {
+            return Err(InvalidParameter(
+                "the codebook size must be at least 1".into(),
+            ));
+        }
+        if self.pairs == Some(0) {
+            return Err(InvalidParameter("--pairs must be at least 1".into()));
+        }
+        if self.eval.movements == 0 || self.eval.repetitions == 0 {
+            return Err(InvalidParameter(
+                "the evaluation needs at least one movement and one repetition".into(),
+            ));
+        }
+        if self.max_gap_s.is_some_and(|g| !(g >= 0.0)) {
+            return Err(InvalidParameter(
+                "--max-gap must be a non-negative number of seconds".into(),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,125 @@
+//! Typed errors of the library. Every variant that comes from a file names the file (and the
+//! line, where there is one) and says what the user can do about it.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong between reading poses and exporting a result.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The file could not be read at all.
+    #[error("{path}: cannot read the file: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A line that is not what the format expects.
+    #[error("{path}:{line}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// One-based line number.
+        line: usize,
+        /// What was expected and what to do.
+        message: String,
+    },
+    /// The format could not be recognised from the content.
+    #[error(
+        "{path}:{line}: unknown pose format: expected 8 numbers `timestamp tx ty tz qx qy qz qw` \
+         (TUM, whitespace separated) or the same 8 comma separated; pass --format tum|csv if the \
+         file is one of those"
+    )]
+    UnknownFormat {
+        /// The file.
+        path: PathBuf,
+        /// The first data line, which did not match any format.
+        line: usize,
+    },
+    /// Too few poses to form two relative motions.
+    #[error("{path}: only {count} poses; hand-eye calibration needs at least 3")]
+    TooFewPoses {
+        /// The file.
+        path: PathBuf,
+        /// How many poses it held.
+        count: usize,
+    },
+    /// Hand and eye have different lengths and no timestamps to pair them by.
+    #[error(
+        "hand file {hand} has {hand_count} poses, eye file {eye} has {eye_count}, and they carry \
+         no timestamps to pair them by: give both files timestamps or the same number of poses"
+    )]
+    LengthMismatch {
+        /// Hand file.
+        hand: PathBuf,
+        /// Poses in the hand file.
+        hand_count: usize,
+        /// Eye file.
+        eye: PathBuf,
+        /// Poses in the eye file.
+        eye_count: usize,
+    },
+    /// Only one of the two files has timestamps, and their lengths differ.
+    #[error(
+        "{with_times} has timestamps and {without_times} has none, and their pose counts differ: \
+         give both files timestamps"
+    )]
+    MixedTimestamps {
+        /// The file with timestamps.
+        with_times: PathBuf,
+        /// The file without.
+        without_times: PathBuf,
+    },
+    /// The hand and eye streams share no time.
+    #[error(
+        "no eye pose of {eye} ({eye_start:.3} s to {eye_end:.3} s) lies within the time range of \
+         {hand} ({hand_start:.3} s to {hand_end:.3} s){gap_note}: check that both files use the \
+         same clock"
+    )]
+    NoOverlap {
+        /// Hand file.
+        hand: PathBuf,
+        /// First hand timestamp.
+        hand_start: f64,
+        /// Last hand timestamp.
+        hand_end: f64,
+        /// Eye file.
+        eye: PathBuf,
+        /// First eye timestamp.
+        eye_start: f64,
+        /// Last eye timestamp.
+        eye_end: f64,
+        /// Extra words when --max-gap dropped the poses.
+        gap_note: String,
+    },
+    /// Pre-selection by rotation angle left nothing (or too little) to calibrate with.
+    #[error(
+        "the rotation-angle threshold θt = {theta_t_deg}° left {kept} of {total} relative motions; \
+         at least 2 are needed: lower θt (--theta-t) or record larger rotations"
+    )]
+    TooFewMotions {
+        /// The threshold in degrees.
+        theta_t_deg: f64,
+        /// Motions that survived.
+        kept: usize,
+        /// Motions before pre-selection.
+        total: usize,
+    },
+    /// The motions do not determine X.
+    #[error("degenerate motion set: {0}")]
+    Degenerate(String),
+    /// A parameter is out of its range.
+    #[error("invalid parameter: {0}")]
+    InvalidParameter(String),
+    /// A ground-truth or result JSON file that does not have the expected shape.
+    #[error("{path}: {message}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Result type of the library.
+pub type Result<T> = std::result::Result<T, Error>;

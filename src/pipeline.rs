@@ -1,0 +1,244 @@
+//! The paper's pipeline end to end: relative motions → pre-selection → selection → solver →
+//! evaluation, for one method or for all rows of Table 1.
+
+use std::time::Instant;
+
+use nalgebra::Isometry3;
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, truth_errors};
+use crate::motion::{MotionPair, Motions};
+use crate::pose::Frames;
+use crate::select::{self, Method, Selection};
+use crate::solve::solve;
+
+/// How many motions each stage had.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct Counts {
+    /// Frames (paired poses).
+    pub frames: usize,
+    /// Relative motions considered: N(N-1)/2, or N-1 for temporal order.
+    pub relative: usize,
+    /// Motions left after pre-selection by angle (temporal order has none).
+    pub preselected: usize,
+    /// Equations given to the solver (exhaustive search may repeat a motion).
+    pub used: usize,
+    /// Distinct motions among those.
+    pub distinct: usize,
+}
+
+/// The outcome of one calibration.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    /// The method that chose the motions.
+    pub method: Method,
+    /// X: `gripper_from_camera` (eye-in-hand) or `base_from_camera` (eye-to-hand).
+    pub x: Isometry3<f64>,
+    /// Motion counts per stage.
+    pub counts: Counts,
+    /// What selection chose.
+    pub selection: Selection,
+    /// Table 1 errors of the predicted eye motions.
+    pub errors: MotionErrors,
+    /// Errors against the ground truth, when one was given.
+    pub truth: Option<TruthErrors>,
+    /// Wall time of motions, pre-selection, selection and solving (not the evaluation).
+    pub seconds: f64,
+    /// Things the user should know.
+    pub warnings: Vec<String>,
+}
+
+/// Relative motions of a data set, computed once and reused while parameters change.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// All N(N-1)/2 motions with the axes of `config.axes`.
+    pub motions: Motions,
+    /// Whose axes these are.
+    pub side: crate::motion::Side,
+}
+
+impl Prepared {
+    /// Computes all relative motions of the frames.
+    pub fn new(frames: &Frames, side: crate::motion::Side) -> Prepared {
+        Prepared {
+            motions: Motions::all(frames, side),
+            side,
+        }
+    }
+}
+
+/// Runs one method on the frames, timing it from the relative motions on, as the paper does.
+pub fn calibrate(
+    frames: &Frames,
+    config: &Config,
+    method: Method,
+    truth: Option<&Isometry3<f64>>,
+) -> Result<Calibration> {
+    let start = Instant::now();
+    let prepared = (method != Method::Temporal).then(|| Prepared::new(frames, config.axes));
+    calibrate_timed(frames, prepared.as_ref(), config, method, truth, start)
+}
+
+/// Runs one method reusing already computed motions; `seconds` then excludes computing them.
+pub fn calibrate_prepared(
+    frames: &Frames,
+    prepared: &Prepared,
+    config: &Config,
+    method: Method,
+    truth: Option<&Isometry3<f64>>,
+) -> Result<Calibration> {
+    calibrate_timed(
+        frames,
+        Some(prepared),
+        config,
+        method,
+        truth,
+        Instant::now(),
+    )
+}
+
+fn calibrate_timed(
+    frames: &Frames,
+    prepared: Option<&Prepared>,
+    config: &Config,
+    method: Method,
+    truth: Option<&Isometry3<f64>>,
+    start: Instant,
+) -> Result<Calibration> {
+    config.validate()?;
+    let n = frames.len();
+    let mut counts = Counts {
+        frames: n,
+        ..Counts::default()
+    };
+    let selection = match (method, prepared) {
+        (Method::Temporal, _) => {
+            counts.relative = n.saturating_sub(1);
+            counts.preselected = counts.relative;
+            select::temporal(n)
+        }
+        (_, Some(prepared)) if prepared.side == config.axes => {
+            let candidates = prepared.motions.preselect(config.theta_t());
+            counts.relative = prepared.motions.len();
+            counts.preselected = candidates.len();
+            if candidates.len() < 2 {
+                return Err(Error::TooFewMotions {
+                    theta_t_deg: config.theta_t_deg,
+                    kept: candidates.len(),
+                    total: prepared.motions.len(),
+                });
+            }
+            match method {
+                Method::Exhaustive => {
+                    select::exhaustive(&candidates, config.exhaustive_pairs(), config.dedup)
+                }
+                Method::Vq => select::vq(
+                    &candidates,
+                    config.codebook,
+                    config.metric,
+                    &config.lbg,
+                    config.seed,
+                ),
+                Method::All | Method::Temporal => Selection {
+                    frames: candidates.frames.clone(),
+                    ..Selection::default()
+                },
+            }
+        }
+        (_, _) => {
+            let fresh = Prepared::new(frames, config.axes);
+            return calibrate_timed(frames, Some(&fresh), config, method, truth, start);
+        }
+    };
+    let motions: Vec<MotionPair> = selection
+        .frames
+        .iter()
+        .filter_map(|&(i, j)| MotionPair::between(frames, i as usize, j as usize))
+        .collect();
+    counts.used = motions.len();
+    counts.distinct = {
+        let mut distinct = selection.frames.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        distinct.len()
+    };
+    let x = solve(config.solver, &motions)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let errors = motion_errors(frames, &x, &config.eval);
+    let warnings = selection.warnings.clone();
+    Ok(Calibration {
+        method,
+        x,
+        counts,
+        selection,
+        errors,
+        truth: truth.map(|t| truth_errors(&x, t)),
+        seconds,
+        warnings,
+    })
+}
+
+/// One row of Table 1 per method, each timed on its own; a method that fails keeps its error.
+pub fn table(
+    frames: &Frames,
+    config: &Config,
+    truth: Option<&Isometry3<f64>>,
+) -> Vec<(Method, Result<Calibration>)> {
+    Method::ALL
+        .iter()
+        .map(|&method| (method, calibrate(frames, config, method, truth)))
+        .collect()
+}
+
+/// One point of the paper's Fig. 3/4: vq at one codebook size.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepPoint {
+    /// The metric used.
+    pub metric: select::Metric,
+    /// Codebook size asked for.
+    pub codebook: usize,
+    /// Motions used.
+    pub used: usize,
+    /// Table 1 errors.
+    pub errors: MotionErrors,
+    /// Errors against ground truth.
+    pub truth: Option<TruthErrors>,
+    /// Seconds of selection and solving.
+    pub seconds: f64,
+}
+
+/// Errors against codebook size for each metric (the paper's Fig. 3, and Fig. 4 with a truth).
+/// `progress` is called after every point.
+pub fn sweep(
+    frames: &Frames,
+    config: &Config,
+    sizes: &[usize],
+    metrics: &[select::Metric],
+    truth: Option<&Isometry3<f64>>,
+    mut progress: impl FnMut(),
+) -> Result<Vec<SweepPoint>> {
+    let prepared = Prepared::new(frames, config.axes);
+    let mut points = Vec::with_capacity(sizes.len() * metrics.len());
+    for &metric in metrics {
+        for &codebook in sizes {
+            let config = Config {
+                codebook,
+                metric,
+                ..config.clone()
+            };
+            let result = calibrate_prepared(frames, &prepared, &config, Method::Vq, truth)?;
+            points.push(SweepPoint {
+                metric,
+                codebook,
+                used: result.counts.used,
+                errors: result.errors,
+                truth: result.truth,
+                seconds: result.seconds,
+            });
+            progress();
+        }
+    }
+    Ok(points)
+}

@@ -1,0 +1,287 @@
+//! The result and its forms: the JSON export (also the app's), ground-truth files, TUM output
+//! for synthetic data, and the plain-text summary.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion};
+use serde_json::{Map, Value, json};
+use sha2::{Digest, Sha256};
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::pipeline::Calibration;
+use crate::pose::Setup;
+
+/// The tool's version, written into every result.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// What `a_from_b` means, written into every JSON file.
+pub const NAMING: &str = "a_from_b maps coordinates in frame b into frame a";
+
+/// How the Cardan angles of the error columns are defined.
+pub const CARDAN: &str = "difference rotation R = Rz(z) * Ry(y) * Rx(x): about x first, then y, \
+                          then z, all about fixed axes; absolute values, degrees";
+
+/// An input file as recorded in a result: its role, path, format and SHA-256.
+#[derive(Debug, Clone)]
+pub struct InputFile {
+    /// "hand", "eye" or "truth".
+    pub role: &'static str,
+    /// As given by the user.
+    pub path: PathBuf,
+    /// Hex SHA-256 of the content.
+    pub sha256: String,
+}
+
+impl InputFile {
+    /// Hashes a file.
+    pub fn new(role: &'static str, path: &Path) -> Result<InputFile> {
+        let bytes = std::fs::read(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(InputFile {
+            role,
+            path: path.to_path_buf(),
+            sha256: hex(&Sha256::digest(&bytes)),
+        })
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes
+        .iter()
+        .fold(String::with_capacity(2 * bytes.len()), |mut s, b| {
+            let _ = write!(s, "{b:02x}");
+            s
+        })
+}
+
+/// A transform as `{"matrix": 4×4 row-major, "translation": [x,y,z], "quaternion_xyzw": [...]}`.
+pub fn transform_json(pose: &Isometry3<f64>) -> Value {
+    let m = pose.to_homogeneous();
+    let matrix: Vec<Vec<f64>> = (0..4)
+        .map(|r| (0..4).map(|c| m[(r, c)]).collect())
+        .collect();
+    let q = pose.rotation.quaternion();
+    json!({
+        "matrix": matrix,
+        "translation": [pose.translation.x, pose.translation.y, pose.translation.z],
+        "quaternion_xyzw": [q.i, q.j, q.k, q.w],
+    })
+}
+
+/// The result JSON: X and its inverse, conventions, parameters, counts, errors, inputs.
+pub fn result_json(calibration: &Calibration, config: &Config, inputs: &[InputFile]) -> Value {
+    let setup = config.conventions.setup;
+    let mut root = Map::new();
+    root.insert("tool".into(), json!("handeye"));
+    root.insert("version".into(), json!(VERSION));
+    root.insert(setup.result_name().into(), transform_json(&calibration.x));
+    root.insert(
+        setup.inverse_name().into(),
+        transform_json(&calibration.x.inverse()),
+    );
+    root.insert(
+        "units".into(),
+        json!({
+            "translation": "the length unit of the input poses",
+            "angles": "degrees",
+            "quaternion": "unit quaternion, components x y z w",
+        }),
+    );
+    root.insert("conventions".into(), conventions_json(config));
+    root.insert("selection".into(), json!(calibration.method.name()));
+    root.insert("solver".into(), json!(config.solver.name()));
+    root.insert("parameters".into(), json!(config));
+    root.insert("counts".into(), json!(calibration.counts));
+    root.insert("errors".into(), json!(calibration.errors));
+    if let Some(truth) = &calibration.truth {
+        root.insert("truth_errors".into(), json!(truth));
+    }
+    root.insert("seconds".into(), json!(calibration.seconds));
+    root.insert(
+        "inputs".into(),
+        Value::Array(
+            inputs
+                .iter()
+                .map(|f| json!({"role": f.role, "path": f.path.display().to_string(), "sha256": f.sha256}))
+                .collect(),
+        ),
+    );
+    root.insert("warnings".into(), json!(calibration.warnings));
+    Value::Object(root)
+}
+
+/// The conventions block written into every JSON file.
+pub fn conventions_json(config: &Config) -> Value {
+    let c = &config.conventions;
+    json!({
+        "naming": NAMING,
+        "hand_poses": c.hand_poses,
+        "eye_poses": c.eye_poses,
+        "setup": c.setup,
+        "relative_motions": "A = gripper_j_from_gripper_i, B = camera_j_from_camera_i, A X = X B",
+        "cardan": CARDAN,
+    })
+}
+
+/// A ground-truth file: `{"gripper_from_camera": {"matrix": ...}}` (or `base_from_camera`).
+pub fn truth_json(x: &Isometry3<f64>, config: &Config) -> Value {
+    let mut root = Map::new();
+    root.insert(
+        config.conventions.setup.result_name().into(),
+        transform_json(x),
+    );
+    root.insert("conventions".into(), conventions_json(config));
+    root.insert("units".into(), json!({"translation": "mm"}));
+    Value::Object(root)
+}
+
+/// Reads X from a ground-truth or result JSON file.
+pub fn read_truth(path: &Path, setup: Setup) -> Result<Isometry3<f64>> {
+    let json_error = |message: String| Error::Json {
+        path: path.to_path_buf(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let value: Value = serde_json::from_str(&text)
+        .map_err(|e| json_error(format!("line {}: not valid JSON: {e}", e.line())))?;
+    let key = setup.result_name();
+    let rows = value
+        .get(key)
+        .and_then(|t| t.get("matrix"))
+        .and_then(Value::as_array)
+        .ok_or_else(|| json_error(format!("no \"{key}\": {{\"matrix\": [[...], ...]}} entry")))?;
+    let numbers: Vec<f64> = rows
+        .iter()
+        .filter_map(Value::as_array)
+        .flatten()
+        .filter_map(Value::as_f64)
+        .collect();
+    if rows.len() != 4 || numbers.len() != 16 {
+        return Err(json_error(format!(
+            "\"{key}\".matrix must be 4 rows of 4 numbers"
+        )));
+    }
+    let m = Matrix4::from_row_slice(&numbers);
+    let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
+    let orthonormal =
+        (r.transpose() * r - Matrix3::identity()).norm() < 1e-6 && r.determinant() > 0.0;
+    if !orthonormal {
+        return Err(json_error(format!(
+            "\"{key}\".matrix: the upper-left 3×3 block is not a rotation"
+        )));
+    }
+    Ok(Isometry3::from_parts(
+        Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
+    ))
+}
+
+/// Writes a file by writing a temporary file beside it and renaming it over the target, so a
+/// crash never leaves a half-written file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let io_error = |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let temporary = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = std::fs::File::create(&temporary)
+        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()))
+        .and_then(|()| std::fs::rename(&temporary, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    result.map_err(io_error)
+}
+
+/// Poses as a TUM trajectory: `timestamp tx ty tz qx qy qz qw`, full precision.
+pub fn tum_text(times: &[f64], poses: &[Isometry3<f64>], header: &str) -> String {
+    let mut text = String::new();
+    for line in header.lines() {
+        let _ = writeln!(text, "# {line}");
+    }
+    for (t, p) in times.iter().zip(poses) {
+        let q = p.rotation.quaternion();
+        let v = p.translation.vector;
+        let _ = writeln!(
+            text,
+            "{t} {} {} {} {} {} {} {}",
+            v.x, v.y, v.z, q.i, q.j, q.k, q.w
+        );
+    }
+    text
+}
+
+/// A short human-readable summary of a calibration.
+pub fn summary(calibration: &Calibration, config: &Config) -> String {
+    let setup = config.conventions.setup;
+    let x = &calibration.x;
+    let m = x.to_homogeneous();
+    let q = x.rotation.quaternion();
+    let c = &calibration.counts;
+    let e = &calibration.errors;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} ({}, solver {}):",
+        setup.result_name(),
+        calibration.method.name(),
+        config.solver.name()
+    );
+    for r in 0..4 {
+        let _ = writeln!(
+            s,
+            "  [{:>12.6} {:>12.6} {:>12.6} {:>12.6}]",
+            m[(r, 0)],
+            m[(r, 1)],
+            m[(r, 2)],
+            m[(r, 3)]
+        );
+    }
+    let _ = writeln!(
+        s,
+        "  translation [{:.6}, {:.6}, {:.6}]  quaternion xyzw [{:.8}, {:.8}, {:.8}, {:.8}]",
+        x.translation.x, x.translation.y, x.translation.z, q.i, q.j, q.k, q.w
+    );
+    let _ = writeln!(
+        s,
+        "motions: {} frames, {} relative, {} after θt = {}°, {} used ({} distinct)",
+        c.frames, c.relative, c.preselected, config.theta_t_deg, c.used, c.distinct
+    );
+    let _ = writeln!(
+        s,
+        "errors over {} random movements: translation {:.3}% (direction {:.3}°), rotation {:.5} \
+         (quaternion), Cardan x {:.3}° y {:.3}° z {:.3}°",
+        e.samples,
+        e.translation_percent,
+        e.translation_direction_deg,
+        e.rotation.quaternion,
+        e.rotation.cardan_deg[0],
+        e.rotation.cardan_deg[1],
+        e.rotation.cardan_deg[2]
+    );
+    if let Some(t) = &calibration.truth {
+        let _ = writeln!(
+            s,
+            "against the truth: translation {:.3}% ({:.4} units), rotation {:.5} (quaternion, {:.4}°)",
+            t.translation_percent, t.translation_abs, t.rotation.quaternion, t.rotation_angle_deg
+        );
+    }
+    let _ = writeln!(s, "time: {:.1} ms", calibration.seconds * 1e3);
+    s
+}

@@ -1,0 +1,76 @@
+//! Vector-quantization data selection (paper section 4.3): cluster the rotation axes with LBG
+//! and take, per cell, the real motion whose axis is nearest to the codevector.
+
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::{LbgConfig, Metric, Selection, lbg};
+use crate::motion::Motions;
+
+/// One cell of the codebook and the motion chosen for it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VqCell {
+    /// The codevector (for the hemisphere metric inside the unit ball, z ≥ 0).
+    pub codevector: Vector3<f64>,
+    /// How many candidate motions fell into the cell.
+    pub size: usize,
+    /// Index into the candidates of the motion nearest to the codevector.
+    pub chosen: Option<usize>,
+}
+
+/// Selects at most `codebook_size` motions, each used once, one per non-empty cell.
+pub fn vq(
+    candidates: &Motions,
+    codebook_size: usize,
+    metric: Metric,
+    config: &LbgConfig,
+    seed: u64,
+) -> Selection {
+    let mut warnings = Vec::new();
+    if codebook_size > candidates.len() {
+        warnings.push(format!(
+            "codebook size {codebook_size} is larger than the {} motions left after \
+             pre-selection; it was clamped to {}",
+            candidates.len(),
+            candidates.len()
+        ));
+    }
+    let points = metric.prepare(&candidates.axes);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let codebook = lbg(&points, codebook_size, metric, config, &mut rng);
+    let mut cells: Vec<VqCell> = codebook
+        .vectors
+        .iter()
+        .map(|&codevector| VqCell {
+            codevector,
+            size: 0,
+            chosen: None,
+        })
+        .collect();
+    let mut best = vec![f64::INFINITY; cells.len()];
+    for (p, (&cell, &d)) in codebook
+        .assignment
+        .iter()
+        .zip(&codebook.distances)
+        .enumerate()
+    {
+        let cell = cell as usize;
+        if let (Some(c), Some(b)) = (cells.get_mut(cell), best.get_mut(cell)) {
+            c.size += 1;
+            if d < *b {
+                *b = d;
+                c.chosen = Some(p);
+            }
+        }
+    }
+    let frames = cells
+        .iter()
+        .filter_map(|c| c.chosen.and_then(|p| candidates.frames.get(p).copied()))
+        .collect();
+    Selection {
+        frames,
+        cells,
+        warnings,
+    }
+}

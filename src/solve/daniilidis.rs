@@ -1,0 +1,128 @@
+//! Daniilidis' dual-quaternion solver (IJRR 1999), the one the paper uses.
+//!
+//! Each motion gives six linear equations in the eight coefficients of X's unit dual
+//! quaternion; X lies in the two-dimensional null space of the stacked 6n×8 matrix, where the
+//! two unit-norm constraints pick it out by a quadratic.
+
+use nalgebra::{
+    DMatrix, Isometry3, Quaternion, SVector, Translation3, UnitDualQuaternion, UnitQuaternion,
+};
+
+use super::skew;
+use crate::error::{Error, Result};
+use crate::motion::MotionPair;
+
+/// Real and dual parts of a motion's unit dual quaternion, signed so that the scalar of the
+/// real part is non-negative.
+fn aligned(motion: &nalgebra::Isometry3<f64>) -> (Quaternion<f64>, Quaternion<f64>) {
+    let dq = UnitDualQuaternion::from_isometry(motion);
+    let (real, dual) = (dq.as_ref().real, dq.as_ref().dual);
+    if real.w < 0.0 {
+        (-real, -dual)
+    } else {
+        (real, dual)
+    }
+}
+
+pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
+    let n = motions.len();
+    let mut system = DMatrix::<f64>::zeros(6 * n, 8);
+    for (k, m) in motions.iter().enumerate() {
+        let (a, a_dual) = aligned(&m.gripper_j_from_gripper_i);
+        let (b, b_dual) = aligned(&m.camera_j_from_camera_i);
+        let (a, a_dual, b, b_dual) = (a.imag(), a_dual.imag(), b.imag(), b_dual.imag());
+        let row = 6 * k;
+        system.fixed_view_mut::<3, 1>(row, 0).copy_from(&(a - b));
+        system
+            .fixed_view_mut::<3, 3>(row, 1)
+            .copy_from(&skew(&(a + b)));
+        system
+            .fixed_view_mut::<3, 1>(row + 3, 0)
+            .copy_from(&(a_dual - b_dual));
+        system
+            .fixed_view_mut::<3, 3>(row + 3, 1)
+            .copy_from(&skew(&(a_dual + b_dual)));
+        system
+            .fixed_view_mut::<3, 1>(row + 3, 4)
+            .copy_from(&(a - b));
+        system
+            .fixed_view_mut::<3, 3>(row + 3, 5)
+            .copy_from(&skew(&(a + b)));
+    }
+    let svd = system.svd(false, true);
+    let Some(v_t) = svd.v_t else {
+        return Err(Error::Degenerate(
+            "the SVD of the dual-quaternion system failed".into(),
+        ));
+    };
+    let sigma = &svd.singular_values;
+    if v_t.nrows() < 8 || sigma.len() < 8 {
+        return Err(Error::Degenerate(format!(
+            "{n} motion(s) give fewer than 8 equations for the 8 dual-quaternion unknowns"
+        )));
+    }
+    // Noise lifts σ7 and σ8 off zero; a third small value means a larger null space.
+    if sigma[5] <= 1e-10 * sigma[0] {
+        return Err(Error::Degenerate(format!(
+            "the null space of the dual-quaternion system is more than two-dimensional \
+             (singular values σ6 = {:.3e}, σ1 = {:.3e}): the motions do not determine X",
+            sigma[5], sigma[0]
+        )));
+    }
+    let v7: SVector<f64, 8> = v_t.row(6).transpose().fixed_rows::<8>(0).into_owned();
+    let v8: SVector<f64, 8> = v_t.row(7).transpose().fixed_rows::<8>(0).into_owned();
+    let (u1, w1) = (v7.fixed_rows::<4>(0), v7.fixed_rows::<4>(4));
+    let (u2, w2) = (v8.fixed_rows::<4>(0), v8.fixed_rows::<4>(4));
+    // X = l1 v7 + l2 v8 must satisfy |real|² = 1 and real·dual = 0 (Daniilidis eqs. 34, 35).
+    let orthogonality = [u1.dot(&w1), u1.dot(&w2) + u2.dot(&w1), u2.dot(&w2)];
+    let real_norm = |l1: f64, l2: f64| (l1 * u1 + l2 * u2).norm_squared() / (l1 * l1 + l2 * l2);
+    let best = quadratic_directions(orthogonality)
+        .into_iter()
+        .filter(|&(l1, l2)| l1 * l1 + l2 * l2 > 0.0)
+        .max_by(|&(a1, a2), &(b1, b2)| real_norm(a1, a2).total_cmp(&real_norm(b1, b2)));
+    let Some((l1, l2)) = best else {
+        return Err(Error::Degenerate(
+            "the dual-quaternion constraints have no solution in the null space".into(),
+        ));
+    };
+    let x = l1 * v7 + l2 * v8;
+    let real = Quaternion::new(x[0], x[1], x[2], x[3]);
+    let dual = Quaternion::new(x[4], x[5], x[6], x[7]);
+    let scale = real.norm();
+    if !(scale > 1e-12) {
+        return Err(Error::Degenerate(
+            "the dual-quaternion solution has no rotation part".into(),
+        ));
+    }
+    let (real, dual) = (real / scale, dual / scale);
+    // t = 2 q_dual q_real*, the inverse of nalgebra's dual = ½ t q_real.
+    let translation = (dual * real.conjugate() * 2.0).imag();
+    Ok(Isometry3::from_parts(
+        Translation3::from(translation),
+        UnitQuaternion::from_quaternion(real),
+    ))
+}
+
+/// Directions (l1, l2) solving a·l1² + b·l1·l2 + c·l2² = 0; the discriminant is clamped at zero
+/// because noise can push a double root slightly complex.
+fn quadratic_directions([a, b, c]: [f64; 3]) -> Vec<(f64, f64)> {
+    let scale = a.abs().max(b.abs()).max(c.abs());
+    if scale == 0.0 {
+        return vec![(1.0, 0.0), (0.0, 1.0)];
+    }
+    let (a, b, c) = (a / scale, b / scale, c / scale);
+    let root = (b * b - 4.0 * a * c).max(0.0).sqrt();
+    if a.abs() >= c.abs() {
+        // s = l1 / l2 solves a s² + b s + c = 0.
+        [(-b + root) / (2.0 * a), (-b - root) / (2.0 * a)]
+            .into_iter()
+            .map(|s| (s, 1.0))
+            .collect()
+    } else {
+        // t = l2 / l1 solves c t² + b t + a = 0.
+        [(-b + root) / (2.0 * c), (-b - root) / (2.0 * c)]
+            .into_iter()
+            .map(|t| (1.0, t))
+            .collect()
+    }
+}

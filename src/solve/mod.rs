@@ -1,0 +1,190 @@
+//! Solvers of `A X = X B`: motions in, X out, or a typed error saying why not.
+//!
+//! Daniilidis' dual-quaternion method (the paper's) and the other four that OpenCV's
+//! `calibrateHandEye` offers. The checks for degenerate input live here once, not per solver.
+
+mod andreff;
+mod daniilidis;
+mod horaud;
+mod park;
+mod tsai;
+
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix3, Quaternion, SymmetricEigen, UnitQuaternion, Vector3,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::motion::{MotionPair, axis_angle};
+
+/// A solver, as named on the command line (`--solver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Solver {
+    /// Daniilidis 1999: dual quaternions, rotation and translation at once (the paper's).
+    #[default]
+    Daniilidis,
+    /// Tsai and Lenz 1989: modified Rodrigues parameters, then translation.
+    Tsai,
+    /// Park and Martin 1994: rotation from the logarithms of the rotations, then translation.
+    Park,
+    /// Horaud and Dornaika 1995: unit quaternion from a 4×4 eigenproblem, then translation.
+    Horaud,
+    /// Andreff et al. 2001: rotation and translation as one linear Kronecker-product system.
+    Andreff,
+}
+
+impl Solver {
+    /// Every solver.
+    pub const ALL: [Solver; 5] = [
+        Solver::Daniilidis,
+        Solver::Tsai,
+        Solver::Park,
+        Solver::Horaud,
+        Solver::Andreff,
+    ];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Daniilidis => "daniilidis",
+            Solver::Tsai => "tsai",
+            Solver::Park => "park",
+            Solver::Horaud => "horaud",
+            Solver::Andreff => "andreff",
+        }
+    }
+}
+
+/// Rotation axes closer than this to one common direction do not determine X.
+const PARALLEL_AXES_DEG: f64 = 0.5;
+
+/// Solves `A X = X B` for X (`gripper_from_camera` for eye-in-hand).
+pub fn solve(solver: Solver, motions: &[MotionPair]) -> Result<Isometry3<f64>> {
+    check_excitation(motions)?;
+    let x = match solver {
+        Solver::Daniilidis => daniilidis::solve(motions)?,
+        Solver::Tsai => tsai::solve(motions)?,
+        Solver::Park => park::solve(motions)?,
+        Solver::Horaud => horaud::solve(motions)?,
+        Solver::Andreff => andreff::solve(motions)?,
+    };
+    let finite = x.translation.vector.iter().all(|v| v.is_finite())
+        && x.rotation.coords.iter().all(|v| v.is_finite());
+    if finite {
+        Ok(x)
+    } else {
+        Err(Error::Degenerate(format!(
+            "the {} solver produced a non-finite result from {} motions",
+            solver.name(),
+            motions.len()
+        )))
+    }
+}
+
+/// Refuses motion sets that cannot determine X: fewer than two motions, or all rotation axes
+/// parallel.
+fn check_excitation(motions: &[MotionPair]) -> Result<()> {
+    if motions.len() < 2 {
+        return Err(Error::Degenerate(format!(
+            "{} motion(s) given; at least two with non-parallel rotation axes are needed",
+            motions.len()
+        )));
+    }
+    let axes: Vec<Vector3<f64>> = motions
+        .iter()
+        .map(|m| axis_angle(&m.camera_j_from_camera_i.rotation))
+        .filter(|(_, angle)| *angle > 1e-9)
+        .map(|(axis, _)| axis)
+        .collect();
+    let spread = if axes.len() < 2 {
+        0.0
+    } else {
+        let scatter: Matrix3<f64> =
+            axes.iter().map(|a| a * a.transpose()).sum::<Matrix3<f64>>() / axes.len() as f64;
+        let mut eigenvalues: Vec<f64> = SymmetricEigen::new(scatter)
+            .eigenvalues
+            .iter()
+            .copied()
+            .collect();
+        eigenvalues.sort_by(|a, b| b.total_cmp(a));
+        eigenvalues.get(1).copied().unwrap_or(0.0)
+    };
+    // Two unit axes at angle δ give a second scatter eigenvalue of sin²(δ/2).
+    let limit = (PARALLEL_AXES_DEG.to_radians() / 2.0).sin().powi(2);
+    if spread < limit {
+        return Err(Error::Degenerate(format!(
+            "the rotation axes of all {} motions are parallel (within {PARALLEL_AXES_DEG}°), so \
+             the rotation about that axis and the translation along it are not determined: \
+             record rotations about at least two different axes",
+            motions.len()
+        )));
+    }
+    Ok(())
+}
+
+/// The cross-product matrix: `skew(v) * w == v.cross(w)`.
+pub(crate) fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    v.cross_matrix()
+}
+
+/// A rotation's unit quaternion as (w, x, y, z) with w ≥ 0, so that hand and eye quaternions of
+/// one motion have scalar parts of the same sign.
+pub(crate) fn positive_quaternion(q: &UnitQuaternion<f64>) -> Quaternion<f64> {
+    let q = *q.quaternion();
+    if q.w < 0.0 { -q } else { q }
+}
+
+/// The least-squares translation of X given its rotation: `(R_A - I) t = R_X t_B - t_A`.
+pub(crate) fn solve_translation(
+    motions: &[MotionPair],
+    rotation: &UnitQuaternion<f64>,
+) -> Result<Vector3<f64>> {
+    let n = motions.len();
+    let mut lhs = DMatrix::zeros(3 * n, 3);
+    let mut rhs = DVector::zeros(3 * n);
+    let identity = Matrix3::identity();
+    for (k, m) in motions.iter().enumerate() {
+        let hand = &m.gripper_j_from_gripper_i;
+        let eye = &m.camera_j_from_camera_i;
+        lhs.fixed_view_mut::<3, 3>(3 * k, 0)
+            .copy_from(&(hand.rotation.to_rotation_matrix().matrix() - identity));
+        rhs.fixed_rows_mut::<3>(3 * k)
+            .copy_from(&(rotation * eye.translation.vector - hand.translation.vector));
+    }
+    least_squares(lhs, &rhs, "translation")
+}
+
+/// Least-squares solution by SVD, refusing rank-deficient systems.
+pub(crate) fn least_squares(
+    lhs: DMatrix<f64>,
+    rhs: &DVector<f64>,
+    what: &str,
+) -> Result<Vector3<f64>> {
+    let svd = lhs.svd(true, true);
+    let max = svd.singular_values.max();
+    let min = svd.singular_values.min();
+    if !(max > 0.0) || min < 1e-12 * max {
+        return Err(Error::Degenerate(format!(
+            "the {what} system is rank deficient (singular values {max:.3e} to {min:.3e})"
+        )));
+    }
+    let solution = svd
+        .solve(rhs, 0.0)
+        .map_err(|e| Error::Degenerate(format!("the {what} system could not be solved: {e}")))?;
+    Ok(Vector3::new(solution[0], solution[1], solution[2]))
+}
+
+/// The nearest rotation to a 3×3 matrix (orthogonal Procrustes, determinant +1).
+pub(crate) fn nearest_rotation(m: &Matrix3<f64>) -> Result<UnitQuaternion<f64>> {
+    let svd = m.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+        return Err(Error::Degenerate(
+            "SVD of the rotation estimate failed".into(),
+        ));
+    };
+    let mut correction = Matrix3::identity();
+    correction[(2, 2)] = (u * v_t).determinant().signum();
+    let r = u * correction * v_t;
+    Ok(UnitQuaternion::from_matrix(&r))
+}

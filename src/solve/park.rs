@@ -1,0 +1,28 @@
+//! Park and Martin (1994): the rotation that best maps the logarithms of the eye rotations onto
+//! those of the hand rotations, then translation by least squares.
+
+use nalgebra::{Isometry3, Matrix3, Translation3};
+
+use super::{nearest_rotation, solve_translation};
+use crate::error::Result;
+use crate::motion::MotionPair;
+
+pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
+    // α = log R_A = R_X log R_B, so R_X = (MᵀM)^(-1/2) Mᵀ with M = Σ β αᵀ; that closed form is
+    // the orthogonal Procrustes solution of Σ α βᵀ, computed here by SVD, which also works with
+    // just two motions where MᵀM is singular.
+    let correlation: Matrix3<f64> = motions
+        .iter()
+        .map(|m| {
+            let alpha = m.gripper_j_from_gripper_i.rotation.scaled_axis();
+            let beta = m.camera_j_from_camera_i.rotation.scaled_axis();
+            alpha * beta.transpose()
+        })
+        .sum();
+    let rotation = nearest_rotation(&correlation)?;
+    let translation = solve_translation(motions, &rotation)?;
+    Ok(Isometry3::from_parts(
+        Translation3::from(translation),
+        rotation,
+    ))
+}

@@ -1,0 +1,193 @@
+//! Synthetic hand-held sequences with a known X, like the paper's *Synth*: a camera sweeping
+//! smoothly over a calibration pattern with small rotations between frames, the hand poses
+//! following from X, and zero-mean Gaussian noise on the eye poses.
+
+use std::f64::consts::TAU;
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::pose::Frames;
+
+/// Parameters of a synthetic sequence. Lengths are millimetres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SynthConfig {
+    /// Number of frames.
+    pub frames: usize,
+    /// Seed of the trajectory, of X and of the noise.
+    pub seed: u64,
+    /// Frame rate, for the timestamps.
+    pub rate_hz: f64,
+    /// Standard deviation of the eye rotation noise per axis, degrees.
+    pub eye_rotation_noise_deg: f64,
+    /// Standard deviation of the eye translation noise per axis, mm.
+    pub eye_translation_noise: f64,
+    /// Standard deviation of the hand rotation noise per axis, degrees.
+    pub hand_rotation_noise_deg: f64,
+    /// Standard deviation of the hand translation noise per axis, mm.
+    pub hand_translation_noise: f64,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        SynthConfig {
+            frames: 108,
+            seed: 1,
+            rate_hz: 25.0,
+            eye_rotation_noise_deg: 0.1,
+            eye_translation_noise: 0.5,
+            hand_rotation_noise_deg: 0.0,
+            hand_translation_noise: 0.0,
+        }
+    }
+}
+
+/// A synthetic sequence and its truth.
+#[derive(Debug, Clone)]
+pub struct Synthetic {
+    /// Noisy frames (`base_from_gripper`, `camera_from_target`) with timestamps.
+    pub frames: Frames,
+    /// The true X, `gripper_from_camera`.
+    pub gripper_from_camera: Isometry3<f64>,
+}
+
+/// A smooth periodic signal: a sum of two sines with seeded phases.
+struct Wave {
+    amplitude: f64,
+    frequencies: [f64; 2],
+    phases: [f64; 2],
+}
+
+impl Wave {
+    fn new(rng: &mut ChaCha8Rng, amplitude: f64) -> Wave {
+        Wave {
+            amplitude,
+            frequencies: [rng.random_range(0.6..1.4), rng.random_range(1.5..2.5)],
+            phases: [rng.random_range(0.0..TAU), rng.random_range(0.0..TAU)],
+        }
+    }
+
+    /// Value at u in [0, 1] (the whole sequence).
+    fn at(&self, u: f64) -> f64 {
+        let [f1, f2] = self.frequencies;
+        let [p1, p2] = self.phases;
+        self.amplitude * (0.75 * (TAU * f1 * u + p1).sin() + 0.25 * (TAU * f2 * u + p2).sin())
+    }
+}
+
+/// Makes a sequence. The pattern lies in the base's xy plane at the origin; the camera looks
+/// at it from 300 mm to 500 mm, sweeping in azimuth and elevation, rolling and wobbling.
+pub fn synthesize(config: &SynthConfig) -> Synthetic {
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let gripper_from_camera = random_hand_eye(&mut rng);
+    let azimuth = Wave::new(&mut rng, 70f64.to_radians());
+    let elevation = Wave::new(&mut rng, 20f64.to_radians());
+    let distance = Wave::new(&mut rng, 80.0);
+    let roll = Wave::new(&mut rng, 40f64.to_radians());
+    let tilt = Wave::new(&mut rng, 12f64.to_radians());
+    let pan = Wave::new(&mut rng, 12f64.to_radians());
+    let azimuth_offset = rng.random_range(0.0..TAU);
+    let eye_noise = Noise::new(config.eye_rotation_noise_deg, config.eye_translation_noise);
+    let hand_noise = Noise::new(
+        config.hand_rotation_noise_deg,
+        config.hand_translation_noise,
+    );
+    let n = config.frames.max(2);
+    let mut frames = Frames::default();
+    let mut times = Vec::with_capacity(n);
+    for k in 0..n {
+        let u = k as f64 / (n - 1) as f64;
+        let (az, el) = (
+            azimuth_offset + azimuth.at(u),
+            50f64.to_radians() + elevation.at(u),
+        );
+        let d = 400.0 + distance.at(u);
+        let position = Point3::new(
+            d * el.cos() * az.cos(),
+            d * el.cos() * az.sin(),
+            d * el.sin(),
+        );
+        // Camera z looks at the pattern's centre (OpenCV camera convention), then rolls about its
+        // optical axis and wobbles off it, as a hand would.
+        let look = UnitQuaternion::face_towards(&(Point3::origin() - position), &Vector3::z());
+        let wobble = UnitQuaternion::from_euler_angles(tilt.at(u), pan.at(u), roll.at(u));
+        let base_from_camera =
+            Isometry3::from_parts(Translation3::from(position.coords), look * wobble);
+        let base_from_gripper = base_from_camera * gripper_from_camera.inverse();
+        let camera_from_target = base_from_camera.inverse();
+        frames
+            .base_from_gripper
+            .push(hand_noise.apply(&base_from_gripper, &mut rng));
+        frames
+            .camera_from_target
+            .push(eye_noise.apply(&camera_from_target, &mut rng));
+        times.push(k as f64 / config.rate_hz);
+    }
+    frames.times = Some(times);
+    Synthetic {
+        frames,
+        gripper_from_camera,
+    }
+}
+
+/// A plausible camera mount: a rotation of 30° to 150° about a random axis and an offset of up
+/// to 60 mm sideways and 40 mm to 160 mm along the tool.
+fn random_hand_eye(rng: &mut ChaCha8Rng) -> Isometry3<f64> {
+    let axis = loop {
+        let v = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        if let Some(axis) = nalgebra::Unit::try_new(v, 1e-3).filter(|_| v.norm() <= 1.0) {
+            break axis;
+        }
+    };
+    let angle = rng.random_range(30f64.to_radians()..150f64.to_radians());
+    let translation = Vector3::new(
+        rng.random_range(-60.0..60.0),
+        rng.random_range(-60.0..60.0),
+        rng.random_range(40.0..160.0),
+    );
+    Isometry3::from_parts(
+        Translation3::from(translation),
+        UnitQuaternion::from_axis_angle(&axis, angle),
+    )
+}
+
+/// Zero-mean Gaussian perturbation of a pose.
+struct Noise {
+    rotation: Option<Normal<f64>>,
+    translation: Option<Normal<f64>>,
+}
+
+impl Noise {
+    fn new(rotation_deg: f64, translation: f64) -> Noise {
+        let normal = |sigma: f64| {
+            (sigma > 0.0)
+                .then(|| Normal::new(0.0, sigma).ok())
+                .flatten()
+        };
+        Noise {
+            rotation: normal(rotation_deg.to_radians()),
+            translation: normal(translation),
+        }
+    }
+
+    fn apply(&self, pose: &Isometry3<f64>, rng: &mut ChaCha8Rng) -> Isometry3<f64> {
+        let mut sample = |d: &Option<Normal<f64>>| {
+            d.map_or(Vector3::zeros(), |d| {
+                Vector3::new(d.sample(rng), d.sample(rng), d.sample(rng))
+            })
+        };
+        let rotation = UnitQuaternion::from_scaled_axis(sample(&self.rotation));
+        let translation = sample(&self.translation);
+        Isometry3::from_parts(
+            Translation3::from(pose.translation.vector + translation),
+            rotation * pose.rotation,
+        )
+    }
+}

@@ -93,7 +93,7 @@ impl Config {
                 "the evaluation needs at least one movement and one repetition".into(),
             ));
         }
-        if self.max_gap_s.is_some_and(|g| !(g >= 0.0)) {
+        if self.max_gap_s.is_some_and(|g| g.is_nan() || g < 0.0) {
             return Err(InvalidParameter(
                 "--max-gap must be a non-negative number of seconds".into(),
             ));

@@ -1,3 +1,7 @@
-fn main() {
-    println!("Hello, world!");
+//! The `handeye` command: argument parsing and dispatch only; the work is in the library.
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    cli::run()
 }

@@ -4,7 +4,7 @@
 mod pair;
 mod read;
 
-pub use pair::{Frames, Pairing, pair_streams};
+pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
 pub use read::{Format, PoseStream, StampedPose, parse_poses, read_poses};
 
 use nalgebra::Isometry3;

@@ -82,7 +82,7 @@ pub fn best_pairs(candidates: &Motions, k: usize) -> Vec<ScoredPair> {
             },
         )
         .reduce(
-            || BinaryHeap::new(),
+            BinaryHeap::new,
             |mut a, b| {
                 for pair in b {
                     a.push(pair);

@@ -1,6 +1,9 @@
 //! The LBG vector quantizer (Linde, Buzo and Gray 1980, the paper's reference [7]) for unit
 //! rotation axes: grow the codebook by splitting, refine it by Lloyd iterations.
 
+use std::num::NonZero;
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -88,6 +91,10 @@ impl Codebook {
 /// highest distortion are split. After each split, Lloyd iterations run until the relative
 /// change of distortion drops below the threshold; an empty cell is re-seeded with the point
 /// furthest from its codevector in the cell of highest distortion.
+///
+/// Assignment uses Hamerly's bounds: a point whose distance to its codevector is below a lower
+/// bound on the distance to every other codevector keeps its cell without a search. The result
+/// is the same partition as a brute-force search (up to exact ties).
 pub fn lbg(
     points: &[Vector3<f64>],
     size: usize,
@@ -96,12 +103,12 @@ pub fn lbg(
     rng: &mut ChaCha8Rng,
 ) -> Codebook {
     let size = size.min(points.len()).max(1);
-    let mut vectors = vec![centroid(points, metric, None)];
-    let (mut assignment, mut distances) = assign(points, &vectors, metric);
+    let mut vectors = vec![centroid_of_all(points, metric)];
+    let mut states = full_search(points, &vectors, metric);
     let mut iterations = 0;
     while vectors.len() < size && !points.is_empty() {
         let split_count = vectors.len().min(size - vectors.len());
-        let cell_distortion = cell_sums(&assignment, &distances, vectors.len());
+        let cell_distortion = cell_sums(&states, vectors.len(), metric);
         let mut order: Vec<usize> = (0..vectors.len()).collect();
         order.sort_by(|&a, &b| {
             cell_distortion[b]
@@ -114,26 +121,72 @@ pub fn lbg(
             vectors[cell] = metric_normalize(base + offset, metric);
             vectors.push(metric_normalize(base - offset, metric));
         }
+        // A point's new nearest codevector is almost always one of the two halves of its old
+        // one or their neighbours, which the local search checks first.
+        Searcher::new(&vectors, metric).reassign_all(points, metric, &mut states);
         let mut previous = f64::INFINITY;
         for _ in 0..config.max_iterations.max(1) {
-            (assignment, distances) = assign(points, &vectors, metric);
             iterations += 1;
-            let total: f64 = distances.iter().sum();
+            let total: f64 = states.iter().map(|s| metric.distortion(s.upper)).sum();
             let converged = total <= 0.0
                 || (previous.is_finite() && (previous - total) <= config.threshold * total);
             if converged {
                 break;
             }
             previous = total;
-            update(points, &assignment, &distances, &mut vectors, metric);
+            let before = vectors.clone();
+            update(points, &states, &mut vectors, metric);
+            let moved: Vec<f64> = before
+                .iter()
+                .zip(&vectors)
+                .map(|(old, new)| metric.movement(old, new))
+                .collect();
+            reassign(points, &vectors, metric, &moved, &mut states);
         }
     }
     Codebook {
+        assignment: states.iter().map(|s| s.cell).collect(),
+        distances: states.iter().map(|s| metric.distortion(s.upper)).collect(),
         vectors,
-        assignment,
-        distances,
         iterations,
     }
+}
+
+impl Metric {
+    /// The Euclidean distance of `x` to a codevector, or for the axial metric to the nearer of
+    /// ±c (√(2-2|x·c|) for unit vectors); it obeys the triangle inequality that the bounds need.
+    fn euclidean(self, x: &Vector3<f64>, c: &Vector3<f64>) -> f64 {
+        match self {
+            Metric::Hemisphere => (x - c).norm(),
+            Metric::Axial => (2.0 - 2.0 * x.dot(c).abs()).max(0.0).sqrt(),
+        }
+    }
+
+    /// The distortion for a Euclidean distance: d² for the hemisphere, 1-|x·c| = d²/2 for the
+    /// axial metric.
+    fn distortion(self, euclidean: f64) -> f64 {
+        match self {
+            Metric::Hemisphere => euclidean * euclidean,
+            Metric::Axial => euclidean * euclidean / 2.0,
+        }
+    }
+
+    /// How far a codevector moved, as far as the distances above can change by it.
+    fn movement(self, old: &Vector3<f64>, new: &Vector3<f64>) -> f64 {
+        match self {
+            Metric::Hemisphere => (old - new).norm(),
+            Metric::Axial => (old - new).norm().min((old + new).norm()),
+        }
+    }
+}
+
+/// A point's cell with Hamerly's bounds: `upper` is the exact distance to its codevector after
+/// every pass, `lower` a lower bound on the distance to any other codevector.
+#[derive(Debug, Clone, Copy)]
+struct PointState {
+    cell: u32,
+    upper: f64,
+    lower: f64,
 }
 
 fn metric_normalize(v: Vector3<f64>, metric: Metric) -> Vector3<f64> {
@@ -157,36 +210,266 @@ fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     }
 }
 
-/// Nearest codevector of every point and its distance.
-fn assign(
+/// Nearest and second-nearest codevector of one point by brute force; ties go to the lower
+/// index.
+fn search(x: &Vector3<f64>, vectors: &[Vector3<f64>], metric: Metric) -> PointState {
+    let mut state = PointState {
+        cell: 0,
+        upper: f64::INFINITY,
+        lower: f64::INFINITY,
+    };
+    for (k, c) in vectors.iter().enumerate() {
+        let d = metric.euclidean(x, c);
+        if d < state.upper {
+            state.lower = state.upper;
+            state = PointState {
+                cell: k as u32,
+                upper: d,
+                lower: state.lower,
+            };
+        } else if d < state.lower {
+            state.lower = d;
+        }
+    }
+    state
+}
+
+/// Finds the nearest and second-nearest codevector of a point: by brute force for small
+/// codebooks, through a k-d tree of the codevectors (and, for the axial metric, their
+/// negations) for large ones.
+enum Searcher<'a> {
+    Brute(&'a [Vector3<f64>]),
+    Tree {
+        vectors: &'a [Vector3<f64>],
+        tree: ImmutableKdTree<f64, 3>,
+        neighbours: Neighbours,
+    },
+}
+
+/// Each codevector's nearest other codevectors, and a radius within which there are no others.
+struct Neighbours {
+    /// `NEIGHBOURS` cell indices per cell.
+    cells: Vec<u32>,
+    /// Every codevector not in a cell's list is at least this far from it.
+    radius: Vec<f64>,
+}
+
+/// How many neighbours the local search tries before falling back to the tree.
+const NEIGHBOURS: usize = 16;
+
+/// Codebooks at least this large are searched through a k-d tree.
+const TREE_FROM: usize = 32;
+
+impl<'a> Searcher<'a> {
+    fn new(vectors: &'a [Vector3<f64>], metric: Metric) -> Searcher<'a> {
+        if vectors.len() < TREE_FROM {
+            return Searcher::Brute(vectors);
+        }
+        let mut entries: Vec<[f64; 3]> = vectors.iter().map(|v| [v.x, v.y, v.z]).collect();
+        if metric == Metric::Axial {
+            entries.extend(vectors.iter().map(|v| [-v.x, -v.y, -v.z]));
+        }
+        let Ok(tree) = ImmutableKdTree::new_from_slice(&entries) else {
+            return Searcher::Brute(vectors);
+        };
+        let k = vectors.len();
+        let lists: Vec<(Vec<u32>, f64)> = vectors
+            .par_iter()
+            .enumerate()
+            .map(|(own, c)| {
+                // Entries of one cell (±c) can both appear, so ask for twice as many.
+                let asked = NonZero::new(2 * NEIGHBOURS + 2).unwrap_or(NonZero::<usize>::MIN);
+                let found = tree
+                    .query(&[c.x, c.y, c.z])
+                    .nearest_n::<SquaredEuclidean<f64>>(asked)
+                    .execute();
+                let mut cells = Vec::with_capacity(NEIGHBOURS);
+                // With fewer entries than asked the tree holds no others: nothing lies outside.
+                let mut radius = f64::INFINITY;
+                for item in &found {
+                    let cell = item.item as usize % k;
+                    if cell == own || cells.contains(&(cell as u32)) {
+                        continue;
+                    }
+                    if cells.len() == NEIGHBOURS {
+                        radius = item.distance.max(0.0).sqrt();
+                        break;
+                    }
+                    cells.push(cell as u32);
+                }
+                if radius.is_infinite() && found.len() == asked.get() {
+                    // Every entry not returned is at least as far as the last one returned.
+                    radius = found
+                        .last()
+                        .map_or(0.0, |item| item.distance.max(0.0).sqrt());
+                }
+                cells.resize(NEIGHBOURS, own as u32);
+                (cells, radius)
+            })
+            .collect();
+        let neighbours = Neighbours {
+            cells: lists.iter().flat_map(|(c, _)| c.iter().copied()).collect(),
+            radius: lists.iter().map(|(_, r)| *r).collect(),
+        };
+        Searcher::Tree {
+            vectors,
+            tree,
+            neighbours,
+        }
+    }
+
+    /// Nearest and second-nearest codevector of a point that was last in cell `previous`:
+    /// first among that cell's neighbours, which settles it when the best found is nearer than
+    /// any codevector outside the list can be; otherwise by a full search.
+    fn search_near(&self, x: &Vector3<f64>, previous: usize, metric: Metric) -> PointState {
+        let Searcher::Tree {
+            vectors,
+            neighbours,
+            ..
+        } = self
+        else {
+            return self.search(x, metric);
+        };
+        let (Some(own), Some(&radius), Some(list)) = (
+            vectors.get(previous),
+            neighbours.radius.get(previous),
+            neighbours
+                .cells
+                .get(previous * NEIGHBOURS..(previous + 1) * NEIGHBOURS),
+        ) else {
+            return self.search(x, metric);
+        };
+        let d_own = metric.euclidean(x, own);
+        // Any codevector outside the list is at least radius - d_own from x.
+        let outside = radius - d_own;
+        let mut state = PointState {
+            cell: previous as u32,
+            upper: d_own,
+            lower: f64::INFINITY,
+        };
+        for &cell in list {
+            if cell as usize == previous {
+                continue;
+            }
+            let d = vectors
+                .get(cell as usize)
+                .map_or(f64::INFINITY, |c| metric.euclidean(x, c));
+            if d < state.upper {
+                state = PointState {
+                    cell,
+                    upper: d,
+                    lower: state.upper,
+                };
+            } else if d < state.lower {
+                state.lower = d;
+            }
+        }
+        if state.upper <= outside {
+            state.lower = state.lower.min(outside);
+            state
+        } else {
+            self.search(x, metric)
+        }
+    }
+
+    /// Re-searches every point from its previous cell.
+    fn reassign_all(&self, points: &[Vector3<f64>], metric: Metric, states: &mut [PointState]) {
+        states
+            .par_iter_mut()
+            .zip(points.par_iter())
+            .with_min_len(512)
+            .for_each(|(state, x)| *state = self.search_near(x, state.cell as usize, metric));
+    }
+
+    fn search(&self, x: &Vector3<f64>, metric: Metric) -> PointState {
+        let (vectors, tree) = match self {
+            Searcher::Brute(vectors) => return search(x, vectors, metric),
+            Searcher::Tree { vectors, tree, .. } => (vectors, tree),
+        };
+        let k = vectors.len();
+        // Three entries always hold two distinct cells: ±c of one cell are 2 apart.
+        let found = tree
+            .query(&[x.x, x.y, x.z])
+            .nearest_n::<SquaredEuclidean<f64>>(NonZero::<usize>::MIN.saturating_add(2))
+            .execute();
+        let mut cells = found.iter().map(|item| item.item as usize % k);
+        let Some(first) = cells.next() else {
+            return search(x, vectors, metric);
+        };
+        let second = cells.find(|&c| c != first);
+        let distance = |cell: usize| {
+            vectors
+                .get(cell)
+                .map_or(f64::INFINITY, |c| metric.euclidean(x, c))
+        };
+        PointState {
+            cell: first as u32,
+            upper: distance(first),
+            lower: second.map_or(f64::INFINITY, distance),
+        }
+    }
+}
+
+fn full_search(
     points: &[Vector3<f64>],
     vectors: &[Vector3<f64>],
     metric: Metric,
-) -> (Vec<u32>, Vec<f64>) {
+) -> Vec<PointState> {
+    let searcher = Searcher::new(vectors, metric);
     points
         .par_iter()
-        .with_min_len(256)
-        .map(|x| nearest(x, vectors, metric))
-        .unzip()
+        .with_min_len(512)
+        .map(|x| searcher.search(x, metric))
+        .collect()
 }
 
-/// The nearest codevector by brute force; ties go to the lower index.
-pub(super) fn nearest(x: &Vector3<f64>, vectors: &[Vector3<f64>], metric: Metric) -> (u32, f64) {
-    let mut best = (0u32, f64::INFINITY);
-    for (k, c) in vectors.iter().enumerate() {
-        let d = metric.distance(x, c);
-        if d < best.1 {
-            best = (k as u32, d);
+/// One assignment pass after the codevectors moved by `moved`.
+fn reassign(
+    points: &[Vector3<f64>],
+    vectors: &[Vector3<f64>],
+    metric: Metric,
+    moved: &[f64],
+    states: &mut [PointState],
+) {
+    // The largest and second-largest movement, so that each point can exclude its own cell.
+    let (mut first, mut second, mut first_cell) = (0.0f64, 0.0f64, usize::MAX);
+    for (k, &m) in moved.iter().enumerate() {
+        if m > first {
+            (second, first, first_cell) = (first, m, k);
+        } else if m > second {
+            second = m;
         }
     }
-    best
+    let searcher = Searcher::new(vectors, metric);
+    // Half the distance from each codevector to its nearest neighbour: a point closer than that
+    // to its own codevector cannot be closer to any other (Hamerly's second test).
+    let half_gap: Vec<f64> = vectors
+        .par_iter()
+        .map(|c| searcher.search(c, metric).lower / 2.0)
+        .collect();
+    states
+        .par_iter_mut()
+        .zip(points.par_iter())
+        .with_min_len(512)
+        .for_each(|(state, x)| {
+            let cell = state.cell as usize;
+            let others = if cell == first_cell { second } else { first };
+            state.lower -= others;
+            state.upper = vectors
+                .get(cell)
+                .map_or(f64::INFINITY, |c| metric.euclidean(x, c));
+            let gap = half_gap.get(cell).copied().unwrap_or(0.0);
+            if state.upper > state.lower.max(gap) {
+                *state = searcher.search_near(x, cell, metric);
+            }
+        });
 }
 
-fn cell_sums(assignment: &[u32], distances: &[f64], cells: usize) -> Vec<f64> {
+fn cell_sums(states: &[PointState], cells: usize, metric: Metric) -> Vec<f64> {
     let mut sums = vec![0.0; cells];
-    for (&a, &d) in assignment.iter().zip(distances) {
-        if let Some(s) = sums.get_mut(a as usize) {
-            *s += d;
+    for s in states {
+        if let Some(sum) = sums.get_mut(s.cell as usize) {
+            *sum += metric.distortion(s.upper);
         }
     }
     sums
@@ -195,70 +478,140 @@ fn cell_sums(assignment: &[u32], distances: &[f64], cells: usize) -> Vec<f64> {
 /// Moves each codevector to its cell's centroid and re-seeds empty cells.
 fn update(
     points: &[Vector3<f64>],
-    assignment: &[u32],
-    distances: &[f64],
+    states: &[PointState],
     vectors: &mut [Vector3<f64>],
     metric: Metric,
 ) {
     let k = vectors.len();
-    let mut members: Vec<Vec<u32>> = vec![Vec::new(); k];
-    for (p, &a) in assignment.iter().enumerate() {
-        if let Some(m) = members.get_mut(a as usize) {
-            m.push(p as u32);
+    let mut counts = vec![0usize; k];
+    let mut sums = vec![Vector3::zeros(); k];
+    let mut scatters = vec![Matrix3::zeros(); if metric == Metric::Axial { k } else { 0 }];
+    for (x, s) in points.iter().zip(states) {
+        let cell = s.cell as usize;
+        if let (Some(count), Some(sum)) = (counts.get_mut(cell), sums.get_mut(cell)) {
+            *count += 1;
+            *sum += x;
+        }
+        if let Some(scatter) = scatters.get_mut(cell) {
+            *scatter += x * x.transpose();
         }
     }
-    let new: Vec<Option<Vector3<f64>>> = members
-        .par_iter()
-        .zip(vectors.par_iter())
-        .map(|(m, previous)| {
-            (!m.is_empty()).then(|| {
-                let cell: Vec<Vector3<f64>> = m.iter().map(|&p| points[p as usize]).collect();
-                centroid(&cell, metric, Some(previous))
-            })
-        })
-        .collect();
-    let mut sums = cell_sums(assignment, distances, k);
-    for (cell, v) in new.into_iter().enumerate() {
-        match v {
-            Some(v) => vectors[cell] = v,
-            None => {
-                // Re-seed with the worst-fitting point of the worst cell, so no cell stays empty
-                // while another one holds distinct points.
-                let donor = (0..k).max_by(|&a, &b| sums[a].total_cmp(&sums[b]).then(b.cmp(&a)));
-                let Some(donor) = donor.filter(|&d| sums[d] > 0.0) else {
-                    continue;
-                };
-                let worst = members[donor]
-                    .iter()
-                    .copied()
-                    .max_by(|&a, &b| distances[a as usize].total_cmp(&distances[b as usize]));
-                if let Some(p) = worst {
-                    vectors[cell] = points[p as usize];
-                    sums[donor] -= distances[p as usize];
-                    members[donor].retain(|&q| q != p);
-                }
-            }
+    for cell in 0..k {
+        if counts[cell] == 0 {
+            continue;
+        }
+        vectors[cell] = match metric {
+            Metric::Hemisphere => sums[cell] / counts[cell] as f64,
+            Metric::Axial => principal_axis(&scatters[cell], &vectors[cell]),
+        };
+    }
+    let mut distortion = cell_sums(states, k, metric);
+    let mut taken: Vec<usize> = Vec::new();
+    for cell in 0..k {
+        if counts[cell] > 0 {
+            continue;
+        }
+        // Re-seed with the worst-fitting point of the worst cell, so no cell stays empty while
+        // another holds distinct points.
+        let donor = (0..k)
+            .filter(|&d| counts[d] > 1)
+            .max_by(|&a, &b| distortion[a].total_cmp(&distortion[b]).then(b.cmp(&a)));
+        let Some(donor) = donor.filter(|&d| distortion[d] > 0.0) else {
+            continue;
+        };
+        let worst = states
+            .iter()
+            .enumerate()
+            .filter(|(p, s)| s.cell as usize == donor && !taken.contains(p))
+            .max_by(|(_, a), (_, b)| a.upper.total_cmp(&b.upper));
+        if let Some((p, s)) = worst {
+            vectors[cell] = points[p];
+            distortion[donor] -= metric.distortion(s.upper);
+            counts[donor] -= 1;
+            taken.push(p);
         }
     }
 }
 
-/// The codevector of a set of points: their mean for the hemisphere metric, the principal
-/// eigenvector of their scatter matrix (signed like `previous`) for the axial one.
-fn centroid(
-    points: &[Vector3<f64>],
-    metric: Metric,
-    previous: Option<&Vector3<f64>>,
-) -> Vector3<f64> {
-    let n = points.len().max(1) as f64;
+/// The centroid of all points, the codebook of size one.
+fn centroid_of_all(points: &[Vector3<f64>], metric: Metric) -> Vector3<f64> {
     match metric {
-        Metric::Hemisphere => points.iter().sum::<Vector3<f64>>() / n,
+        Metric::Hemisphere => points.iter().sum::<Vector3<f64>>() / points.len().max(1) as f64,
         Metric::Axial => {
             let scatter: Matrix3<f64> = points.iter().map(|p| p * p.transpose()).sum();
-            let eigen = SymmetricEigen::new(scatter);
-            let principal = eigen.eigenvalues.imax();
-            let v: Vector3<f64> = eigen.eigenvectors.column(principal).into_owned();
-            let reference = previous.copied().unwrap_or(Vector3::z());
-            if v.dot(&reference) < 0.0 { -v } else { v }
+            principal_axis(&scatter, &Vector3::z())
         }
+    }
+}
+
+/// The principal eigenvector of a scatter matrix, signed like `reference`.
+fn principal_axis(scatter: &Matrix3<f64>, reference: &Vector3<f64>) -> Vector3<f64> {
+    let eigen = SymmetricEigen::new(*scatter);
+    let v: Vector3<f64> = eigen
+        .eigenvectors
+        .column(eigen.eigenvalues.imax())
+        .into_owned();
+    if v.dot(reference) < 0.0 { -v } else { v }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn random_axes(n: usize, seed: u64) -> Vec<Vector3<f64>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n).map(|_| random_unit(&mut rng)).collect()
+    }
+
+    #[test]
+    fn bounded_reassignment_matches_brute_force() {
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let points = metric.prepare(&random_axes(3000, 7));
+            let mut rng = ChaCha8Rng::seed_from_u64(3);
+            let codebook = lbg(&points, 77, metric, &LbgConfig::default(), &mut rng);
+            assert_eq!(codebook.vectors.len(), 77);
+            for (p, x) in points.iter().enumerate() {
+                let brute = search(x, &codebook.vectors, metric);
+                assert_eq!(codebook.assignment[p], brute.cell, "{metric:?} point {p}");
+                assert!((codebook.distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
+                assert!(
+                    (metric.distortion(brute.upper)
+                        - metric.distance(x, &codebook.vectors[brute.cell as usize]))
+                    .abs()
+                        < 1e-12
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn every_cell_is_used_when_points_are_distinct() {
+        let points = Metric::Hemisphere.prepare(&random_axes(500, 2));
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let codebook = lbg(
+            &points,
+            300,
+            Metric::Hemisphere,
+            &LbgConfig::default(),
+            &mut rng,
+        );
+        let mut used = vec![false; 300];
+        for &a in &codebook.assignment {
+            used[a as usize] = true;
+        }
+        let empty = used.iter().filter(|u| !**u).count();
+        assert!(empty <= 3, "{empty} empty cells");
+    }
+
+    #[test]
+    fn distortion_falls_as_the_codebook_grows() {
+        let points = Metric::Axial.prepare(&random_axes(2000, 4));
+        let distortion = |k| {
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            lbg(&points, k, Metric::Axial, &LbgConfig::default(), &mut rng).mean_distortion()
+        };
+        let (d8, d64, d256) = (distortion(8), distortion(64), distortion(256));
+        assert!(d8 > 2.0 * d64 && d64 > 2.0 * d256, "{d8} {d64} {d256}");
     }
 }

@@ -89,7 +89,7 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     let real = Quaternion::new(x[0], x[1], x[2], x[3]);
     let dual = Quaternion::new(x[4], x[5], x[6], x[7]);
     let scale = real.norm();
-    if !(scale > 1e-12) {
+    if scale.is_nan() || scale <= 1e-12 {
         return Err(Error::Degenerate(
             "the dual-quaternion solution has no rotation part".into(),
         ));

@@ -34,7 +34,7 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     let least = eigen.eigenvalues.imin();
     let v = eigen.eigenvectors.column(least);
     let q = Quaternion::new(v[0], v[1], v[2], v[3]);
-    if !(q.norm() > 0.5) {
+    if q.norm().is_nan() || q.norm() <= 0.5 {
         return Err(Error::Degenerate(
             "the Horaud eigenproblem has no unit solution".into(),
         ));

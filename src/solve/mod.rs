@@ -164,7 +164,7 @@ pub(crate) fn least_squares(
     let svd = lhs.svd(true, true);
     let max = svd.singular_values.max();
     let min = svd.singular_values.min();
-    if !(max > 0.0) || min < 1e-12 * max {
+    if max.is_nan() || max <= 0.0 || min < 1e-12 * max {
         return Err(Error::Degenerate(format!(
             "the {what} system is rank deficient (singular values {max:.3e} to {min:.3e})"
         )));

@@ -1,0 +1,345 @@
+//! Command-line front end: the arguments shared by the subcommands, loading of the inputs, and
+//! dispatch. Each subcommand lives in its own file.
+
+mod calibrate;
+mod plot;
+mod sweep;
+mod synth;
+mod table;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use handeye::Config;
+use handeye::evaluate::EvalConfig;
+use handeye::motion::Side;
+use handeye::pose::{self, Conventions, EyeConvention, Format, HandConvention, Pairing, Setup};
+use handeye::report::InputFile;
+use handeye::select::{LbgConfig, Method, Metric};
+use handeye::solve::Solver;
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Isometry3;
+
+#[derive(Parser)]
+#[command(
+    name = "handeye",
+    version,
+    about = "Hand-eye calibration (A X = X B) with automatic data selection by vector quantization",
+    long_about = "Hand-eye calibration (A X = X B) with automatic data selection by vector \
+                  quantization (Schmidt, Vogt, Niemann 2004).\n\nEvery transform is named a_from_b: \
+                  it maps coordinates in frame b into frame a. Hand poses are base_from_gripper and \
+                  eye poses camera_from_target unless --hand-poses / --eye-poses say otherwise."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Calibrate: print X and its errors, optionally write the result JSON.
+    Calibrate(calibrate::Args),
+    /// The paper's Table 1: temporal, exhaustive, vq and all with the same parameters.
+    Table(table::Args),
+    /// The paper's Fig. 3/4: errors against codebook size, as CSV and a plot.
+    Sweep(sweep::Args),
+    /// Write a synthetic hand-held sequence with a known X.
+    Synth(synth::Args),
+}
+
+/// Runs the command line and turns an error into one line on stderr and exit code 1.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Calibrate(args)) => calibrate::run(args),
+        Some(Command::Table(args)) => table::run(args),
+        Some(Command::Sweep(args)) => sweep::run(args),
+        Some(Command::Synth(args)) => synth::run(args),
+        None => {
+            use clap::CommandFactory;
+            let _ = Cli::command().print_help();
+            return ExitCode::SUCCESS;
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            let chain: Vec<String> = error.chain().map(ToString::to_string).collect();
+            eprintln!("error: {}", chain.join(": "));
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Tum,
+    Csv,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum HandArg {
+    #[value(name = "base_from_gripper")]
+    BaseFromGripper,
+    #[value(name = "gripper_from_base")]
+    GripperFromBase,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum EyeArg {
+    #[value(name = "camera_from_target")]
+    CameraFromTarget,
+    #[value(name = "target_from_camera")]
+    TargetFromCamera,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SetupArg {
+    EyeInHand,
+    EyeToHand,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SelectArg {
+    Temporal,
+    Exhaustive,
+    Vq,
+    All,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SolverArg {
+    Daniilidis,
+    Tsai,
+    Park,
+    Horaud,
+    Andreff,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AxesArg {
+    Eye,
+    Hand,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MetricArg {
+    Hemisphere,
+    Axial,
+}
+
+/// The input files and how to read them.
+#[derive(clap::Args)]
+struct InputArgs {
+    /// Hand poses (robot or tracker), one per line.
+    #[arg(long, value_name = "FILE")]
+    hand: PathBuf,
+    /// Eye poses (camera against the calibration pattern), one per line.
+    #[arg(long, value_name = "FILE")]
+    eye: PathBuf,
+    /// File layout; detected from the content when not given.
+    #[arg(long, value_enum)]
+    format: Option<FormatArg>,
+    /// Direction of the hand poses in the file.
+    #[arg(long, value_enum, default_value = "base_from_gripper")]
+    hand_poses: HandArg,
+    /// Direction of the eye poses in the file.
+    #[arg(long, value_enum, default_value = "camera_from_target")]
+    eye_poses: EyeArg,
+    /// Camera on the gripper (result gripper_from_camera) or fixed (result base_from_camera).
+    #[arg(long, value_enum, default_value = "eye-in-hand")]
+    setup: SetupArg,
+    /// Drop eye poses further than this from a hand sample when pairing by time, seconds.
+    #[arg(long, value_name = "SECONDS")]
+    max_gap: Option<f64>,
+    /// A ground-truth X (JSON with "gripper_from_camera": {"matrix": ...}) for the gt errors.
+    #[arg(long, value_name = "FILE")]
+    truth: Option<PathBuf>,
+    /// No progress bars, no summary.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Parameters of pre-selection, selection, solver and evaluation.
+#[derive(clap::Args)]
+struct MethodArgs {
+    /// Pre-selection threshold θt: keep rotation angles in (θt, 180°-θt), degrees.
+    #[arg(long = "theta-t", default_value_t = 15.0, value_name = "DEGREES")]
+    theta_t: f64,
+    /// Exhaustive search keeps this many pairs [default: the codebook size].
+    #[arg(long)]
+    pairs: Option<usize>,
+    /// Exhaustive search: use each motion once even when it is in several kept pairs.
+    #[arg(long)]
+    dedup: bool,
+    /// Whose rotation axes are clustered and scored.
+    #[arg(long, value_enum, default_value = "eye")]
+    axes: AxesArg,
+    /// Solver of A X = X B.
+    #[arg(long, value_enum, default_value = "daniilidis")]
+    solver: SolverArg,
+    /// Seed of the LBG codebook splitting.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Random relative movements per evaluation repetition (Table 1).
+    #[arg(long, default_value_t = 100)]
+    movements: usize,
+    /// Evaluation repetitions averaged (Table 1).
+    #[arg(long, default_value_t = 100)]
+    repetitions: usize,
+    /// LBG stops when distortion falls by less than this fraction.
+    #[arg(long, default_value_t = LbgConfig::default().threshold)]
+    lbg_threshold: f64,
+}
+
+impl MethodArgs {
+    fn config(
+        &self,
+        input: &InputArgs,
+        codebook: usize,
+        metric: Option<MetricArg>,
+        select: Method,
+    ) -> Config {
+        Config {
+            conventions: input.conventions(),
+            theta_t_deg: self.theta_t,
+            select,
+            codebook,
+            pairs: self.pairs,
+            dedup: self.dedup,
+            axes: match self.axes {
+                AxesArg::Eye => Side::Eye,
+                AxesArg::Hand => Side::Hand,
+            },
+            metric: match metric {
+                Some(MetricArg::Axial) => Metric::Axial,
+                Some(MetricArg::Hemisphere) | None => Metric::Hemisphere,
+            },
+            solver: match self.solver {
+                SolverArg::Daniilidis => Solver::Daniilidis,
+                SolverArg::Tsai => Solver::Tsai,
+                SolverArg::Park => Solver::Park,
+                SolverArg::Horaud => Solver::Horaud,
+                SolverArg::Andreff => Solver::Andreff,
+            },
+            seed: self.seed,
+            lbg: LbgConfig {
+                threshold: self.lbg_threshold,
+                ..LbgConfig::default()
+            },
+            eval: EvalConfig {
+                movements: self.movements,
+                repetitions: self.repetitions,
+                ..EvalConfig::default()
+            },
+            max_gap_s: input.max_gap,
+        }
+    }
+}
+
+fn select_method(arg: SelectArg) -> Method {
+    match arg {
+        SelectArg::Temporal => Method::Temporal,
+        SelectArg::Exhaustive => Method::Exhaustive,
+        SelectArg::Vq => Method::Vq,
+        SelectArg::All => Method::All,
+    }
+}
+
+impl InputArgs {
+    fn conventions(&self) -> Conventions {
+        Conventions {
+            hand_poses: match self.hand_poses {
+                HandArg::BaseFromGripper => HandConvention::BaseFromGripper,
+                HandArg::GripperFromBase => HandConvention::GripperFromBase,
+            },
+            eye_poses: match self.eye_poses {
+                EyeArg::CameraFromTarget => EyeConvention::CameraFromTarget,
+                EyeArg::TargetFromCamera => EyeConvention::TargetFromCamera,
+            },
+            setup: match self.setup {
+                SetupArg::EyeInHand => Setup::EyeInHand,
+                SetupArg::EyeToHand => Setup::EyeToHand,
+            },
+        }
+    }
+
+    fn format(&self) -> Option<Format> {
+        self.format.map(|f| match f {
+            FormatArg::Tum => Format::Tum,
+            FormatArg::Csv => Format::Csv,
+        })
+    }
+}
+
+/// Everything read from the input files.
+struct Loaded {
+    pairing: Pairing,
+    truth: Option<Isometry3<f64>>,
+    inputs: Vec<InputFile>,
+}
+
+/// Reads, pairs and reports the inputs.
+fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
+    let hand = pose::read_poses(&input.hand, input.format()).context("reading the hand poses")?;
+    let eye = pose::read_poses(&input.eye, input.format()).context("reading the eye poses")?;
+    let pairing = pose::pair_streams(&hand, &eye, &config.conventions, config.max_gap_s)
+        .context("pairing hand and eye poses")?;
+    let truth = input
+        .truth
+        .as_deref()
+        .map(|path| handeye::report::read_truth(path, config.conventions.setup))
+        .transpose()
+        .context("reading the ground truth")?;
+    let mut inputs = vec![
+        InputFile::new("hand", &input.hand)?,
+        InputFile::new("eye", &input.eye)?,
+    ];
+    if let Some(path) = &input.truth {
+        inputs.push(InputFile::new("truth", path)?);
+    }
+    if !input.quiet {
+        for warning in &pairing.warnings {
+            eprintln!("warning: {warning}");
+        }
+        let how = match pairing.method {
+            pose::PairingMethod::ByIndex => "by index".to_string(),
+            pose::PairingMethod::Interpolated => format!(
+                "by time, hand interpolated at each eye timestamp ({} eye poses dropped)",
+                pairing.dropped
+            ),
+        };
+        eprintln!(
+            "read {} hand poses ({}) and {} eye poses ({}); paired {} frames {how}",
+            hand.poses.len(),
+            display(&input.hand),
+            eye.poses.len(),
+            display(&input.eye),
+            pairing.paired
+        );
+    }
+    Ok(Loaded {
+        pairing,
+        truth,
+        inputs,
+    })
+}
+
+fn display(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// A progress bar, hidden when quiet (indicatif also hides it when stderr is not a terminal).
+fn progress(len: usize, quiet: bool, what: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len as u64);
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(what.to_string());
+    bar
+}

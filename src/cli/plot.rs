@@ -1,0 +1,126 @@
+//! The sweep plot (the paper's Fig. 3 and Fig. 4) drawn with plotters, to PNG or SVG.
+
+use std::path::Path;
+
+use anyhow::{Result, anyhow};
+use handeye::pipeline::SweepPoint;
+use handeye::select::Metric;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::sweep::metric_name;
+
+/// Bundled so that plots render the same on a machine without fonts.
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+type Series = (&'static str, fn(&SweepPoint) -> Option<f64>);
+
+const PANELS: [Series; 4] = [
+    ("rotation error of eye motions (quaternion)", |p| {
+        Some(p.errors.rotation.quaternion)
+    }),
+    ("translation error of eye motions (%)", |p| {
+        Some(p.errors.translation_percent)
+    }),
+    ("rotation error of X vs. truth (quaternion)", |p| {
+        p.truth.map(|t| t.rotation.quaternion)
+    }),
+    ("translation error of X vs. truth (%)", |p| {
+        p.truth.map(|t| t.translation_percent)
+    }),
+];
+
+/// Plots errors against codebook size, one line per metric; the truth panels appear when the
+/// sweep had a ground truth.
+pub fn plot_sweep(path: &Path, points: &[SweepPoint]) -> Result<()> {
+    let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    let with_truth = points.iter().any(|p| p.truth.is_some());
+    let size = if with_truth { (1200, 900) } else { (1200, 460) };
+    let svg = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    if svg {
+        let root = SVGBackend::new(path, size).into_drawing_area();
+        draw(&root, points, with_truth)?;
+        root.present()
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    } else {
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        draw(&root, points, with_truth)?;
+        root.present()
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    points: &[SweepPoint],
+    with_truth: bool,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let panels = if with_truth {
+        &PANELS[..]
+    } else {
+        &PANELS[..2]
+    };
+    let areas = root.split_evenly((panels.len() / 2, 2));
+    let metrics = [Metric::Hemisphere, Metric::Axial];
+    let colours = [RGBColor(31, 119, 180), RGBColor(214, 39, 40)];
+    let max_size = points.iter().map(|p| p.codebook).max().unwrap_or(1) as f64;
+    for (area, (title, value)) in areas.iter().zip(panels) {
+        let values: Vec<f64> = points
+            .iter()
+            .filter_map(value)
+            .filter(|v| v.is_finite())
+            .collect();
+        let top = values.iter().copied().fold(0.0, f64::max).max(1e-12) * 1.05;
+        let mut chart = ChartBuilder::on(area)
+            .caption(*title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..max_size * 1.02, 0.0..top)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("codebook size")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for (metric, colour) in metrics.iter().zip(colours) {
+            let line: Vec<(f64, f64)> = points
+                .iter()
+                .filter(|p| p.metric == *metric)
+                .filter_map(|p| value(p).map(|v| (p.codebook as f64, v)))
+                .collect();
+            if line.is_empty() {
+                continue;
+            }
+            chart
+                .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label(metric_name(*metric))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            chart
+                .draw_series(
+                    line.iter()
+                        .map(|&(x, y)| Circle::new((x, y), 3, colour.filled())),
+                )
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,138 @@
+//! `handeye sweep`: vq errors against codebook size (the paper's Fig. 3, and Fig. 4 with a
+//! ground truth), written as CSV and plotted.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use handeye::pipeline::{self, SweepPoint};
+use handeye::select::{Method, Metric};
+use serde::Serialize;
+
+use super::{InputArgs, MethodArgs, MetricArg, load, progress};
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    input: InputArgs,
+    #[command(flatten)]
+    method: MethodArgs,
+    /// Codebook sizes as START:END:STEP (END included when it falls on a step).
+    #[arg(long, default_value = "50:1100:50", value_name = "START:END:STEP")]
+    codebook: String,
+    /// Only this metric [default: both, to compare them].
+    #[arg(long, value_enum)]
+    metric: Option<MetricArg>,
+    /// CSV file to write.
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// Also plot to this file (.png or .svg).
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
+}
+
+/// Parses START:END:STEP into the sizes it names.
+pub fn parse_range(text: &str) -> Result<Vec<usize>> {
+    let parts: Vec<&str> = text.split(':').collect();
+    let numbers: Vec<usize> = parts
+        .iter()
+        .map(|p| p.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--codebook {text}: expected START:END:STEP, whole numbers"))?;
+    let (start, end, step) = match numbers.as_slice() {
+        [start, end, step] => (*start, *end, *step),
+        [start, end] => (*start, *end, 1),
+        [single] => (*single, *single, 1),
+        _ => bail!("--codebook {text}: expected START:END:STEP"),
+    };
+    if start == 0 || step == 0 || end < start {
+        bail!("--codebook {text}: START and STEP must be at least 1 and END at least START");
+    }
+    Ok((start..=end).step_by(step).collect())
+}
+
+#[derive(Serialize)]
+struct Row {
+    metric: &'static str,
+    codebook: usize,
+    used: usize,
+    translation_percent: f64,
+    translation_direction_deg: f64,
+    rotation_quaternion: f64,
+    cardan_x_deg: f64,
+    cardan_y_deg: f64,
+    cardan_z_deg: f64,
+    gt_translation_percent: Option<f64>,
+    gt_rotation_quaternion: Option<f64>,
+    gt_rotation_deg: Option<f64>,
+    seconds: f64,
+}
+
+pub fn metric_name(metric: Metric) -> &'static str {
+    match metric {
+        Metric::Hemisphere => "hemisphere",
+        Metric::Axial => "axial",
+    }
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let sizes = parse_range(&args.codebook)?;
+    let metrics = match args.metric {
+        Some(MetricArg::Hemisphere) => vec![Metric::Hemisphere],
+        Some(MetricArg::Axial) => vec![Metric::Axial],
+        None => vec![Metric::Hemisphere, Metric::Axial],
+    };
+    let config = args.method.config(&args.input, sizes[0], None, Method::Vq);
+    config.validate()?;
+    let loaded = load(&args.input, &config)?;
+    let bar = progress(sizes.len() * metrics.len(), args.input.quiet, "sweep");
+    let points = pipeline::sweep(
+        &loaded.pairing.frames,
+        &config,
+        &sizes,
+        &metrics,
+        loaded.truth.as_ref(),
+        || bar.inc(1),
+    )
+    .context("sweeping the codebook size")?;
+    bar.finish_and_clear();
+    write_csv(&args.out, &points)?;
+    if let Some(plot) = &args.plot {
+        super::plot::plot_sweep(plot, &points)?;
+    }
+    if !args.input.quiet {
+        println!(
+            "wrote {} sweep points to {}{}",
+            points.len(),
+            args.out.display(),
+            args.plot
+                .as_ref()
+                .map(|p| format!(" and the plot to {}", p.display()))
+                .unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+fn write_csv(path: &std::path::Path, points: &[SweepPoint]) -> Result<()> {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    for p in points {
+        writer.serialize(Row {
+            metric: metric_name(p.metric),
+            codebook: p.codebook,
+            used: p.used,
+            translation_percent: p.errors.translation_percent,
+            translation_direction_deg: p.errors.translation_direction_deg,
+            rotation_quaternion: p.errors.rotation.quaternion,
+            cardan_x_deg: p.errors.rotation.cardan_deg[0],
+            cardan_y_deg: p.errors.rotation.cardan_deg[1],
+            cardan_z_deg: p.errors.rotation.cardan_deg[2],
+            gt_translation_percent: p.truth.map(|t| t.translation_percent),
+            gt_rotation_quaternion: p.truth.map(|t| t.rotation.quaternion),
+            gt_rotation_deg: p.truth.map(|t| t.rotation_angle_deg),
+            seconds: p.seconds,
+        })?;
+    }
+    let bytes = writer.into_inner().context("writing the sweep CSV")?;
+    handeye::report::write_atomic(path, &bytes)?;
+    Ok(())
+}

@@ -1,0 +1,156 @@
+//! `handeye table`: the paper's Table 1 on the user's data.
+
+use std::fmt::Write as _;
+
+use anyhow::Result;
+use handeye::pipeline::{self, Calibration};
+use handeye::select::Method;
+use serde_json::json;
+
+use super::{InputArgs, MethodArgs, MetricArg, load, progress};
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    input: InputArgs,
+    #[command(flatten)]
+    method: MethodArgs,
+    /// Codebook size for vq; also the pair count of exhaustive search unless --pairs is given.
+    #[arg(long, default_value_t = 500)]
+    codebook: usize,
+    /// How vq compares axes.
+    #[arg(long, value_enum, default_value = "hemisphere")]
+    metric: MetricArg,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let config = args
+        .method
+        .config(&args.input, args.codebook, Some(args.metric), Method::Vq);
+    config.validate()?;
+    let loaded = load(&args.input, &config)?;
+    let frames = &loaded.pairing.frames;
+    let bar = progress(Method::ALL.len(), args.input.quiet || args.json, "Table 1");
+    let rows: Vec<(Method, handeye::Result<Calibration>)> = Method::ALL
+        .iter()
+        .map(|&method| {
+            bar.set_message(format!("Table 1: {}", method.name()));
+            let row = pipeline::calibrate(frames, &config, method, loaded.truth.as_ref());
+            bar.inc(1);
+            (method, row)
+        })
+        .collect();
+    bar.finish_and_clear();
+    if args.json {
+        let rows: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(method, row)| match row {
+                Ok(c) => json!({
+                    "method": method.name(),
+                    "errors": c.errors,
+                    "truth_errors": c.truth,
+                    "seconds": c.seconds,
+                    "counts": c.counts,
+                }),
+                Err(e) => json!({"method": method.name(), "error": e.to_string()}),
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({
+                "parameters": config,
+                "conventions": handeye::report::conventions_json(&config),
+                "rows": rows,
+            }))?
+        );
+    } else {
+        print!(
+            "{}",
+            format_table(&rows, config.theta_t_deg, config.codebook)
+        );
+    }
+    Ok(())
+}
+
+/// The table as text, in the paper's columns.
+pub fn format_table(
+    rows: &[(Method, handeye::Result<Calibration>)],
+    theta_t_deg: f64,
+    codebook: usize,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Table 1 (θt = {theta_t_deg}°, codebook {codebook}; errors of eye motions predicted by X over random movements)"
+    );
+    let _ = writeln!(
+        s,
+        "{:<14} {:>9} {:>8} {:>11} {:>9} {:>9} {:>9} {:>10} {:>6}",
+        "method",
+        "transl.",
+        "dir.",
+        "rot.(quat)",
+        "cardan x",
+        "cardan y",
+        "cardan z",
+        "time",
+        "used"
+    );
+    for (method, row) in rows {
+        match row {
+            Ok(c) => {
+                let e = &c.errors;
+                let _ = writeln!(
+                    s,
+                    "{:<14} {:>8.2}% {:>7.3}° {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
+                    method.name(),
+                    e.translation_percent,
+                    e.translation_direction_deg,
+                    e.rotation.quaternion,
+                    e.rotation.cardan_deg[0],
+                    e.rotation.cardan_deg[1],
+                    e.rotation.cardan_deg[2],
+                    format_seconds(c.seconds),
+                    c.counts.used
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(s, "{:<14} failed: {e}", method.name());
+            }
+        }
+    }
+    let truth_rows: Vec<_> = rows
+        .iter()
+        .filter_map(|(m, r)| r.as_ref().ok().and_then(|c| c.truth.map(|t| (m, c, t))))
+        .collect();
+    if !truth_rows.is_empty() {
+        let _ = writeln!(s, "errors of X against the ground truth:");
+        for (method, c, t) in truth_rows {
+            let _ = writeln!(
+                s,
+                "{:<14} {:>8.2}% {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
+                format!("gt, {}", method.name()),
+                t.translation_percent,
+                "",
+                t.rotation.quaternion,
+                t.rotation.cardan_deg[0],
+                t.rotation.cardan_deg[1],
+                t.rotation.cardan_deg[2],
+                format_seconds(c.seconds),
+                c.counts.used
+            );
+        }
+    }
+    s
+}
+
+fn format_seconds(seconds: f64) -> String {
+    if seconds < 1.0 {
+        format!("{:.1} ms", seconds * 1e3)
+    } else {
+        format!("{seconds:.2} s")
+    }
+}

@@ -84,10 +84,11 @@ pub fn read_poses(path: &Path, format: Option<Format>) -> Result<PoseStream> {
     }
     let bytes = std::fs::read(path).map_err(io_error)?;
     let text = String::from_utf8(bytes).map_err(|e| {
-        let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
+        let valid = e
+            .as_bytes()
+            .get(..e.utf8_error().valid_up_to())
+            .unwrap_or_default();
+        let line = 1 + valid.iter().filter(|&&b| b == b'\n').count();
         Error::Parse {
             path: path.to_path_buf(),
             line,

@@ -81,18 +81,15 @@ pub fn best_pairs(candidates: &Motions, k: usize) -> Vec<ScoredPair> {
                 heap
             },
         )
-        .reduce(
-            BinaryHeap::new,
-            |mut a, b| {
-                for pair in b {
-                    a.push(pair);
-                    if a.len() > k {
-                        a.pop();
-                    }
+        .reduce(BinaryHeap::new, |mut a, b| {
+            for pair in b {
+                a.push(pair);
+                if a.len() > k {
+                    a.pop();
                 }
-                a
-            },
-        );
+            }
+            a
+        });
     heap.into_sorted_vec()
 }
 

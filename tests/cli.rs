@@ -1,0 +1,338 @@
+//! The `handeye` binary end to end: synth → calibrate → JSON, table, sweep, and one-line errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn handeye(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_handeye"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = handeye(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn synth(dir: &Path, frames: usize) -> (String, String, String) {
+    let out = dir.to_str().unwrap();
+    ok(&[
+        "synth",
+        "--out",
+        out,
+        "--frames",
+        &frames.to_string(),
+        "--seed",
+        "5",
+    ]);
+    let file = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    (file("hand.tum"), file("eye.tum"), file("truth.json"))
+}
+
+fn matrix(value: &Value) -> Vec<f64> {
+    value["matrix"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|r| r.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()))
+        .collect()
+}
+
+#[test]
+fn calibrate_writes_the_result_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, truth) = synth(dir.path(), 60);
+    let out: PathBuf = dir.path().join("result.json");
+    let summary = ok(&[
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--truth",
+        &truth,
+        "--codebook",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        summary.contains("gripper_from_camera (vq, solver daniilidis)"),
+        "{summary}"
+    );
+    assert!(summary.contains("against the truth"), "{summary}");
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    for key in [
+        "gripper_from_camera",
+        "camera_from_gripper",
+        "units",
+        "conventions",
+        "selection",
+        "solver",
+        "parameters",
+        "counts",
+        "errors",
+        "seconds",
+        "inputs",
+        "version",
+        "truth_errors",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(json["selection"], "vq");
+    assert_eq!(json["conventions"]["hand_poses"], "base_from_gripper");
+    assert_eq!(json["counts"]["frames"], 60);
+    assert_eq!(json["counts"]["relative"], 60 * 59 / 2);
+    assert_eq!(json["parameters"]["codebook"], 200);
+    assert_eq!(json["inputs"][0]["sha256"].as_str().unwrap().len(), 64);
+    // X and its inverse multiply to the identity; X is close to the truth.
+    let x = matrix(&json["gripper_from_camera"]);
+    let truth_json: Value =
+        serde_json::from_str(&std::fs::read_to_string(&truth).unwrap()).unwrap();
+    let t = matrix(&truth_json["gripper_from_camera"]);
+    let translation_error: f64 = [3, 7, 11]
+        .iter()
+        .map(|&k| (x[k] - t[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(translation_error < 3.0, "{translation_error} mm");
+    let inverse = matrix(&json["camera_from_gripper"]);
+    let x = nalgebra::Matrix4::from_row_slice(&x);
+    let inverse = nalgebra::Matrix4::from_row_slice(&inverse);
+    assert!((x * inverse - nalgebra::Matrix4::identity()).norm() < 1e-9);
+    let q = json["gripper_from_camera"]["quaternion_xyzw"]
+        .as_array()
+        .unwrap();
+    assert_eq!(q.len(), 4);
+}
+
+#[test]
+fn table_prints_every_method_and_the_truth_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, truth) = synth(dir.path(), 50);
+    let table = ok(&[
+        "table",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--truth",
+        &truth,
+        "--codebook",
+        "100",
+        "--repetitions",
+        "10",
+    ]);
+    for row in [
+        "temporal",
+        "exhaustive",
+        "vq",
+        "all",
+        "gt, temporal",
+        "gt, vq",
+    ] {
+        assert!(
+            table.lines().any(|l| l.starts_with(row)),
+            "no {row} row in\n{table}"
+        );
+    }
+    let json: Value = serde_json::from_str(&ok(&[
+        "table",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--codebook",
+        "100",
+        "--repetitions",
+        "10",
+        "--json",
+    ]))
+    .unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    assert_eq!(rows[2]["method"], "vq");
+    assert!(
+        rows[2]["errors"]["translation_percent"].as_f64().unwrap()
+            < rows[0]["errors"]["translation_percent"].as_f64().unwrap()
+    );
+}
+
+#[test]
+fn sweep_writes_csv_for_both_metrics_and_a_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, truth) = synth(dir.path(), 40);
+    let csv = dir.path().join("sweep.csv");
+    let png = dir.path().join("sweep.png");
+    ok(&[
+        "sweep",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--truth",
+        &truth,
+        "--codebook",
+        "20:100:20",
+        "--repetitions",
+        "5",
+        "--out",
+        csv.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 1 + 2 * 5, "{text}");
+    assert!(lines[0].starts_with("metric,codebook,used,translation_percent"));
+    assert!(lines[1].starts_with("hemisphere,20,"));
+    assert!(lines[6].starts_with("axial,20,"));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let svg = dir.path().join("sweep.svg");
+    ok(&[
+        "sweep",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--codebook",
+        "20:40:20",
+        "--metric",
+        "axial",
+        "--repetitions",
+        "2",
+        "--out",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 3);
+}
+
+#[test]
+fn inverted_conventions_give_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 40);
+    // Invert every hand pose in the file.
+    let inverted: String = std::fs::read_to_string(&hand)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|f| f.parse().unwrap()).collect();
+            let pose = nalgebra::Isometry3::from_parts(
+                nalgebra::Translation3::new(v[1], v[2], v[3]),
+                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    v[7], v[4], v[5], v[6],
+                )),
+            )
+            .inverse();
+            let q = pose.rotation.quaternion();
+            let t = pose.translation.vector;
+            format!(
+                "{} {} {} {} {} {} {} {}\n",
+                v[0], t.x, t.y, t.z, q.i, q.j, q.k, q.w
+            )
+        })
+        .collect();
+    let inverted_path = dir.path().join("inverted.tum");
+    std::fs::write(&inverted_path, inverted).unwrap();
+    let a = ok(&[
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--codebook",
+        "50",
+        "--repetitions",
+        "1",
+    ]);
+    let b = ok(&[
+        "calibrate",
+        "--hand",
+        inverted_path.to_str().unwrap(),
+        "--eye",
+        &eye,
+        "--hand-poses",
+        "gripper_from_base",
+        "--codebook",
+        "50",
+        "--repetitions",
+        "1",
+    ]);
+    let translation = |s: &str| {
+        s.lines()
+            .find(|l| l.contains("translation ["))
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(translation(&a), translation(&b));
+}
+
+#[test]
+fn a_bad_file_is_one_line_naming_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, _, _) = synth(dir.path(), 20);
+    let bad = dir.path().join("bad.tum");
+    std::fs::write(
+        &bad,
+        "0 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 0 1\n0.2 0 0 x 0 0 0 1\n",
+    )
+    .unwrap();
+    let out = handeye(&["calibrate", "--hand", &hand, "--eye", bad.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    let error_lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(error_lines.len(), 1, "{stderr}");
+    assert!(error_lines[0].contains("bad.tum:3"), "{stderr}");
+    let missing = handeye(&[
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        "/nonexistent/eye.tum",
+    ]);
+    assert!(!missing.status.success());
+    assert!(
+        String::from_utf8(missing.stderr)
+            .unwrap()
+            .contains("/nonexistent/eye.tum")
+    );
+}
+
+#[test]
+fn eye_to_hand_names_the_result_base_from_camera() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 30);
+    let out = dir.path().join("r.json");
+    ok(&[
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--setup",
+        "eye-to-hand",
+        "--codebook",
+        "50",
+        "--repetitions",
+        "1",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert!(json.get("base_from_camera").is_some() && json.get("camera_from_base").is_some());
+    assert_eq!(json["conventions"]["setup"], "eye-to-hand");
+}

@@ -1,0 +1,268 @@
+//! Pre-selection and the selection methods: exact counts, each motion used as the method
+//! promises, determinism, and agreement with brute force.
+
+use handeye::motion::{Motions, Side, axis_angle};
+use handeye::pipeline::{self, Prepared};
+use handeye::select::{LbgConfig, Method, Metric, best_pairs, exhaustive, temporal, vq};
+use handeye::synth::{SynthConfig, synthesize};
+use handeye::{Config, Error};
+use nalgebra::{UnitQuaternion, Vector3};
+
+fn motions(frames: usize, seed: u64) -> (handeye::pose::Frames, Motions) {
+    let synthetic = synthesize(&SynthConfig {
+        frames,
+        seed,
+        ..SynthConfig::default()
+    });
+    let all = Motions::all(&synthetic.frames, Side::Eye);
+    (synthetic.frames, all)
+}
+
+#[test]
+fn all_relative_motions_are_there_once() {
+    let (frames, all) = motions(40, 1);
+    assert_eq!(all.len(), 40 * 39 / 2);
+    let mut seen = std::collections::HashSet::new();
+    for &(i, j) in &all.frames {
+        assert!(i < j && j < 40);
+        assert!(seen.insert((i, j)));
+    }
+    // Axis and angle agree with the eye motion rebuilt from the poses.
+    let k = 123;
+    let (i, j) = all.frames[k];
+    let pair = handeye::motion::MotionPair::between(&frames, i as usize, j as usize).unwrap();
+    let (axis, angle) = axis_angle(&pair.camera_j_from_camera_i.rotation);
+    assert!((all.axes[k] - axis).norm() < 1e-12 && (all.angles[k] - angle).abs() < 1e-12);
+}
+
+#[test]
+fn preselection_keeps_angles_strictly_inside_the_interval() {
+    let degrees = [5.0, 15.0, 15.5, 90.0, 164.5, 165.0, 179.0, 200.0, 350.0];
+    let mut set = Motions::default();
+    for (k, d) in degrees.iter().enumerate() {
+        let rotation = UnitQuaternion::from_scaled_axis(Vector3::x() * f64::to_radians(*d));
+        let (axis, angle) = axis_angle(&rotation);
+        set.frames.push((0, k as u32 + 1));
+        set.axes.push(axis);
+        set.angles.push(angle);
+    }
+    let kept = set.preselect(15f64.to_radians());
+    let kept_degrees: Vec<i64> = kept
+        .angles
+        .iter()
+        .map(|a| a.to_degrees().round() as i64)
+        .collect();
+    // 200° is 160° about -x and passes; 350° is 10° about -x and does not.
+    assert_eq!(kept_degrees, vec![16, 90, 165, 160]);
+    assert_eq!(kept.frames, vec![(0, 3), (0, 4), (0, 5), (0, 8)]);
+}
+
+#[test]
+fn temporal_uses_consecutive_frames() {
+    let selection = temporal(6);
+    assert_eq!(
+        selection.frames,
+        vec![(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)]
+    );
+}
+
+#[test]
+fn vq_uses_each_motion_at_most_once_and_at_most_k() {
+    let (_, all) = motions(80, 2);
+    let candidates = all.preselect(15f64.to_radians());
+    for metric in [Metric::Hemisphere, Metric::Axial] {
+        for k in [1, 7, 64, 200, 333] {
+            let selection = vq(&candidates, k, metric, &LbgConfig::default(), 1);
+            assert_eq!(selection.cells.len(), k, "{metric:?}");
+            assert!(selection.frames.len() <= k);
+            assert!(
+                selection.frames.len() >= k * 9 / 10,
+                "{metric:?} k {k}: {}",
+                selection.frames.len()
+            );
+            let mut distinct = selection.frames.clone();
+            distinct.sort_unstable();
+            distinct.dedup();
+            assert_eq!(
+                distinct.len(),
+                selection.frames.len(),
+                "{metric:?} k {k}: a motion used twice"
+            );
+            let sizes: usize = selection.cells.iter().map(|c| c.size).sum();
+            assert_eq!(sizes, candidates.len());
+            // The chosen motion is the member nearest to the codevector: check against a
+            // brute-force partition.
+            let points = metric.prepare(&candidates.axes);
+            let codevectors: Vec<Vector3<f64>> =
+                selection.cells.iter().map(|c| c.codevector).collect();
+            let nearest = |p: &Vector3<f64>| {
+                (0..codevectors.len())
+                    .min_by(|&a, &b| {
+                        metric
+                            .distance(p, &codevectors[a])
+                            .total_cmp(&metric.distance(p, &codevectors[b]))
+                    })
+                    .unwrap()
+            };
+            let cell_of: Vec<usize> = points.iter().map(nearest).collect();
+            for (c, cell) in selection.cells.iter().enumerate() {
+                let members: Vec<usize> = (0..points.len()).filter(|&p| cell_of[p] == c).collect();
+                assert_eq!(members.len(), cell.size, "{metric:?} k {k} cell {c}");
+                let best = members.iter().copied().min_by(|&a, &b| {
+                    metric
+                        .distance(&points[a], &cell.codevector)
+                        .total_cmp(&metric.distance(&points[b], &cell.codevector))
+                });
+                // Equal up to rounding: two axes can lie at the same distance.
+                let d = |p: Option<usize>| {
+                    p.map_or(f64::NAN, |p| metric.distance(&points[p], &cell.codevector))
+                };
+                assert_eq!(cell.chosen.is_some(), best.is_some());
+                assert!(
+                    d(cell.chosen) <= d(best) + 1e-15,
+                    "{metric:?} k {k} cell {c}: {} vs {}",
+                    d(cell.chosen),
+                    d(best)
+                );
+                assert!(cell.chosen.is_none_or(|p| cell_of[p] == c));
+            }
+            assert!(selection.warnings.is_empty());
+        }
+    }
+}
+
+#[test]
+fn vq_is_deterministic_for_a_seed() {
+    let (_, all) = motions(60, 4);
+    let candidates = all.preselect(15f64.to_radians());
+    let a = vq(
+        &candidates,
+        150,
+        Metric::Hemisphere,
+        &LbgConfig::default(),
+        7,
+    );
+    let b = vq(
+        &candidates,
+        150,
+        Metric::Hemisphere,
+        &LbgConfig::default(),
+        7,
+    );
+    assert_eq!(a.frames, b.frames);
+    assert_eq!(a.cells, b.cells);
+    let c = vq(
+        &candidates,
+        150,
+        Metric::Hemisphere,
+        &LbgConfig::default(),
+        8,
+    );
+    assert_ne!(a.cells, c.cells);
+}
+
+#[test]
+fn a_codebook_larger_than_the_motions_is_clamped_with_a_warning() {
+    let (_, all) = motions(20, 5);
+    let candidates = all.preselect(15f64.to_radians());
+    let m = candidates.len();
+    let selection = vq(
+        &candidates,
+        m + 1000,
+        Metric::Hemisphere,
+        &LbgConfig::default(),
+        1,
+    );
+    assert_eq!(selection.cells.len(), m);
+    assert_eq!(selection.warnings.len(), 1);
+    assert!(
+        selection.warnings[0].contains("clamped"),
+        "{:?}",
+        selection.warnings
+    );
+}
+
+#[test]
+fn exhaustive_keeps_the_best_pairs_of_a_brute_force_ranking() {
+    let (_, all) = motions(30, 6);
+    let candidates = all.preselect(15f64.to_radians());
+    let m = candidates.len();
+    let mut ranking = Vec::new();
+    for i in 0..m {
+        for j in i + 1..m {
+            ranking.push((
+                (candidates.axes[i].dot(&candidates.axes[j])).abs(),
+                i as u32,
+                j as u32,
+            ));
+        }
+    }
+    ranking.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let best = best_pairs(&candidates, 50);
+    assert_eq!(best.len(), 50);
+    for (pair, expected) in best.iter().zip(&ranking) {
+        assert_eq!((pair.score, pair.first, pair.second), *expected);
+    }
+}
+
+#[test]
+fn exhaustive_uses_both_motions_of_each_pair_with_or_without_duplicates() {
+    let (_, all) = motions(50, 7);
+    let candidates = all.preselect(15f64.to_radians());
+    let selection = exhaustive(&candidates, 100, false);
+    assert_eq!(selection.frames.len(), 200);
+    let mut distinct = selection.frames.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert!(distinct.len() < 200, "the best pairs share motions");
+    let deduplicated = exhaustive(&candidates, 100, true);
+    assert_eq!(deduplicated.frames.len(), distinct.len());
+}
+
+#[test]
+fn a_threshold_that_removes_every_motion_is_an_error() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 30,
+        ..SynthConfig::default()
+    });
+    let config = Config {
+        theta_t_deg: 89.9,
+        ..Config::default()
+    };
+    match pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None) {
+        Err(e @ Error::TooFewMotions { .. }) => assert!(e.to_string().contains("lower θt"), "{e}"),
+        other => panic!("{other:?}"),
+    }
+    // Temporal order has no pre-selection and still runs.
+    assert!(pipeline::calibrate(&synthetic.frames, &config, Method::Temporal, None).is_ok());
+}
+
+#[test]
+fn counts_are_reported_per_stage() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 50,
+        ..SynthConfig::default()
+    });
+    let config = Config {
+        codebook: 100,
+        ..Config::default()
+    };
+    let prepared = Prepared::new(&synthetic.frames, Side::Eye);
+    let preselected = prepared.motions.preselect(config.theta_t()).len();
+    let vq = pipeline::calibrate_prepared(&synthetic.frames, &prepared, &config, Method::Vq, None)
+        .unwrap();
+    assert_eq!(vq.counts.frames, 50);
+    assert_eq!(vq.counts.relative, 1225);
+    assert_eq!(vq.counts.preselected, preselected);
+    assert_eq!(vq.counts.used, vq.counts.distinct);
+    assert!(vq.counts.used <= 100);
+    let all =
+        pipeline::calibrate_prepared(&synthetic.frames, &prepared, &config, Method::All, None)
+            .unwrap();
+    assert_eq!(all.counts.used, preselected);
+    let temporal = pipeline::calibrate(&synthetic.frames, &config, Method::Temporal, None).unwrap();
+    assert_eq!((temporal.counts.relative, temporal.counts.used), (49, 49));
+    let exhaustive =
+        pipeline::calibrate(&synthetic.frames, &config, Method::Exhaustive, None).unwrap();
+    assert_eq!(exhaustive.counts.used, 200);
+}

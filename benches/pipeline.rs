@@ -1,1 +1,94 @@
-fn main() {}
+//! Benchmarks of the whole `calibrate` pipeline at the paper's sizes, and of its stages.
+//!
+//! `cargo bench` prints medians; docs/PERFORMANCE.md records them next to the paper's figures.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use handeye::Config;
+use handeye::evaluate::{EvalConfig, motion_errors};
+use handeye::motion::{Motions, Side};
+use handeye::pipeline::calibrate;
+use handeye::select::{LbgConfig, Method, Metric, vq};
+use handeye::synth::{SynthConfig, synthesize};
+
+fn frames(n: usize, seed: u64) -> handeye::pose::Frames {
+    synthesize(&SynthConfig {
+        frames: n,
+        seed,
+        ..SynthConfig::default()
+    })
+    .frames
+}
+
+/// The whole pipeline as `handeye calibrate` runs it: motions, pre-selection, selection,
+/// solving and the Table 1 evaluation (100 × 100 movements).
+fn end_to_end(c: &mut Criterion) {
+    let mut group = c.benchmark_group("calibrate");
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(8));
+    for (n, codebook, seed) in [(108, 500, 1), (190, 1100, 2), (270, 600, 3)] {
+        let frames = frames(n, seed);
+        let config = Config {
+            codebook,
+            ..Config::default()
+        };
+        group.bench_function(format!("vq {n} frames codebook {codebook}"), |b| {
+            b.iter(|| calibrate(black_box(&frames), &config, Method::Vq, None).map(|r| r.x))
+        });
+    }
+    let frames = frames(270, 3);
+    let config = Config {
+        codebook: 600,
+        ..Config::default()
+    };
+    group.sample_size(10);
+    group.bench_function("exhaustive 270 frames 600 pairs", |b| {
+        b.iter(|| calibrate(black_box(&frames), &config, Method::Exhaustive, None).map(|r| r.x))
+    });
+    group.finish();
+}
+
+/// The stages on their own, to see where the time goes.
+fn stages(c: &mut Criterion) {
+    let mut group = c.benchmark_group("stages 270 frames");
+    group.sample_size(20);
+    let frames = frames(270, 3);
+    group.bench_function("all relative motions", |b| {
+        b.iter(|| Motions::all(black_box(&frames), Side::Eye))
+    });
+    let candidates = Motions::all(&frames, Side::Eye).preselect(15f64.to_radians());
+    for metric in [Metric::Hemisphere, Metric::Axial] {
+        group.bench_function(format!("vq selection codebook 600 {metric:?}"), |b| {
+            b.iter(|| {
+                vq(
+                    black_box(&candidates),
+                    600,
+                    metric,
+                    &LbgConfig::default(),
+                    1,
+                )
+            })
+        });
+    }
+    let x = synthesize(&SynthConfig {
+        frames: 270,
+        seed: 3,
+        ..SynthConfig::default()
+    })
+    .gripper_from_camera;
+    group.bench_function("Table 1 evaluation 100 x 100", |b| {
+        b.iter(|| motion_errors(black_box(&frames), &x, &EvalConfig::default()))
+    });
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    // Plots would need fonts that a bare machine lacks; the numbers are what matter.
+    config = Criterion::default().without_plots();
+    targets = end_to_end, stages
+}
+criterion_main!(benches);

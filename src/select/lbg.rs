@@ -123,7 +123,9 @@ pub fn lbg(
         }
         // A point's new nearest codevector is almost always one of the two halves of its old
         // one or their neighbours, which the local search checks first.
-        Searcher::new(&vectors, metric).reassign_all(points, metric, &mut states);
+        let searcher = Searcher::new(&vectors, metric, None);
+        searcher.reassign_all(points, metric, &mut states);
+        let mut neighbours = searcher.into_neighbours();
         let mut previous = f64::INFINITY;
         for _ in 0..config.max_iterations.max(1) {
             iterations += 1;
@@ -141,7 +143,11 @@ pub fn lbg(
                 .zip(&vectors)
                 .map(|(old, new)| metric.movement(old, new))
                 .collect();
-            reassign(points, &vectors, metric, &moved, &mut states);
+            if let Some(n) = neighbours.as_mut() {
+                n.drifted(&moved);
+            }
+            let kept = neighbours.take().filter(|n| !n.stale());
+            neighbours = reassign(points, &vectors, metric, &moved, &mut states, kept);
         }
     }
     Codebook {
@@ -247,11 +253,40 @@ enum Searcher<'a> {
 }
 
 /// Each codevector's nearest other codevectors, and a radius within which there are no others.
+///
+/// The lists are kept while codevectors move a little: the radius then shrinks by the drift of
+/// the codevector and the largest drift of any other, which keeps the guarantee exact.
 struct Neighbours {
     /// `NEIGHBOURS` cell indices per cell.
     cells: Vec<u32>,
-    /// Every codevector not in a cell's list is at least this far from it.
+    /// When built, every codevector not in a cell's list was at least this far from it.
     radius: Vec<f64>,
+    /// How far each codevector moved since.
+    drift: Vec<f64>,
+    /// The largest drift.
+    max_drift: f64,
+    /// The mean radius when built, to tell when the lists have gone stale.
+    mean_radius: f64,
+}
+
+impl Neighbours {
+    /// Every codevector outside cell k's list is at least this far from codevector k.
+    fn radius(&self, k: usize) -> Option<f64> {
+        let (r, d) = (self.radius.get(k)?, self.drift.get(k)?);
+        Some(r - d - self.max_drift)
+    }
+
+    fn drifted(&mut self, moved: &[f64]) {
+        for (d, m) in self.drift.iter_mut().zip(moved) {
+            *d += m;
+            self.max_drift = self.max_drift.max(*d);
+        }
+    }
+
+    /// Rebuilding costs a tree query per codevector; it pays once drift has eaten into the radii.
+    fn stale(&self) -> bool {
+        !(4.0 * self.max_drift < self.mean_radius)
+    }
 }
 
 /// How many neighbours the local search tries before falling back to the tree.
@@ -261,7 +296,7 @@ const NEIGHBOURS: usize = 16;
 const TREE_FROM: usize = 32;
 
 impl<'a> Searcher<'a> {
-    fn new(vectors: &'a [Vector3<f64>], metric: Metric) -> Searcher<'a> {
+    fn new(vectors: &'a [Vector3<f64>], metric: Metric, kept: Option<Neighbours>) -> Searcher<'a> {
         if vectors.len() < TREE_FROM {
             return Searcher::Brute(vectors);
         }
@@ -272,6 +307,13 @@ impl<'a> Searcher<'a> {
         let Ok(tree) = ImmutableKdTree::new_from_slice(&entries) else {
             return Searcher::Brute(vectors);
         };
+        if let Some(neighbours) = kept.filter(|n| n.radius.len() == vectors.len()) {
+            return Searcher::Tree {
+                vectors,
+                tree,
+                neighbours,
+            };
+        }
         let k = vectors.len();
         let lists: Vec<(Vec<u32>, f64)> = vectors
             .par_iter()
@@ -307,9 +349,14 @@ impl<'a> Searcher<'a> {
                 (cells, radius)
             })
             .collect();
+        let radius: Vec<f64> = lists.iter().map(|(_, r)| *r).collect();
+        let finite: Vec<f64> = radius.iter().copied().filter(|r| r.is_finite()).collect();
         let neighbours = Neighbours {
             cells: lists.iter().flat_map(|(c, _)| c.iter().copied()).collect(),
-            radius: lists.iter().map(|(_, r)| *r).collect(),
+            mean_radius: finite.iter().sum::<f64>() / finite.len().max(1) as f64,
+            drift: vec![0.0; radius.len()],
+            max_drift: 0.0,
+            radius,
         };
         Searcher::Tree {
             vectors,
@@ -330,9 +377,9 @@ impl<'a> Searcher<'a> {
         else {
             return self.search(x, metric);
         };
-        let (Some(own), Some(&radius), Some(list)) = (
+        let (Some(own), Some(radius), Some(list)) = (
             vectors.get(previous),
-            neighbours.radius.get(previous),
+            neighbours.radius(previous),
             neighbours
                 .cells
                 .get(previous * NEIGHBOURS..(previous + 1) * NEIGHBOURS),
@@ -369,6 +416,51 @@ impl<'a> Searcher<'a> {
             state
         } else {
             self.search(x, metric)
+        }
+    }
+
+    /// A lower bound on the distance from codevector k to its nearest other codevector.
+    fn nearest_other_bound(&self, k: usize, metric: Metric) -> f64 {
+        let Some(own) = self.vectors().get(k) else {
+            return 0.0;
+        };
+        match self {
+            Searcher::Brute(vectors) => vectors
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != k)
+                .map(|(_, c)| metric.movement(own, c))
+                .fold(f64::INFINITY, f64::min),
+            Searcher::Tree {
+                vectors,
+                neighbours,
+                ..
+            } => {
+                // The nearest is in the list, or outside it and at least the radius away.
+                let listed = neighbours
+                    .cells
+                    .get(k * NEIGHBOURS..(k + 1) * NEIGHBOURS)
+                    .unwrap_or_default()
+                    .iter()
+                    .filter(|&&j| j as usize != k)
+                    .filter_map(|&j| vectors.get(j as usize))
+                    .map(|c| metric.movement(own, c))
+                    .fold(f64::INFINITY, f64::min);
+                listed.min(neighbours.radius(k).unwrap_or(0.0)).max(0.0)
+            }
+        }
+    }
+
+    fn vectors(&self) -> &[Vector3<f64>] {
+        match self {
+            Searcher::Brute(vectors) | Searcher::Tree { vectors, .. } => vectors,
+        }
+    }
+
+    fn into_neighbours(self) -> Option<Neighbours> {
+        match self {
+            Searcher::Brute(_) => None,
+            Searcher::Tree { neighbours, .. } => Some(neighbours),
         }
     }
 
@@ -415,7 +507,7 @@ fn full_search(
     vectors: &[Vector3<f64>],
     metric: Metric,
 ) -> Vec<PointState> {
-    let searcher = Searcher::new(vectors, metric);
+    let searcher = Searcher::new(vectors, metric, None);
     points
         .par_iter()
         .with_min_len(512)
@@ -423,14 +515,16 @@ fn full_search(
         .collect()
 }
 
-/// One assignment pass after the codevectors moved by `moved`.
+/// One assignment pass after the codevectors moved by `moved`; returns the neighbour lists for
+/// the next pass.
 fn reassign(
     points: &[Vector3<f64>],
     vectors: &[Vector3<f64>],
     metric: Metric,
     moved: &[f64],
     states: &mut [PointState],
-) {
+    kept: Option<Neighbours>,
+) -> Option<Neighbours> {
     // The largest and second-largest movement, so that each point can exclude its own cell.
     let (mut first, mut second, mut first_cell) = (0.0f64, 0.0f64, usize::MAX);
     for (k, &m) in moved.iter().enumerate() {
@@ -440,12 +534,12 @@ fn reassign(
             second = m;
         }
     }
-    let searcher = Searcher::new(vectors, metric);
+    let searcher = Searcher::new(vectors, metric, kept);
     // Half the distance from each codevector to its nearest neighbour: a point closer than that
     // to its own codevector cannot be closer to any other (Hamerly's second test).
-    let half_gap: Vec<f64> = vectors
-        .par_iter()
-        .map(|c| searcher.search(c, metric).lower / 2.0)
+    let half_gap: Vec<f64> = (0..vectors.len())
+        .into_par_iter()
+        .map(|k| searcher.nearest_other_bound(k, metric) / 2.0)
         .collect();
     states
         .par_iter_mut()
@@ -463,6 +557,7 @@ fn reassign(
                 *state = searcher.search_near(x, cell, metric);
             }
         });
+    searcher.into_neighbours()
 }
 
 fn cell_sums(states: &[PointState], cells: usize, metric: Metric) -> Vec<f64> {

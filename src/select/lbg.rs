@@ -247,7 +247,7 @@ enum Searcher<'a> {
     Brute(&'a [Vector3<f64>]),
     Tree {
         vectors: &'a [Vector3<f64>],
-        tree: ImmutableKdTree<f64, 3>,
+        tree: Box<ImmutableKdTree<f64, 3>>,
         neighbours: Neighbours,
     },
 }
@@ -285,7 +285,7 @@ impl Neighbours {
 
     /// Rebuilding costs a tree query per codevector; it pays once drift has eaten into the radii.
     fn stale(&self) -> bool {
-        !(4.0 * self.max_drift < self.mean_radius)
+        self.max_drift.is_nan() || 4.0 * self.max_drift >= self.mean_radius
     }
 }
 
@@ -304,7 +304,7 @@ impl<'a> Searcher<'a> {
         if metric == Metric::Axial {
             entries.extend(vectors.iter().map(|v| [-v.x, -v.y, -v.z]));
         }
-        let Ok(tree) = ImmutableKdTree::new_from_slice(&entries) else {
+        let Ok(tree) = ImmutableKdTree::new_from_slice(&entries).map(Box::new) else {
             return Searcher::Brute(vectors);
         };
         if let Some(neighbours) = kept.filter(|n| n.radius.len() == vectors.len()) {

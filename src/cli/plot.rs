@@ -88,6 +88,7 @@ where
         chart
             .configure_mesh()
             .x_desc("codebook size")
+            .x_label_formatter(&|x| format!("{x:.0}"))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| anyhow!("{e}"))?;

@@ -124,12 +124,11 @@ pub fn lbg(
         // A point's new nearest codevector is almost always one of the two halves of its old
         // one or their neighbours, which the local search checks first.
         let searcher = Searcher::new(&vectors, metric, None);
-        searcher.reassign_all(points, metric, &mut states);
+        let mut total = searcher.reassign_all(points, metric, &mut states);
         let mut neighbours = searcher.into_neighbours();
         let mut previous = f64::INFINITY;
         for _ in 0..config.max_iterations.max(1) {
             iterations += 1;
-            let total: f64 = states.iter().map(|s| metric.distortion(s.upper)).sum();
             let converged = total <= 0.0
                 || (previous.is_finite() && (previous - total) <= config.threshold * total);
             if converged {
@@ -147,7 +146,7 @@ pub fn lbg(
                 n.drifted(&moved);
             }
             let kept = neighbours.take().filter(|n| !n.stale());
-            neighbours = reassign(points, &vectors, metric, &moved, &mut states, kept);
+            (neighbours, total) = reassign(points, &vectors, metric, &moved, &mut states, kept);
         }
     }
     Codebook {
@@ -257,8 +256,10 @@ enum Searcher<'a> {
 /// The lists are kept while codevectors move a little: the radius then shrinks by the drift of
 /// the codevector and the largest drift of any other, which keeps the guarantee exact.
 struct Neighbours {
-    /// `NEIGHBOURS` cell indices per cell.
+    /// `NEIGHBOURS` cell indices per cell, nearest first.
     cells: Vec<u32>,
+    /// Their distances from the cell's codevector when built (infinite for padding).
+    distances: Vec<f64>,
     /// When built, every codevector not in a cell's list was at least this far from it.
     radius: Vec<f64>,
     /// How far each codevector moved since.
@@ -315,7 +316,7 @@ impl<'a> Searcher<'a> {
             };
         }
         let k = vectors.len();
-        let lists: Vec<(Vec<u32>, f64)> = vectors
+        let lists: Vec<(Vec<(u32, f64)>, f64)> = vectors
             .par_iter()
             .enumerate()
             .map(|(own, c)| {
@@ -330,14 +331,14 @@ impl<'a> Searcher<'a> {
                 let mut radius = f64::INFINITY;
                 for item in &found {
                     let cell = item.item as usize % k;
-                    if cell == own || cells.contains(&(cell as u32)) {
+                    if cell == own || cells.iter().any(|&(c, _)| c == cell as u32) {
                         continue;
                     }
                     if cells.len() == NEIGHBOURS {
                         radius = item.distance.max(0.0).sqrt();
                         break;
                     }
-                    cells.push(cell as u32);
+                    cells.push((cell as u32, item.distance.max(0.0).sqrt()));
                 }
                 if radius.is_infinite() && found.len() == asked.get() {
                     // Every entry not returned is at least as far as the last one returned.
@@ -345,14 +346,21 @@ impl<'a> Searcher<'a> {
                         .last()
                         .map_or(0.0, |item| item.distance.max(0.0).sqrt());
                 }
-                cells.resize(NEIGHBOURS, own as u32);
+                cells.resize(NEIGHBOURS, (own as u32, f64::INFINITY));
                 (cells, radius)
             })
             .collect();
         let radius: Vec<f64> = lists.iter().map(|(_, r)| *r).collect();
         let finite: Vec<f64> = radius.iter().copied().filter(|r| r.is_finite()).collect();
         let neighbours = Neighbours {
-            cells: lists.iter().flat_map(|(c, _)| c.iter().copied()).collect(),
+            cells: lists
+                .iter()
+                .flat_map(|(c, _)| c.iter().map(|&(cell, _)| cell))
+                .collect(),
+            distances: lists
+                .iter()
+                .flat_map(|(c, _)| c.iter().map(|&(_, d)| d))
+                .collect(),
             mean_radius: finite.iter().sum::<f64>() / finite.len().max(1) as f64,
             drift: vec![0.0; radius.len()],
             max_drift: 0.0,
@@ -377,15 +385,18 @@ impl<'a> Searcher<'a> {
         else {
             return self.search(x, metric);
         };
-        let (Some(own), Some(radius), Some(list)) = (
+        let range = previous * NEIGHBOURS..(previous + 1) * NEIGHBOURS;
+        let (Some(own), Some(radius), Some(list), Some(built), Some(drift)) = (
             vectors.get(previous),
             neighbours.radius(previous),
-            neighbours
-                .cells
-                .get(previous * NEIGHBOURS..(previous + 1) * NEIGHBOURS),
+            neighbours.cells.get(range.clone()),
+            neighbours.distances.get(range),
+            neighbours.drift.get(previous),
         ) else {
             return self.search(x, metric);
         };
+        // How much nearer a neighbour may have come since the lists were built.
+        let shrink = drift + neighbours.max_drift;
         let d_own = metric.euclidean(x, own);
         // Any codevector outside the list is at least radius - d_own from x.
         let outside = radius - d_own;
@@ -394,7 +405,14 @@ impl<'a> Searcher<'a> {
             upper: d_own,
             lower: f64::INFINITY,
         };
-        for &cell in list {
+        for (&cell, &built) in list.iter().zip(built) {
+            // Triangle inequality: no neighbour from here on can be nearer than this, and the
+            // list is sorted by the distance it was built with.
+            let beyond = built - shrink - d_own;
+            if beyond >= state.upper {
+                state.lower = state.lower.min(beyond);
+                break;
+            }
             if cell as usize == previous {
                 continue;
             }
@@ -464,13 +482,19 @@ impl<'a> Searcher<'a> {
         }
     }
 
-    /// Re-searches every point from its previous cell.
-    fn reassign_all(&self, points: &[Vector3<f64>], metric: Metric, states: &mut [PointState]) {
+    /// Re-searches every point from its previous cell; returns the total distortion.
+    fn reassign_all(
+        &self,
+        points: &[Vector3<f64>],
+        metric: Metric,
+        states: &mut [PointState],
+    ) -> f64 {
         states
             .par_iter_mut()
             .zip(points.par_iter())
-            .with_min_len(512)
+            .with_min_len(4096)
             .for_each(|(state, x)| *state = self.search_near(x, state.cell as usize, metric));
+        total_distortion(states, metric)
     }
 
     fn search(&self, x: &Vector3<f64>, metric: Metric) -> PointState {
@@ -510,13 +534,13 @@ fn full_search(
     let searcher = Searcher::new(vectors, metric, None);
     points
         .par_iter()
-        .with_min_len(512)
+        .with_min_len(4096)
         .map(|x| searcher.search(x, metric))
         .collect()
 }
 
 /// One assignment pass after the codevectors moved by `moved`; returns the neighbour lists for
-/// the next pass.
+/// the next pass and the total distortion.
 fn reassign(
     points: &[Vector3<f64>],
     vectors: &[Vector3<f64>],
@@ -524,7 +548,7 @@ fn reassign(
     moved: &[f64],
     states: &mut [PointState],
     kept: Option<Neighbours>,
-) -> Option<Neighbours> {
+) -> (Option<Neighbours>, f64) {
     // The largest and second-largest movement, so that each point can exclude its own cell.
     let (mut first, mut second, mut first_cell) = (0.0f64, 0.0f64, usize::MAX);
     for (k, &m) in moved.iter().enumerate() {
@@ -538,13 +562,13 @@ fn reassign(
     // Half the distance from each codevector to its nearest neighbour: a point closer than that
     // to its own codevector cannot be closer to any other (Hamerly's second test).
     let half_gap: Vec<f64> = (0..vectors.len())
-        .into_par_iter()
+        .into_iter()
         .map(|k| searcher.nearest_other_bound(k, metric) / 2.0)
         .collect();
     states
         .par_iter_mut()
         .zip(points.par_iter())
-        .with_min_len(512)
+        .with_min_len(4096)
         .for_each(|(state, x)| {
             let cell = state.cell as usize;
             let others = if cell == first_cell { second } else { first };
@@ -557,7 +581,13 @@ fn reassign(
                 *state = searcher.search_near(x, cell, metric);
             }
         });
-    searcher.into_neighbours()
+    (searcher.into_neighbours(), total_distortion(states, metric))
+}
+
+/// The total distortion, summed in order so that the convergence test, and with it the codebook,
+/// does not depend on how rayon split the work.
+fn total_distortion(states: &[PointState], metric: Metric) -> f64 {
+    states.iter().map(|s| metric.distortion(s.upper)).sum()
 }
 
 fn cell_sums(states: &[PointState], cells: usize, metric: Metric) -> Vec<f64> {

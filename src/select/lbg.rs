@@ -561,8 +561,8 @@ fn reassign(
     let searcher = Searcher::new(vectors, metric, kept);
     // Half the distance from each codevector to its nearest neighbour: a point closer than that
     // to its own codevector cannot be closer to any other (Hamerly's second test).
+    // Sequential: a parallel region per iteration costs more in wake-ups than this saves.
     let half_gap: Vec<f64> = (0..vectors.len())
-        .into_iter()
         .map(|k| searcher.nearest_other_bound(k, metric) / 2.0)
         .collect();
     states

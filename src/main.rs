@@ -1,5 +1,7 @@
 //! The `handeye` command: argument parsing and dispatch only; the work is in the library.
+//! With no arguments it opens the app.
 
+mod app;
 mod cli;
 
 fn main() -> std::process::ExitCode {

@@ -42,11 +42,16 @@ impl InputFile {
             path: path.to_path_buf(),
             source,
         })?;
-        Ok(InputFile {
+        Ok(InputFile::from_bytes(role, path, &bytes))
+    }
+
+    /// Records content that did not come from a file of its own (the bundled sample).
+    pub fn from_bytes(role: &'static str, path: &Path, bytes: &[u8]) -> InputFile {
+        InputFile {
             role,
             path: path.to_path_buf(),
-            sha256: hex(&Sha256::digest(&bytes)),
-        })
+            sha256: hex(&Sha256::digest(bytes)),
+        }
     }
 }
 
@@ -142,15 +147,20 @@ pub fn truth_json(x: &Isometry3<f64>, config: &Config) -> Value {
 
 /// Reads X from a ground-truth or result JSON file.
 pub fn read_truth(path: &Path, setup: Setup) -> Result<Isometry3<f64>> {
-    let json_error = |message: String| Error::Json {
-        path: path.to_path_buf(),
-        message,
-    };
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    let value: Value = serde_json::from_str(&text)
+    parse_truth(&text, path, setup)
+}
+
+/// Parses ground-truth JSON text; `path` names the source in errors.
+pub fn parse_truth(text: &str, path: &Path, setup: Setup) -> Result<Isometry3<f64>> {
+    let json_error = |message: String| Error::Json {
+        path: path.to_path_buf(),
+        message,
+    };
+    let value: Value = serde_json::from_str(text)
         .map_err(|e| json_error(format!("line {}: not valid JSON: {e}", e.line())))?;
     let key = setup.result_name();
     let rows = value

@@ -47,21 +47,51 @@ enum Command {
     Sweep(sweep::Args),
     /// Write a synthetic hand-held sequence with a known X.
     Synth(synth::Args),
+    /// Open the app (the default with no arguments), optionally with files.
+    Gui(GuiArgs),
+}
+
+#[derive(clap::Args, Default)]
+struct GuiArgs {
+    /// Hand poses to open instead of the bundled sample.
+    #[arg(long, value_name = "FILE")]
+    hand: Option<PathBuf>,
+    /// Eye poses to open instead of the bundled sample.
+    #[arg(long, value_name = "FILE")]
+    eye: Option<PathBuf>,
+    /// A ground truth to open.
+    #[arg(long, value_name = "FILE")]
+    truth: Option<PathBuf>,
+}
+
+/// Opens the window; returns when it is closed.
+fn gui(args: GuiArgs) -> Result<()> {
+    let initial = crate::app::Initial {
+        hand: args.hand,
+        eye: args.eye,
+        truth: args.truth,
+    };
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("handeye: hand-eye calibration")
+            .with_inner_size([1400.0, 900.0])
+            .with_min_inner_size([900.0, 600.0])
+            .with_drag_and_drop(true),
+        ..Default::default()
+    };
+    eframe::run_native(
+        "handeye",
+        options,
+        Box::new(|cc| Ok(Box::new(crate::app::HandeyeApp::new(cc, initial)))),
+    )
+    .map_err(|e| anyhow::anyhow!("the window could not be opened: {e}"))
 }
 
 /// Runs the command line and turns an error into one line on stderr and exit code 1.
 pub fn run() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
-        Some(Command::Calibrate(args)) => calibrate::run(args),
-        Some(Command::Table(args)) => table::run(args),
-        Some(Command::Sweep(args)) => sweep::run(args),
-        Some(Command::Synth(args)) => synth::run(args),
-        None => {
-            use clap::CommandFactory;
-            let _ = Cli::command().print_help();
-            return ExitCode::SUCCESS;
-        }
+    let result = match Cli::try_parse() {
+        Ok(cli) => dispatch(cli),
+        Err(e) => e.exit(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -70,6 +100,25 @@ pub fn run() -> ExitCode {
             eprintln!("error: {}", chain.join(": "));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Runs the command line on given arguments (the first is the program name).
+#[cfg(test)]
+pub fn run_args<I: IntoIterator<Item = T>, T: Into<std::ffi::OsString> + Clone>(
+    args: I,
+) -> Result<()> {
+    dispatch(Cli::try_parse_from(args)?)
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Some(Command::Calibrate(args)) => calibrate::run(args),
+        Some(Command::Table(args)) => table::run(args),
+        Some(Command::Sweep(args)) => sweep::run(args),
+        Some(Command::Synth(args)) => synth::run(args),
+        Some(Command::Gui(args)) => gui(args),
+        None => gui(GuiArgs::default()),
     }
 }
 

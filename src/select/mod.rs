@@ -16,7 +16,9 @@ pub use vq::{VqCell, vq};
 use serde::{Deserialize, Serialize};
 
 /// A selection method, as named on the command line (`--select`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Consecutive frames (i, i+1), no pre-selection: the paper's baseline.
@@ -58,6 +60,8 @@ pub struct Selection {
     pub frames: Vec<(u32, u32)>,
     /// The codebook and its cells, for vq.
     pub cells: Vec<VqCell>,
+    /// For vq, the cell of each candidate motion.
+    pub cell_of: Vec<u32>,
     /// Things the user should know (a clamped codebook size, for example).
     pub warnings: Vec<String>,
 }

@@ -71,6 +71,7 @@ pub fn vq(
     Selection {
         frames,
         cells,
+        cell_of: codebook.assignment,
         warnings,
     }
 }

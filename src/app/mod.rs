@@ -1,0 +1,554 @@
+//! The desktop app: loads hand/eye sequences, shows the rotation axes and the codebook on a
+//! wgpu-rendered sphere, recomputes live in a background worker as parameters change, shows the
+//! paper's Table 1 and Fig. 3/4, and exports the result JSON. It computes no calibration itself:
+//! every number comes from the library through [`worker`].
+
+mod panels;
+pub mod sphere;
+mod sweep;
+pub mod worker;
+
+#[cfg(test)]
+mod tests;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::Instant;
+
+use handeye::Config;
+use handeye::pipeline::{Calibration, Prepared};
+use handeye::pose::{self, Conventions, Pairing, PoseStream};
+use handeye::report::{self, InputFile};
+use handeye::select::Method;
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+use sphere::{OrbitCamera, PointInstance};
+use worker::{DataSet, Request, Response, Worker};
+
+/// The bundled sample: the paper's *Synth* size, so the window opens with data from anywhere.
+const SAMPLE_HAND: &str = include_str!("../../sample_data/synth108/hand.tum");
+const SAMPLE_EYE: &str = include_str!("../../sample_data/synth108/eye.tum");
+const SAMPLE_TRUTH: &str = include_str!("../../sample_data/synth108/truth.json");
+
+/// Files given on the command line.
+#[derive(Debug, Default, Clone)]
+pub struct Initial {
+    pub hand: Option<PathBuf>,
+    pub eye: Option<PathBuf>,
+    pub truth: Option<PathBuf>,
+}
+
+/// What persists between runs.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    pub config: Config,
+    pub show_rejected: bool,
+    pub colour_by_cluster: bool,
+    pub recent: Vec<PathBuf>,
+    pub camera: OrbitCamera,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            config: Config::default(),
+            show_rejected: true,
+            colour_by_cluster: false,
+            recent: Vec::new(),
+            camera: OrbitCamera::default(),
+        }
+    }
+}
+
+/// One loaded input: its poses and how it is recorded in a result.
+#[derive(Clone)]
+pub struct Input {
+    pub stream: PoseStream,
+    pub record: InputFile,
+    pub name: String,
+}
+
+/// Which file a dialog or a drop is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    Hand,
+    Eye,
+    Truth,
+}
+
+/// Answers of file dialogs, which run on their own threads so the UI never waits.
+enum Dialog {
+    Open(Role, PathBuf),
+    Export(PathBuf),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tab {
+    Calibration,
+    Sweep,
+}
+
+/// The results of the newest request.
+#[derive(Default)]
+pub struct Results {
+    pub id: u64,
+    pub rows: BTreeMap<Method, Result<Box<Calibration>, String>>,
+    pub candidates: Option<(Arc<Prepared>, f64)>,
+    /// Requests the candidates and the vq row came from: old rows stay on screen until new
+    /// ones replace them.
+    pub candidates_id: u64,
+    pub vq_id: u64,
+    pub started: Option<Instant>,
+    pub done: bool,
+}
+
+pub struct HandeyeApp {
+    pub settings: Settings,
+    pub hand: Input,
+    pub eye: Input,
+    pub truth: Option<(Isometry3<f64>, InputFile)>,
+    pub pairing: Option<Pairing>,
+    pub data: Option<DataSet>,
+    pub results: Results,
+    pub error: Option<String>,
+    pub status: Option<String>,
+    pub tab: Tab,
+    pub sweep: sweep::SweepState,
+    points: Arc<Vec<PointInstance>>,
+    points_generation: u64,
+    points_key: Option<(u64, u64, bool, bool)>,
+    requested: Option<(u64, Config)>,
+    next_id: u64,
+    worker: Worker,
+    sweep_worker: Worker,
+    dialogs: (Sender<Dialog>, Receiver<Dialog>),
+    gpu: bool,
+}
+
+impl HandeyeApp {
+    /// Builds the app, installs the sphere renderer and loads the sample or the given files.
+    pub fn new(cc: &eframe::CreationContext<'_>, initial: Initial) -> HandeyeApp {
+        add_fallback_font(&cc.egui_ctx);
+        // Light, like the paper's Fig. 2: dark codebook dots on a pale sphere.
+        cc.egui_ctx.set_theme(egui::Theme::Light);
+        let gpu = cc.wgpu_render_state.as_ref().map(sphere::install).is_some();
+        let settings: Settings = cc
+            .storage
+            .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
+            .unwrap_or_default();
+        let wake = |ctx: &egui::Context| {
+            let ctx = ctx.clone();
+            move || ctx.request_repaint()
+        };
+        let mut app = HandeyeApp {
+            settings,
+            hand: sample_input(Role::Hand),
+            eye: sample_input(Role::Eye),
+            truth: sample_truth(),
+            pairing: None,
+            data: None,
+            results: Results::default(),
+            error: None,
+            status: None,
+            tab: Tab::Calibration,
+            sweep: sweep::SweepState::default(),
+            points: Arc::new(Vec::new()),
+            points_generation: 0,
+            points_key: None,
+            requested: None,
+            next_id: 1,
+            worker: Worker::start(wake(&cc.egui_ctx)),
+            sweep_worker: Worker::start(wake(&cc.egui_ctx)),
+            dialogs: channel(),
+            gpu,
+        };
+        let given = [
+            (Role::Hand, initial.hand),
+            (Role::Eye, initial.eye),
+            (Role::Truth, initial.truth),
+        ];
+        for (role, path) in given {
+            if let Some(path) = path {
+                app.open(role, &path);
+            }
+        }
+        app.repair();
+        app
+    }
+
+    fn id(&mut self) -> u64 {
+        self.next_id += 1;
+        self.next_id
+    }
+
+    /// Loads a file for a role; on failure the current data stay and the error is shown.
+    pub fn open(&mut self, role: Role, path: &Path) {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| path.display().to_string());
+        let loaded = match role {
+            Role::Hand | Role::Eye => pose::read_poses(path, None).and_then(|stream| {
+                let record = InputFile::new(if role == Role::Hand { "hand" } else { "eye" }, path)?;
+                Ok(Input {
+                    stream,
+                    record,
+                    name,
+                })
+            }),
+            Role::Truth => {
+                match report::read_truth(path, self.settings.config.conventions.setup)
+                    .and_then(|x| Ok((x, InputFile::new("truth", path)?)))
+                {
+                    Ok(truth) => {
+                        self.truth = Some(truth);
+                        self.remember(path);
+                        self.error = None;
+                        self.repair();
+                    }
+                    Err(e) => self.error = Some(e.to_string()),
+                }
+                return;
+            }
+        };
+        match loaded {
+            Ok(input) => {
+                match role {
+                    Role::Hand => self.hand = input,
+                    _ => self.eye = input,
+                }
+                self.remember(path);
+                self.error = None;
+                self.repair();
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    fn remember(&mut self, path: &Path) {
+        let recent = &mut self.settings.recent;
+        recent.retain(|p| p != path);
+        recent.insert(0, path.to_path_buf());
+        recent.truncate(8);
+    }
+
+    /// Pairs the two streams again (new files or new conventions) and starts a new data set.
+    pub fn repair(&mut self) {
+        let config = &self.settings.config;
+        match pose::pair_streams(
+            &self.hand.stream,
+            &self.eye.stream,
+            &config.conventions,
+            config.max_gap_s,
+        ) {
+            Ok(pairing) => {
+                let id = self.id();
+                self.data = Some(DataSet {
+                    id,
+                    frames: Arc::new(pairing.frames.clone()),
+                    truth: self.truth.as_ref().map(|(x, _)| *x),
+                });
+                self.pairing = Some(pairing);
+            }
+            Err(e) => {
+                self.error = Some(format!(
+                    "pairing {} with {}: {e}",
+                    self.hand.name, self.eye.name
+                ));
+            }
+        }
+    }
+
+    /// Sets new conventions: re-pairs, and the result is recomputed.
+    pub fn set_conventions(&mut self, conventions: Conventions) {
+        if self.settings.config.conventions != conventions {
+            self.settings.config.conventions = conventions;
+            self.repair();
+        }
+    }
+
+    /// Sends a request when the data or the parameters changed since the last one.
+    fn request(&mut self) {
+        let Some(data) = self.data.clone() else {
+            return;
+        };
+        let config = self.settings.config.clone();
+        if self
+            .requested
+            .as_ref()
+            .is_some_and(|(d, c)| *d == data.id && *c == config)
+        {
+            return;
+        }
+        let id = self.id();
+        self.requested = Some((data.id, config.clone()));
+        self.results.id = id;
+        self.results.done = false;
+        self.results.started = Some(Instant::now());
+        self.worker.send(Request::Calibrate { id, data, config });
+    }
+
+    /// Takes in what the workers sent.
+    fn receive(&mut self) {
+        while let Ok(response) = self.worker.responses.try_recv() {
+            match response {
+                Response::Motions {
+                    id,
+                    prepared,
+                    theta_t,
+                } if id == self.results.id => {
+                    self.results.candidates = Some((prepared, theta_t));
+                    self.results.candidates_id = id;
+                }
+                Response::Row { id, method, result } if id == self.results.id => {
+                    if method == Method::Vq {
+                        self.results.vq_id = id;
+                    }
+                    self.results.rows.insert(method, result);
+                }
+                Response::Done { id, .. } if id == self.results.id => self.results.done = true,
+                _ => {}
+            }
+        }
+        while let Ok(response) = self.sweep_worker.responses.try_recv() {
+            self.sweep.receive(response);
+        }
+        while let Ok(dialog) = self.dialogs.1.try_recv() {
+            match dialog {
+                Dialog::Open(role, path) => self.open(role, &path),
+                Dialog::Export(path) => self.export(&path),
+            }
+        }
+    }
+
+    /// The result of the selected method, when it is in.
+    pub fn current(&self) -> Option<&Calibration> {
+        self.results
+            .rows
+            .get(&self.settings.config.select)
+            .and_then(|r| r.as_ref().ok())
+            .map(|b| b.as_ref())
+    }
+
+    /// Writes the result JSON, the same as `handeye calibrate --out`, atomically.
+    pub fn export(&mut self, path: &Path) {
+        let Some(calibration) = self.current() else {
+            self.error = Some("nothing to export yet: the calibration has not finished".into());
+            return;
+        };
+        let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
+        if let Some((_, record)) = &self.truth {
+            inputs.push(record.clone());
+        }
+        let json = report::result_json(calibration, &self.settings.config, &inputs);
+        let written = serde_json::to_string_pretty(&json)
+            .map_err(|e| e.to_string())
+            .and_then(|text| {
+                report::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())
+            });
+        match written {
+            Ok(()) => self.status = Some(format!("exported {}", path.display())),
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// Opens a file dialog on its own thread.
+    pub fn dialog(&self, role: Option<Role>) {
+        let tx = self.dialogs.0.clone();
+        let title = match role {
+            Some(Role::Hand) => "Open hand poses",
+            Some(Role::Eye) => "Open eye poses",
+            Some(Role::Truth) => "Open ground truth",
+            None => "Export result",
+        };
+        std::thread::spawn(move || {
+            let dialog = rfd::FileDialog::new().set_title(title);
+            let answer = match role {
+                Some(role) => dialog.pick_file().map(|p| Dialog::Open(role, p)),
+                None => dialog
+                    .set_file_name("handeye-result.json")
+                    .add_filter("JSON", &["json"])
+                    .save_file()
+                    .map(Dialog::Export),
+            };
+            if let Some(answer) = answer {
+                let _ = tx.send(answer);
+            }
+        });
+    }
+
+    /// Files dropped on the window: JSON is a ground truth; otherwise a name with "eye" or
+    /// "cam" is the eye file, anything else the hand file.
+    fn dropped(&mut self, ctx: &egui::Context) {
+        let files: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .filter(|p| !p.as_os_str().is_empty())
+                .collect()
+        });
+        for path in files {
+            let name = path.to_string_lossy().to_lowercase();
+            let role = if name.ends_with(".json") {
+                Role::Truth
+            } else if name.contains("eye") || name.contains("cam") {
+                Role::Eye
+            } else {
+                Role::Hand
+            };
+            self.open(role, &path);
+        }
+    }
+
+    /// Rebuilds the sphere's points when the motions, the selection or the toggles changed.
+    fn update_points(&mut self) {
+        let key = (
+            self.results.candidates_id,
+            self.results.vq_id,
+            self.settings.show_rejected,
+            self.settings.colour_by_cluster,
+        );
+        if self.points_key == Some(key) || self.results.candidates.is_none() {
+            return;
+        }
+        self.points_key = Some(key);
+        let vq = self
+            .results
+            .rows
+            .get(&Method::Vq)
+            .and_then(|r| r.as_ref().ok());
+        self.points = Arc::new(panels::sphere_points(
+            self.results.candidates.as_ref(),
+            vq.map(|c| &c.selection),
+            self.settings.show_rejected,
+            self.settings.colour_by_cluster,
+        ));
+        self.points_generation += 1;
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        use egui::{Key, KeyboardShortcut, Modifiers};
+        let pressed = |key| {
+            ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, key)))
+        };
+        if pressed(Key::H) {
+            self.dialog(Some(Role::Hand));
+        }
+        if pressed(Key::E) {
+            self.dialog(Some(Role::Eye));
+        }
+        if pressed(Key::T) {
+            self.dialog(Some(Role::Truth));
+        }
+        if pressed(Key::S) {
+            self.dialog(None);
+        }
+    }
+}
+
+/// DejaVu Sans (bundled, as for the CLI's plots) behind egui's own font, for θ, ≥, ▶, ⚠ and
+/// the other symbols a calibration tool needs.
+fn add_fallback_font(ctx: &egui::Context) {
+    use egui::epaint::text::{FontInsert, FontPriority, InsertFontFamily};
+    let families = [egui::FontFamily::Proportional, egui::FontFamily::Monospace]
+        .map(|family| InsertFontFamily {
+            family,
+            priority: FontPriority::Lowest,
+        })
+        .to_vec();
+    ctx.add_font(FontInsert::new(
+        "DejaVuSans",
+        egui::FontData::from_static(include_bytes!("../../assets/fonts/DejaVuSans.ttf")),
+        families,
+    ));
+}
+
+fn sample_input(role: Role) -> Input {
+    let (text, name, kind) = match role {
+        Role::Eye => (SAMPLE_EYE, "sample synth108/eye.tum", "eye"),
+        _ => (SAMPLE_HAND, "sample synth108/hand.tum", "hand"),
+    };
+    let path = Path::new(name);
+    // The bundled sample is checked by the tests; an empty stream would only mean no data.
+    let stream = pose::parse_poses(text, path, None).unwrap_or(PoseStream {
+        path: path.to_path_buf(),
+        format: pose::Format::Tum,
+        poses: Vec::new(),
+        warnings: Vec::new(),
+    });
+    Input {
+        stream,
+        record: InputFile::from_bytes(kind, path, text.as_bytes()),
+        name: name.to_string(),
+    }
+}
+
+fn sample_truth() -> Option<(Isometry3<f64>, InputFile)> {
+    let name = Path::new("sample synth108/truth.json");
+    let x = report::parse_truth(SAMPLE_TRUTH, name, pose::Setup::EyeInHand).ok()?;
+    Some((
+        x,
+        InputFile::from_bytes("truth", name, SAMPLE_TRUTH.as_bytes()),
+    ))
+}
+
+impl eframe::App for HandeyeApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        self.receive();
+        self.dropped(&ctx);
+        self.shortcuts(&ctx);
+        self.request();
+        self.update_points();
+        panels::ui(self, ui);
+        if !self.results.done || self.sweep.running() {
+            // Keep the spinner and elapsed time moving while the worker runs.
+            ctx.request_repaint_after(std::time::Duration::from_millis(100));
+        }
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, eframe::APP_KEY, &self.settings);
+    }
+}
+
+impl HandeyeApp {
+    /// Whether the sphere can be drawn (a wgpu renderer is present).
+    pub fn has_gpu(&self) -> bool {
+        self.gpu
+    }
+
+    /// The sphere's points and their generation.
+    pub fn points(&self) -> (Arc<Vec<PointInstance>>, u64) {
+        (self.points.clone(), self.points_generation)
+    }
+
+    /// Asks the sweep worker for Fig. 3/4 at the current parameters.
+    pub fn start_sweep(&mut self) {
+        let Some(data) = self.data.clone() else {
+            return;
+        };
+        let id = self.id();
+        let max = self.results.candidates.as_ref().map_or(1000, |(p, theta)| {
+            (0..p.motions.len())
+                .filter(|&k| p.motions.passes(k, *theta))
+                .count()
+        });
+        let step = 50;
+        let sizes: Vec<usize> = (1..=(max.min(1100) / step).max(1))
+            .map(|k| k * step)
+            .collect();
+        self.sweep.start(id, data.id, sizes.len() * 2);
+        self.sweep_worker.send(Request::Sweep {
+            id,
+            data,
+            config: self.settings.config.clone(),
+            sizes,
+        });
+    }
+}

@@ -1,0 +1,705 @@
+//! The window's panels: data and parameters on the left, the sphere in the centre, Table 1 and
+//! the result at the bottom, and the sweep tab.
+
+use std::sync::Arc;
+
+use eframe::egui_wgpu;
+use egui::{Color32, RichText, Ui};
+use handeye::motion::Side;
+use handeye::pipeline::{Calibration, Prepared};
+use handeye::pose::{Conventions, EyeConvention, HandConvention, PairingMethod, Setup};
+use handeye::select::{Method, Metric, Selection};
+use handeye::solve::Solver;
+
+use super::sphere::{PointInstance, SphereCallback};
+use super::{HandeyeApp, Role, Tab};
+
+const LIGHT: [f32; 4] = [0.20, 0.45, 0.85, 0.55];
+const FAINT: [f32; 4] = [0.55, 0.55, 0.60, 0.35];
+const CODEBOOK: [f32; 4] = [0.05, 0.05, 0.10, 1.0];
+const RING: [f32; 4] = [0.90, 0.30, 0.10, 1.0];
+
+/// The whole window.
+pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    menu_ui(app, ui);
+    egui::Panel::left("parameters")
+        .resizable(true)
+        .default_size(300.0)
+        .show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| parameters_ui(app, ui));
+        });
+    if app.tab == Tab::Calibration {
+        egui::Panel::bottom("table")
+            .resizable(true)
+            .min_size(330.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| table_ui(app, ui));
+            });
+    }
+    egui::CentralPanel::default().show(ui, |ui| {
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut app.tab, Tab::Calibration, "Sphere and Table 1");
+            ui.selectable_value(&mut app.tab, Tab::Sweep, "Codebook sweep (Fig. 3/4)");
+            ui.separator();
+            status_ui(app, ui);
+        });
+        ui.separator();
+        match app.tab {
+            Tab::Calibration => sphere_ui(app, ui),
+            Tab::Sweep => super::sweep::sweep_ui(app, ui),
+        }
+    });
+}
+
+fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    egui::Panel::top("menu").show(ui, |ui| {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                let shortcut = |key: &str| format!("Ctrl+{key}");
+                if ui
+                    .add(egui::Button::new("Open hand…").shortcut_text(shortcut("H")))
+                    .clicked()
+                {
+                    app.dialog(Some(Role::Hand));
+                }
+                if ui
+                    .add(egui::Button::new("Open eye…").shortcut_text(shortcut("E")))
+                    .clicked()
+                {
+                    app.dialog(Some(Role::Eye));
+                }
+                if ui
+                    .add(egui::Button::new("Open ground truth…").shortcut_text(shortcut("T")))
+                    .clicked()
+                {
+                    app.dialog(Some(Role::Truth));
+                }
+                ui.separator();
+                if ui
+                    .add(egui::Button::new("Export result…").shortcut_text(shortcut("S")))
+                    .clicked()
+                {
+                    app.dialog(None);
+                }
+                if !app.settings.recent.is_empty() {
+                    ui.separator();
+                    ui.label(RichText::new("Recent files").weak());
+                    for path in app.settings.recent.clone() {
+                        let name = path.display().to_string();
+                        ui.horizontal(|ui| {
+                            if ui.small_button("hand").clicked() {
+                                app.open(Role::Hand, &path);
+                            }
+                            if ui.small_button("eye").clicked() {
+                                app.open(Role::Eye, &path);
+                            }
+                            ui.label(name);
+                        });
+                    }
+                }
+            });
+            ui.menu_button("View", |ui| {
+                ui.checkbox(&mut app.settings.show_rejected, "Show axes rejected by θt");
+                ui.checkbox(
+                    &mut app.settings.colour_by_cluster,
+                    "Colour axes by cluster",
+                );
+                if ui.button("Reset view").clicked() {
+                    app.settings.camera = Default::default();
+                }
+            });
+        });
+    });
+}
+
+fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
+    if !app.results.done {
+        ui.spinner();
+        let elapsed = app
+            .results
+            .started
+            .map_or(0.0, |s| s.elapsed().as_secs_f64());
+        let pending: Vec<&str> = Method::ALL
+            .iter()
+            .filter(|m| !app.results.rows.contains_key(m))
+            .map(|m| m.name())
+            .collect();
+        ui.label(format!(
+            "computing {} … {:.1} s",
+            pending.join(", "),
+            elapsed
+        ));
+    } else if let Some(c) = app.current() {
+        ui.label(format!(
+            "{} with {} motions in {:.1} ms",
+            c.method.name(),
+            c.counts.used,
+            c.seconds * 1e3
+        ));
+    }
+    if let Some(status) = &app.status {
+        ui.separator();
+        ui.label(RichText::new(status).color(Color32::from_rgb(40, 140, 60)));
+    }
+}
+
+fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    if let Some(error) = app.error.clone() {
+        egui::Frame::new()
+            .fill(Color32::from_rgb(255, 232, 230))
+            .inner_margin(6.0)
+            .corner_radius(4.0)
+            .show(ui, |ui| {
+                ui.label(RichText::new(error).color(Color32::from_rgb(160, 20, 20)));
+                if ui.small_button("Dismiss").clicked() {
+                    app.error = None;
+                }
+            });
+        ui.add_space(6.0);
+    }
+    ui.heading("Data");
+    egui::Grid::new("data").num_columns(2).show(ui, |ui| {
+        ui.label("Hand");
+        if ui
+            .link(&app.hand.name)
+            .on_hover_text("Open hand poses… (Ctrl+H)")
+            .clicked()
+        {
+            app.dialog(Some(Role::Hand));
+        }
+        ui.end_row();
+        ui.label("Eye");
+        if ui
+            .link(&app.eye.name)
+            .on_hover_text("Open eye poses… (Ctrl+E)")
+            .clicked()
+        {
+            app.dialog(Some(Role::Eye));
+        }
+        ui.end_row();
+        ui.label("Truth");
+        let truth = app
+            .truth
+            .as_ref()
+            .map_or("none".to_string(), |(_, r)| r.path.display().to_string());
+        if ui
+            .link(truth)
+            .on_hover_text("Open ground truth… (Ctrl+T)")
+            .clicked()
+        {
+            app.dialog(Some(Role::Truth));
+        }
+        ui.end_row();
+        if let Some(pairing) = &app.pairing {
+            ui.label("Frames");
+            let how = match pairing.method {
+                PairingMethod::ByIndex => "paired by index".to_string(),
+                PairingMethod::Interpolated => {
+                    format!("paired by time, {} dropped", pairing.dropped)
+                }
+            };
+            ui.label(format!("{} ({how})", pairing.paired));
+            ui.end_row();
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        if ui.button("Open hand…").clicked() {
+            app.dialog(Some(Role::Hand));
+        }
+        if ui.button("Open eye…").clicked() {
+            app.dialog(Some(Role::Eye));
+        }
+        if ui.button("Open ground truth…").clicked() {
+            app.dialog(Some(Role::Truth));
+        }
+    });
+    ui.add_space(8.0);
+    conventions_ui(app, ui);
+    ui.add_space(8.0);
+    ui.heading("Parameters");
+    let max_codebook = app
+        .results
+        .candidates
+        .as_ref()
+        .map_or(5000, |(p, theta)| preselected_count(p, *theta))
+        .max(1);
+    let config = &mut app.settings.config;
+    egui::Grid::new("parameters").num_columns(2).show(ui, |ui| {
+        ui.label("θt");
+        ui.add(
+            egui::Slider::new(&mut config.theta_t_deg, 0.0..=45.0)
+                .suffix("°")
+                .fixed_decimals(1),
+        )
+        .on_hover_text("Pre-selection keeps rotation angles in (θt, 180°-θt)");
+        ui.end_row();
+        let label = ui.label("Codebook");
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::Slider::new(&mut config.codebook, 1..=max_codebook.max(2))
+                    .logarithmic(true)
+                    .show_value(false),
+            )
+            .on_hover_text(format!(
+                "Up to the {max_codebook} motions left after pre-selection"
+            ));
+            ui.add(egui::DragValue::new(&mut config.codebook).range(1..=max_codebook.max(1)))
+                .labelled_by(label.id);
+        });
+        ui.end_row();
+        let label = ui.label("Selection");
+        egui::ComboBox::from_id_salt("select")
+            .selected_text(config.select.name())
+            .show_ui(ui, |ui| {
+                for method in Method::ALL {
+                    ui.selectable_value(&mut config.select, method, method.name());
+                }
+            })
+            .response
+            .labelled_by(label.id);
+        ui.end_row();
+        let label = ui.label("Solver");
+        egui::ComboBox::from_id_salt("solver")
+            .selected_text(config.solver.name())
+            .show_ui(ui, |ui| {
+                for solver in Solver::ALL {
+                    ui.selectable_value(&mut config.solver, solver, solver.name());
+                }
+            })
+            .response
+            .labelled_by(label.id);
+        ui.end_row();
+        ui.label("Axes from");
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut config.axes, Side::Eye, "eye");
+            ui.selectable_value(&mut config.axes, Side::Hand, "hand");
+        });
+        ui.end_row();
+        ui.label("Metric");
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut config.metric, Metric::Hemisphere, "hemisphere")
+                .on_hover_text("The paper's: axes flipped onto z ≥ 0, Euclidean distance");
+            ui.selectable_value(&mut config.metric, Metric::Axial, "axial")
+                .on_hover_text("r and -r are one axis: distance 1-|r·c|");
+        });
+        ui.end_row();
+        let label = ui.label("Seed");
+        ui.add(egui::DragValue::new(&mut config.seed))
+            .labelled_by(label.id);
+        ui.end_row();
+    });
+    ui.add_space(8.0);
+    if ui
+        .add_enabled(
+            app.current().is_some(),
+            egui::Button::new("Export result…  (Ctrl+S)"),
+        )
+        .clicked()
+    {
+        app.dialog(None);
+    }
+}
+
+fn conventions_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    ui.heading("Conventions");
+    let mut c: Conventions = app.settings.config.conventions;
+    egui::Grid::new("conventions")
+        .num_columns(2)
+        .show(ui, |ui| {
+            let label = ui.label("Hand poses");
+            egui::ComboBox::from_id_salt("hand_poses")
+                .selected_text(match c.hand_poses {
+                    HandConvention::BaseFromGripper => "base_from_gripper",
+                    HandConvention::GripperFromBase => "gripper_from_base",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(
+                        &mut c.hand_poses,
+                        HandConvention::BaseFromGripper,
+                        "base_from_gripper",
+                    );
+                    ui.selectable_value(
+                        &mut c.hand_poses,
+                        HandConvention::GripperFromBase,
+                        "gripper_from_base",
+                    );
+                })
+                .response
+                .labelled_by(label.id);
+            ui.end_row();
+            let label = ui.label("Eye poses");
+            egui::ComboBox::from_id_salt("eye_poses")
+                .selected_text(match c.eye_poses {
+                    EyeConvention::CameraFromTarget => "camera_from_target",
+                    EyeConvention::TargetFromCamera => "target_from_camera",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(
+                        &mut c.eye_poses,
+                        EyeConvention::CameraFromTarget,
+                        "camera_from_target",
+                    );
+                    ui.selectable_value(
+                        &mut c.eye_poses,
+                        EyeConvention::TargetFromCamera,
+                        "target_from_camera",
+                    );
+                })
+                .response
+                .labelled_by(label.id);
+            ui.end_row();
+            ui.label("Setup");
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut c.setup, Setup::EyeInHand, "eye-in-hand");
+                ui.selectable_value(&mut c.setup, Setup::EyeToHand, "eye-to-hand");
+            });
+            ui.end_row();
+        });
+    app.set_conventions(c);
+}
+
+fn preselected_count(prepared: &Prepared, theta_t: f64) -> usize {
+    (0..prepared.motions.len())
+        .filter(|&k| prepared.motions.passes(k, theta_t))
+        .count()
+}
+
+/// The sphere's points: rejected axes faint, pre-selected light, selected ringed, codebook dark.
+pub fn sphere_points(
+    candidates: Option<&(Arc<Prepared>, f64)>,
+    vq: Option<&Selection>,
+    show_rejected: bool,
+    by_cluster: bool,
+) -> Vec<PointInstance> {
+    let Some((prepared, theta_t)) = candidates else {
+        return Vec::new();
+    };
+    let motions = &prepared.motions;
+    let flip = |a: &nalgebra::Vector3<f64>| {
+        let a = if a.z < 0.0 { -a } else { *a };
+        [a.x as f32, a.y as f32, a.z as f32]
+    };
+    let mut points = Vec::with_capacity(motions.len() + 2048);
+    let mut candidate_index = 0usize;
+    let cell_of = vq.map(|s| s.cell_of.as_slice()).unwrap_or_default();
+    for k in 0..motions.len() {
+        let Some(axis) = motions.axes.get(k) else {
+            continue;
+        };
+        if motions.passes(k, *theta_t) {
+            let colour = match cell_of.get(candidate_index) {
+                Some(&cell) if by_cluster => cluster_colour(cell),
+                _ => LIGHT,
+            };
+            points.push(PointInstance::disc(flip(axis), 3.0, colour));
+            candidate_index += 1;
+        } else if show_rejected && axis.norm() > 0.0 {
+            points.push(PointInstance::disc(flip(axis), 2.5, FAINT));
+        }
+    }
+    if let Some(selection) = vq {
+        let chosen: std::collections::HashSet<(u32, u32)> =
+            selection.frames.iter().copied().collect();
+        for k in 0..motions.len() {
+            if let (Some(f), Some(axis)) = (motions.frames.get(k), motions.axes.get(k)) {
+                if chosen.contains(f) && motions.passes(k, *theta_t) {
+                    points.push(PointInstance::ring(flip(axis), 8.0, RING));
+                }
+            }
+        }
+        for cell in &selection.cells {
+            let c = cell
+                .codevector
+                .try_normalize(0.0)
+                .unwrap_or(cell.codevector);
+            points.push(PointInstance::disc(flip(&c), 6.0, CODEBOOK));
+        }
+    }
+    points
+}
+
+fn cluster_colour(cell: u32) -> [f32; 4] {
+    // Golden-ratio hues keep neighbouring cell numbers apart.
+    let hue = (cell as f32 * 0.618_034).fract();
+    let rgb = egui::ecolor::Hsva::new(hue, 0.75, 0.85, 1.0).to_rgb();
+    [rgb[0], rgb[1], rgb[2], 0.8]
+}
+
+fn sphere_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    let (rect, response) =
+        ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
+    let scroll = if response.hovered() {
+        ui.input(|i| i.smooth_scroll_delta.y)
+    } else {
+        0.0
+    };
+    app.settings.camera.orbit(response.drag_delta(), scroll);
+    if response.double_clicked() {
+        app.settings.camera = Default::default();
+    }
+    if !app.has_gpu() {
+        ui.painter().text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            "The sphere needs a wgpu renderer, which this window does not have.",
+            egui::FontId::proportional(16.0),
+            ui.visuals().weak_text_color(),
+        );
+        return;
+    }
+    let (points, generation) = app.points();
+    let ppp = ui.ctx().pixels_per_point();
+    ui.painter().add(egui_wgpu::Callback::new_paint_callback(
+        rect,
+        SphereCallback {
+            camera: app.settings.camera,
+            points,
+            generation,
+            pixels_per_point: ppp,
+            size_px: [rect.width() * ppp, rect.height() * ppp],
+        },
+    ));
+    legend_ui(ui, rect);
+    hover_ui(app, ui, rect, &response);
+}
+
+fn legend_ui(ui: &Ui, rect: egui::Rect) {
+    let painter = ui.painter_at(rect);
+    let entries = [
+        (LIGHT, "pre-selected axis"),
+        (FAINT, "rejected by θt"),
+        (CODEBOOK, "codebook entry"),
+        (RING, "selected motion"),
+        ([0.90, 0.45, 0.10, 1.0], "z = 0 circle"),
+    ];
+    let mut y = rect.top() + 12.0;
+    for (colour, label) in entries {
+        let c = Color32::from_rgba_unmultiplied(
+            (colour[0] * 255.0) as u8,
+            (colour[1] * 255.0) as u8,
+            (colour[2] * 255.0) as u8,
+            (colour[3].max(0.5) * 255.0) as u8,
+        );
+        painter.circle_filled(egui::pos2(rect.left() + 16.0, y), 4.5, c);
+        painter.text(
+            egui::pos2(rect.left() + 28.0, y),
+            egui::Align2::LEFT_CENTER,
+            label,
+            egui::FontId::proportional(13.0),
+            ui.visuals().text_color(),
+        );
+        y += 18.0;
+    }
+    painter.text(
+        rect.right_bottom() - egui::vec2(10.0, 10.0),
+        egui::Align2::RIGHT_BOTTOM,
+        "drag to orbit · wheel to zoom · double-click to reset",
+        egui::FontId::proportional(12.0),
+        ui.visuals().weak_text_color(),
+    );
+}
+
+/// Hovering a codebook entry shows its cell size and the chosen motion.
+fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Response) {
+    let Some(pointer) = response.hover_pos() else {
+        return;
+    };
+    let Some(Ok(vq)) = app.results.rows.get(&Method::Vq) else {
+        return;
+    };
+    let Some((prepared, _)) = &app.results.candidates else {
+        return;
+    };
+    let camera = &app.settings.camera;
+    let nearest = vq
+        .selection
+        .cells
+        .iter()
+        .filter_map(|cell| {
+            let c = cell.codevector.try_normalize(0.0)?;
+            let c = if c.z < 0.0 { -c } else { c };
+            let p = glam::Vec3::new(c.x as f32, c.y as f32, c.z as f32);
+            let front = p.dot(camera.eye_dir()) > -0.02;
+            let screen = camera.project(rect, p)?;
+            (front && screen.distance(pointer) < 8.0).then_some((screen.distance(pointer), cell))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    if let Some((_, cell)) = nearest {
+        let chosen = cell.chosen.and_then(|k| {
+            let candidates = prepared
+                .motions
+                .preselect(app.results.candidates.as_ref().map_or(0.0, |c| c.1));
+            Some((*candidates.frames.get(k)?, *candidates.angles.get(k)?))
+        });
+        let text = match chosen {
+            Some(((i, j), angle)) => format!(
+                "cell of {} axes\nchosen motion: frames {i} → {j}\nrotation angle {:.1}°",
+                cell.size,
+                angle.to_degrees()
+            ),
+            None => format!("empty cell ({} axes)", cell.size),
+        };
+        egui::Tooltip::always_open(
+            ui.ctx().clone(),
+            ui.layer_id(),
+            egui::Id::unique("codebook tooltip"),
+            pointer,
+        )
+        .show(|ui| ui.label(text));
+    }
+}
+
+fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    ui.heading("Table 1: errors of eye motions predicted by X");
+    let rows: Vec<(Method, Option<&Calibration>, Option<&String>)> = Method::ALL
+        .iter()
+        .map(|m| match app.results.rows.get(m) {
+            Some(Ok(c)) => (*m, Some(c.as_ref()), None),
+            Some(Err(e)) => (*m, None, Some(e)),
+            None => (*m, None, None),
+        })
+        .collect();
+    let columns: [(&str, fn(&Calibration) -> f64); 6] = [
+        ("transl. %", |c| c.errors.translation_percent),
+        ("rot. (quat)", |c| c.errors.rotation.quaternion),
+        ("Cardan x °", |c| c.errors.rotation.cardan_deg[0]),
+        ("Cardan y °", |c| c.errors.rotation.cardan_deg[1]),
+        ("Cardan z °", |c| c.errors.rotation.cardan_deg[2]),
+        ("time ms", |c| c.seconds * 1e3),
+    ];
+    let best: Vec<f64> = columns
+        .iter()
+        .map(|(_, f)| {
+            rows.iter()
+                .filter_map(|r| r.1.map(f))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let cell = |ui: &mut Ui, value: f64, best: f64, decimals: usize| {
+        let text = RichText::new(format!("{value:.decimals$}")).monospace();
+        if value <= best {
+            ui.label(text.strong().color(Color32::from_rgb(20, 130, 50)));
+        } else {
+            ui.label(text);
+        }
+    };
+    egui::Grid::new("table1")
+        .striped(true)
+        .num_columns(9)
+        .show(ui, |ui| {
+            ui.label(RichText::new("method").strong());
+            for (name, _) in &columns {
+                ui.label(RichText::new(*name).strong());
+            }
+            ui.label(RichText::new("used").strong());
+            ui.end_row();
+            for (method, calibration, error) in &rows {
+                let label = if *method == app.settings.config.select {
+                    RichText::new(format!("▶ {}", method.name())).strong()
+                } else {
+                    RichText::new(method.name())
+                };
+                ui.label(label);
+                match (calibration, error) {
+                    (Some(c), _) => {
+                        for (k, (_, f)) in columns.iter().enumerate() {
+                            cell(ui, f(c), best[k], if k == 0 || k == 5 { 2 } else { 4 });
+                        }
+                        ui.label(RichText::new(c.counts.used.to_string()).monospace());
+                    }
+                    (None, Some(e)) => {
+                        ui.label(
+                            RichText::new(format!("failed: {e}"))
+                                .color(Color32::from_rgb(170, 40, 40)),
+                        );
+                    }
+                    (None, None) => {
+                        ui.spinner();
+                    }
+                }
+                ui.end_row();
+            }
+            let truth_rows: Vec<_> = rows
+                .iter()
+                .filter_map(|(m, c, _)| c.and_then(|c| c.truth.map(|t| (m, t))))
+                .collect();
+            if !truth_rows.is_empty() {
+                let best_gt = [
+                    truth_rows
+                        .iter()
+                        .map(|r| r.1.translation_percent)
+                        .fold(f64::INFINITY, f64::min),
+                    truth_rows
+                        .iter()
+                        .map(|r| r.1.rotation.quaternion)
+                        .fold(f64::INFINITY, f64::min),
+                ];
+                for (method, t) in truth_rows {
+                    ui.label(format!("gt, {}", method.name()));
+                    cell(ui, t.translation_percent, best_gt[0], 2);
+                    cell(ui, t.rotation.quaternion, best_gt[1], 5);
+                    for angle in t.rotation.cardan_deg {
+                        ui.label(RichText::new(format!("{angle:.4}")).monospace());
+                    }
+                    ui.label("");
+                    ui.label("");
+                    ui.end_row();
+                }
+            }
+        });
+    ui.add_space(6.0);
+    result_ui(app, ui);
+}
+
+fn result_ui(app: &HandeyeApp, ui: &mut Ui) {
+    let Some(c) = app.current() else { return };
+    let name = app.settings.config.conventions.setup.result_name();
+    ui.horizontal(|ui| {
+        ui.heading(format!(
+            "{name} ({}, {})",
+            c.method.name(),
+            app.settings.config.solver.name()
+        ));
+        if ui.button("Copy").on_hover_text("Copy X as JSON").clicked() {
+            let json = handeye::report::transform_json(&c.x);
+            ui.ctx()
+                .copy_text(serde_json::to_string_pretty(&json).unwrap_or_default());
+        }
+    });
+    let m = c.x.to_homogeneous();
+    ui.horizontal(|ui| {
+        egui::Grid::new("matrix").show(ui, |ui| {
+            for r in 0..4 {
+                for col in 0..4 {
+                    ui.label(RichText::new(format!("{:>11.6}", m[(r, col)])).monospace());
+                }
+                ui.end_row();
+            }
+        });
+        ui.separator();
+        let q = c.x.rotation.quaternion();
+        let t = c.x.translation.vector;
+        ui.vertical(|ui| {
+            ui.label(
+                RichText::new(format!("translation  [{:.4}, {:.4}, {:.4}]", t.x, t.y, t.z))
+                    .monospace(),
+            );
+            ui.label(
+                RichText::new(format!(
+                    "quaternion xyzw [{:.6}, {:.6}, {:.6}, {:.6}]",
+                    q.i, q.j, q.k, q.w
+                ))
+                .monospace(),
+            );
+            ui.label(format!(
+                "{} frames · {} relative motions · {} after θt · {} used",
+                c.counts.frames, c.counts.relative, c.counts.preselected, c.counts.used
+            ));
+            for warning in &c.warnings {
+                ui.label(
+                    RichText::new(format!("⚠ {warning}")).color(Color32::from_rgb(170, 110, 0)),
+                );
+            }
+        });
+    });
+}

@@ -1,0 +1,138 @@
+//! The sweep tab: the paper's Fig. 3 (errors of predicted eye motions against codebook size)
+//! and, with a ground truth, Fig. 4 (errors of X itself), computed by the sweep worker.
+
+use egui::Ui;
+use egui_plot::{Legend, Line, Plot, PlotPoints, VLine};
+use handeye::pipeline::SweepPoint;
+use handeye::select::Metric;
+
+use super::HandeyeApp;
+use super::worker::Response;
+
+/// Progress and result of the newest sweep.
+#[derive(Default)]
+pub struct SweepState {
+    id: u64,
+    pub data_id: u64,
+    pub done: usize,
+    pub total: usize,
+    pub points: Option<Vec<SweepPoint>>,
+}
+
+impl SweepState {
+    pub fn start(&mut self, id: u64, data_id: u64, total: usize) {
+        *self = SweepState {
+            id,
+            data_id,
+            done: 0,
+            total,
+            points: None,
+        };
+    }
+
+    pub fn running(&self) -> bool {
+        self.id != 0 && self.points.is_none()
+    }
+
+    pub fn receive(&mut self, response: Response) {
+        if let Response::Sweep {
+            id,
+            done,
+            total,
+            points,
+        } = response
+        {
+            if id == self.id {
+                self.done = done;
+                self.total = total;
+                if points.is_some() {
+                    self.points = points;
+                }
+            }
+        }
+    }
+}
+
+type Series = (&'static str, fn(&SweepPoint) -> Option<f64>);
+
+const PANELS: [Series; 4] = [
+    ("rotation error of eye motions (quaternion)", |p| {
+        Some(p.errors.rotation.quaternion)
+    }),
+    ("translation error of eye motions (%)", |p| {
+        Some(p.errors.translation_percent)
+    }),
+    ("rotation error of X vs. truth (quaternion)", |p| {
+        p.truth.map(|t| t.rotation.quaternion)
+    }),
+    ("translation error of X vs. truth (%)", |p| {
+        p.truth.map(|t| t.translation_percent)
+    }),
+];
+
+pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    let stale = app.data.as_ref().is_some_and(|d| d.id != app.sweep.data_id);
+    ui.horizontal(|ui| {
+        if ui.button("Compute sweep").clicked()
+            || (app.sweep.id == 0 && app.data.is_some())
+            || stale && app.sweep.points.is_some()
+        {
+            app.start_sweep();
+        }
+        if app.sweep.running() {
+            ui.spinner();
+            let fraction = app.sweep.done as f32 / app.sweep.total.max(1) as f32;
+            ui.add(
+                egui::ProgressBar::new(fraction)
+                    .desired_width(240.0)
+                    .show_percentage(),
+            );
+        }
+        ui.label(format!(
+            "vq at codebook sizes 50, 100, …; current size {}",
+            app.settings.config.codebook
+        ));
+    });
+    let Some(points) = &app.sweep.points else {
+        return;
+    };
+    let with_truth = points.iter().any(|p| p.truth.is_some());
+    let panels = if with_truth {
+        &PANELS[..]
+    } else {
+        &PANELS[..2]
+    };
+    let height = (ui.available_height() / if with_truth { 2.0 } else { 1.0 } - 30.0).max(120.0);
+    let width = ui.available_width() / 2.0 - 12.0;
+    let current = app.settings.config.codebook as f64;
+    egui::Grid::new("sweep plots")
+        .num_columns(2)
+        .show(ui, |ui| {
+            for (k, (title, value)) in panels.iter().enumerate() {
+                ui.vertical(|ui| {
+                    ui.label(egui::RichText::new(*title).strong());
+                    Plot::new(*title)
+                        .width(width)
+                        .height(height)
+                        .legend(Legend::default())
+                        .x_axis_label("codebook size")
+                        .show(ui, |plot| {
+                            for (metric, name) in
+                                [(Metric::Hemisphere, "hemisphere"), (Metric::Axial, "axial")]
+                            {
+                                let line: Vec<[f64; 2]> = points
+                                    .iter()
+                                    .filter(|p| p.metric == metric)
+                                    .filter_map(|p| value(p).map(|v| [p.codebook as f64, v]))
+                                    .collect();
+                                plot.line(Line::new(name, PlotPoints::from(line)).width(2.0));
+                            }
+                            plot.vline(VLine::new("current size", current));
+                        });
+                });
+                if k % 2 == 1 {
+                    ui.end_row();
+                }
+            }
+        });
+}

@@ -1,0 +1,193 @@
+//! Tests of the real app through egui_kittest: it starts with the sample, recomputes when
+//! parameters change, draws K codebook entries, exports the CLI's JSON, and survives bad files.
+//! The snapshot test renders through wgpu (lavapipe on CI).
+
+use std::time::{Duration, Instant};
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use handeye::select::Method;
+
+use super::{HandeyeApp, Initial, Role};
+
+fn harness() -> Harness<'static, HandeyeApp> {
+    Harness::builder()
+        .with_size([1400.0, 900.0])
+        .build_eframe(|cc| HandeyeApp::new(cc, Initial::default()))
+}
+
+/// Steps the UI until every Table 1 row of the newest request is in.
+fn settle(harness: &mut Harness<'_, HandeyeApp>) {
+    let start = Instant::now();
+    loop {
+        harness.step();
+        let results = &harness.state().results;
+        if results.done && Method::ALL.iter().all(|m| results.rows.contains_key(m)) {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the worker did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    harness.run_steps(2);
+}
+
+fn codebook_entries(app: &HandeyeApp) -> usize {
+    let (points, _) = app.points();
+    points
+        .iter()
+        .filter(|p| p.colour == [0.05, 0.05, 0.10, 1.0])
+        .count()
+}
+
+#[test]
+fn starts_with_the_sample_and_fills_every_row() {
+    let mut harness = harness();
+    settle(&mut harness);
+    let app = harness.state();
+    assert_eq!(app.pairing.as_ref().map(|p| p.paired), Some(108));
+    for method in Method::ALL {
+        let row = app.results.rows.get(&method).unwrap().as_ref().unwrap();
+        assert!(
+            row.errors.translation_percent.is_finite() && row.errors.rotation.quaternion > 0.0,
+            "{method:?}"
+        );
+    }
+    // The table shows the numbers, and the gt rows since the sample has a truth.
+    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    let shown = format!("{:.2}", vq.errors.translation_percent);
+    assert!(
+        harness.query_all_by_label(&shown).count() >= 1,
+        "{shown} is not shown"
+    );
+    harness.get_by_label("gt, vq");
+    harness.get_by_label("gt, temporal");
+}
+
+#[test]
+fn moving_theta_t_changes_the_preselected_count_and_the_table() {
+    let mut harness = harness();
+    settle(&mut harness);
+    let before = harness.state().current().unwrap().clone();
+    harness.state_mut().settings.config.theta_t_deg = 40.0;
+    settle(&mut harness);
+    let after = harness.state().current().unwrap();
+    assert!(
+        after.counts.preselected < before.counts.preselected,
+        "{:?} {:?}",
+        after.counts,
+        before.counts
+    );
+    assert_ne!(after.errors, before.errors);
+    assert_eq!(after.counts.relative, before.counts.relative);
+}
+
+#[test]
+fn codebook_size_k_puts_k_entries_on_the_sphere() {
+    let mut harness = harness();
+    harness.state_mut().settings.config.codebook = 37;
+    settle(&mut harness);
+    assert_eq!(codebook_entries(harness.state()), 37);
+    harness.state_mut().settings.config.codebook = 120;
+    settle(&mut harness);
+    assert_eq!(codebook_entries(harness.state()), 120);
+}
+
+#[test]
+fn export_writes_the_same_json_as_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
+    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
+    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    let mut harness = harness();
+    harness.state_mut().truth = None;
+    harness.state_mut().open(Role::Hand, &hand);
+    harness.state_mut().open(Role::Eye, &eye);
+    harness.state_mut().settings.config.codebook = 200;
+    settle(&mut harness);
+    let exported = dir.path().join("app.json");
+    harness.state_mut().export(&exported);
+    let cli = dir.path().join("cli.json");
+    let args = [
+        "handeye",
+        "calibrate",
+        "--hand",
+        hand.to_str().unwrap(),
+        "--eye",
+        eye.to_str().unwrap(),
+        "--codebook",
+        "200",
+        "--quiet",
+        "--out",
+        cli.to_str().unwrap(),
+    ];
+    crate::cli::run_args(args).unwrap();
+    let read = |p: &std::path::Path| -> serde_json::Value {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        // Wall time differs from run to run; everything else must match.
+        v.as_object_mut().unwrap().remove("seconds");
+        v
+    };
+    assert_eq!(read(&exported), read(&cli));
+}
+
+#[test]
+fn a_malformed_file_shows_its_error_and_keeps_the_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.tum");
+    std::fs::write(
+        &bad,
+        "0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n2 0 0 oops 0 0 0 1\n",
+    )
+    .unwrap();
+    let mut harness = harness();
+    settle(&mut harness);
+    let frames_before = harness.state().data.as_ref().map(|d| d.id);
+    harness.state_mut().open(Role::Eye, &bad);
+    harness.run_steps(3);
+    let app = harness.state();
+    let error = app.error.clone().unwrap();
+    assert!(error.contains("broken.tum:3"), "{error}");
+    assert_eq!(app.data.as_ref().map(|d| d.id), frames_before);
+    assert_eq!(app.eye.name, "sample synth108/eye.tum");
+    harness.get_by_label(&error);
+}
+
+/// Whether a wgpu adapter exists; CI sets HANDEYE_REQUIRE_GPU so that a missing one fails.
+fn gpu_available() -> bool {
+    let instance = eframe::egui_wgpu::wgpu::Instance::default();
+    let adapter = pollster::block_on(instance.request_adapter(&Default::default()));
+    match adapter {
+        Ok(_) => true,
+        Err(e) if std::env::var_os("HANDEYE_REQUIRE_GPU").is_some() => {
+            panic!("HANDEYE_REQUIRE_GPU is set but no wgpu adapter was found: {e}")
+        }
+        Err(e) => {
+            eprintln!(
+                "snapshot test skipped: no wgpu adapter ({e}); install mesa-vulkan-drivers libvulkan1"
+            );
+            false
+        }
+    }
+}
+
+#[test]
+fn the_window_renders_the_sphere_and_the_table() {
+    if !gpu_available() {
+        return;
+    }
+    let mut harness = Harness::builder()
+        .with_size([1400.0, 900.0])
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_eframe(|cc| HandeyeApp::new(cc, Initial::default()));
+    assert!(harness.state().has_gpu());
+    settle(&mut harness);
+    // Timings in the status line and the time column change from run to run: allow the pixels
+    // of a few dozen digits.
+    let options = egui_kittest::SnapshotOptions::new().max_failed_pixels(6000);
+    harness.snapshot_options("app_sample", &options);
+}

@@ -1,0 +1,242 @@
+//! The app's one background worker: every calibration the window shows is computed here, off
+//! the UI thread. A newer request supersedes an older one; relative motions are cached per data
+//! set so that moving θt or the codebook size costs only selection and solving.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+
+use handeye::Config;
+use handeye::motion::Side;
+use handeye::pipeline::{self, Calibration, Prepared, SweepPoint};
+use handeye::pose::Frames;
+use handeye::select::{Method, Metric};
+use nalgebra::Isometry3;
+
+/// A data set the worker computes on; `id` changes whenever the data change.
+#[derive(Clone)]
+pub struct DataSet {
+    pub id: u64,
+    pub frames: Arc<Frames>,
+    pub truth: Option<Isometry3<f64>>,
+}
+
+/// What the UI asks for.
+pub enum Request {
+    /// Table 1 rows for the current parameters, `config.select` first.
+    Calibrate {
+        id: u64,
+        data: DataSet,
+        config: Config,
+    },
+    /// The codebook sweep (Fig. 3/4).
+    Sweep {
+        id: u64,
+        data: DataSet,
+        config: Config,
+        sizes: Vec<usize>,
+    },
+}
+
+/// What the worker answers; every answer carries the id of its request.
+pub enum Response {
+    /// The candidate motions of the current parameters, for the sphere.
+    Motions {
+        id: u64,
+        prepared: Arc<Prepared>,
+        theta_t: f64,
+    },
+    /// One method's row (or why it failed).
+    Row {
+        id: u64,
+        method: Method,
+        result: Result<Box<Calibration>, String>,
+    },
+    /// All rows of the request are in.
+    Done { id: u64 },
+    /// Sweep progress and, at the end, its points.
+    Sweep {
+        id: u64,
+        done: usize,
+        total: usize,
+        points: Option<Vec<SweepPoint>>,
+    },
+}
+
+/// The handle the UI keeps.
+pub struct Worker {
+    requests: Sender<Request>,
+    pub responses: Receiver<Response>,
+}
+
+impl Worker {
+    /// Starts the worker thread; `wake` is called after every response (to repaint the UI).
+    pub fn start(wake: impl Fn() + Send + 'static) -> Worker {
+        let (requests, inbox) = channel::<Request>();
+        let (outbox, responses) = channel::<Response>();
+        std::thread::Builder::new()
+            .name("handeye-worker".into())
+            .spawn(move || run(&inbox, &outbox, &wake))
+            .ok();
+        Worker {
+            requests,
+            responses,
+        }
+    }
+
+    /// Queues a request; a later one replaces it if the worker has not started it yet.
+    pub fn send(&self, request: Request) {
+        let _ = self.requests.send(request);
+    }
+}
+
+/// Motions cached for one data set and side.
+struct Cache {
+    key: (u64, Side),
+    prepared: Arc<Prepared>,
+}
+
+fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
+    let mut cache: Option<Cache> = None;
+    let mut pending: Option<Request> = None;
+    loop {
+        let request = match pending.take() {
+            Some(r) => r,
+            None => match inbox.recv() {
+                Ok(r) => r,
+                Err(_) => return,
+            },
+        };
+        let request = newest(inbox, request);
+        let send = |response: Response| {
+            let _ = outbox.send(response);
+            wake();
+        };
+        match request {
+            Request::Calibrate { id, data, config } => {
+                let prepared = prepared(&mut cache, &data, config.axes);
+                send(Response::Motions {
+                    id,
+                    prepared: prepared.clone(),
+                    theta_t: config.theta_t(),
+                });
+                // The chosen method first, the slow exhaustive search last.
+                let mut order = vec![config.select];
+                for method in [
+                    Method::Vq,
+                    Method::Temporal,
+                    Method::All,
+                    Method::Exhaustive,
+                ] {
+                    if !order.contains(&method) {
+                        order.push(method);
+                    }
+                }
+                for method in order {
+                    let result = pipeline::calibrate_prepared(
+                        &data.frames,
+                        &prepared,
+                        &config,
+                        method,
+                        data.truth.as_ref(),
+                    )
+                    .map(Box::new)
+                    .map_err(|e| e.to_string());
+                    send(Response::Row { id, method, result });
+                    if let Some(newer) = superseded(inbox) {
+                        pending = Some(newer);
+                        break;
+                    }
+                }
+                if pending.is_none() {
+                    send(Response::Done { id });
+                }
+            }
+            Request::Sweep {
+                id,
+                data,
+                config,
+                sizes,
+            } => {
+                let metrics = [Metric::Hemisphere, Metric::Axial];
+                let total = sizes.len() * metrics.len();
+                let mut done = 0;
+                let mut points = Vec::with_capacity(total);
+                let prepared = prepared(&mut cache, &data, config.axes);
+                'sweep: for metric in metrics {
+                    for &codebook in &sizes {
+                        let config = Config {
+                            codebook,
+                            metric,
+                            ..config.clone()
+                        };
+                        if let Ok(r) = pipeline::calibrate_prepared(
+                            &data.frames,
+                            &prepared,
+                            &config,
+                            Method::Vq,
+                            data.truth.as_ref(),
+                        ) {
+                            points.push(SweepPoint {
+                                metric,
+                                codebook,
+                                used: r.counts.used,
+                                errors: r.errors,
+                                truth: r.truth,
+                                seconds: r.seconds,
+                            });
+                        }
+                        done += 1;
+                        send(Response::Sweep {
+                            id,
+                            done,
+                            total,
+                            points: None,
+                        });
+                        if let Some(newer) = superseded(inbox) {
+                            pending = Some(newer);
+                            break 'sweep;
+                        }
+                    }
+                }
+                if pending.is_none() {
+                    send(Response::Sweep {
+                        id,
+                        done,
+                        total,
+                        points: Some(points),
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// The newest of the queued requests: the ones before it are already out of date. (The app runs
+/// one worker for calibrations and another for sweeps, so they never supersede each other.)
+fn newest(inbox: &Receiver<Request>, mut request: Request) -> Request {
+    while let Ok(newer) = inbox.try_recv() {
+        request = newer;
+    }
+    request
+}
+
+/// A request that arrived while computing, if any.
+fn superseded(inbox: &Receiver<Request>) -> Option<Request> {
+    match inbox.try_recv() {
+        Ok(r) => Some(newest(inbox, r)),
+        Err(TryRecvError::Empty | TryRecvError::Disconnected) => None,
+    }
+}
+
+fn prepared(cache: &mut Option<Cache>, data: &DataSet, side: Side) -> Arc<Prepared> {
+    let key = (data.id, side);
+    if let Some(c) = cache.as_ref().filter(|c| c.key == key) {
+        return c.prepared.clone();
+    }
+    let prepared = Arc::new(Prepared::new(&data.frames, side));
+    *cache = Some(Cache {
+        key,
+        prepared: prepared.clone(),
+    });
+    prepared
+}

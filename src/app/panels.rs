@@ -401,10 +401,11 @@ pub fn sphere_points(
         let chosen: std::collections::HashSet<(u32, u32)> =
             selection.frames.iter().copied().collect();
         for k in 0..motions.len() {
-            if let (Some(f), Some(axis)) = (motions.frames.get(k), motions.axes.get(k)) {
-                if chosen.contains(f) && motions.passes(k, *theta_t) {
-                    points.push(PointInstance::ring(flip(axis), 8.0, RING));
-                }
+            if let (Some(f), Some(axis)) = (motions.frames.get(k), motions.axes.get(k))
+                && chosen.contains(f)
+                && motions.passes(k, *theta_t)
+            {
+                points.push(PointInstance::ring(flip(axis), 8.0, RING));
             }
         }
         for cell in &selection.cells {
@@ -549,6 +550,9 @@ fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Respon
     }
 }
 
+/// A Table 1 column: its heading and how to read it off a calibration.
+type Column = (&'static str, fn(&Calibration) -> f64);
+
 fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     ui.heading("Table 1: errors of eye motions predicted by X");
     let rows: Vec<(Method, Option<&Calibration>, Option<&String>)> = Method::ALL
@@ -559,7 +563,7 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             None => (*m, None, None),
         })
         .collect();
-    let columns: [(&str, fn(&Calibration) -> f64); 6] = [
+    let columns: [Column; 6] = [
         ("transl. %", |c| c.errors.translation_percent),
         ("rot. (quat)", |c| c.errors.rotation.quaternion),
         ("Cardan x °", |c| c.errors.rotation.cardan_deg[0]),

@@ -41,13 +41,12 @@ impl SweepState {
             total,
             points,
         } = response
+            && id == self.id
         {
-            if id == self.id {
-                self.done = done;
-                self.total = total;
-                if points.is_some() {
-                    self.points = points;
-                }
+            self.done = done;
+            self.total = total;
+            if points.is_some() {
+                self.points = points;
             }
         }
     }

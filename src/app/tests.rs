@@ -190,4 +190,64 @@ fn the_window_renders_the_sphere_and_the_table() {
     // of a few dozen digits.
     let options = egui_kittest::SnapshotOptions::new().max_failed_pixels(6000);
     harness.snapshot_options("app_sample", &options);
+    harness.state_mut().tab = super::Tab::Sweep;
+    let start = Instant::now();
+    while harness.state().sweep.points.is_none() {
+        harness.step();
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the sweep did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    harness.run_steps(3);
+    harness.snapshot_options("sweep_tab", &options);
+}
+
+#[test]
+fn the_ui_does_not_wait_for_the_worker_and_newer_requests_win() {
+    let mut harness = harness();
+    settle(&mut harness);
+    // Three changes in a row: each frame returns at once, and only the last one's rows land.
+    for codebook in [40, 60, 80] {
+        harness.state_mut().settings.config.codebook = codebook;
+        harness.step();
+    }
+    let id = harness.state().results.id;
+    assert!(
+        !harness.state().results.done,
+        "a frame waited for the computation"
+    );
+    settle(&mut harness);
+    let app = harness.state();
+    assert_eq!(app.results.id, id);
+    assert_eq!(app.current().map(|c| c.selection.cells.len()), Some(80));
+    assert_eq!(codebook_entries(app), 80);
+}
+
+#[test]
+fn the_sweep_tab_computes_both_metrics_in_the_background() {
+    let mut harness = harness();
+    settle(&mut harness);
+    harness.state_mut().tab = super::Tab::Sweep;
+    let start = Instant::now();
+    while harness.state().sweep.points.is_none() {
+        harness.step();
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the sweep did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    harness.run_steps(2);
+    let sweep = &harness.state().sweep;
+    let points = sweep.points.as_ref().unwrap();
+    // Sizes 50, 100, …, 1100 (the sample keeps more motions than that), for both metrics.
+    assert_eq!(points.len(), 2 * 22);
+    assert!(
+        points
+            .iter()
+            .all(|p| p.truth.is_some() && p.used <= p.codebook)
+    );
+    harness.get_by_label("rotation error of X vs. truth (quaternion)");
 }

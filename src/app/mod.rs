@@ -118,6 +118,8 @@ pub struct HandeyeApp {
     pub status: Option<String>,
     pub tab: Tab,
     pub sweep: sweep::SweepState,
+    /// Where the sphere was last drawn, for hovering.
+    pub sphere_rect: Option<egui::Rect>,
     points: Arc<Vec<PointInstance>>,
     points_generation: u64,
     points_key: Option<(u64, u64, bool, bool)>,
@@ -156,6 +158,7 @@ impl HandeyeApp {
             status: None,
             tab: Tab::Calibration,
             sweep: sweep::SweepState::default(),
+            sphere_rect: None,
             points: Arc::new(Vec::new()),
             points_generation: 0,
             points_key: None,

@@ -438,6 +438,8 @@ fn sphere_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     if response.double_clicked() {
         app.settings.camera = Default::default();
     }
+    app.sphere_rect = Some(rect);
+    hover_ui(app, ui, rect, &response);
     if !app.has_gpu() {
         ui.painter().text(
             rect.center(),
@@ -461,7 +463,6 @@ fn sphere_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         },
     ));
     legend_ui(ui, rect);
-    hover_ui(app, ui, rect, &response);
 }
 
 fn legend_ui(ui: &Ui, rect: egui::Rect) {

@@ -251,3 +251,33 @@ fn the_sweep_tab_computes_both_metrics_in_the_background() {
     );
     harness.get_by_label("rotation error of X vs. truth (quaternion)");
 }
+
+#[test]
+fn hovering_a_codebook_entry_shows_its_cell_and_motion() {
+    let mut harness = harness();
+    harness.state_mut().settings.config.codebook = 30;
+    settle(&mut harness);
+    let app = harness.state();
+    let rect = app.sphere_rect.unwrap();
+    let camera = app.settings.camera;
+    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    // A codebook entry on the visible side, with a chosen motion.
+    let (cell, position) = vq
+        .selection
+        .cells
+        .iter()
+        .filter(|c| c.chosen.is_some())
+        .find_map(|c| {
+            let v = c.codevector.normalize();
+            let v = if v.z < 0.0 { -v } else { v };
+            let p = glam::Vec3::new(v.x as f32, v.y as f32, v.z as f32);
+            (p.dot(camera.eye_dir()) > 0.2).then(|| (c.clone(), camera.project(rect, p).unwrap()))
+        })
+        .unwrap();
+    harness.hover_at(position);
+    harness.run_steps(3);
+    let text = format!("cell of {} axes", cell.size);
+    let tooltip = harness.query(egui_kittest::kittest::By::new().label_contains(&text));
+    assert!(tooltip.is_some(), "no tooltip containing {text:?}");
+    assert!(harness.query(egui_kittest::kittest::By::new().label_contains("chosen motion: frames")).is_some());
+}

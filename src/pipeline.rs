@@ -209,6 +209,26 @@ pub struct SweepPoint {
     pub seconds: f64,
 }
 
+/// A quantity plotted against codebook size: its title and how to read it off a point.
+pub type SweepSeries = (&'static str, fn(&SweepPoint) -> Option<f64>);
+
+/// The panels of the paper's Fig. 3 (errors of predicted eye motions) and Fig. 4 (errors of X
+/// against the truth, present only with a ground truth), shared by the CLI's plot and the app.
+pub const SWEEP_SERIES: [SweepSeries; 4] = [
+    ("rotation error of eye motions (quaternion)", |p| {
+        Some(p.errors.rotation.quaternion)
+    }),
+    ("translation error of eye motions (%)", |p| {
+        Some(p.errors.translation_percent)
+    }),
+    ("rotation error of X vs. truth (quaternion)", |p| {
+        p.truth.map(|t| t.rotation.quaternion)
+    }),
+    ("translation error of X vs. truth (%)", |p| {
+        p.truth.map(|t| t.translation_percent)
+    }),
+];
+
 /// Errors against codebook size for each metric (the paper's Fig. 3, and Fig. 4 with a truth).
 /// `progress` is called after every point.
 pub fn sweep(

@@ -3,7 +3,7 @@
 
 use egui::Ui;
 use egui_plot::{Legend, Line, Plot, PlotPoints, VLine};
-use handeye::pipeline::SweepPoint;
+use handeye::pipeline::{SWEEP_SERIES, SweepPoint};
 use handeye::select::Metric;
 
 use super::HandeyeApp;
@@ -52,23 +52,6 @@ impl SweepState {
     }
 }
 
-type Series = (&'static str, fn(&SweepPoint) -> Option<f64>);
-
-const PANELS: [Series; 4] = [
-    ("rotation error of eye motions (quaternion)", |p| {
-        Some(p.errors.rotation.quaternion)
-    }),
-    ("translation error of eye motions (%)", |p| {
-        Some(p.errors.translation_percent)
-    }),
-    ("rotation error of X vs. truth (quaternion)", |p| {
-        p.truth.map(|t| t.rotation.quaternion)
-    }),
-    ("translation error of X vs. truth (%)", |p| {
-        p.truth.map(|t| t.translation_percent)
-    }),
-];
-
 pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     let stale = app.data.as_ref().is_some_and(|d| d.id != app.sweep.data_id);
     ui.horizontal(|ui| {
@@ -97,9 +80,9 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     };
     let with_truth = points.iter().any(|p| p.truth.is_some());
     let panels = if with_truth {
-        &PANELS[..]
+        &SWEEP_SERIES[..]
     } else {
-        &PANELS[..2]
+        &SWEEP_SERIES[..2]
     };
     let height = (ui.available_height() / if with_truth { 2.0 } else { 1.0 } - 30.0).max(120.0);
     let width = ui.available_width() / 2.0 - 12.0;

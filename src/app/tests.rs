@@ -34,6 +34,19 @@ fn settle(harness: &mut Harness<'_, HandeyeApp>) {
     harness.run_steps(2);
 }
 
+/// Steps the UI until the sweep tab has its points.
+fn settle_sweep(harness: &mut Harness<'_, HandeyeApp>) {
+    let start = Instant::now();
+    while harness.state().sweep.points.is_none() {
+        harness.step();
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the sweep did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn codebook_entries(app: &HandeyeApp) -> usize {
     let (points, _) = app.points();
     points
@@ -191,15 +204,7 @@ fn the_window_renders_the_sphere_and_the_table() {
     let options = egui_kittest::SnapshotOptions::new().max_failed_pixels(6000);
     harness.snapshot_options("app_sample", &options);
     harness.state_mut().tab = super::Tab::Sweep;
-    let start = Instant::now();
-    while harness.state().sweep.points.is_none() {
-        harness.step();
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "the sweep did not finish"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    settle_sweep(&mut harness);
     harness.run_steps(3);
     harness.snapshot_options("sweep_tab", &options);
 }
@@ -230,15 +235,7 @@ fn the_sweep_tab_computes_both_metrics_in_the_background() {
     let mut harness = harness();
     settle(&mut harness);
     harness.state_mut().tab = super::Tab::Sweep;
-    let start = Instant::now();
-    while harness.state().sweep.points.is_none() {
-        harness.step();
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "the sweep did not finish"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    settle_sweep(&mut harness);
     harness.run_steps(2);
     let sweep = &harness.state().sweep;
     let points = sweep.points.as_ref().unwrap();
@@ -279,5 +276,9 @@ fn hovering_a_codebook_entry_shows_its_cell_and_motion() {
     let text = format!("cell of {} axes", cell.size);
     let tooltip = harness.query(egui_kittest::kittest::By::new().label_contains(&text));
     assert!(tooltip.is_some(), "no tooltip containing {text:?}");
-    assert!(harness.query(egui_kittest::kittest::By::new().label_contains("chosen motion: frames")).is_some());
+    assert!(
+        harness
+            .query(egui_kittest::kittest::By::new().label_contains("chosen motion: frames"))
+            .is_some()
+    );
 }

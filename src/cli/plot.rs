@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use anyhow::{Result, anyhow};
-use handeye::pipeline::SweepPoint;
+use handeye::pipeline::{SWEEP_SERIES, SweepPoint};
 use handeye::select::Metric;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -12,23 +12,6 @@ use super::sweep::metric_name;
 
 /// Bundled so that plots render the same on a machine without fonts.
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-
-type Series = (&'static str, fn(&SweepPoint) -> Option<f64>);
-
-const PANELS: [Series; 4] = [
-    ("rotation error of eye motions (quaternion)", |p| {
-        Some(p.errors.rotation.quaternion)
-    }),
-    ("translation error of eye motions (%)", |p| {
-        Some(p.errors.translation_percent)
-    }),
-    ("rotation error of X vs. truth (quaternion)", |p| {
-        p.truth.map(|t| t.rotation.quaternion)
-    }),
-    ("translation error of X vs. truth (%)", |p| {
-        p.truth.map(|t| t.translation_percent)
-    }),
-];
 
 /// Plots errors against codebook size, one line per metric; the truth panels appear when the
 /// sweep had a ground truth.
@@ -63,9 +46,9 @@ where
 {
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
     let panels = if with_truth {
-        &PANELS[..]
+        &SWEEP_SERIES[..]
     } else {
-        &PANELS[..2]
+        &SWEEP_SERIES[..2]
     };
     let areas = root.split_evenly((panels.len() / 2, 2));
     let metrics = [Metric::Hemisphere, Metric::Axial];

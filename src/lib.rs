@@ -13,7 +13,8 @@
 //! 3. [`select`]: temporal order, exhaustive pair search, LBG vector quantization, or all.
 //! 4. [`solve`]: Daniilidis' dual quaternions, Tsai-Lenz, Park-Martin, Horaud-Dornaika, Andreff.
 //! 5. [`evaluate`]: the paper's Table 1 errors and errors against a ground truth.
-//! 6. [`report`]: the JSON export and the summary.
+//! 6. [`report`]: the JSON export and the summary; [`coverage`]: whether the motions excite X
+//!    enough, in plain words.
 //!
 //! [`pipeline`] runs these stages for one method, for all rows of Table 1, or across codebook
 //! sizes; [`synth`] makes sequences with a known X.
@@ -21,6 +22,7 @@
 //! Every transform is named `a_from_b`: it maps coordinates in frame b into frame a.
 
 pub mod config;
+pub mod coverage;
 pub mod error;
 pub mod evaluate;
 pub mod motion;

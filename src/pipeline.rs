@@ -7,6 +7,7 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use crate::config::Config;
+use crate::coverage::{Coverage, coverage};
 use crate::error::{Error, Result};
 use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, truth_errors};
 use crate::motion::{MotionPair, Motions};
@@ -44,6 +45,8 @@ pub struct Calibration {
     pub errors: MotionErrors,
     /// Errors against the ground truth, when one was given.
     pub truth: Option<TruthErrors>,
+    /// Whether the motions excite X enough.
+    pub coverage: Coverage,
     /// Wall time of motions, pre-selection, selection and solving (not the evaluation).
     pub seconds: f64,
     /// Things the user should know.
@@ -113,11 +116,12 @@ fn calibrate_timed(
         frames: n,
         ..Counts::default()
     };
-    let selection = match (method, prepared) {
+    let (selection, candidates) = match (method, prepared) {
         (Method::Temporal, _) => {
-            counts.relative = n.saturating_sub(1);
+            let consecutive = Motions::consecutive(frames, config.axes);
+            counts.relative = consecutive.len();
             counts.preselected = counts.relative;
-            select::temporal(n)
+            (select::temporal(n), consecutive)
         }
         (_, Some(prepared)) if prepared.side == config.axes => {
             let candidates = prepared.motions.preselect(config.theta_t());
@@ -130,7 +134,7 @@ fn calibrate_timed(
                     total: prepared.motions.len(),
                 });
             }
-            match method {
+            let selection = match method {
                 Method::Exhaustive => {
                     select::exhaustive(&candidates, config.exhaustive_pairs(), config.dedup)
                 }
@@ -145,7 +149,8 @@ fn calibrate_timed(
                     frames: candidates.frames.clone(),
                     ..Selection::default()
                 },
-            }
+            };
+            (selection, candidates)
         }
         (_, _) => {
             let fresh = Prepared::new(frames, config.axes);
@@ -167,6 +172,8 @@ fn calibrate_timed(
     let x = solve(config.solver, &motions)?;
     let seconds = start.elapsed().as_secs_f64();
     let errors = motion_errors(frames, &x, &config.eval);
+    let all = prepared.map_or(&candidates, |p| &p.motions);
+    let coverage = coverage(&candidates, all, &motions, config.axes);
     let warnings = selection.warnings.clone();
     Ok(Calibration {
         method,
@@ -175,6 +182,7 @@ fn calibrate_timed(
         selection,
         errors,
         truth: truth.map(|t| truth_errors(&x, t)),
+        coverage,
         seconds,
         warnings,
     })

@@ -106,6 +106,7 @@ pub fn result_json(calibration: &Calibration, config: &Config, inputs: &[InputFi
     if let Some(truth) = &calibration.truth {
         root.insert("truth_errors".into(), json!(truth));
     }
+    root.insert("coverage".into(), json!(calibration.coverage));
     root.insert("seconds".into(), json!(calibration.seconds));
     root.insert(
         "inputs".into(),
@@ -293,5 +294,23 @@ pub fn summary(calibration: &Calibration, config: &Config) -> String {
         );
     }
     let _ = writeln!(s, "time: {:.1} ms", calibration.seconds * 1e3);
+    s.push_str(&coverage_summary(&calibration.coverage));
+    s
+}
+
+/// The coverage report in a few lines.
+pub fn coverage_summary(coverage: &crate::coverage::Coverage) -> String {
+    let [l1, l2, l3] = coverage.scatter_eigenvalues;
+    let mut s = format!(
+        "coverage: {}: axis spread {l1:.2} / {l2:.2} / {l3:.2} (0.33 each when even), largest gap \
+         between axes {:.0}°, median rotation {:.0}°, σ6/σ1 of the solver's system {:.1e}\n",
+        coverage.verdict.word(),
+        coverage.largest_gap_deg,
+        coverage.median_angle_deg,
+        coverage.conditioning
+    );
+    for warning in &coverage.warnings {
+        let _ = writeln!(s, "  ! {warning}");
+    }
     s
 }

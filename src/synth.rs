@@ -29,6 +29,9 @@ pub struct SynthConfig {
     pub hand_rotation_noise_deg: f64,
     /// Standard deviation of the hand translation noise per axis, mm.
     pub hand_translation_noise: f64,
+    /// A deliberately bad recording: the camera only rolls about its optical axis while it
+    /// moves, so every rotation axis is the camera's z.
+    pub single_axis: bool,
 }
 
 impl Default for SynthConfig {
@@ -41,6 +44,7 @@ impl Default for SynthConfig {
             eye_translation_noise: 0.5,
             hand_rotation_noise_deg: 0.0,
             hand_translation_noise: 0.0,
+            single_axis: false,
         }
     }
 }
@@ -112,8 +116,22 @@ pub fn synthesize(config: &SynthConfig) -> Synthetic {
         );
         // Camera z looks at the pattern's centre (OpenCV camera convention), then rolls about its
         // optical axis and wobbles off it, as a hand would.
-        let look = UnitQuaternion::face_towards(&(Point3::origin() - position), &Vector3::z());
-        let wobble = UnitQuaternion::from_euler_angles(tilt.at(u), pan.at(u), roll.at(u));
+        let (look, wobble) = if config.single_axis {
+            // A fixed viewing direction and only roll: every relative rotation is about the
+            // camera's z axis.
+            let fixed = Point3::new(0.0, -200.0, 400.0);
+            let look = UnitQuaternion::face_towards(&(Point3::origin() - fixed), &Vector3::z());
+            (
+                look,
+                UnitQuaternion::from_euler_angles(0.0, 0.0, 2.0 * roll.at(u)),
+            )
+        } else {
+            let look = UnitQuaternion::face_towards(&(Point3::origin() - position), &Vector3::z());
+            (
+                look,
+                UnitQuaternion::from_euler_angles(tilt.at(u), pan.at(u), roll.at(u)),
+            )
+        };
         let base_from_camera =
             Isometry3::from_parts(Translation3::from(position.coords), look * wobble);
         let base_from_gripper = base_from_camera * gripper_from_camera.inverse();

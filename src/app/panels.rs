@@ -29,6 +29,12 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
             egui::ScrollArea::vertical().show(ui, |ui| parameters_ui(app, ui));
         });
     if app.tab == Tab::Calibration {
+        egui::Panel::right("coverage")
+            .resizable(true)
+            .default_size(260.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| coverage_ui(app, ui));
+            });
         egui::Panel::bottom("table")
             .resizable(true)
             .min_size(330.0)
@@ -553,6 +559,103 @@ fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Respon
 
 /// A Table 1 column: its heading and how to read it off a calibration.
 type Column = (&'static str, fn(&Calibration) -> f64);
+
+/// The coverage report beside the sphere: is the recording good enough, and if not, why.
+fn coverage_ui(app: &HandeyeApp, ui: &mut Ui) {
+    ui.heading("Coverage");
+    let Some(c) = app.current() else {
+        ui.spinner();
+        return;
+    };
+    let report = &c.coverage;
+    let (colour, words) = match report.verdict {
+        handeye::coverage::Verdict::Good => (
+            Color32::from_rgb(20, 130, 50),
+            "good: the motions determine X well",
+        ),
+        handeye::coverage::Verdict::Weak => (
+            Color32::from_rgb(190, 120, 0),
+            "weak: some direction is poorly excited",
+        ),
+        handeye::coverage::Verdict::Poor => (
+            Color32::from_rgb(180, 30, 30),
+            "poor: X is barely determined",
+        ),
+    };
+    ui.label(RichText::new(words).strong().color(colour));
+    for warning in &report.warnings {
+        ui.label(RichText::new(format!("⚠ {warning}")).color(colour));
+    }
+    ui.add_space(6.0);
+    let [l1, l2, l3] = report.scatter_eigenvalues;
+    egui::Grid::new("coverage numbers").num_columns(2).show(ui, |ui| {
+        ui.label("axis spread");
+        ui.label(format!("{l1:.2} / {l2:.2} / {l3:.2}"))
+            .on_hover_text("Eigenvalues of the axes' scatter matrix; 0.33 each when the axes are spread evenly");
+        ui.end_row();
+        ui.label("largest gap");
+        ui.label(format!("{:.0}°", report.largest_gap_deg))
+            .on_hover_text("The largest angle from any direction to its nearest rotation axis");
+        ui.end_row();
+        ui.label("median rotation");
+        ui.label(format!("{:.0}°", report.median_angle_deg));
+        ui.end_row();
+        ui.label("σ6 / σ1");
+        ui.label(format!("{:.1e}", report.conditioning))
+            .on_hover_text("Of the dual-quaternion system: near zero means a third null direction");
+        ui.end_row();
+    });
+    ui.add_space(6.0);
+    ui.label(RichText::new("rotation angles of all motions").weak());
+    let top = report
+        .angle_histogram
+        .iter()
+        .copied()
+        .max()
+        .unwrap_or(1)
+        .max(1) as f32;
+    let (rect, _) =
+        ui.allocate_exact_size(egui::vec2(ui.available_width(), 70.0), egui::Sense::hover());
+    let painter = ui.painter_at(rect);
+    let width = rect.width() / report.angle_histogram.len() as f32;
+    let theta_t = app.settings.config.theta_t_deg as f32;
+    for (bin, &count) in report.angle_histogram.iter().enumerate() {
+        let height = (rect.height() - 14.0) * count as f32 / top;
+        let left = rect.left() + bin as f32 * width;
+        let centre_deg = bin as f32 * 15.0 + 7.5;
+        let kept = centre_deg > theta_t && centre_deg < 180.0 - theta_t;
+        let fill = if kept {
+            Color32::from_rgb(70, 120, 200)
+        } else {
+            Color32::from_gray(180)
+        };
+        painter.rect_filled(
+            egui::Rect::from_min_max(
+                egui::pos2(left + 1.0, rect.bottom() - 14.0 - height),
+                egui::pos2(left + width - 1.0, rect.bottom() - 14.0),
+            ),
+            1.0,
+            fill,
+        );
+    }
+    let anchors = [
+        egui::Align2::LEFT_BOTTOM,
+        egui::Align2::CENTER_BOTTOM,
+        egui::Align2::RIGHT_BOTTOM,
+    ];
+    for (label, anchor) in [0, 90, 180].into_iter().zip(anchors) {
+        painter.text(
+            egui::pos2(
+                rect.left() + rect.width() * label as f32 / 180.0,
+                rect.bottom(),
+            ),
+            anchor,
+            format!("{label}°"),
+            egui::FontId::proportional(11.0),
+            ui.visuals().weak_text_color(),
+        );
+    }
+}
 
 fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     ui.heading("Table 1: errors of eye motions predicted by X");

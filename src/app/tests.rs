@@ -77,6 +77,14 @@ fn starts_with_the_sample_and_fills_every_row() {
     );
     harness.get_by_label("gt, vq");
     harness.get_by_label("gt, temporal");
+    // The coverage panel gives its verdict in words.
+    harness.get_by_label("Coverage");
+    let verdict = match app.current().unwrap().coverage.verdict {
+        handeye::coverage::Verdict::Good => "good: the motions determine X well",
+        handeye::coverage::Verdict::Weak => "weak: some direction is poorly excited",
+        handeye::coverage::Verdict::Poor => "poor: X is barely determined",
+    };
+    harness.get_by_label(verdict);
 }
 
 #[test]

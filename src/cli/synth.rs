@@ -32,6 +32,9 @@ pub struct Args {
     /// Hand translation noise, standard deviation per axis, mm.
     #[arg(long, default_value_t = 0.0)]
     hand_translation_noise: f64,
+    /// A deliberately bad recording: the camera only rolls about its optical axis.
+    #[arg(long)]
+    single_axis: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -45,20 +48,26 @@ pub fn run(args: Args) -> Result<()> {
         eye_translation_noise: args.eye_translation_noise,
         hand_rotation_noise_deg: args.hand_rotation_noise,
         hand_translation_noise: args.hand_translation_noise,
+        single_axis: args.single_axis,
     };
     let synthetic = synthesize(&config);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let command = format!(
         "handeye synth --frames {} --seed {} --rate {} --eye-rotation-noise {} --eye-translation-noise {} \
-         --hand-rotation-noise {} --hand-translation-noise {}",
+         --hand-rotation-noise {} --hand-translation-noise {}{}",
         args.frames,
         args.seed,
         args.rate,
         args.eye_rotation_noise,
         args.eye_translation_noise,
         args.hand_rotation_noise,
-        args.hand_translation_noise
+        args.hand_translation_noise,
+        if args.single_axis {
+            " --single-axis"
+        } else {
+            ""
+        }
     );
     let times = synthetic.frames.times.clone().unwrap_or_default();
     let hand = report::tum_text(

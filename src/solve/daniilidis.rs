@@ -24,9 +24,9 @@ fn aligned(motion: &nalgebra::Isometry3<f64>) -> (Quaternion<f64>, Quaternion<f6
     }
 }
 
-pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
-    let n = motions.len();
-    let mut system = DMatrix::<f64>::zeros(6 * n, 8);
+/// The stacked 6n×8 system whose null space holds X's dual quaternion.
+pub(crate) fn system(motions: &[MotionPair]) -> DMatrix<f64> {
+    let mut system = DMatrix::<f64>::zeros(6 * motions.len(), 8);
     for (k, m) in motions.iter().enumerate() {
         let (a, a_dual) = aligned(&m.gripper_j_from_gripper_i);
         let (b, b_dual) = aligned(&m.camera_j_from_camera_i);
@@ -49,6 +49,12 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
             .fixed_view_mut::<3, 3>(row + 3, 5)
             .copy_from(&skew(&(a + b)));
     }
+    system
+}
+
+pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
+    let n = motions.len();
+    let system = system(motions);
     let svd = system.svd(false, true);
     let Some(v_t) = svd.v_t else {
         return Err(Error::Degenerate(

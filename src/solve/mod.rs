@@ -56,6 +56,18 @@ impl Solver {
     }
 }
 
+/// The singular values of Daniilidis' 6n×8 system for these motions, largest first: two are
+/// zero for noise-free data, and a small third one means X is poorly determined.
+pub fn dual_quaternion_singular_values(motions: &[MotionPair]) -> Vec<f64> {
+    let mut values: Vec<f64> = daniilidis::system(motions)
+        .singular_values()
+        .iter()
+        .copied()
+        .collect();
+    values.sort_by(|a, b| b.total_cmp(a));
+    values
+}
+
 /// Rotation axes closer than this to one common direction do not determine X.
 const PARALLEL_AXES_DEG: f64 = 0.5;
 

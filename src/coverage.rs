@@ -1,0 +1,235 @@
+//! Does the recording excite X enough? The spread of the rotation axes, the largest gap between
+//! them, the rotation angles, and the conditioning of the solver's system, each with a verdict
+//! in plain words and the direction that is missing.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use serde::Serialize;
+
+use crate::motion::{MotionPair, Motions, Side};
+
+/// Smallest scatter eigenvalue (of 1/3 for axes spread evenly) below which coverage is weak,
+/// and below which it is poor.
+const SPREAD_WEAK: f64 = 0.08;
+const SPREAD_POOR: f64 = 0.02;
+/// Largest eigenvalue above which the axes crowd around one direction.
+const CONCENTRATED: f64 = 0.85;
+/// Directions sampled to find the largest gap between axes.
+const GAP_SAMPLES: usize = 800;
+/// At most this many axes enter the gap search; more add nothing to a gap of a few degrees.
+const GAP_AXES: usize = 2000;
+
+/// How good the excitation is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Axes spread over the sphere, rotations large enough.
+    Good,
+    /// X is determined but some direction is poorly excited.
+    Weak,
+    /// X is barely or not determined by these motions.
+    Poor,
+}
+
+/// The coverage report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Coverage {
+    /// Whose axes were examined.
+    pub side: Side,
+    /// Motions examined (those left after pre-selection).
+    pub motions: usize,
+    /// Eigenvalues of the axes' scatter matrix Σ r rᵀ / n, largest first; they sum to 1 and are
+    /// 1/3 each for axes spread evenly over the sphere.
+    pub scatter_eigenvalues: [f64; 3],
+    /// The eigenvectors, in the frame of the motions (the camera for eye axes).
+    pub scatter_axes: [[f64; 3]; 3],
+    /// The largest angle from any direction to its nearest axis (r and -r the same), degrees.
+    pub largest_gap_deg: f64,
+    /// The direction at the centre of that gap.
+    pub gap_direction: [f64; 3],
+    /// Rotation angles of all relative motions in 15° bins from 0° to 180°.
+    pub angle_histogram: [usize; 12],
+    /// Median rotation angle of the examined motions, degrees.
+    pub median_angle_deg: f64,
+    /// Singular values of the dual-quaternion system of the selected motions, largest first.
+    pub singular_values: Vec<f64>,
+    /// σ6 / σ1 of that system: how far it is from a third null direction.
+    pub conditioning: f64,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// What is wrong and what to do, in plain words.
+    pub warnings: Vec<String>,
+}
+
+/// Reports on the motions left after pre-selection (`candidates`), all motions (`all`, for the
+/// angle histogram) and the motions given to the solver (`selected`).
+pub fn coverage(
+    candidates: &Motions,
+    all: &Motions,
+    selected: &[MotionPair],
+    side: Side,
+) -> Coverage {
+    let axes: Vec<Vector3<f64>> = candidates
+        .axes
+        .iter()
+        .copied()
+        .filter(|a| a.norm() > 0.5)
+        .collect();
+    let n = axes.len().max(1) as f64;
+    let scatter: Matrix3<f64> = axes.iter().map(|a| a * a.transpose()).sum::<Matrix3<f64>>() / n;
+    let eigen = SymmetricEigen::new(scatter);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+    let scatter_eigenvalues = order.map(|k| eigen.eigenvalues[k].max(0.0));
+    let scatter_axes = order.map(|k| {
+        let v = eigen.eigenvectors.column(k);
+        [v[0], v[1], v[2]]
+    });
+    let (largest_gap_deg, gap_direction) = largest_gap(&axes);
+    let mut angle_histogram = [0usize; 12];
+    for &angle in &all.angles {
+        let bin = ((angle.to_degrees() / 15.0) as usize).min(11);
+        if let Some(count) = angle_histogram.get_mut(bin) {
+            *count += 1;
+        }
+    }
+    let mut angles: Vec<f64> = candidates.angles.clone();
+    angles.sort_by(f64::total_cmp);
+    let median_angle_deg = angles.get(angles.len() / 2).map_or(0.0, |a| a.to_degrees());
+    let singular_values = system_singular_values(selected);
+    let conditioning = match (singular_values.first(), singular_values.get(5)) {
+        (Some(&first), Some(&sixth)) if first > 0.0 => sixth / first,
+        _ => 0.0,
+    };
+    let frame = match side {
+        Side::Eye => "camera",
+        Side::Hand => "gripper",
+    };
+    let mut warnings = Vec::new();
+    let [l1, _, l3] = scatter_eigenvalues;
+    let mut verdict = Verdict::Good;
+    if axes.len() < 2 {
+        verdict = Verdict::Poor;
+        warnings
+            .push("fewer than two motions with a defined rotation axis: record rotations".into());
+    } else if l1 > CONCENTRATED {
+        verdict = Verdict::Poor;
+        warnings.push(format!(
+            "rotations are mostly about the {frame}'s {} ({:.0}% of the axis spread): tilt it about the other two axes too",
+            describe(&Vector3::from(scatter_axes[0])),
+            100.0 * l1
+        ));
+    } else if l3 < SPREAD_WEAK {
+        verdict = if l3 < SPREAD_POOR {
+            Verdict::Poor
+        } else {
+            Verdict::Weak
+        };
+        warnings.push(format!(
+            "hardly any rotation about the {frame}'s {} (smallest axis spread {:.3}, 0.333 when even): rotate about it too",
+            describe(&Vector3::from(scatter_axes[2])),
+            l3
+        ));
+    }
+    if largest_gap_deg > 45.0 && verdict != Verdict::Poor {
+        warnings.push(format!(
+            "no rotation axis within {largest_gap_deg:.0}° of the {frame}'s {}: rotations about it would fill the gap",
+            describe(&gap_direction)
+        ));
+    }
+    if median_angle_deg < 20.0 && !angles.is_empty() {
+        verdict = verdict.max_severity(Verdict::Weak);
+        warnings.push(format!(
+            "rotations are small (median {median_angle_deg:.0}° after pre-selection): larger rotations, towards 90°, lower the error"
+        ));
+    }
+    if singular_values.len() == 8 && conditioning < 1e-3 {
+        verdict = verdict.max_severity(Verdict::Poor);
+        warnings.push(format!(
+            "the solver's system is close to a third null direction (σ6/σ1 = {conditioning:.1e}): X is poorly determined"
+        ));
+    }
+    Coverage {
+        side,
+        motions: candidates.len(),
+        scatter_eigenvalues,
+        scatter_axes,
+        largest_gap_deg,
+        gap_direction: [gap_direction.x, gap_direction.y, gap_direction.z],
+        angle_histogram,
+        median_angle_deg,
+        singular_values,
+        conditioning,
+        verdict,
+        warnings,
+    }
+}
+
+impl Verdict {
+    fn max_severity(self, other: Verdict) -> Verdict {
+        match (self, other) {
+            (Verdict::Poor, _) | (_, Verdict::Poor) => Verdict::Poor,
+            (Verdict::Weak, _) | (_, Verdict::Weak) => Verdict::Weak,
+            _ => Verdict::Good,
+        }
+    }
+
+    /// One word for the summary.
+    pub fn word(self) -> &'static str {
+        match self {
+            Verdict::Good => "good",
+            Verdict::Weak => "weak",
+            Verdict::Poor => "poor",
+        }
+    }
+}
+
+/// "z axis", or "axis (0.71, 0.71, 0.00)" when no coordinate axis is within 20°.
+fn describe(v: &Vector3<f64>) -> String {
+    let names = ["x", "y", "z"];
+    let (k, largest) = v
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (k, c.abs()))
+        .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    if largest > 20f64.to_radians().cos() {
+        format!("{} axis", names.get(k).copied().unwrap_or("?"))
+    } else {
+        format!("axis ({:.2}, {:.2}, {:.2})", v.x, v.y, v.z)
+    }
+}
+
+/// The largest angle between a direction and its nearest axis, over directions spread evenly on
+/// the sphere (a Fibonacci lattice), and the direction where it occurs.
+fn largest_gap(axes: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
+    if axes.is_empty() {
+        return (90.0, Vector3::z());
+    }
+    let step = axes.len().div_ceil(GAP_AXES).max(1);
+    let sample: Vec<&Vector3<f64>> = axes.iter().step_by(step).collect();
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let mut worst = (0.0f64, Vector3::z());
+    for k in 0..GAP_SAMPLES {
+        // Only the upper hemisphere: r and -r are the same axis.
+        let z = 1.0 - (k as f64 + 0.5) / GAP_SAMPLES as f64;
+        let radius = (1.0 - z * z).max(0.0).sqrt();
+        let theta = golden * k as f64;
+        let d = Vector3::new(radius * theta.cos(), radius * theta.sin(), z);
+        let nearest = sample
+            .iter()
+            .map(|a| a.dot(&d).abs())
+            .fold(0.0f64, f64::max);
+        let gap = nearest.min(1.0).acos().to_degrees();
+        if gap > worst.0 {
+            worst = (gap, d);
+        }
+    }
+    worst
+}
+
+/// Singular values of Daniilidis' 6n×8 system for the selected motions, largest first.
+fn system_singular_values(selected: &[MotionPair]) -> Vec<f64> {
+    if selected.len() < 2 {
+        return Vec::new();
+    }
+    crate::solve::dual_quaternion_singular_values(selected)
+}

@@ -515,9 +515,6 @@ fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Respon
     let Some(Ok(vq)) = app.results.rows.get(&Method::Vq) else {
         return;
     };
-    let Some((prepared, _)) = &app.results.candidates else {
-        return;
-    };
     let camera = &app.settings.camera;
     let nearest = vq
         .selection
@@ -533,12 +530,7 @@ fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Respon
         })
         .min_by(|a, b| a.0.total_cmp(&b.0));
     if let Some((_, cell)) = nearest {
-        let chosen = cell.chosen.and_then(|k| {
-            let candidates = prepared
-                .motions
-                .preselect(app.results.candidates.as_ref().map_or(0.0, |c| c.1));
-            Some((*candidates.frames.get(k)?, *candidates.angles.get(k)?))
-        });
+        let chosen = cell.motion;
         let text = match chosen {
             Some(((i, j), angle)) => format!(
                 "cell of {} axes\nchosen motion: frames {i} → {j}\nrotation angle {:.1}°",

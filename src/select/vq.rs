@@ -17,6 +17,8 @@ pub struct VqCell {
     pub size: usize,
     /// Index into the candidates of the motion nearest to the codevector.
     pub chosen: Option<usize>,
+    /// That motion's frame pair (i, j) and rotation angle in radians.
+    pub motion: Option<((u32, u32), f64)>,
 }
 
 /// Selects at most `codebook_size` motions, each used once, one per non-empty cell.
@@ -46,6 +48,7 @@ pub fn vq(
             codevector,
             size: 0,
             chosen: None,
+            motion: None,
         })
         .collect();
     let mut best = vec![f64::INFINITY; cells.len()];
@@ -63,6 +66,11 @@ pub fn vq(
                 c.chosen = Some(p);
             }
         }
+    }
+    for cell in &mut cells {
+        cell.motion = cell
+            .chosen
+            .and_then(|p| Some((*candidates.frames.get(p)?, *candidates.angles.get(p)?)));
     }
     let frames = cells
         .iter()

@@ -248,6 +248,23 @@ pub fn sweep(
     mut progress: impl FnMut(),
 ) -> Result<Vec<SweepPoint>> {
     let prepared = Prepared::new(frames, config.axes);
+    sweep_prepared(frames, &prepared, config, sizes, metrics, truth, |_| {
+        progress();
+        true
+    })
+}
+
+/// [`sweep`] on already computed motions. `progress` gets the number of points done after each
+/// one and returns whether to go on; stopping early returns the points so far.
+pub fn sweep_prepared(
+    frames: &Frames,
+    prepared: &Prepared,
+    config: &Config,
+    sizes: &[usize],
+    metrics: &[select::Metric],
+    truth: Option<&Isometry3<f64>>,
+    mut progress: impl FnMut(usize) -> bool,
+) -> Result<Vec<SweepPoint>> {
     let mut points = Vec::with_capacity(sizes.len() * metrics.len());
     for &metric in metrics {
         for &codebook in sizes {
@@ -256,7 +273,7 @@ pub fn sweep(
                 metric,
                 ..config.clone()
             };
-            let result = calibrate_prepared(frames, &prepared, &config, Method::Vq, truth)?;
+            let result = calibrate_prepared(frames, prepared, &config, Method::Vq, truth)?;
             points.push(SweepPoint {
                 metric,
                 codebook,
@@ -265,7 +282,9 @@ pub fn sweep(
                 truth: result.truth,
                 seconds: result.seconds,
             });
-            progress();
+            if !progress(points.len()) {
+                return Ok(points);
+            }
         }
     }
     Ok(points)

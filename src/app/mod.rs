@@ -102,6 +102,8 @@ pub struct Results {
     /// ones replace them.
     pub candidates_id: u64,
     pub vq_id: u64,
+    /// How many motions the candidates' θt keeps, counted once when they arrive.
+    pub preselected: Option<usize>,
     pub started: Option<Instant>,
     pub done: bool,
 }
@@ -304,6 +306,9 @@ impl HandeyeApp {
                     prepared,
                     theta_t,
                 } if id == self.results.id => {
+                    let m = &prepared.motions;
+                    let kept = (0..m.len()).filter(|&k| m.passes(k, theta_t)).count();
+                    self.results.preselected = Some(kept);
                     self.results.candidates = Some((prepared, theta_t));
                     self.results.candidates_id = id;
                 }
@@ -537,11 +542,7 @@ impl HandeyeApp {
             return;
         };
         let id = self.id();
-        let max = self.results.candidates.as_ref().map_or(1000, |(p, theta)| {
-            (0..p.motions.len())
-                .filter(|&k| p.motions.passes(k, *theta))
-                .count()
-        });
+        let max = self.results.preselected.unwrap_or(1000);
         let step = 50;
         let sizes: Vec<usize> = (1..=(max.min(1100) / step).max(1))
             .map(|k| k * step)

@@ -223,12 +223,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     conventions_ui(app, ui);
     ui.add_space(8.0);
     ui.heading("Parameters");
-    let max_codebook = app
-        .results
-        .candidates
-        .as_ref()
-        .map_or(5000, |(p, theta)| preselected_count(p, *theta))
-        .max(1);
+    let max_codebook = app.results.preselected.unwrap_or(5000).max(1);
     let config = &mut app.settings.config;
     egui::Grid::new("parameters").num_columns(2).show(ui, |ui| {
         ui.label("θt");
@@ -362,12 +357,6 @@ fn conventions_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             ui.end_row();
         });
     app.set_conventions(c);
-}
-
-fn preselected_count(prepared: &Prepared, theta_t: f64) -> usize {
-    (0..prepared.motions.len())
-        .filter(|&k| prepared.motions.passes(k, theta_t))
-        .count()
 }
 
 /// The sphere's points: rejected axes faint, pre-selected light, selected ringed, codebook dark.

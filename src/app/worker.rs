@@ -159,45 +159,28 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
             } => {
                 let metrics = [Metric::Hemisphere, Metric::Axial];
                 let total = sizes.len() * metrics.len();
-                let mut done = 0;
-                let mut points = Vec::with_capacity(total);
                 let prepared = prepared(&mut cache, &data, config.axes);
-                'sweep: for metric in metrics {
-                    for &codebook in &sizes {
-                        let config = Config {
-                            codebook,
-                            metric,
-                            ..config.clone()
-                        };
-                        if let Ok(r) = pipeline::calibrate_prepared(
-                            &data.frames,
-                            &prepared,
-                            &config,
-                            Method::Vq,
-                            data.truth.as_ref(),
-                        ) {
-                            points.push(SweepPoint {
-                                metric,
-                                codebook,
-                                used: r.counts.used,
-                                errors: r.errors,
-                                truth: r.truth,
-                                seconds: r.seconds,
-                            });
-                        }
-                        done += 1;
+                let swept = pipeline::sweep_prepared(
+                    &data.frames,
+                    &prepared,
+                    &config,
+                    &sizes,
+                    &metrics,
+                    data.truth.as_ref(),
+                    |done| {
                         send(Response::Sweep {
                             id,
                             done,
                             total,
                             points: None,
                         });
-                        if let Some(newer) = superseded(inbox) {
-                            pending = Some(newer);
-                            break 'sweep;
-                        }
-                    }
-                }
+                        pending = superseded(inbox);
+                        pending.is_none()
+                    },
+                );
+                // A sweep that cannot run (too few motions) shows no points rather than none ever.
+                let points = swept.unwrap_or_default();
+                let done = points.len();
                 if pending.is_none() {
                     send(Response::Sweep {
                         id,

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::consistency::ConsistencyConfig;
 use crate::evaluate::EvalConfig;
 use crate::motion::Side;
 use crate::pose::Conventions;
@@ -38,6 +39,8 @@ pub struct Config {
     pub eval: EvalConfig,
     /// Pairing drops eye poses further than this from a hand sample, seconds.
     pub max_gap_s: Option<f64>,
+    /// The consistency filter between pre-selection and selection.
+    pub consistency: ConsistencyConfig,
 }
 
 impl Default for Config {
@@ -56,6 +59,7 @@ impl Default for Config {
             lbg: LbgConfig::default(),
             eval: EvalConfig::default(),
             max_gap_s: None,
+            consistency: ConsistencyConfig::default(),
         }
     }
 }
@@ -97,6 +101,21 @@ impl Config {
             return Err(InvalidParameter(
                 "--max-gap must be a non-negative number of seconds".into(),
             ));
+        }
+        let positive = [
+            (
+                self.consistency.max_angle_gap_deg,
+                "--max-angle-gap must be a positive number of degrees",
+            ),
+            (
+                self.consistency.max_pitch_gap,
+                "--max-pitch-gap must be a positive length in the input's unit",
+            ),
+        ];
+        for (value, message) in positive {
+            if value.is_some_and(|v| v.is_nan() || v <= 0.0) {
+                return Err(InvalidParameter(message.into()));
+            }
         }
         Ok(())
     }

@@ -9,7 +9,8 @@
 //!    ([`pose::pair_streams`]) and bring them into the conventions `base_from_gripper` and
 //!    `camera_from_target`.
 //! 2. [`motion`]: all N(N-1)/2 relative motions with their rotation axes and angles, and the
-//!    pre-selection by angle (θt, 180°-θt).
+//!    pre-selection by angle (θt, 180°-θt); [`consistency`]: drop motions whose hand and eye
+//!    rotation angles or screw pitches disagree.
 //! 3. [`select`]: temporal order, exhaustive pair search, LBG vector quantization, or all.
 //! 4. [`solve`]: Daniilidis' dual quaternions, Tsai-Lenz, Park-Martin, Horaud-Dornaika, Andreff.
 //! 5. [`evaluate`]: the paper's Table 1 errors and errors against a ground truth.
@@ -22,6 +23,7 @@
 //! Every transform is named `a_from_b`: it maps coordinates in frame b into frame a.
 
 pub mod config;
+pub mod consistency;
 pub mod coverage;
 pub mod error;
 pub mod evaluate;

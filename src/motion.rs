@@ -59,35 +59,51 @@ pub struct Motions {
     pub axes: Vec<Vector3<f64>>,
     /// Rotation angle in radians, in [0, π].
     pub angles: Vec<f64>,
+    /// |θ_hand - θ_eye|, radians: zero whatever X is, so a large gap marks a bad pose.
+    pub angle_gaps: Vec<f32>,
+    /// Difference of the screw pitches (translation along the rotation axis) of hand and
+    /// eye, in the input's length unit: also zero whatever X is.
+    pub pitch_gaps: Vec<f32>,
+}
+
+/// The hand-eye invariants of one motion: how far its hand and eye rotation angles and screw
+/// pitches disagree. `A = X B X⁻¹` makes both zero for any X.
+pub fn invariant_gaps(pair: &MotionPair) -> (f64, f64) {
+    let (axis_in_gripper, angle_hand) = axis_angle(&pair.gripper_j_from_gripper_i.rotation);
+    let (axis_in_camera, angle_eye) = axis_angle(&pair.camera_j_from_camera_i.rotation);
+    let pitch_hand = pair
+        .gripper_j_from_gripper_i
+        .translation
+        .vector
+        .dot(&axis_in_gripper);
+    let pitch_eye = pair
+        .camera_j_from_camera_i
+        .translation
+        .vector
+        .dot(&axis_in_camera);
+    // Near 180° the folding into [0, π] may pick opposite axis signs on the two sides, which
+    // flips one pitch; only the magnitudes are comparable there.
+    let near_half_turn = std::f64::consts::PI - angle_hand.min(angle_eye) < 5f64.to_radians();
+    let pitch_gap = if near_half_turn {
+        (pitch_hand.abs() - pitch_eye.abs()).abs()
+    } else {
+        (pitch_hand - pitch_eye).abs()
+    };
+    ((angle_hand - angle_eye).abs(), pitch_gap)
 }
 
 impl Motions {
     /// All N(N-1)/2 relative motions of the frames, with the axes of `side`.
     pub fn all(frames: &Frames, side: Side) -> Motions {
-        let rotations: Vec<UnitQuaternion<f64>> = match side {
-            Side::Eye => frames
-                .camera_from_target
-                .iter()
-                .map(|p| p.rotation)
-                .collect(),
-            Side::Hand => frames
-                .base_from_gripper
-                .iter()
-                .map(|p| p.rotation)
-                .collect(),
-        };
-        let n = rotations.len();
+        let n = frames.len();
         let rows: Vec<Motions> = (0..n)
             .into_par_iter()
             .map(|i| {
                 let mut row = Motions::with_capacity(n - i - 1);
                 for j in i + 1..n {
-                    let relative = match side {
-                        Side::Eye => rotations[j] * rotations[i].inverse(),
-                        Side::Hand => rotations[j].inverse() * rotations[i],
-                    };
-                    let (axis, angle) = axis_angle(&relative);
-                    row.push((i as u32, j as u32), axis, angle);
+                    if let Some(pair) = MotionPair::between(frames, i, j) {
+                        row.push(&pair, side);
+                    }
                 }
                 row
             })
@@ -97,6 +113,8 @@ impl Motions {
             all.frames.extend(row.frames);
             all.axes.extend(row.axes);
             all.angles.extend(row.angles);
+            all.angle_gaps.extend(row.angle_gaps);
+            all.pitch_gaps.extend(row.pitch_gaps);
         }
         all
     }
@@ -106,12 +124,7 @@ impl Motions {
         let mut motions = Motions::with_capacity(frames.len().saturating_sub(1));
         for i in 1..frames.len() {
             if let Some(pair) = MotionPair::between(frames, i - 1, i) {
-                let rotation = match side {
-                    Side::Eye => pair.camera_j_from_camera_i.rotation,
-                    Side::Hand => pair.gripper_j_from_gripper_i.rotation,
-                };
-                let (axis, angle) = axis_angle(&rotation);
-                motions.push(((i - 1) as u32, i as u32), axis, angle);
+                motions.push(&pair, side);
             }
         }
         motions
@@ -122,13 +135,24 @@ impl Motions {
             frames: Vec::with_capacity(capacity),
             axes: Vec::with_capacity(capacity),
             angles: Vec::with_capacity(capacity),
+            angle_gaps: Vec::with_capacity(capacity),
+            pitch_gaps: Vec::with_capacity(capacity),
         }
     }
 
-    fn push(&mut self, frames: (u32, u32), axis: Vector3<f64>, angle: f64) {
-        self.frames.push(frames);
+    /// Appends one motion with the axis and angle of `side`.
+    pub fn push(&mut self, pair: &MotionPair, side: Side) {
+        let rotation = match side {
+            Side::Eye => pair.camera_j_from_camera_i.rotation,
+            Side::Hand => pair.gripper_j_from_gripper_i.rotation,
+        };
+        let (axis, angle) = axis_angle(&rotation);
+        let (angle_gap, pitch_gap) = invariant_gaps(pair);
+        self.frames.push(pair.frames);
         self.axes.push(axis);
         self.angles.push(angle);
+        self.angle_gaps.push(angle_gap as f32);
+        self.pitch_gaps.push(pitch_gap as f32);
     }
 
     /// Number of motions.
@@ -164,10 +188,18 @@ impl Motions {
     pub fn subset(&self, indices: &[usize]) -> Motions {
         let mut out = Motions::with_capacity(indices.len());
         for &k in indices {
-            if let (Some(&f), Some(&a), Some(&t)) =
-                (self.frames.get(k), self.axes.get(k), self.angles.get(k))
-            {
-                out.push(f, a, t);
+            if let (Some(&f), Some(&a), Some(&t), Some(&ga), Some(&gp)) = (
+                self.frames.get(k),
+                self.axes.get(k),
+                self.angles.get(k),
+                self.angle_gaps.get(k),
+                self.pitch_gaps.get(k),
+            ) {
+                out.frames.push(f);
+                out.axes.push(a);
+                out.angles.push(t);
+                out.angle_gaps.push(ga);
+                out.pitch_gaps.push(gp);
             }
         }
         out

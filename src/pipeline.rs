@@ -7,6 +7,7 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use crate::config::Config;
+use crate::consistency::{self, Consistency};
 use crate::coverage::{Coverage, coverage};
 use crate::error::{Error, Result};
 use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, truth_errors};
@@ -24,6 +25,8 @@ pub struct Counts {
     pub relative: usize,
     /// Motions left after pre-selection by angle (temporal order has none).
     pub preselected: usize,
+    /// Of those, motions the consistency filter rejected.
+    pub inconsistent: usize,
     /// Equations given to the solver (exhaustive search may repeat a motion).
     pub used: usize,
     /// Distinct motions among those.
@@ -47,6 +50,8 @@ pub struct Calibration {
     pub truth: Option<TruthErrors>,
     /// Whether the motions excite X enough.
     pub coverage: Coverage,
+    /// The consistency filter's tolerances and rejections, when it ran.
+    pub consistency: Option<Consistency>,
     /// Wall time of motions, pre-selection, selection and solving (not the evaluation).
     pub seconds: f64,
     /// Things the user should know.
@@ -60,14 +65,31 @@ pub struct Prepared {
     pub motions: Motions,
     /// Whose axes these are.
     pub side: crate::motion::Side,
+    /// The median distance of the camera from the pattern: the length scale of the data, for
+    /// tolerances that must not depend on the unit.
+    pub translation_scale: f64,
 }
 
 impl Prepared {
     /// Computes all relative motions of the frames.
     pub fn new(frames: &Frames, side: crate::motion::Side) -> Prepared {
+        let mut distances: Vec<f64> = frames
+            .camera_from_target
+            .iter()
+            .map(|p| p.translation.vector.norm())
+            .collect();
+        let middle = distances.len() / 2;
+        let translation_scale = if distances.is_empty() {
+            1.0
+        } else {
+            *distances
+                .select_nth_unstable_by(middle, |a, b| a.total_cmp(b))
+                .1
+        };
         Prepared {
             motions: Motions::all(frames, side),
             side,
+            translation_scale,
         }
     }
 }
@@ -116,6 +138,7 @@ fn calibrate_timed(
         frames: n,
         ..Counts::default()
     };
+    let mut report = None;
     let (selection, candidates) = match (method, prepared) {
         (Method::Temporal, _) => {
             let consecutive = Motions::consecutive(frames, config.axes);
@@ -127,6 +150,10 @@ fn calibrate_timed(
             let candidates = prepared.motions.preselect(config.theta_t());
             counts.relative = prepared.motions.len();
             counts.preselected = candidates.len();
+            let (candidates, filtered) =
+                consistency::filter(candidates, &config.consistency, prepared.translation_scale);
+            counts.inconsistent = filtered.map_or(0, |c| c.rejected());
+            report = filtered;
             if candidates.len() < 2 {
                 return Err(Error::TooFewMotions {
                     theta_t_deg: config.theta_t_deg,
@@ -174,7 +201,16 @@ fn calibrate_timed(
     let errors = motion_errors(frames, &x, &config.eval);
     let all = prepared.map_or(&candidates, |p| &p.motions);
     let coverage = coverage(&candidates, all, &motions, config.axes);
-    let warnings = selection.warnings.clone();
+    let mut warnings = selection.warnings.clone();
+    if let Some(c) = report.filter(|c| c.examined > 0 && c.rejected() * 5 > c.examined) {
+        warnings.push(format!(
+            "the consistency filter rejected {} of {} motions: hand and eye disagree on many \
+             motions, which points to wrong pose conventions, mixed units or unsynchronised \
+             streams rather than to a few bad poses",
+            c.rejected(),
+            c.examined
+        ));
+    }
     Ok(Calibration {
         method,
         x,
@@ -183,6 +219,7 @@ fn calibrate_timed(
         errors,
         truth: truth.map(|t| truth_errors(&x, t)),
         coverage,
+        consistency: report,
         seconds,
         warnings,
     })

@@ -107,6 +107,22 @@ pub fn result_json(calibration: &Calibration, config: &Config, inputs: &[InputFi
         root.insert("truth_errors".into(), json!(truth));
     }
     root.insert("coverage".into(), json!(calibration.coverage));
+    if let Some(c) = &calibration.consistency {
+        root.insert(
+            "consistency".into(),
+            json!({
+                "examined": c.examined,
+                "rejected": c.rejected(),
+                "rejected_angle": c.rejected_angle,
+                "rejected_pitch": c.rejected_pitch,
+                "angle_tolerance_deg": c.angle_tolerance_deg,
+                "pitch_tolerance": c.pitch_tolerance,
+                "automatic": c.automatic,
+                "median_angle_gap_deg": c.median_angle_gap_deg,
+                "median_pitch_gap": c.median_pitch_gap,
+            }),
+        );
+    }
     root.insert("seconds".into(), json!(calibration.seconds));
     root.insert(
         "inputs".into(),
@@ -274,6 +290,9 @@ pub fn summary(calibration: &Calibration, config: &Config) -> String {
         "motions: {} frames, {} relative, {} after θt = {}°, {} used ({} distinct)",
         c.frames, c.relative, c.preselected, config.theta_t_deg, c.used, c.distinct
     );
+    if let Some(k) = &calibration.consistency {
+        let _ = writeln!(s, "{}", consistency_line(k));
+    }
     let _ = writeln!(
         s,
         "errors over {} random movements: translation {:.3}% (direction {:.3}°), rotation {:.5} \
@@ -296,6 +315,28 @@ pub fn summary(calibration: &Calibration, config: &Config) -> String {
     let _ = writeln!(s, "time: {:.1} ms", calibration.seconds * 1e3);
     s.push_str(&coverage_summary(&calibration.coverage));
     s
+}
+
+/// The consistency filter's result in one line.
+pub fn consistency_line(c: &crate::consistency::Consistency) -> String {
+    format!(
+        "consistency: {} of {} motions rejected ({} by rotation angle, {} by screw pitch); \
+         tolerances {:.3}° and {:.3} units{}",
+        c.rejected(),
+        c.examined,
+        c.rejected_angle,
+        c.rejected_pitch,
+        c.angle_tolerance_deg,
+        c.pitch_tolerance,
+        if c.automatic {
+            format!(
+                " (5σ of the median gaps {:.3}° / {:.3})",
+                c.median_angle_gap_deg, c.median_pitch_gap
+            )
+        } else {
+            String::new()
+        }
+    )
 }
 
 /// The coverage report in a few lines.

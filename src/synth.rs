@@ -32,6 +32,12 @@ pub struct SynthConfig {
     /// A deliberately bad recording: the camera only rolls about its optical axis while it
     /// moves, so every rotation axis is the camera's z.
     pub single_axis: bool,
+    /// Fraction of eye poses grossly corrupted (a failed pattern detection), in [0, 1].
+    pub outlier_fraction: f64,
+    /// Rotation of a corrupted eye pose about a random axis, degrees.
+    pub outlier_rotation_deg: f64,
+    /// Displacement of a corrupted eye pose in a random direction, mm.
+    pub outlier_translation: f64,
 }
 
 impl Default for SynthConfig {
@@ -45,6 +51,9 @@ impl Default for SynthConfig {
             hand_rotation_noise_deg: 0.0,
             hand_translation_noise: 0.0,
             single_axis: false,
+            outlier_fraction: 0.0,
+            outlier_rotation_deg: 5.0,
+            outlier_translation: 30.0,
         }
     }
 }
@@ -56,6 +65,8 @@ pub struct Synthetic {
     pub frames: Frames,
     /// The true X, `gripper_from_camera`.
     pub gripper_from_camera: Isometry3<f64>,
+    /// Indices of the corrupted eye poses, ascending.
+    pub corrupted: Vec<usize>,
 }
 
 /// A smooth periodic signal: a sum of two sines with seeded phases.
@@ -145,25 +156,59 @@ pub fn synthesize(config: &SynthConfig) -> Synthetic {
         times.push(k as f64 / config.rate_hz);
     }
     frames.times = Some(times);
+    let corrupted = corrupt(&mut frames.camera_from_target, config);
     Synthetic {
         frames,
         gripper_from_camera,
+        corrupted,
+    }
+}
+
+/// Corrupts `outlier_fraction` of the poses, chosen by a random stream of their own so that the
+/// rest of the sequence is the same as without outliers.
+fn corrupt(poses: &mut [Isometry3<f64>], config: &SynthConfig) -> Vec<usize> {
+    let count = (config.outlier_fraction.clamp(0.0, 1.0) * poses.len() as f64).round() as usize;
+    if count == 0 {
+        return Vec::new();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x0b5e_55ed);
+    let mut chosen = rand::seq::index::sample(&mut rng, poses.len(), count).into_vec();
+    chosen.sort_unstable();
+    for &k in &chosen {
+        let direction = random_unit(&mut rng);
+        let axis = nalgebra::Unit::new_normalize(random_unit(&mut rng));
+        if let Some(pose) = poses.get_mut(k) {
+            *pose = Isometry3::from_parts(
+                Translation3::from(
+                    pose.translation.vector + config.outlier_translation * direction,
+                ),
+                UnitQuaternion::from_axis_angle(&axis, config.outlier_rotation_deg.to_radians())
+                    * pose.rotation,
+            );
+        }
+    }
+    chosen
+}
+
+/// A uniformly distributed unit vector.
+fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let norm = v.norm();
+        if norm > 1e-3 && norm <= 1.0 {
+            return v / norm;
+        }
     }
 }
 
 /// A plausible camera mount: a rotation of 30° to 150° about a random axis and an offset of up
 /// to 60 mm sideways and 40 mm to 160 mm along the tool.
 fn random_hand_eye(rng: &mut ChaCha8Rng) -> Isometry3<f64> {
-    let axis = loop {
-        let v = Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        if let Some(axis) = nalgebra::Unit::try_new(v, 1e-3).filter(|_| v.norm() <= 1.0) {
-            break axis;
-        }
-    };
+    let axis = nalgebra::Unit::new_unchecked(random_unit(rng));
     let angle = rng.random_range(30f64.to_radians()..150f64.to_radians());
     let translation = Vector3::new(
         rng.random_range(-60.0..60.0),

@@ -336,3 +336,73 @@ fn eye_to_hand_names_the_result_base_from_camera() {
     assert!(json.get("base_from_camera").is_some() && json.get("camera_from_base").is_some());
     assert_eq!(json["conventions"]["setup"], "eye-to-hand");
 }
+
+#[test]
+fn bad_eye_poses_are_rejected_by_the_consistency_filter_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    ok(&[
+        "synth",
+        "--out",
+        out,
+        "--frames",
+        "60",
+        "--outliers",
+        "0.05",
+    ]);
+    let file = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let (hand, eye, json) = (file("hand.tum"), file("eye.tum"), file("r.json"));
+    let calibrate = |extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "--hand",
+            &hand,
+            "--eye",
+            &eye,
+            "--movements",
+            "10",
+            "--repetitions",
+            "2",
+            "--out",
+            &json,
+        ];
+        args.extend_from_slice(extra);
+        let summary = ok(&args);
+        let result: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        (summary, result)
+    };
+    let (summary, result) = calibrate(&[]);
+    let c = &result["consistency"];
+    let rejected = c["rejected"].as_u64().unwrap();
+    // 3 corrupted poses of 60 are in 3 × 59 - 3 = 174 motions; most of them go.
+    assert!((120..=174).contains(&rejected), "{c}");
+    assert_eq!(
+        rejected,
+        c["rejected_angle"].as_u64().unwrap() + c["rejected_pitch"].as_u64().unwrap()
+    );
+    assert_eq!(result["counts"]["inconsistent"].as_u64(), Some(rejected));
+    assert!(c["automatic"].as_bool().unwrap());
+    assert!(
+        summary.contains(&format!("consistency: {rejected} of ")),
+        "{summary}"
+    );
+
+    let (_, result) = calibrate(&["--no-consistency", "--quiet"]);
+    assert!(result.get("consistency").is_none());
+    assert_eq!(result["counts"]["inconsistent"].as_u64(), Some(0));
+
+    let bad = handeye(&[
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--max-pitch-gap=-1",
+    ]);
+    assert!(!bad.status.success());
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        stderr.contains("--max-pitch-gap must be a positive length"),
+        "{stderr}"
+    );
+}

@@ -2,7 +2,7 @@
 //! the missing direction, evenly spread axes are good.
 
 use handeye::coverage::{Verdict, coverage};
-use handeye::motion::{MotionPair, Motions, Side, axis_angle};
+use handeye::motion::{MotionPair, Motions, Side};
 use handeye::select::Method;
 use handeye::synth::{SynthConfig, synthesize};
 use handeye::{Config, pipeline};
@@ -27,10 +27,7 @@ fn motions_about(axes: &[Vector3<f64>]) -> (Motions, Vec<MotionPair>) {
             gripper_j_from_gripper_i: x * b * x.inverse(),
             camera_j_from_camera_i: b,
         };
-        let (a, angle) = axis_angle(&b.rotation);
-        motions.frames.push(pair.frames);
-        motions.axes.push(a);
-        motions.angles.push(angle);
+        motions.push(&pair, Side::Eye);
         pairs.push(pair);
     }
     (motions, pairs)

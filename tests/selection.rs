@@ -45,6 +45,8 @@ fn preselection_keeps_angles_strictly_inside_the_interval() {
         set.frames.push((0, k as u32 + 1));
         set.axes.push(axis);
         set.angles.push(angle);
+        set.angle_gaps.push(0.0);
+        set.pitch_gaps.push(0.0);
     }
     let kept = set.preselect(15f64.to_radians());
     let kept_degrees: Vec<i64> = kept

@@ -432,7 +432,7 @@ impl HandeyeApp {
             .and_then(|r| r.as_ref().ok());
         self.points = Arc::new(panels::sphere_points(
             self.results.candidates.as_ref(),
-            vq.map(|c| &c.selection),
+            vq.map(|c| c.as_ref()),
             self.settings.show_rejected,
             self.settings.colour_by_cluster,
         ));

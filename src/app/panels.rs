@@ -8,7 +8,7 @@ use egui::{Color32, RichText, Ui};
 use handeye::motion::Side;
 use handeye::pipeline::{Calibration, Prepared};
 use handeye::pose::{Conventions, EyeConvention, HandConvention, PairingMethod, Setup};
-use handeye::select::{Method, Metric, Selection};
+use handeye::select::{Method, Metric};
 use handeye::solve::Solver;
 
 use super::sphere::{PointInstance, SphereCallback};
@@ -18,6 +18,7 @@ const LIGHT: [f32; 4] = [0.20, 0.45, 0.85, 0.55];
 const FAINT: [f32; 4] = [0.55, 0.55, 0.60, 0.35];
 const CODEBOOK: [f32; 4] = [0.05, 0.05, 0.10, 1.0];
 const RING: [f32; 4] = [0.90, 0.30, 0.10, 1.0];
+pub(crate) const INCONSISTENT: [f32; 4] = [0.80, 0.0, 0.65, 0.9];
 
 /// The whole window.
 pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
@@ -288,6 +289,16 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         ui.add(egui::DragValue::new(&mut config.seed))
             .labelled_by(label.id);
         ui.end_row();
+        ui.label("Consistency");
+        ui.checkbox(
+            &mut config.consistency.enabled,
+            "reject disagreeing motions",
+        )
+        .on_hover_text(
+            "Drop motions whose hand and eye rotation angles or screw pitches disagree \
+                 (5 robust standard deviations): they come from bad poses",
+        );
+        ui.end_row();
     });
     ui.add_space(8.0);
     if ui
@@ -360,15 +371,19 @@ fn conventions_ui(app: &mut HandeyeApp, ui: &mut Ui) {
 }
 
 /// The sphere's points: rejected axes faint, pre-selected light, selected ringed, codebook dark.
+/// Motions the consistency filter rejected are drawn red whether or not `show_rejected` is on:
+/// they point at bad poses.
 pub fn sphere_points(
     candidates: Option<&(Arc<Prepared>, f64)>,
-    vq: Option<&Selection>,
+    vq: Option<&Calibration>,
     show_rejected: bool,
     by_cluster: bool,
 ) -> Vec<PointInstance> {
     let Some((prepared, theta_t)) = candidates else {
         return Vec::new();
     };
+    let consistency = vq.and_then(|c| c.consistency.as_ref());
+    let vq = vq.map(|c| &c.selection);
     let motions = &prepared.motions;
     let flip = |a: &nalgebra::Vector3<f64>| {
         let a = if a.z < 0.0 { -a } else { *a };
@@ -381,7 +396,10 @@ pub fn sphere_points(
         let Some(axis) = motions.axes.get(k) else {
             continue;
         };
-        if motions.passes(k, *theta_t) {
+        let passes = motions.passes(k, *theta_t);
+        if passes && consistency.is_some_and(|c| c.judge(motions, k).is_some()) {
+            points.push(PointInstance::disc(flip(axis), 4.0, INCONSISTENT));
+        } else if passes {
             let colour = match cell_of.get(candidate_index) {
                 Some(&cell) if by_cluster => cluster_colour(cell),
                 _ => LIGHT,
@@ -465,6 +483,7 @@ fn legend_ui(ui: &Ui, rect: egui::Rect) {
     let entries = [
         (LIGHT, "pre-selected axis"),
         (FAINT, "rejected by θt"),
+        (INCONSISTENT, "rejected: hand and eye disagree"),
         (CODEBOOK, "codebook entry"),
         (RING, "selected motion"),
         ([0.90, 0.45, 0.10, 1.0], "z = 0 circle"),
@@ -781,9 +800,16 @@ fn result_ui(app: &HandeyeApp, ui: &mut Ui) {
                 .monospace(),
             );
             ui.label(format!(
-                "{} frames · {} relative motions · {} after θt · {} used",
-                c.counts.frames, c.counts.relative, c.counts.preselected, c.counts.used
+                "{} frames · {} relative motions · {} after θt · {} inconsistent · {} used",
+                c.counts.frames,
+                c.counts.relative,
+                c.counts.preselected,
+                c.counts.inconsistent,
+                c.counts.used
             ));
+            if let Some(k) = &c.consistency {
+                ui.label(handeye::report::consistency_line(k));
+            }
             for warning in &c.warnings {
                 ui.label(
                     RichText::new(format!("⚠ {warning}")).color(Color32::from_rgb(170, 110, 0)),

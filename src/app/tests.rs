@@ -290,3 +290,47 @@ fn hovering_a_codebook_entry_shows_its_cell_and_motion() {
             .is_some()
     );
 }
+
+#[test]
+fn inconsistent_motions_are_drawn_red_and_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let synthetic = handeye::synth::synthesize(&handeye::synth::SynthConfig {
+        outlier_fraction: 0.05,
+        ..Default::default()
+    });
+    let times = synthetic.frames.times.clone().unwrap();
+    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
+    let text = |poses| handeye::report::tum_text(&times, poses, "test");
+    std::fs::write(&hand, text(&synthetic.frames.base_from_gripper)).unwrap();
+    std::fs::write(&eye, text(&synthetic.frames.camera_from_target)).unwrap();
+    let mut harness = harness();
+    harness.state_mut().truth = None;
+    harness.state_mut().open(Role::Hand, &hand);
+    harness.state_mut().open(Role::Eye, &eye);
+    settle(&mut harness);
+    let red = |app: &HandeyeApp| {
+        app.points()
+            .0
+            .iter()
+            .filter(|p| p.colour == super::panels::INCONSISTENT)
+            .count()
+    };
+    let app = harness.state();
+    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    let rejected = vq.consistency.unwrap().rejected();
+    assert!(rejected > 300, "{rejected}");
+    assert_eq!(vq.counts.inconsistent, rejected);
+    assert_eq!(red(app), rejected);
+    harness.get_by_label(&handeye::report::consistency_line(
+        vq.consistency.as_ref().unwrap(),
+    ));
+
+    harness.get_by_label("reject disagreeing motions").click();
+    harness.run_steps(2);
+    settle(&mut harness);
+    let app = harness.state();
+    assert!(!app.settings.config.consistency.enabled);
+    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    assert!(vq.consistency.is_none());
+    assert_eq!(red(app), 0);
+}

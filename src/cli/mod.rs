@@ -13,6 +13,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use handeye::Config;
+use handeye::consistency::ConsistencyConfig;
 use handeye::evaluate::EvalConfig;
 use handeye::motion::Side;
 use handeye::pose::{self, Conventions, EyeConvention, Format, HandConvention, Pairing, Setup};
@@ -241,6 +242,17 @@ struct MethodArgs {
     /// LBG stops when distortion falls by less than this fraction.
     #[arg(long, default_value_t = LbgConfig::default().threshold)]
     lbg_threshold: f64,
+    /// Keep motions whose hand and eye rotation angles or screw pitches disagree.
+    #[arg(long)]
+    no_consistency: bool,
+    /// Consistency filter: reject motions whose hand and eye rotation angles differ by more
+    /// than this [default: 5 robust standard deviations of the data's own gaps].
+    #[arg(long, value_name = "DEGREES")]
+    max_angle_gap: Option<f64>,
+    /// Consistency filter: reject motions whose screw pitches differ by more than this, in the
+    /// input's length unit [default: 5 robust standard deviations].
+    #[arg(long, value_name = "LENGTH")]
+    max_pitch_gap: Option<f64>,
 }
 
 impl MethodArgs {
@@ -284,6 +296,11 @@ impl MethodArgs {
                 ..EvalConfig::default()
             },
             max_gap_s: input.max_gap,
+            consistency: ConsistencyConfig {
+                enabled: !self.no_consistency,
+                max_angle_gap_deg: self.max_angle_gap,
+                max_pitch_gap: self.max_pitch_gap,
+            },
         }
     }
 }

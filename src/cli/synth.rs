@@ -35,11 +35,24 @@ pub struct Args {
     /// A deliberately bad recording: the camera only rolls about its optical axis.
     #[arg(long)]
     single_axis: bool,
+    /// Fraction of eye poses grossly corrupted (failed detections), 0 to 1.
+    #[arg(long, default_value_t = 0.0, value_name = "FRACTION")]
+    outliers: f64,
+    /// Rotation of a corrupted eye pose, degrees.
+    #[arg(long, default_value_t = SynthConfig::default().outlier_rotation_deg)]
+    outlier_rotation: f64,
+    /// Displacement of a corrupted eye pose, mm.
+    #[arg(long, default_value_t = SynthConfig::default().outlier_translation)]
+    outlier_translation: f64,
 }
 
 pub fn run(args: Args) -> Result<()> {
     anyhow::ensure!(args.frames >= 3, "--frames must be at least 3");
     anyhow::ensure!(args.rate > 0.0, "--rate must be positive");
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&args.outliers),
+        "--outliers is a fraction of the eye poses, from 0 to 1"
+    );
     let config = SynthConfig {
         frames: args.frames,
         seed: args.seed,
@@ -49,13 +62,16 @@ pub fn run(args: Args) -> Result<()> {
         hand_rotation_noise_deg: args.hand_rotation_noise,
         hand_translation_noise: args.hand_translation_noise,
         single_axis: args.single_axis,
+        outlier_fraction: args.outliers,
+        outlier_rotation_deg: args.outlier_rotation,
+        outlier_translation: args.outlier_translation,
     };
     let synthetic = synthesize(&config);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let command = format!(
         "handeye synth --frames {} --seed {} --rate {} --eye-rotation-noise {} --eye-translation-noise {} \
-         --hand-rotation-noise {} --hand-translation-noise {}{}",
+         --hand-rotation-noise {} --hand-translation-noise {}{}{}",
         args.frames,
         args.seed,
         args.rate,
@@ -67,6 +83,14 @@ pub fn run(args: Args) -> Result<()> {
             " --single-axis"
         } else {
             ""
+        },
+        if args.outliers > 0.0 {
+            format!(
+                " --outliers {} --outlier-rotation {} --outlier-translation {}",
+                args.outliers, args.outlier_rotation, args.outlier_translation
+            )
+        } else {
+            String::new()
         }
     );
     let times = synthetic.frames.times.clone().unwrap_or_default();

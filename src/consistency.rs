@@ -1,0 +1,167 @@
+//! The consistency filter: a stage between pre-selection and selection that drops relative
+//! motions whose hand and eye sides cannot belong to one rigid X.
+//!
+//! `A = X B X⁻¹` makes the rotation angles of A and B equal and their screw pitches
+//! (translation along the rotation axis) equal, whatever X is. A pose with a bad detection, a
+//! tracker glitch or a dropped timestamp breaks these invariants for every motion it is part
+//! of, so such motions can be found before X is known.
+//!
+//! The tolerances are scale-free by default: a multiple of the robust spread (median absolute
+//! gap) of the candidates themselves, so they fit whatever the tracker's and the pattern's noise
+//! is and whatever the length unit; a user can fix them instead.
+
+use serde::{Deserialize, Serialize};
+
+use crate::motion::Motions;
+
+/// How the filter decides; part of [`crate::config::Config`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ConsistencyConfig {
+    /// Whether the filter runs at all.
+    pub enabled: bool,
+    /// A fixed angle tolerance in degrees instead of the automatic one.
+    pub max_angle_gap_deg: Option<f64>,
+    /// A fixed pitch tolerance in the input's length unit instead of the automatic one.
+    pub max_pitch_gap: Option<f64>,
+}
+
+impl Default for ConsistencyConfig {
+    fn default() -> Self {
+        ConsistencyConfig {
+            enabled: true,
+            max_angle_gap_deg: None,
+            max_pitch_gap: None,
+        }
+    }
+}
+
+/// Automatic tolerances are this many robust standard deviations: far enough out that clean
+/// Gaussian noise loses about one motion in a million.
+pub const SIGMAS: f64 = 5.0;
+/// The median of |e| for zero-mean Gaussian e is 0.6745 σ.
+const MEDIAN_TO_SIGMA: f64 = 1.0 / 0.674_489_75;
+/// Floors keep noise-free data from getting tolerances of zero.
+const MIN_ANGLE_GAP_DEG: f64 = 0.05;
+/// The pitch floor, as a fraction of the median translation length of the eye motions.
+const MIN_PITCH_GAP_FRACTION: f64 = 1e-4;
+
+/// Why a motion was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reason {
+    /// Hand and eye rotation angles differ by more than the tolerance.
+    Angle,
+    /// Their screw pitches differ by more than the tolerance (and the angles agree).
+    Pitch,
+}
+
+/// The tolerances in force and what they did.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Consistency {
+    /// Angle tolerance, degrees.
+    pub angle_tolerance_deg: f64,
+    /// Pitch tolerance, in the input's length unit.
+    pub pitch_tolerance: f64,
+    /// Whether the tolerances came from the data (true) or from the user.
+    pub automatic: bool,
+    /// Median angle gap of the candidates, degrees.
+    pub median_angle_gap_deg: f64,
+    /// Median pitch gap of the candidates.
+    pub median_pitch_gap: f64,
+    /// Motions examined.
+    pub examined: usize,
+    /// Rejected because the angles disagree.
+    pub rejected_angle: usize,
+    /// Rejected because the pitches disagree (angles within tolerance).
+    pub rejected_pitch: usize,
+}
+
+impl Consistency {
+    /// Motions rejected for either reason.
+    pub fn rejected(&self) -> usize {
+        self.rejected_angle + self.rejected_pitch
+    }
+
+    /// Whether motion `k` of `motions` fails, and why.
+    pub fn judge(&self, motions: &Motions, k: usize) -> Option<Reason> {
+        let angle_gap = f64::from(*motions.angle_gaps.get(k)?).to_degrees();
+        let pitch_gap = f64::from(*motions.pitch_gaps.get(k)?);
+        // NaN gaps (a broken pose) fail too.
+        let within =
+            |gap: f64, tolerance: f64| gap.partial_cmp(&tolerance).is_some_and(|o| o.is_le());
+        if !within(angle_gap, self.angle_tolerance_deg) {
+            Some(Reason::Angle)
+        } else if !within(pitch_gap, self.pitch_tolerance) {
+            Some(Reason::Pitch)
+        } else {
+            None
+        }
+    }
+}
+
+/// Median of the values (0 for none); reorders them.
+fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let middle = values.len() / 2;
+    let (_, m, _) = values.select_nth_unstable_by(middle, |a, b| a.total_cmp(b));
+    *m
+}
+
+/// The tolerances for these candidates (without judging them yet). `translation_scale` is a
+/// typical translation length of the motions, for the floor of the pitch tolerance.
+pub fn tolerances(
+    candidates: &Motions,
+    config: &ConsistencyConfig,
+    translation_scale: f64,
+) -> Consistency {
+    let mut angles: Vec<f64> = candidates
+        .angle_gaps
+        .iter()
+        .map(|&g| f64::from(g).to_degrees())
+        .collect();
+    let mut pitches: Vec<f64> = candidates
+        .pitch_gaps
+        .iter()
+        .map(|&g| f64::from(g))
+        .collect();
+    let median_angle = median(&mut angles);
+    let median_pitch = median(&mut pitches);
+    let auto_angle = (SIGMAS * MEDIAN_TO_SIGMA * median_angle).max(MIN_ANGLE_GAP_DEG);
+    let auto_pitch = (SIGMAS * MEDIAN_TO_SIGMA * median_pitch)
+        .max(MIN_PITCH_GAP_FRACTION * translation_scale)
+        .max(f64::MIN_POSITIVE);
+    Consistency {
+        angle_tolerance_deg: config.max_angle_gap_deg.unwrap_or(auto_angle),
+        pitch_tolerance: config.max_pitch_gap.unwrap_or(auto_pitch),
+        automatic: config.max_angle_gap_deg.is_none() && config.max_pitch_gap.is_none(),
+        median_angle_gap_deg: median_angle,
+        median_pitch_gap: median_pitch,
+        examined: candidates.len(),
+        ..Consistency::default()
+    }
+}
+
+/// Splits the candidates into those that pass and the report; `None` when the filter is off.
+pub fn filter(
+    candidates: Motions,
+    config: &ConsistencyConfig,
+    translation_scale: f64,
+) -> (Motions, Option<Consistency>) {
+    if !config.enabled {
+        return (candidates, None);
+    }
+    let mut report = tolerances(&candidates, config, translation_scale);
+    let mut kept = Vec::with_capacity(candidates.len());
+    for k in 0..candidates.len() {
+        match report.judge(&candidates, k) {
+            None => kept.push(k),
+            Some(Reason::Angle) => report.rejected_angle += 1,
+            Some(Reason::Pitch) => report.rejected_pitch += 1,
+        }
+    }
+    if kept.len() == candidates.len() {
+        return (candidates, Some(report));
+    }
+    (candidates.subset(&kept), Some(report))
+}

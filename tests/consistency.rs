@@ -1,0 +1,212 @@
+//! The consistency filter: hand and eye rotation angles and screw pitches agree whatever X is,
+//! so motions touching a corrupted pose are found before X is known.
+
+use handeye::Config;
+use handeye::consistency::{self, ConsistencyConfig, Reason};
+use handeye::evaluate::EvalConfig;
+use handeye::motion::{Motions, Side};
+use handeye::pipeline::{self, Prepared};
+use handeye::select::Method;
+use handeye::synth::{SynthConfig, synthesize};
+
+fn quick() -> EvalConfig {
+    EvalConfig {
+        repetitions: 5,
+        ..EvalConfig::default()
+    }
+}
+
+#[test]
+fn the_invariants_vanish_on_noise_free_data_whatever_x_is() {
+    for seed in 1..=3 {
+        let synthetic = synthesize(&SynthConfig {
+            frames: 40,
+            seed,
+            eye_rotation_noise_deg: 0.0,
+            eye_translation_noise: 0.0,
+            ..SynthConfig::default()
+        });
+        let motions = Motions::all(&synthetic.frames, Side::Eye);
+        assert_eq!(motions.len(), 40 * 39 / 2);
+        let worst_angle = motions.angle_gaps.iter().fold(0f32, |a, &b| a.max(b));
+        let worst_pitch = motions.pitch_gaps.iter().fold(0f32, |a, &b| a.max(b));
+        assert!(worst_angle < 1e-6, "seed {seed}: angle gap {worst_angle}");
+        // Pitches are some hundred mm at most; f32 keeps about 1e-5 of that.
+        assert!(worst_pitch < 1e-3, "seed {seed}: pitch gap {worst_pitch}");
+    }
+}
+
+#[test]
+fn clean_recordings_lose_no_motion() {
+    for (frames, seed) in [(108, 1), (190, 2), (270, 3)] {
+        let synthetic = synthesize(&SynthConfig {
+            frames,
+            seed,
+            ..SynthConfig::default()
+        });
+        let config = Config {
+            eval: quick(),
+            ..Config::default()
+        };
+        let result = pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None).unwrap();
+        let report = result.consistency.unwrap();
+        assert_eq!(report.rejected(), 0, "{frames} frames: {report:?}");
+        assert_eq!(report.examined, result.counts.preselected);
+        assert_eq!(result.counts.inconsistent, 0);
+        // 0.1° of rotation noise per axis on each eye pose: the automatic angle tolerance is
+        // a fraction of a degree, the pitch tolerance a few mm.
+        assert!(
+            (0.4..1.2).contains(&report.angle_tolerance_deg),
+            "{report:?}"
+        );
+        assert!((1.0..8.0).contains(&report.pitch_tolerance), "{report:?}");
+    }
+}
+
+#[test]
+fn motions_through_a_corrupted_pose_are_rejected_and_the_rest_kept() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 108,
+        outlier_fraction: 0.05,
+        ..SynthConfig::default()
+    });
+    assert_eq!(synthetic.corrupted.len(), 5);
+    let prepared = Prepared::new(&synthetic.frames, Side::Eye);
+    let candidates = prepared.motions.preselect(15f64.to_radians());
+    let report = consistency::tolerances(
+        &candidates,
+        &ConsistencyConfig::default(),
+        prepared.translation_scale,
+    );
+    let (mut bad, mut bad_rejected, mut good, mut good_rejected) = (0, 0, 0, 0);
+    for k in 0..candidates.len() {
+        let (i, j) = candidates.frames[k];
+        let touches = synthetic.corrupted.contains(&(i as usize))
+            || synthetic.corrupted.contains(&(j as usize));
+        let rejected = report.judge(&candidates, k).is_some();
+        if touches {
+            bad += 1;
+            bad_rejected += usize::from(rejected);
+        } else {
+            good += 1;
+            good_rejected += usize::from(rejected);
+        }
+    }
+    // A 5° rotation and 30 mm shift of one pose changes the angle or the pitch of nearly every
+    // motion through it; the few it misses are those where the change happens to lie across
+    // the rotation axis.
+    assert!(
+        bad_rejected as f64 > 0.8 * bad as f64,
+        "{bad_rejected} of {bad}"
+    );
+    assert_eq!(good_rejected, 0, "of {good} clean motions");
+
+    let (kept, filtered) = consistency::filter(
+        candidates.clone(),
+        &ConsistencyConfig::default(),
+        prepared.translation_scale,
+    );
+    let filtered = filtered.unwrap();
+    assert_eq!(filtered.rejected(), bad_rejected);
+    assert_eq!(kept.len(), candidates.len() - bad_rejected);
+}
+
+#[test]
+fn fixed_tolerances_reject_exactly_the_motions_beyond_them() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 60,
+        ..SynthConfig::default()
+    });
+    let motions = Motions::all(&synthetic.frames, Side::Eye).preselect(0.2);
+    let config = ConsistencyConfig {
+        enabled: true,
+        max_angle_gap_deg: Some(0.2),
+        max_pitch_gap: Some(1.0),
+    };
+    let angle_beyond = motions
+        .angle_gaps
+        .iter()
+        .filter(|&&g| f64::from(g).to_degrees() > 0.2)
+        .count();
+    let pitch_only = (0..motions.len())
+        .filter(|&k| {
+            f64::from(motions.angle_gaps[k]).to_degrees() <= 0.2
+                && f64::from(motions.pitch_gaps[k]) > 1.0
+        })
+        .count();
+    let (kept, report) = consistency::filter(motions.clone(), &config, 400.0);
+    let report = report.unwrap();
+    assert!(!report.automatic);
+    assert!(angle_beyond > 0 && pitch_only > 0);
+    assert_eq!(report.rejected_angle, angle_beyond);
+    assert_eq!(report.rejected_pitch, pitch_only);
+    assert_eq!(kept.len(), motions.len() - angle_beyond - pitch_only);
+    for k in 0..kept.len() {
+        assert_eq!(report.judge(&kept, k), None);
+    }
+    let first_angle = (0..motions.len())
+        .find(|&k| f64::from(motions.angle_gaps[k]).to_degrees() > 0.2)
+        .unwrap();
+    assert_eq!(report.judge(&motions, first_angle), Some(Reason::Angle));
+
+    let off = ConsistencyConfig {
+        enabled: false,
+        ..config
+    };
+    let (all, none) = consistency::filter(motions.clone(), &off, 400.0);
+    assert!(none.is_none());
+    assert_eq!(all.len(), motions.len());
+}
+
+#[test]
+fn the_filter_rescues_a_recording_with_five_percent_bad_eye_poses() {
+    let synthetic = |outlier_fraction| {
+        synthesize(&SynthConfig {
+            frames: 108,
+            outlier_fraction,
+            ..SynthConfig::default()
+        })
+    };
+    let (clean, dirty) = (synthetic(0.0), synthetic(0.05));
+    let truth = clean.gripper_from_camera;
+    let on = Config {
+        eval: quick(),
+        ..Config::default()
+    };
+    let off = Config {
+        consistency: ConsistencyConfig {
+            enabled: false,
+            ..ConsistencyConfig::default()
+        },
+        ..on.clone()
+    };
+    let error = |frames, config: &Config| {
+        pipeline::calibrate(frames, config, Method::Vq, Some(&truth))
+            .unwrap()
+            .truth
+            .unwrap()
+    };
+    let clean_error = error(&clean.frames, &off);
+    let filtered = error(&dirty.frames, &on);
+    let unfiltered = error(&dirty.frames, &off);
+    assert!(
+        filtered.translation_abs < 2.0 * clean_error.translation_abs,
+        "{filtered:?} vs clean {clean_error:?}"
+    );
+    assert!(filtered.rotation_angle_deg < 2.0 * clean_error.rotation_angle_deg);
+    assert!(unfiltered.translation_abs > 10.0 * clean_error.translation_abs);
+    assert!(unfiltered.rotation_angle_deg > 10.0 * clean_error.rotation_angle_deg);
+}
+
+#[test]
+fn fixed_tolerances_must_be_positive() {
+    let config = Config {
+        consistency: ConsistencyConfig {
+            max_angle_gap_deg: Some(0.0),
+            ..ConsistencyConfig::default()
+        },
+        ..Config::default()
+    };
+    let error = config.validate().unwrap_err().to_string();
+    assert!(error.contains("--max-angle-gap"), "{error}");
+}

@@ -9,6 +9,7 @@ use crate::motion::Side;
 use crate::pose::Conventions;
 use crate::select::{LbgConfig, Method, Metric};
 use crate::solve::Solver;
+use crate::solve::robust::RobustConfig;
 
 /// The parameters of one calibration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,6 +42,10 @@ pub struct Config {
     pub max_gap_s: Option<f64>,
     /// The consistency filter between pre-selection and selection.
     pub consistency: ConsistencyConfig,
+    /// RANSAC over the selected motions instead of one plain solve.
+    pub robust: RobustConfig,
+    /// Levenberg-Marquardt refinement of X after the linear solve.
+    pub refine: bool,
 }
 
 impl Default for Config {
@@ -60,6 +65,8 @@ impl Default for Config {
             eval: EvalConfig::default(),
             max_gap_s: None,
             consistency: ConsistencyConfig::default(),
+            robust: RobustConfig::default(),
+            refine: false,
         }
     }
 }
@@ -111,11 +118,24 @@ impl Config {
                 self.consistency.max_pitch_gap,
                 "--max-pitch-gap must be a positive length in the input's unit",
             ),
+            (
+                self.robust.rotation_threshold_deg,
+                "--inlier-rotation must be a positive number of degrees",
+            ),
+            (
+                self.robust.translation_threshold,
+                "--inlier-translation must be a positive length in the input's unit",
+            ),
         ];
         for (value, message) in positive {
             if value.is_some_and(|v| v.is_nan() || v <= 0.0) {
                 return Err(InvalidParameter(message.into()));
             }
+        }
+        if self.robust.max_hypotheses == 0 {
+            return Err(InvalidParameter(
+                "RANSAC needs at least one hypothesis".into(),
+            ));
         }
         Ok(())
     }

@@ -76,6 +76,16 @@ pub struct Consistency {
 }
 
 impl Consistency {
+    /// The robust standard deviation of the angle gaps, radians.
+    pub fn angle_sigma(&self) -> f64 {
+        (MEDIAN_TO_SIGMA * self.median_angle_gap_deg).to_radians()
+    }
+
+    /// The robust standard deviation of the pitch gaps, length units.
+    pub fn pitch_sigma(&self) -> f64 {
+        MEDIAN_TO_SIGMA * self.median_pitch_gap
+    }
+
     /// Motions rejected for either reason.
     pub fn rejected(&self) -> usize {
         self.rejected_angle + self.rejected_pitch
@@ -142,16 +152,10 @@ pub fn tolerances(
     }
 }
 
-/// Splits the candidates into those that pass and the report; `None` when the filter is off.
-pub fn filter(
-    candidates: Motions,
-    config: &ConsistencyConfig,
-    translation_scale: f64,
-) -> (Motions, Option<Consistency>) {
-    if !config.enabled {
-        return (candidates, None);
-    }
-    let mut report = tolerances(&candidates, config, translation_scale);
+/// Splits the candidates into those that pass `tolerances` (from [`tolerances`] on the same
+/// candidates) and the report with the rejections counted.
+pub fn filter(candidates: Motions, tolerances: Consistency) -> (Motions, Consistency) {
+    let mut report = tolerances;
     let mut kept = Vec::with_capacity(candidates.len());
     for k in 0..candidates.len() {
         match report.judge(&candidates, k) {
@@ -161,7 +165,7 @@ pub fn filter(
         }
     }
     if kept.len() == candidates.len() {
-        return (candidates, Some(report));
+        return (candidates, report);
     }
-    (candidates.subset(&kept), Some(report))
+    (candidates.subset(&kept), report)
 }

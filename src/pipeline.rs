@@ -14,6 +14,8 @@ use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, truth_errors};
 use crate::motion::{MotionPair, Motions};
 use crate::pose::Frames;
 use crate::select::{self, Method, Selection};
+use crate::solve::refine::{self, Refinement};
+use crate::solve::robust::{self, Robust};
 use crate::solve::solve;
 
 /// How many motions each stage had.
@@ -52,6 +54,10 @@ pub struct Calibration {
     pub coverage: Coverage,
     /// The consistency filter's tolerances and rejections, when it ran.
     pub consistency: Option<Consistency>,
+    /// What RANSAC found, with `--robust`.
+    pub robust: Option<Robust>,
+    /// What refinement did, with `--refine`.
+    pub refinement: Option<Refinement>,
     /// Wall time of motions, pre-selection, selection and solving (not the evaluation).
     pub seconds: f64,
     /// Things the user should know.
@@ -73,24 +79,28 @@ pub struct Prepared {
 impl Prepared {
     /// Computes all relative motions of the frames.
     pub fn new(frames: &Frames, side: crate::motion::Side) -> Prepared {
-        let mut distances: Vec<f64> = frames
-            .camera_from_target
-            .iter()
-            .map(|p| p.translation.vector.norm())
-            .collect();
-        let middle = distances.len() / 2;
-        let translation_scale = if distances.is_empty() {
-            1.0
-        } else {
-            *distances
-                .select_nth_unstable_by(middle, |a, b| a.total_cmp(b))
-                .1
-        };
         Prepared {
             motions: Motions::all(frames, side),
             side,
-            translation_scale,
+            translation_scale: translation_scale(frames),
         }
+    }
+}
+
+/// The median distance of the camera from the pattern.
+fn translation_scale(frames: &Frames) -> f64 {
+    let mut distances: Vec<f64> = frames
+        .camera_from_target
+        .iter()
+        .map(|p| p.translation.vector.norm())
+        .collect();
+    let middle = distances.len() / 2;
+    if distances.is_empty() {
+        1.0
+    } else {
+        *distances
+            .select_nth_unstable_by(middle, |a, b| a.total_cmp(b))
+            .1
     }
 }
 
@@ -139,21 +149,35 @@ fn calibrate_timed(
         ..Counts::default()
     };
     let mut report = None;
-    let (selection, candidates) = match (method, prepared) {
+    let (selection, candidates, noise) = match (method, prepared) {
         (Method::Temporal, _) => {
             let consecutive = Motions::consecutive(frames, config.axes);
             counts.relative = consecutive.len();
             counts.preselected = counts.relative;
-            (select::temporal(n), consecutive)
+            let noise = consistency::tolerances(
+                &consecutive,
+                &config.consistency,
+                translation_scale(frames),
+            );
+            (select::temporal(n), consecutive, noise)
         }
         (_, Some(prepared)) if prepared.side == config.axes => {
             let candidates = prepared.motions.preselect(config.theta_t());
             counts.relative = prepared.motions.len();
             counts.preselected = candidates.len();
-            let (candidates, filtered) =
-                consistency::filter(candidates, &config.consistency, prepared.translation_scale);
-            counts.inconsistent = filtered.map_or(0, |c| c.rejected());
-            report = filtered;
+            let noise = consistency::tolerances(
+                &candidates,
+                &config.consistency,
+                prepared.translation_scale,
+            );
+            let candidates = if config.consistency.enabled {
+                let (kept, filtered) = consistency::filter(candidates, noise);
+                counts.inconsistent = filtered.rejected();
+                report = Some(filtered);
+                kept
+            } else {
+                candidates
+            };
             if candidates.len() < 2 {
                 return Err(Error::TooFewMotions {
                     theta_t_deg: config.theta_t_deg,
@@ -177,7 +201,7 @@ fn calibrate_timed(
                     ..Selection::default()
                 },
             };
-            (selection, candidates)
+            (selection, candidates, noise)
         }
         (_, _) => {
             let fresh = Prepared::new(frames, config.axes);
@@ -196,7 +220,23 @@ fn calibrate_timed(
         distinct.dedup();
         distinct.len()
     };
-    let x = solve(config.solver, &motions)?;
+    let (x, motions, robust) = if config.robust.enabled {
+        let noise = robust::Noise {
+            rotation: noise.angle_sigma(),
+            translation: noise.pitch_sigma(),
+        };
+        let (x, inliers, found) =
+            robust::ransac(config.solver, &motions, &config.robust, noise, config.seed)?;
+        (x, inliers, Some(found))
+    } else {
+        (solve(config.solver, &motions)?, motions, None)
+    };
+    let (x, refinement) = if config.refine {
+        let (x, done) = refine::refine(&motions, &x);
+        (x, Some(done))
+    } else {
+        (x, None)
+    };
     let seconds = start.elapsed().as_secs_f64();
     let errors = motion_errors(frames, &x, &config.eval);
     let all = prepared.map_or(&candidates, |p| &p.motions);
@@ -211,6 +251,13 @@ fn calibrate_timed(
             c.examined
         ));
     }
+    if let Some(r) = robust.as_ref().filter(|r| r.inliers * 2 < r.motions) {
+        warnings.push(format!(
+            "RANSAC kept only {} of {} motions as inliers: check the conventions and the \
+             synchronisation before trusting X",
+            r.inliers, r.motions
+        ));
+    }
     Ok(Calibration {
         method,
         x,
@@ -220,6 +267,8 @@ fn calibrate_timed(
         truth: truth.map(|t| truth_errors(&x, t)),
         coverage,
         consistency: report,
+        robust,
+        refinement,
         seconds,
         warnings,
     })

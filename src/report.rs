@@ -123,6 +123,12 @@ pub fn result_json(calibration: &Calibration, config: &Config, inputs: &[InputFi
             }),
         );
     }
+    if let Some(r) = &calibration.robust {
+        root.insert("robust".into(), json!(r));
+    }
+    if let Some(r) = &calibration.refinement {
+        root.insert("refinement".into(), json!(r));
+    }
     root.insert("seconds".into(), json!(calibration.seconds));
     root.insert(
         "inputs".into(),
@@ -293,6 +299,12 @@ pub fn summary(calibration: &Calibration, config: &Config) -> String {
     if let Some(k) = &calibration.consistency {
         let _ = writeln!(s, "{}", consistency_line(k));
     }
+    if let Some(r) = &calibration.robust {
+        let _ = writeln!(s, "{}", robust_line(r));
+    }
+    if let Some(r) = &calibration.refinement {
+        let _ = writeln!(s, "{}", refinement_line(r));
+    }
     let _ = writeln!(
         s,
         "errors over {} random movements: translation {:.3}% (direction {:.3}°), rotation {:.5} \
@@ -336,6 +348,29 @@ pub fn consistency_line(c: &crate::consistency::Consistency) -> String {
         } else {
             String::new()
         }
+    )
+}
+
+/// RANSAC's result in one line.
+pub fn robust_line(r: &crate::solve::robust::Robust) -> String {
+    format!(
+        "robust: {} of {} motions are inliers after {} hypotheses (thresholds {:.3}° and {:.3} \
+         units)",
+        r.inliers, r.motions, r.hypotheses, r.rotation_threshold_deg, r.translation_threshold
+    )
+}
+
+/// Refinement's result in one line.
+pub fn refinement_line(r: &crate::solve::refine::Refinement) -> String {
+    format!(
+        "refined: cost {:.4} → {:.4} (residual scales {:.4}° and {:.4} units), X moved by \
+         {:.4}° and {:.4} units",
+        r.cost_before,
+        r.cost_after,
+        r.rotation_scale.to_degrees(),
+        r.translation_scale,
+        r.rotation_change_deg,
+        r.translation_change
     )
 }
 

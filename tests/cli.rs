@@ -388,6 +388,7 @@ fn bad_eye_poses_are_rejected_by_the_consistency_filter_and_reported() {
     );
 
     let (_, result) = calibrate(&["--no-consistency", "--quiet"]);
+    assert!(result.get("robust").is_none() && result.get("refinement").is_none());
     assert!(result.get("consistency").is_none());
     assert_eq!(result["counts"]["inconsistent"].as_u64(), Some(0));
 

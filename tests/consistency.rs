@@ -101,12 +101,7 @@ fn motions_through_a_corrupted_pose_are_rejected_and_the_rest_kept() {
     );
     assert_eq!(good_rejected, 0, "of {good} clean motions");
 
-    let (kept, filtered) = consistency::filter(
-        candidates.clone(),
-        &ConsistencyConfig::default(),
-        prepared.translation_scale,
-    );
-    let filtered = filtered.unwrap();
+    let (kept, filtered) = consistency::filter(candidates.clone(), report);
     assert_eq!(filtered.rejected(), bad_rejected);
     assert_eq!(kept.len(), candidates.len() - bad_rejected);
 }
@@ -134,8 +129,8 @@ fn fixed_tolerances_reject_exactly_the_motions_beyond_them() {
                 && f64::from(motions.pitch_gaps[k]) > 1.0
         })
         .count();
-    let (kept, report) = consistency::filter(motions.clone(), &config, 400.0);
-    let report = report.unwrap();
+    let tolerances = consistency::tolerances(&motions, &config, 400.0);
+    let (kept, report) = consistency::filter(motions.clone(), tolerances);
     assert!(!report.automatic);
     assert!(angle_beyond > 0 && pitch_only > 0);
     assert_eq!(report.rejected_angle, angle_beyond);
@@ -148,14 +143,6 @@ fn fixed_tolerances_reject_exactly_the_motions_beyond_them() {
         .find(|&k| f64::from(motions.angle_gaps[k]).to_degrees() > 0.2)
         .unwrap();
     assert_eq!(report.judge(&motions, first_angle), Some(Reason::Angle));
-
-    let off = ConsistencyConfig {
-        enabled: false,
-        ..config
-    };
-    let (all, none) = consistency::filter(motions.clone(), &off, 400.0);
-    assert!(none.is_none());
-    assert_eq!(all.len(), motions.len());
 }
 
 #[test]

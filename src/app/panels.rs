@@ -296,8 +296,25 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         )
         .on_hover_text(
             "Drop motions whose hand and eye rotation angles or screw pitches disagree \
-                 (5 robust standard deviations): they come from bad poses",
+             (5 robust standard deviations): they come from bad poses",
         );
+        ui.end_row();
+        ui.label("Robust");
+        ui.checkbox(
+            &mut config.robust.enabled,
+            "RANSAC over the selected motions",
+        )
+        .on_hover_text(
+            "Minimal sets of two motions, inliers within 4σ of the rotation and translation \
+                 residuals, a final fit on the inliers",
+        );
+        ui.end_row();
+        ui.label("Refine");
+        ui.checkbox(&mut config.refine, "Levenberg-Marquardt")
+            .on_hover_text(
+                "Minimise the rotation and translation residuals of A X = X B, each weighted \
+                 by its noise",
+            );
         ui.end_row();
     });
     ui.add_space(8.0);
@@ -809,6 +826,12 @@ fn result_ui(app: &HandeyeApp, ui: &mut Ui) {
             ));
             if let Some(k) = &c.consistency {
                 ui.label(handeye::report::consistency_line(k));
+            }
+            if let Some(r) = &c.robust {
+                ui.label(handeye::report::robust_line(r));
+            }
+            if let Some(r) = &c.refinement {
+                ui.label(handeye::report::refinement_line(r));
             }
             for warning in &c.warnings {
                 ui.label(

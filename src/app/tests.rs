@@ -334,3 +334,24 @@ fn inconsistent_motions_are_drawn_red_and_counted() {
     assert!(vq.consistency.is_none());
     assert_eq!(red(app), 0);
 }
+
+#[test]
+fn robust_and_refine_recompute_and_report() {
+    let mut harness = harness();
+    settle(&mut harness);
+    harness
+        .get_by_label("RANSAC over the selected motions")
+        .click();
+    harness.get_by_label("Levenberg-Marquardt").click();
+    harness.run_steps(2);
+    settle(&mut harness);
+    let app = harness.state();
+    assert!(app.settings.config.robust.enabled && app.settings.config.refine);
+    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    let (robust, refinement) = (vq.robust.as_ref().unwrap(), vq.refinement.as_ref().unwrap());
+    assert_eq!(robust.motions, 500);
+    assert!(robust.inliers > 480, "{robust:?}");
+    assert!(refinement.cost_after <= refinement.cost_before);
+    harness.get_by_label(&handeye::report::robust_line(robust));
+    harness.get_by_label(&handeye::report::refinement_line(refinement));
+}

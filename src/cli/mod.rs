@@ -20,6 +20,7 @@ use handeye::pose::{self, Conventions, EyeConvention, Format, HandConvention, Pa
 use handeye::report::InputFile;
 use handeye::select::{LbgConfig, Method, Metric};
 use handeye::solve::Solver;
+use handeye::solve::robust::RobustConfig;
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Isometry3;
 
@@ -253,6 +254,19 @@ struct MethodArgs {
     /// input's length unit [default: 5 robust standard deviations].
     #[arg(long, value_name = "LENGTH")]
     max_pitch_gap: Option<f64>,
+    /// RANSAC over the selected motions (minimal sets of two), then a fit on the inliers.
+    #[arg(long)]
+    robust: bool,
+    /// RANSAC inlier threshold on the rotation residual [default: 4 σ of the data's noise].
+    #[arg(long, value_name = "DEGREES")]
+    inlier_rotation: Option<f64>,
+    /// RANSAC inlier threshold on the translation residual, in the input's length unit
+    /// [default: 4 σ of the data's noise].
+    #[arg(long, value_name = "LENGTH")]
+    inlier_translation: Option<f64>,
+    /// Refine X by Levenberg-Marquardt on the rotation and translation residuals.
+    #[arg(long)]
+    refine: bool,
 }
 
 impl MethodArgs {
@@ -301,6 +315,13 @@ impl MethodArgs {
                 max_angle_gap_deg: self.max_angle_gap,
                 max_pitch_gap: self.max_pitch_gap,
             },
+            robust: RobustConfig {
+                enabled: self.robust,
+                rotation_threshold_deg: self.inlier_rotation,
+                translation_threshold: self.inlier_translation,
+                ..RobustConfig::default()
+            },
+            refine: self.refine,
         }
     }
 }

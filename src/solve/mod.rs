@@ -7,6 +7,8 @@ mod andreff;
 mod daniilidis;
 mod horaud;
 mod park;
+pub mod refine;
+pub mod robust;
 mod tsai;
 
 use nalgebra::{

@@ -1,0 +1,284 @@
+//! Robust estimation (RANSAC) and nonlinear refinement (Levenberg-Marquardt): bad poses do not
+//! spoil X, and refinement never raises the cost and lowers the error on average.
+
+use handeye::consistency::ConsistencyConfig;
+use handeye::evaluate::EvalConfig;
+use handeye::motion::MotionPair;
+use handeye::pipeline::{self, Calibration};
+use handeye::select::Method;
+use handeye::solve::refine::{cost, refine, scales};
+use handeye::solve::robust::RobustConfig;
+use handeye::solve::{Solver, solve};
+use handeye::synth::{SynthConfig, Synthetic, synthesize};
+use handeye::{Config, Error};
+
+fn quick() -> Config {
+    Config {
+        eval: EvalConfig {
+            movements: 10,
+            repetitions: 2,
+            ..EvalConfig::default()
+        },
+        ..Config::default()
+    }
+}
+
+fn without_filter(config: Config) -> Config {
+    Config {
+        consistency: ConsistencyConfig {
+            enabled: false,
+            ..ConsistencyConfig::default()
+        },
+        ..config
+    }
+}
+
+fn robust(config: Config) -> Config {
+    Config {
+        robust: RobustConfig {
+            enabled: true,
+            ..RobustConfig::default()
+        },
+        ..config
+    }
+}
+
+fn recording(seed: u64, outlier_fraction: f64) -> Synthetic {
+    synthesize(&SynthConfig {
+        frames: 108,
+        seed,
+        outlier_fraction,
+        ..SynthConfig::default()
+    })
+}
+
+fn run(synthetic: &Synthetic, config: &Config) -> Calibration {
+    pipeline::calibrate(
+        &synthetic.frames,
+        config,
+        Method::Vq,
+        Some(&synthetic.gripper_from_camera),
+    )
+    .unwrap()
+}
+
+#[test]
+fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses() {
+    for seed in 1..=3 {
+        let (clean, dirty) = (recording(seed, 0.0), recording(seed, 0.05));
+        // The consistency filter would catch these poses too; switched off, RANSAC alone has
+        // to.
+        let plain = without_filter(quick());
+        let clean_error = run(&clean, &plain).truth.unwrap();
+        let plain_error = run(&dirty, &plain).truth.unwrap();
+        let result = run(&dirty, &robust(plain));
+        let robust_error = result.truth.unwrap();
+        let label = format!("seed {seed}: clean {clean_error:?}, robust {robust_error:?}");
+        assert!(
+            robust_error.rotation_angle_deg < 2.0 * clean_error.rotation_angle_deg,
+            "{label}"
+        );
+        assert!(
+            robust_error.translation_abs < 2.0 * clean_error.translation_abs,
+            "{label}"
+        );
+        // Measured on seeds 1-3: the plain solver is 2.5× to 60× worse in rotation and 9× to
+        // 75× in translation; RANSAC is at 0.65× to 1.07× of the clean error.
+        assert!(
+            plain_error.rotation_angle_deg > 2.0 * clean_error.rotation_angle_deg,
+            "{label}, plain {plain_error:?}"
+        );
+        assert!(
+            plain_error.translation_abs > 5.0 * clean_error.translation_abs,
+            "{label}, plain {plain_error:?}"
+        );
+        eprintln!(
+            "seed {seed}: rotation clean {:.4}° plain {:.4}° robust {:.4}°; translation clean \
+             {:.3} plain {:.3} robust {:.3}",
+            clean_error.rotation_angle_deg,
+            plain_error.rotation_angle_deg,
+            robust_error.rotation_angle_deg,
+            clean_error.translation_abs,
+            plain_error.translation_abs,
+            robust_error.translation_abs
+        );
+
+        // The outliers are the motions through the corrupted poses.
+        let report = result.robust.unwrap();
+        let bad = |&(i, j): &(u32, u32)| {
+            dirty.corrupted.contains(&(i as usize)) || dirty.corrupted.contains(&(j as usize))
+        };
+        let selected_bad = result.selection.frames.iter().filter(|f| bad(f)).count();
+        let rejected_bad = report.outliers.iter().filter(|f| bad(f)).count();
+        assert_eq!(report.motions, result.selection.frames.len());
+        assert_eq!(report.inliers + report.outliers.len(), report.motions);
+        assert!(
+            rejected_bad as f64 >= 0.9 * selected_bad as f64,
+            "seed {seed}: {rejected_bad} of {selected_bad} bad motions rejected"
+        );
+        // 4σ thresholds on two residual kinds lose about 1% of the good motions.
+        let rejected_good = report.outliers.len() - rejected_bad;
+        assert!(
+            rejected_good * 50 < report.motions,
+            "seed {seed}: {rejected_good} good motions rejected"
+        );
+    }
+}
+
+#[test]
+fn ransac_recovers_x_exactly_from_noise_free_data() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 50,
+        seed: 7,
+        eye_rotation_noise_deg: 0.0,
+        eye_translation_noise: 0.0,
+        ..SynthConfig::default()
+    });
+    for solver in Solver::ALL {
+        let config = robust(Config {
+            solver,
+            codebook: 100,
+            ..quick()
+        });
+        let result = run(&synthetic, &config);
+        let error = result.truth.unwrap();
+        assert!(error.rotation_angle_deg.to_radians() < 1e-9, "{solver:?}");
+        assert!(error.translation_abs < 1e-7, "{solver:?}: {error:?}");
+        assert!(result.robust.unwrap().inliers >= 2);
+    }
+}
+
+#[test]
+fn fixed_thresholds_are_used_as_given() {
+    let synthetic = recording(2, 0.05);
+    let config = robust(without_filter(quick()));
+    let config = Config {
+        robust: RobustConfig {
+            rotation_threshold_deg: Some(0.75),
+            translation_threshold: Some(5.0),
+            ..config.robust
+        },
+        ..config
+    };
+    let result = run(&synthetic, &config);
+    let report = result.robust.unwrap();
+    assert_eq!(report.rotation_threshold_deg, 0.75);
+    assert_eq!(report.translation_threshold, 5.0);
+    // Inliers are judged against the fit before the last one, so they lie within the
+    // thresholds of the final X up to how far that last fit moved.
+    let inliers: Vec<MotionPair> = result
+        .selection
+        .frames
+        .iter()
+        .filter(|f| !report.outliers.contains(f))
+        .filter_map(|&(i, j)| MotionPair::between(&synthetic.frames, i as usize, j as usize))
+        .collect();
+    assert_eq!(inliers.len(), report.inliers);
+    for m in &inliers {
+        let (r, t) = handeye::solve::refine::residuals(m, &result.x);
+        assert!(r.norm().to_degrees() < 1.2 * 0.75, "{m:?}");
+        assert!(t.norm() < 1.2 * 5.0, "{m:?}");
+    }
+}
+
+#[test]
+fn ransac_on_a_single_axis_recording_says_why_it_fails() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 60,
+        single_axis: true,
+        ..SynthConfig::default()
+    });
+    let error =
+        pipeline::calibrate(&synthetic.frames, &robust(quick()), Method::Vq, None).unwrap_err();
+    assert!(matches!(error, Error::Degenerate(_)), "{error}");
+    assert!(error.to_string().contains("RANSAC"), "{error}");
+}
+
+/// The motions vq selects on a noisy recording, and the true X.
+fn selected(seed: u64) -> (Vec<MotionPair>, nalgebra::Isometry3<f64>) {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 60,
+        seed,
+        hand_rotation_noise_deg: 0.05,
+        hand_translation_noise: 0.2,
+        ..SynthConfig::default()
+    });
+    let config = Config {
+        codebook: 200,
+        ..quick()
+    };
+    let result = pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None).unwrap();
+    let motions = result
+        .selection
+        .frames
+        .iter()
+        .filter_map(|&(i, j)| MotionPair::between(&synthetic.frames, i as usize, j as usize))
+        .collect();
+    (motions, synthetic.gripper_from_camera)
+}
+
+#[test]
+fn refinement_never_raises_the_cost_and_lowers_the_mean_error() {
+    let seeds = 1..=20;
+    for solver in Solver::ALL {
+        let (mut before, mut after) = ([0.0; 2], [0.0; 2]);
+        for seed in seeds.clone() {
+            let (motions, truth) = selected(seed);
+            let linear = solve(solver, &motions).unwrap();
+            let (refined, report) = refine(&motions, &linear);
+            let weights = scales(&motions, &linear);
+            let (c0, c1) = (
+                cost(&motions, &linear, &weights),
+                cost(&motions, &refined, &weights),
+            );
+            assert!(c1 <= c0, "{solver:?} seed {seed}: {c0} → {c1}");
+            assert_eq!(report.cost_before, c0);
+            assert!((report.cost_after - c1).abs() <= 1e-9 * c0);
+            for (sum, x) in [(&mut before, linear), (&mut after, refined)] {
+                sum[0] += x.rotation.angle_to(&truth.rotation).to_degrees();
+                sum[1] += (x.translation.vector - truth.translation.vector).norm();
+            }
+        }
+        // Measured over these seeds: Daniilidis 0.117° → 0.060°, 0.64 → 0.49 mm; the other
+        // solvers start closer but still gain.
+        assert!(after[0] < before[0], "{solver:?}: {before:?} → {after:?}");
+        assert!(after[1] < before[1], "{solver:?}: {before:?} → {after:?}");
+    }
+}
+
+#[test]
+fn refinement_keeps_an_exact_solution_exact() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 40,
+        seed: 3,
+        eye_rotation_noise_deg: 0.0,
+        eye_translation_noise: 0.0,
+        ..SynthConfig::default()
+    });
+    let config = Config {
+        refine: true,
+        codebook: 100,
+        ..quick()
+    };
+    let result = run(&synthetic, &config);
+    let error = result.truth.unwrap();
+    assert!(error.rotation_angle_deg.to_radians() < 1e-9, "{error:?}");
+    assert!(error.translation_abs < 1e-7, "{error:?}");
+    let report = result.refinement.unwrap();
+    assert!(report.cost_after <= report.cost_before);
+}
+
+#[test]
+fn the_pipeline_refines_the_ransac_inliers() {
+    let synthetic = recording(1, 0.05);
+    let config = Config {
+        refine: true,
+        ..robust(without_filter(quick()))
+    };
+    let result = run(&synthetic, &config);
+    let robust = result.robust.unwrap();
+    let refinement = result.refinement.unwrap();
+    // The cost at the start is 6 per motion by construction of the scales: the inliers only.
+    assert!((refinement.cost_before - 6.0 * robust.inliers as f64).abs() < 1e-6);
+    assert!(result.truth.unwrap().rotation_angle_deg < 0.1);
+}

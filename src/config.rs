@@ -46,6 +46,9 @@ pub struct Config {
     pub robust: RobustConfig,
     /// Levenberg-Marquardt refinement of X after the linear solve.
     pub refine: bool,
+    /// Bootstrap resamples for the uncertainty of X (0: none). Run by
+    /// [`crate::pipeline::bootstrap`] for the one method the user chose, never per Table 1 row.
+    pub bootstrap: usize,
 }
 
 impl Default for Config {
@@ -67,6 +70,7 @@ impl Default for Config {
             consistency: ConsistencyConfig::default(),
             robust: RobustConfig::default(),
             refine: false,
+            bootstrap: 0,
         }
     }
 }
@@ -131,6 +135,11 @@ impl Config {
             if value.is_some_and(|v| v.is_nan() || v <= 0.0) {
                 return Err(InvalidParameter(message.into()));
             }
+        }
+        if self.bootstrap == 1 {
+            return Err(InvalidParameter(
+                "--bootstrap needs at least 2 resamples (100 or more for 95% intervals)".into(),
+            ));
         }
         if self.robust.max_hypotheses == 0 {
             return Err(InvalidParameter(

@@ -13,7 +13,8 @@
 //!    rotation angles or screw pitches disagree.
 //! 3. [`select`]: temporal order, exhaustive pair search, LBG vector quantization, or all.
 //! 4. [`solve`]: Daniilidis' dual quaternions, Tsai-Lenz, Park-Martin, Horaud-Dornaika, Andreff.
-//! 5. [`evaluate`]: the paper's Table 1 errors and errors against a ground truth.
+//! 5. [`evaluate`]: the paper's Table 1 errors and errors against a ground truth;
+//!    [`uncertainty`]: standard deviations and 95% intervals of X by the bootstrap.
 //! 6. [`report`]: the JSON export and the summary; [`coverage`]: whether the motions excite X
 //!    enough, in plain words.
 //!
@@ -34,6 +35,7 @@ pub mod report;
 pub mod select;
 pub mod solve;
 pub mod synth;
+pub mod uncertainty;
 
 pub use config::Config;
 pub use error::{Error, Result};

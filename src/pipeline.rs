@@ -17,6 +17,7 @@ use crate::select::{self, Method, Selection};
 use crate::solve::refine::{self, Refinement};
 use crate::solve::robust::{self, Robust};
 use crate::solve::solve;
+use crate::uncertainty::{self, Uncertainty};
 
 /// How many motions each stage had.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -58,6 +59,8 @@ pub struct Calibration {
     pub robust: Option<Robust>,
     /// What refinement did, with `--refine`.
     pub refinement: Option<Refinement>,
+    /// Standard deviations and 95% intervals of X, when the bootstrap ran.
+    pub uncertainty: Option<Uncertainty>,
     /// Wall time of motions, pre-selection, selection and solving (not the evaluation).
     pub seconds: f64,
     /// Things the user should know.
@@ -134,14 +137,27 @@ pub fn calibrate_prepared(
     )
 }
 
-fn calibrate_timed(
+/// Everything up to X: what the evaluation and the bootstrap build on.
+struct Fit {
+    x: Isometry3<f64>,
+    counts: Counts,
+    selection: Selection,
+    /// Motions left for selection (after pre-selection and the consistency filter).
+    candidates: Motions,
+    /// Motions the final solve used.
+    motions: Vec<MotionPair>,
+    consistency: Option<Consistency>,
+    robust: Option<Robust>,
+    refinement: Option<Refinement>,
+}
+
+/// Pre-selection, consistency filter, selection, solver, RANSAC and refinement.
+fn fit(
     frames: &Frames,
     prepared: Option<&Prepared>,
     config: &Config,
     method: Method,
-    truth: Option<&Isometry3<f64>>,
-    start: Instant,
-) -> Result<Calibration> {
+) -> Result<Fit> {
     config.validate()?;
     let n = frames.len();
     let mut counts = Counts {
@@ -205,7 +221,7 @@ fn calibrate_timed(
         }
         (_, _) => {
             let fresh = Prepared::new(frames, config.axes);
-            return calibrate_timed(frames, Some(&fresh), config, method, truth, start);
+            return fit(frames, Some(&fresh), config, method);
         }
     };
     let motions: Vec<MotionPair> = selection
@@ -237,12 +253,38 @@ fn calibrate_timed(
     } else {
         (x, None)
     };
+    Ok(Fit {
+        x,
+        counts,
+        selection,
+        candidates,
+        motions,
+        consistency: report,
+        robust,
+        refinement,
+    })
+}
+
+fn calibrate_timed(
+    frames: &Frames,
+    prepared: Option<&Prepared>,
+    config: &Config,
+    method: Method,
+    truth: Option<&Isometry3<f64>>,
+    start: Instant,
+) -> Result<Calibration> {
+    if method != Method::Temporal && prepared.is_none_or(|p| p.side != config.axes) {
+        let fresh = Prepared::new(frames, config.axes);
+        return calibrate_timed(frames, Some(&fresh), config, method, truth, start);
+    }
+    let fit = fit(frames, prepared, config, method)?;
+    let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
     let errors = motion_errors(frames, &x, &config.eval);
-    let all = prepared.map_or(&candidates, |p| &p.motions);
-    let coverage = coverage(&candidates, all, &motions, config.axes);
-    let mut warnings = selection.warnings.clone();
-    if let Some(c) = report.filter(|c| c.examined > 0 && c.rejected() * 5 > c.examined) {
+    let all = prepared.map_or(&fit.candidates, |p| &p.motions);
+    let coverage = coverage(&fit.candidates, all, &fit.motions, config.axes);
+    let mut warnings = fit.selection.warnings.clone();
+    if let Some(c) = fit.consistency.filter(|c| c.examined > 0 && c.rejected() * 5 > c.examined) {
         warnings.push(format!(
             "the consistency filter rejected {} of {} motions: hand and eye disagree on many \
              motions, which points to wrong pose conventions, mixed units or unsynchronised \
@@ -251,7 +293,7 @@ fn calibrate_timed(
             c.examined
         ));
     }
-    if let Some(r) = robust.as_ref().filter(|r| r.inliers * 2 < r.motions) {
+    if let Some(r) = fit.robust.as_ref().filter(|r| r.inliers * 2 < r.motions) {
         warnings.push(format!(
             "RANSAC kept only {} of {} motions as inliers: check the conventions and the \
              synchronisation before trusting X",
@@ -261,17 +303,74 @@ fn calibrate_timed(
     Ok(Calibration {
         method,
         x,
-        counts,
-        selection,
+        counts: fit.counts,
+        selection: fit.selection,
         errors,
         truth: truth.map(|t| truth_errors(&x, t)),
         coverage,
-        consistency: report,
-        robust,
-        refinement,
+        consistency: fit.consistency,
+        robust: fit.robust,
+        refinement: fit.refinement,
+        uncertainty: None,
         seconds,
         warnings,
     })
+}
+
+/// Resamples per parallel batch of the bootstrap: progress is reported between batches.
+const BOOTSTRAP_BATCH: usize = 8;
+
+/// The bootstrap (`--bootstrap N`): N resamples of the frames with replacement, each run
+/// through selection and solver with `config` (the Table 1 evaluation is skipped), around the
+/// `estimate` from the full data. `progress` gets the resamples done and returns whether to go
+/// on; stopping early returns `None`. Fails when more than half of the resamples fail.
+pub fn bootstrap(
+    frames: &Frames,
+    config: &Config,
+    method: Method,
+    estimate: &Isometry3<f64>,
+    samples: usize,
+    mut progress: impl FnMut(usize) -> bool,
+) -> Result<Option<Uncertainty>> {
+    use rand::SeedableRng;
+    use rayon::prelude::*;
+    config.validate()?;
+    let mut solutions = Vec::with_capacity(samples);
+    let mut failed = 0;
+    let mut first_error = None;
+    for start in (0..samples).step_by(BOOTSTRAP_BATCH) {
+        let batch: Vec<Result<Isometry3<f64>>> = (start..(start + BOOTSTRAP_BATCH).min(samples))
+            .into_par_iter()
+            .map(|k| {
+                // One stream per resample: the same resamples whatever the thread count.
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed);
+                rng.set_stream(k as u64);
+                let resampled = uncertainty::resample(frames, &mut rng);
+                let prepared =
+                    (method != Method::Temporal).then(|| Prepared::new(&resampled, config.axes));
+                fit(&resampled, prepared.as_ref(), config, method).map(|f| f.x)
+            })
+            .collect();
+        for result in batch {
+            match result {
+                Ok(x) => solutions.push(x),
+                Err(e) => {
+                    failed += 1;
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        if !progress(solutions.len() + failed) {
+            return Ok(None);
+        }
+    }
+    if solutions.len() < 2 || failed * 2 > samples {
+        return Err(Error::Degenerate(format!(
+            "the bootstrap failed on {failed} of {samples} resamples{}",
+            first_error.map_or(String::new(), |e| format!(" (first: {e})"))
+        )));
+    }
+    Ok(Some(uncertainty::summarize(estimate, &solutions, failed)))
 }
 
 /// One row of Table 1 per method, each timed on its own; a method that fails keeps its error.

@@ -129,6 +129,9 @@ pub fn result_json(calibration: &Calibration, config: &Config, inputs: &[InputFi
     if let Some(r) = &calibration.refinement {
         root.insert("refinement".into(), json!(r));
     }
+    if let Some(u) = &calibration.uncertainty {
+        root.insert("uncertainty".into(), json!(u));
+    }
     root.insert("seconds".into(), json!(calibration.seconds));
     root.insert(
         "inputs".into(),
@@ -324,6 +327,9 @@ pub fn summary(calibration: &Calibration, config: &Config) -> String {
             t.translation_percent, t.translation_abs, t.rotation.quaternion, t.rotation_angle_deg
         );
     }
+    if let Some(u) = &calibration.uncertainty {
+        s.push_str(&uncertainty_summary(u, x));
+    }
     let _ = writeln!(s, "time: {:.1} ms", calibration.seconds * 1e3);
     s.push_str(&coverage_summary(&calibration.coverage));
     s
@@ -349,6 +355,40 @@ pub fn consistency_line(c: &crate::consistency::Consistency) -> String {
             String::new()
         }
     )
+}
+
+/// The bootstrap's intervals: one line for the translation, one for the rotation.
+pub fn uncertainty_summary(u: &crate::uncertainty::Uncertainty, x: &Isometry3<f64>) -> String {
+    let t = x.translation.vector;
+    let mut s = format!(
+        "uncertainty ({} bootstrap resamples{}): 1σ and 95% intervals\n",
+        u.samples,
+        if u.failed > 0 {
+            format!(", {} failed", u.failed)
+        } else {
+            String::new()
+        }
+    );
+    let axes = ["x", "y", "z"];
+    let translation: Vec<String> = axes
+        .iter()
+        .zip(&u.translation)
+        .zip([t.x, t.y, t.z])
+        .map(|((a, i), v)| format!("{a} {v:.3} ± {:.3} [{:.3}, {:.3}]", i.std, i.low, i.high))
+        .collect();
+    let _ = writeln!(s, "  translation: {}", translation.join(", "));
+    let rotation: Vec<String> = axes
+        .iter()
+        .zip(&u.rotation_deg)
+        .map(|(a, i)| {
+            format!(
+                "about {a} ± {:.4}° [{:+.4}°, {:+.4}°]",
+                i.std, i.low, i.high
+            )
+        })
+        .collect();
+    let _ = writeln!(s, "  rotation: {}", rotation.join(", "));
+    s
 }
 
 /// RANSAC's result in one line.

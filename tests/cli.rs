@@ -407,3 +407,53 @@ fn bad_eye_poses_are_rejected_by_the_consistency_filter_and_reported() {
         "{stderr}"
     );
 }
+
+#[test]
+fn bootstrap_prints_and_writes_intervals() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 40);
+    let json = dir.path().join("u.json");
+    let args = [
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--codebook",
+        "100",
+        "--movements",
+        "10",
+        "--repetitions",
+        "2",
+        "--bootstrap",
+        "20",
+        "--out",
+        json.to_str().unwrap(),
+    ];
+    let summary = ok(&args);
+    assert!(
+        summary.contains("uncertainty (20 bootstrap resamples): 1σ and 95% intervals"),
+        "{summary}"
+    );
+    let result: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let u = &result["uncertainty"];
+    assert_eq!(
+        u["samples"].as_u64().unwrap() + u["failed"].as_u64().unwrap(),
+        20
+    );
+    for k in 0..3 {
+        let t = &u["translation"][k];
+        let (low, high) = (t["low"].as_f64().unwrap(), t["high"].as_f64().unwrap());
+        assert!(low < high && t["std"].as_f64().unwrap() > 0.0, "{t}");
+        let r = &u["rotation_deg"][k];
+        assert!(
+            r["low"].as_f64().unwrap() < r["high"].as_f64().unwrap(),
+            "{r}"
+        );
+    }
+    let mut one = args.to_vec();
+    one[12] = "1";
+    let out = handeye(&one);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--bootstrap needs at least 2"));
+}

@@ -104,6 +104,10 @@ pub struct Results {
     pub vq_id: u64,
     /// How many motions the candidates' θt keeps, counted once when they arrive.
     pub preselected: Option<usize>,
+    /// Bootstrap resamples done of the total, while it runs.
+    pub bootstrap_progress: Option<(usize, usize)>,
+    /// Why the bootstrap failed.
+    pub bootstrap_error: Option<String>,
     pub started: Option<Instant>,
     pub done: bool,
 }
@@ -293,6 +297,8 @@ impl HandeyeApp {
         self.requested = Some((data.id, config.clone()));
         self.results.id = id;
         self.results.done = false;
+        self.results.bootstrap_progress = None;
+        self.results.bootstrap_error = None;
         self.results.started = Some(Instant::now());
         self.worker.send(Request::Calibrate { id, data, config });
     }
@@ -319,6 +325,26 @@ impl HandeyeApp {
                     self.results.rows.insert(method, result);
                 }
                 Response::Done { id, .. } if id == self.results.id => self.results.done = true,
+                Response::Bootstrap {
+                    id,
+                    method,
+                    done,
+                    total,
+                    result,
+                } if id == self.results.id => match result {
+                    None => self.results.bootstrap_progress = Some((done, total)),
+                    Some(result) => {
+                        self.results.bootstrap_progress = None;
+                        match result {
+                            Ok(u) => {
+                                if let Some(Ok(row)) = self.results.rows.get_mut(&method) {
+                                    row.uncertainty = Some(u);
+                                }
+                            }
+                            Err(e) => self.results.bootstrap_error = Some(e),
+                        }
+                    }
+                },
                 _ => {}
             }
         }

@@ -316,6 +316,28 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                  by its noise",
             );
         ui.end_row();
+        ui.label("Uncertainty");
+        ui.horizontal(|ui| {
+            let mut on = config.bootstrap > 0;
+            if ui
+                .checkbox(&mut on, "bootstrap")
+                .on_hover_text(
+                    "Resample the frames, recalibrate each resample, and show 1σ and 95% \
+                     intervals of X",
+                )
+                .changed()
+            {
+                config.bootstrap = if on { 200 } else { 0 };
+            }
+            if on {
+                ui.add(
+                    egui::DragValue::new(&mut config.bootstrap)
+                        .range(2..=5000)
+                        .suffix(" resamples"),
+                );
+            }
+        });
+        ui.end_row();
     });
     ui.add_space(8.0);
     if ui
@@ -832,6 +854,19 @@ fn result_ui(app: &HandeyeApp, ui: &mut Ui) {
             }
             if let Some(r) = &c.refinement {
                 ui.label(handeye::report::refinement_line(r));
+            }
+            if let Some(u) = &c.uncertainty {
+                ui.label(
+                    RichText::new(handeye::report::uncertainty_summary(u, &c.x).trim_end())
+                        .monospace(),
+                );
+            } else if let Some((done, total)) = app.results.bootstrap_progress {
+                ui.add(
+                    egui::ProgressBar::new(done as f32 / total.max(1) as f32)
+                        .text(format!("bootstrap {done}/{total}")),
+                );
+            } else if let Some(e) = &app.results.bootstrap_error {
+                ui.colored_label(Color32::from_rgb(170, 40, 40), e);
             }
             for warning in &c.warnings {
                 ui.label(

@@ -355,3 +355,48 @@ fn robust_and_refine_recompute_and_report() {
     harness.get_by_label(&handeye::report::robust_line(robust));
     harness.get_by_label(&handeye::report::refinement_line(refinement));
 }
+
+#[test]
+fn the_bootstrap_runs_after_the_rows_and_lands_in_the_result_and_the_export() {
+    let mut harness = harness();
+    settle(&mut harness);
+    harness.get_by_label("bootstrap").click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().settings.config.bootstrap, 200);
+    // Fewer resamples keep the test short.
+    harness.state_mut().settings.config.bootstrap = 16;
+    harness.run_steps(2);
+    settle(&mut harness);
+    let start = Instant::now();
+    while harness
+        .state()
+        .current()
+        .and_then(|c| c.uncertainty.as_ref())
+        .is_none()
+    {
+        harness.step();
+        assert!(harness.state().results.bootstrap_error.is_none());
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no bootstrap result"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    harness.run_steps(2);
+    let app = harness.state();
+    let current = app.current().unwrap();
+    let u = current.uncertainty.clone().unwrap();
+    assert_eq!(u.samples + u.failed, 16);
+    assert!(u.translation.iter().all(|i| i.std > 0.0 && i.low < i.high));
+    let shown = handeye::report::uncertainty_summary(&u, &current.x);
+    harness.get_by_label(shown.trim_end());
+    let dir = tempfile::tempdir().unwrap();
+    let exported = dir.path().join("x.json");
+    harness.state_mut().export(&exported);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&exported).unwrap()).unwrap();
+    assert_eq!(
+        json["uncertainty"]["samples"].as_u64(),
+        Some(u.samples as u64)
+    );
+}

@@ -10,6 +10,7 @@ use handeye::motion::Side;
 use handeye::pipeline::{self, Calibration, Prepared, SweepPoint};
 use handeye::pose::Frames;
 use handeye::select::{Method, Metric};
+use handeye::uncertainty::Uncertainty;
 use nalgebra::Isometry3;
 
 /// A data set the worker computes on; `id` changes whenever the data change.
@@ -53,6 +54,14 @@ pub enum Response {
     },
     /// All rows of the request are in.
     Done { id: u64 },
+    /// Bootstrap progress for the chosen method and, at the end, its result.
+    Bootstrap {
+        id: u64,
+        method: Method,
+        done: usize,
+        total: usize,
+        result: Option<Result<Uncertainty, String>>,
+    },
     /// Sweep progress and, at the end, its points.
     Sweep {
         id: u64,
@@ -121,6 +130,7 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 });
                 // The chosen method first, the slow exhaustive search last.
                 let mut order = vec![config.select];
+                let mut chosen_x = None;
                 for method in [
                     Method::Vq,
                     Method::Temporal,
@@ -141,6 +151,9 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                     )
                     .map(Box::new)
                     .map_err(|e| e.to_string());
+                    if method == config.select {
+                        chosen_x = result.as_ref().ok().map(|c| c.x);
+                    }
                     send(Response::Row { id, method, result });
                     if let Some(newer) = superseded(inbox) {
                         pending = Some(newer);
@@ -149,6 +162,35 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 }
                 if pending.is_none() {
                     send(Response::Done { id });
+                }
+                if let (None, Some(x), true) = (&pending, chosen_x, config.bootstrap > 0) {
+                    let (method, total) = (config.select, config.bootstrap);
+                    let result =
+                        pipeline::bootstrap(&data.frames, &config, method, &x, total, |done| {
+                            send(Response::Bootstrap {
+                                id,
+                                method,
+                                done,
+                                total,
+                                result: None,
+                            });
+                            pending = superseded(inbox);
+                            pending.is_none()
+                        });
+                    let result = match result {
+                        Ok(Some(u)) => Some(Ok(u)),
+                        Ok(None) => None,
+                        Err(e) => Some(Err(e.to_string())),
+                    };
+                    if result.is_some() {
+                        send(Response::Bootstrap {
+                            id,
+                            method,
+                            done: total,
+                            total,
+                            result,
+                        });
+                    }
                 }
             }
             Request::Sweep {

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use handeye::{pipeline, report};
 
-use super::{InputArgs, MethodArgs, MetricArg, SelectArg, load, select_method};
+use super::{InputArgs, MethodArgs, MetricArg, SelectArg, load, progress, select_method};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -25,24 +25,42 @@ pub struct Args {
     /// Write the result JSON here.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Resample the frames this many times and report standard deviations and 95% intervals
+    /// of X (200 is a good start; 0: no bootstrap).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    bootstrap: usize,
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let config = args.method.config(
+    let mut config = args.method.config(
         &args.input,
         args.codebook,
         Some(args.metric),
         select_method(args.select),
     );
+    config.bootstrap = args.bootstrap;
     config.validate()?;
     let loaded = load(&args.input, &config)?;
-    let calibration = pipeline::calibrate(
-        &loaded.pairing.frames,
-        &config,
-        config.select,
-        loaded.truth.as_ref(),
-    )
-    .context("calibrating")?;
+    let frames = &loaded.pairing.frames;
+    let mut calibration =
+        pipeline::calibrate(frames, &config, config.select, loaded.truth.as_ref())
+            .context("calibrating")?;
+    if config.bootstrap > 0 {
+        let bar = progress(config.bootstrap, args.input.quiet, "bootstrap");
+        calibration.uncertainty = pipeline::bootstrap(
+            frames,
+            &config,
+            config.select,
+            &calibration.x,
+            config.bootstrap,
+            |done| {
+                bar.set_position(done as u64);
+                true
+            },
+        )
+        .context("estimating the uncertainty of X")?;
+        bar.finish_and_clear();
+    }
     if !args.input.quiet {
         for warning in &calibration.warnings {
             eprintln!("warning: {warning}");

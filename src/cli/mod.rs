@@ -322,6 +322,7 @@ impl MethodArgs {
                 ..RobustConfig::default()
             },
             refine: self.refine,
+            bootstrap: 0,
         }
     }
 }

@@ -284,7 +284,10 @@ fn calibrate_timed(
     let all = prepared.map_or(&fit.candidates, |p| &p.motions);
     let coverage = coverage(&fit.candidates, all, &fit.motions, config.axes);
     let mut warnings = fit.selection.warnings.clone();
-    if let Some(c) = fit.consistency.filter(|c| c.examined > 0 && c.rejected() * 5 > c.examined) {
+    if let Some(c) = fit
+        .consistency
+        .filter(|c| c.examined > 0 && c.rejected() * 5 > c.examined)
+    {
         warnings.push(format!(
             "the consistency filter rejected {} of {} motions: hand and eye disagree on many \
              motions, which points to wrong pose conventions, mixed units or unsynchronised \

@@ -34,7 +34,11 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
             .resizable(true)
             .default_size(260.0)
             .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| coverage_ui(app, ui));
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    coverage_ui(app, ui);
+                    ui.add_space(10.0);
+                    checks_ui(app, ui);
+                });
             });
         egui::Panel::bottom("table")
             .resizable(true)
@@ -596,6 +600,67 @@ fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Respon
     }
 }
 
+/// The consistency filter, RANSAC, refinement and the bootstrap of the current result.
+fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
+    let Some(c) = app.current() else { return };
+    ui.heading("Checks");
+    match &c.consistency {
+        Some(k) => ui.label(handeye::report::consistency_line(k)),
+        None => ui.weak("consistency filter off"),
+    };
+    if let Some(r) = &c.robust {
+        ui.label(handeye::report::robust_line(r));
+    }
+    if let Some(r) = &c.refinement {
+        ui.label(handeye::report::refinement_line(r));
+    }
+    ui.add_space(6.0);
+    if let Some(u) = &c.uncertainty {
+        ui.heading("Uncertainty");
+        ui.label(format!(
+            "{} bootstrap resamples{}: 1σ and 95% interval",
+            u.samples,
+            if u.failed > 0 {
+                format!(" ({} failed)", u.failed)
+            } else {
+                String::new()
+            }
+        ));
+        let t = c.x.translation.vector;
+        egui::Grid::new("uncertainty")
+            .num_columns(3)
+            .striped(true)
+            .show(ui, |ui| {
+                for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+                    let i = &u.translation[k];
+                    ui.label(format!("t{axis}"));
+                    ui.label(RichText::new(format!("{:.3} ± {:.3}", t[k], i.std)).monospace());
+                    ui.label(RichText::new(format!("[{:.3}, {:.3}]", i.low, i.high)).monospace());
+                    ui.end_row();
+                }
+                for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+                    let i = &u.rotation_deg[k];
+                    ui.label(format!("rot. {axis}"));
+                    ui.label(RichText::new(format!("± {:.4}°", i.std)).monospace());
+                    ui.label(
+                        RichText::new(format!("[{:+.4}°, {:+.4}°]", i.low, i.high)).monospace(),
+                    );
+                    ui.end_row();
+                }
+            });
+        ui.weak("rotation: small rotations about X's own axes, from the estimate");
+    } else if let Some((done, total)) = app.results.bootstrap_progress {
+        ui.add(
+            egui::ProgressBar::new(done as f32 / total.max(1) as f32)
+                .text(format!("bootstrap {done}/{total}")),
+        );
+    } else if let Some(e) = &app.results.bootstrap_error {
+        ui.colored_label(Color32::from_rgb(170, 40, 40), e);
+    } else {
+        ui.weak("tick Uncertainty → bootstrap for intervals of X");
+    }
+}
+
 /// A Table 1 column: its heading and how to read it off a calibration.
 type Column = (&'static str, fn(&Calibration) -> f64);
 
@@ -846,28 +911,6 @@ fn result_ui(app: &HandeyeApp, ui: &mut Ui) {
                 c.counts.inconsistent,
                 c.counts.used
             ));
-            if let Some(k) = &c.consistency {
-                ui.label(handeye::report::consistency_line(k));
-            }
-            if let Some(r) = &c.robust {
-                ui.label(handeye::report::robust_line(r));
-            }
-            if let Some(r) = &c.refinement {
-                ui.label(handeye::report::refinement_line(r));
-            }
-            if let Some(u) = &c.uncertainty {
-                ui.label(
-                    RichText::new(handeye::report::uncertainty_summary(u, &c.x).trim_end())
-                        .monospace(),
-                );
-            } else if let Some((done, total)) = app.results.bootstrap_progress {
-                ui.add(
-                    egui::ProgressBar::new(done as f32 / total.max(1) as f32)
-                        .text(format!("bootstrap {done}/{total}")),
-                );
-            } else if let Some(e) = &app.results.bootstrap_error {
-                ui.colored_label(Color32::from_rgb(170, 40, 40), e);
-            }
             for warning in &c.warnings {
                 ui.label(
                     RichText::new(format!("⚠ {warning}")).color(Color32::from_rgb(170, 110, 0)),

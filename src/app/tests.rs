@@ -291,8 +291,8 @@ fn hovering_a_codebook_entry_shows_its_cell_and_motion() {
     );
 }
 
-#[test]
-fn inconsistent_motions_are_drawn_red_and_counted() {
+/// Opens a 108-frame recording with 5% corrupted eye poses in the harness.
+fn open_corrupted(harness: &mut Harness<'_, HandeyeApp>) {
     let dir = tempfile::tempdir().unwrap();
     let synthetic = handeye::synth::synthesize(&handeye::synth::SynthConfig {
         outlier_fraction: 0.05,
@@ -303,10 +303,50 @@ fn inconsistent_motions_are_drawn_red_and_counted() {
     let text = |poses| handeye::report::tum_text(&times, poses, "test");
     std::fs::write(&hand, text(&synthetic.frames.base_from_gripper)).unwrap();
     std::fs::write(&eye, text(&synthetic.frames.camera_from_target)).unwrap();
-    let mut harness = harness();
     harness.state_mut().truth = None;
     harness.state_mut().open(Role::Hand, &hand);
     harness.state_mut().open(Role::Eye, &eye);
+}
+
+#[test]
+fn a_corrupted_recording_with_every_check_renders() {
+    if !gpu_available() {
+        return;
+    }
+    let mut harness = Harness::builder()
+        .with_size([1400.0, 900.0])
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_eframe(|cc| HandeyeApp::new(cc, Initial::default()));
+    open_corrupted(&mut harness);
+    let config = &mut harness.state_mut().settings.config;
+    config.robust.enabled = true;
+    config.refine = true;
+    config.bootstrap = 40;
+    settle(&mut harness);
+    let start = Instant::now();
+    while harness
+        .state()
+        .current()
+        .and_then(|c| c.uncertainty.as_ref())
+        .is_none()
+    {
+        harness.step();
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no bootstrap result"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    harness.run_steps(3);
+    let options = egui_kittest::SnapshotOptions::new().max_failed_pixels(6000);
+    harness.snapshot_options("app_checks", &options);
+}
+
+#[test]
+fn inconsistent_motions_are_drawn_red_and_counted() {
+    let mut harness = harness();
+    open_corrupted(&mut harness);
     settle(&mut harness);
     let red = |app: &HandeyeApp| {
         app.points()
@@ -388,8 +428,11 @@ fn the_bootstrap_runs_after_the_rows_and_lands_in_the_result_and_the_export() {
     let u = current.uncertainty.clone().unwrap();
     assert_eq!(u.samples + u.failed, 16);
     assert!(u.translation.iter().all(|i| i.std > 0.0 && i.low < i.high));
-    let shown = handeye::report::uncertainty_summary(&u, &current.x);
-    harness.get_by_label(shown.trim_end());
+    let tx = format!(
+        "{:.3} ± {:.3}",
+        current.x.translation.x, u.translation[0].std
+    );
+    harness.get_by_label(&tx);
     let dir = tempfile::tempdir().unwrap();
     let exported = dir.path().join("x.json");
     harness.state_mut().export(&exported);

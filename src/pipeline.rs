@@ -461,14 +461,17 @@ pub fn sweep_prepared(
                 metric,
                 ..config.clone()
             };
-            let result = calibrate_prepared(frames, prepared, &config, Method::Vq, truth)?;
+            // Not `calibrate`: a sweep point needs the errors but not the coverage report.
+            let start = Instant::now();
+            let fit = fit(frames, Some(prepared), &config, Method::Vq)?;
+            let seconds = start.elapsed().as_secs_f64();
             points.push(SweepPoint {
                 metric,
                 codebook,
-                used: result.counts.used,
-                errors: result.errors,
-                truth: result.truth,
-                seconds: result.seconds,
+                used: fit.counts.used,
+                errors: motion_errors(frames, &fit.x, &config.eval),
+                truth: truth.map(|t| truth_errors(&fit.x, t)),
+                seconds,
             });
             if !progress(points.len()) {
                 return Ok(points);

@@ -27,8 +27,10 @@ pub enum Error {
     /// The format could not be recognised from the content.
     #[error(
         "{path}:{line}: unknown pose format: expected 8 numbers `timestamp tx ty tz qx qy qz qw` \
-         (TUM, whitespace separated) or the same 8 comma separated; pass --format tum|csv if the \
-         file is one of those"
+         (TUM, or comma separated), a header naming the columns, 12/16 numbers of a 3×4/4×4 \
+         matrix (13/17 with a timestamp), or OpenCV, MoveIt, easy_handeye2 or ViSP YAML; pass \
+         --format tum|csv|table|matrix|opencv|moveit|easy-handeye|visp if the file is one of \
+         those"
     )]
     UnknownFormat {
         /// The file.

@@ -36,12 +36,36 @@ pub struct InputFile {
 }
 
 impl InputFile {
-    /// Hashes a file.
+    /// Hashes a file, or for a directory (ViSP's pose files) the names and contents of its
+    /// files in name order.
     pub fn new(role: &'static str, path: &Path) -> Result<InputFile> {
-        let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        let io_error = |source| Error::Io {
             path: path.to_path_buf(),
             source,
-        })?;
+        };
+        if path.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+                .map_err(io_error)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file())
+                .collect();
+            files.sort();
+            let mut hasher = Sha256::new();
+            for file in &files {
+                hasher.update(
+                    file.file_name()
+                        .map(|n| n.as_encoded_bytes())
+                        .unwrap_or_default(),
+                );
+                hasher.update(std::fs::read(file).map_err(io_error)?);
+            }
+            return Ok(InputFile {
+                role,
+                path: path.to_path_buf(),
+                sha256: hex(&hasher.finalize()),
+            });
+        }
+        let bytes = std::fs::read(path).map_err(io_error)?;
         Ok(InputFile::from_bytes(role, path, &bytes))
     }
 

@@ -457,3 +457,107 @@ fn bootstrap_prints_and_writes_intervals() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--bootstrap needs at least 2"));
 }
+
+#[test]
+fn hand_poses_in_metres_with_eye_poses_in_millimetres_calibrate_with_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, truth) = synth(dir.path(), 40);
+    // The same hand poses in metres.
+    let metres: String = std::fs::read_to_string(&hand)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|f| f.parse().unwrap()).collect();
+            format!(
+                "{} {} {} {} {} {} {} {}\n",
+                v[0],
+                v[1] / 1000.0,
+                v[2] / 1000.0,
+                v[3] / 1000.0,
+                v[4],
+                v[5],
+                v[6],
+                v[7]
+            )
+        })
+        .collect();
+    let hand_m = dir.path().join("hand_m.tum");
+    std::fs::write(&hand_m, metres).unwrap();
+    let json = dir.path().join("r.json");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "--hand",
+            hand_m.to_str().unwrap(),
+            "--eye",
+            &eye,
+            "--truth",
+            &truth,
+            "--codebook",
+            "100",
+            "--quiet",
+            "--out",
+            json.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        ok(&args);
+        let result: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        result["truth_errors"]["translation_abs"].as_f64().unwrap()
+    };
+    let with_units = run(&["--hand-units", "m", "--eye-units", "mm"]);
+    let with_scale = run(&["--hand-scale", "1000"]);
+    // Noise of 0.5 mm per eye pose: X within a few mm once the units agree.
+    assert!(with_units < 3.0, "{with_units}");
+    assert!((with_units - with_scale).abs() < 1e-9);
+    // Without them the translation is nonsense (or the filter rejects almost everything).
+    let mixed = handeye(&[
+        "calibrate",
+        "--hand",
+        hand_m.to_str().unwrap(),
+        "--eye",
+        &eye,
+        "--truth",
+        &truth,
+        "--quiet",
+        "--no-consistency",
+        "--out",
+        json.to_str().unwrap(),
+    ]);
+    if mixed.status.success() {
+        let result: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        assert!(result["truth_errors"]["translation_abs"].as_f64().unwrap() > 10.0);
+    }
+}
+
+#[test]
+fn a_samples_file_gives_both_streams() {
+    let dir = tempfile::tempdir().unwrap();
+    let samples = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/formats/easy_handeye2_samples.yaml");
+    let json = dir.path().join("r.json");
+    let out = handeye(&[
+        "calibrate",
+        "--samples",
+        samples.to_str().unwrap(),
+        "--codebook",
+        "3",
+        "--theta-t",
+        "0",
+        "--out",
+        json.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("read 3 hand poses") && stderr.contains("3 eye poses"),
+        "{stderr}"
+    );
+    let given_twice = handeye(&[
+        "calibrate",
+        "--samples",
+        samples.to_str().unwrap(),
+        "--hand",
+        "x",
+    ]);
+    assert!(!given_twice.status.success());
+}

@@ -124,12 +124,16 @@ fn fewer_than_three_poses_is_an_error() {
 
 #[test]
 fn an_unknown_format_is_an_error_naming_the_first_data_line() {
-    match parse("# poses\ntime x y z qx qy qz qw\n0 0 0 0 0 0 0 1\n") {
+    match parse("# poses\n1 2 3 4 5\n0 0 0 0 0 0 0 1\n") {
         Err(e @ Error::UnknownFormat { line: 2, .. }) => {
             assert!(e.to_string().contains("--format"), "{e}");
         }
         other => panic!("{other:?}"),
     }
+    // A header line is not unknown: it names the columns of a table.
+    let table =
+        parse("time x y z qx qy qz qw\n0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n2 0 0 0 0 0 0 1\n");
+    assert_eq!(table.unwrap().format, Format::Table);
 }
 
 #[test]

@@ -19,7 +19,7 @@ use std::time::Instant;
 
 use handeye::Config;
 use handeye::pipeline::{Calibration, Prepared};
-use handeye::pose::{self, Conventions, Pairing, PoseStream};
+use handeye::pose::{self, Conventions, Pairing, PoseStream, ReadOptions};
 use handeye::report::{self, InputFile};
 use handeye::select::Method;
 use nalgebra::Isometry3;
@@ -46,6 +46,8 @@ pub struct Initial {
 #[serde(default)]
 pub struct Settings {
     pub config: Config,
+    /// Quaternion order, Euler angles, scale: how pose files are read.
+    pub reading: Reading,
     pub show_rejected: bool,
     pub colour_by_cluster: bool,
     pub recent: Vec<PathBuf>,
@@ -56,10 +58,43 @@ impl Default for Settings {
     fn default() -> Self {
         Settings {
             config: Config::default(),
+            reading: Reading::default(),
             show_rejected: true,
             colour_by_cluster: false,
             recent: Vec::new(),
             camera: OrbitCamera::default(),
+        }
+    }
+}
+
+/// How pose files are read: the options of every reader, with a scale per stream.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Reading {
+    pub options: ReadOptions,
+    pub hand_scale: f64,
+    pub eye_scale: f64,
+}
+
+impl Default for Reading {
+    fn default() -> Self {
+        Reading {
+            options: ReadOptions::default(),
+            hand_scale: 1.0,
+            eye_scale: 1.0,
+        }
+    }
+}
+
+impl Reading {
+    /// The reader options for one stream.
+    pub fn for_role(&self, role: pose::Role) -> ReadOptions {
+        ReadOptions {
+            role: Some(role),
+            scale: match role {
+                pose::Role::Hand => self.hand_scale,
+                pose::Role::Eye => self.eye_scale,
+            },
+            ..self.options
         }
     }
 }
@@ -70,6 +105,9 @@ pub struct Input {
     pub stream: PoseStream,
     pub record: InputFile,
     pub name: String,
+    /// The file it came from (`None` for the bundled sample), to read again when the reading
+    /// options change.
+    pub path: Option<PathBuf>,
 }
 
 /// Which file a dialog or a drop is for.
@@ -200,15 +238,41 @@ impl HandeyeApp {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| path.display().to_string());
-        let loaded = match role {
-            Role::Hand | Role::Eye => pose::read_poses(path, None).and_then(|stream| {
-                let record = InputFile::new(if role == Role::Hand { "hand" } else { "eye" }, path)?;
+        let read = |role: pose::Role| {
+            pose::read_poses_with(path, &self.settings.reading.for_role(role)).and_then(|stream| {
+                let kind = match role {
+                    pose::Role::Hand => "hand",
+                    pose::Role::Eye => "eye",
+                };
                 Ok(Input {
                     stream,
-                    record,
-                    name,
+                    record: InputFile::new(kind, path)?,
+                    name: name.clone(),
+                    path: Some(path.to_path_buf()),
                 })
-            }),
+            })
+        };
+        let loaded = match role {
+            Role::Hand | Role::Eye => {
+                let this = if role == Role::Hand {
+                    pose::Role::Hand
+                } else {
+                    pose::Role::Eye
+                };
+                read(this).and_then(|input| {
+                    // A file with both streams (OpenCV, MoveIt, easy_handeye2) fills both.
+                    let other = if input.stream.format.holds_both() {
+                        let other = match this {
+                            pose::Role::Hand => pose::Role::Eye,
+                            pose::Role::Eye => pose::Role::Hand,
+                        };
+                        Some(read(other)?)
+                    } else {
+                        None
+                    };
+                    Ok((input, other))
+                })
+            }
             Role::Truth => {
                 match report::read_truth(path, self.settings.config.conventions.setup)
                     .and_then(|x| Ok((x, InputFile::new("truth", path)?)))
@@ -225,16 +289,39 @@ impl HandeyeApp {
             }
         };
         match loaded {
-            Ok(input) => {
+            Ok((input, other)) => {
                 match role {
                     Role::Hand => self.hand = input,
                     _ => self.eye = input,
+                }
+                if let Some(other) = other {
+                    match role {
+                        Role::Hand => self.eye = other,
+                        _ => self.hand = other,
+                    }
                 }
                 self.remember(path);
                 self.error = None;
                 self.repair();
             }
             Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Reads the opened files again with the current reading options (the sample stays).
+    pub fn reread(&mut self) {
+        let paths = [
+            (Role::Hand, self.hand.path.clone()),
+            (Role::Eye, self.eye.path.clone()),
+        ];
+        let both = self.hand.path.is_some() && self.hand.path == self.eye.path;
+        for (role, path) in paths {
+            if let Some(path) = path {
+                self.open(role, &path);
+                if both {
+                    break;
+                }
+            }
         }
     }
 
@@ -519,6 +606,7 @@ fn sample_input(role: Role) -> Input {
         stream,
         record: InputFile::from_bytes(kind, path, text.as_bytes()),
         name: name.to_string(),
+        path: None,
     }
 }
 

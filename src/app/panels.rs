@@ -224,6 +224,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             app.dialog(Some(Role::Truth));
         }
     });
+    reading_ui(app, ui);
     ui.add_space(8.0);
     conventions_ui(app, ui);
     ui.add_space(8.0);
@@ -352,6 +353,57 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         .clicked()
     {
         app.dialog(None);
+    }
+}
+
+/// How files are read: quaternion order, Euler angles, units. Changing them reads the opened
+/// files again.
+fn reading_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    use handeye::pose::{AngleUnit, QuatOrder};
+    let before = app.settings.reading;
+    let reading = &mut app.settings.reading;
+    egui::CollapsingHeader::new("Reading options").show(ui, |ui| {
+        egui::Grid::new("reading").num_columns(2).show(ui, |ui| {
+            ui.label("Quaternion");
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut reading.options.quat_order, QuatOrder::Xyzw, "x y z w");
+                ui.selectable_value(&mut reading.options.quat_order, QuatOrder::Wxyz, "w x y z");
+            });
+            ui.end_row();
+            ui.label("roll pitch yaw");
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut reading.options.angle_unit, AngleUnit::Degrees, "deg");
+                ui.selectable_value(&mut reading.options.angle_unit, AngleUnit::Radians, "rad");
+                let mut order = String::from_utf8_lossy(&reading.options.euler_order).into_owned();
+                let label = ui.label("order");
+                if ui
+                    .add(egui::TextEdit::singleline(&mut order).desired_width(36.0))
+                    .labelled_by(label.id)
+                    .changed()
+                {
+                    let bytes = order.to_ascii_lowercase().into_bytes();
+                    if let &[a, b, c] = bytes.as_slice()
+                        && [a, b, c].iter().all(|x| b"xyz".contains(x))
+                    {
+                        reading.options.euler_order = [a, b, c];
+                    }
+                }
+            });
+            ui.end_row();
+            let label = ui.label("Hand scale");
+            ui.add(egui::DragValue::new(&mut reading.hand_scale).speed(0.01))
+                .labelled_by(label.id)
+                .on_hover_text("Multiplies the hand translations: 1000 for metres to millimetres");
+            ui.end_row();
+            let label = ui.label("Eye scale");
+            ui.add(egui::DragValue::new(&mut reading.eye_scale).speed(0.01))
+                .labelled_by(label.id)
+                .on_hover_text("Multiplies the eye translations: 1000 for metres to millimetres");
+            ui.end_row();
+        });
+    });
+    if app.settings.reading != before {
+        app.reread();
     }
 }
 

@@ -443,3 +443,51 @@ fn the_bootstrap_runs_after_the_rows_and_lands_in_the_result_and_the_export() {
         Some(u.samples as u64)
     );
 }
+
+#[test]
+fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
+    use handeye::pose::Format;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/formats");
+    let mut harness = harness();
+    settle(&mut harness);
+    for (file, format) in [
+        ("table_quaternion.csv", Format::Table),
+        ("table_rotvec.txt", Format::Table),
+        ("table_euler.csv", Format::Table),
+        ("matrix4.txt", Format::Matrix),
+        ("kitti.txt", Format::Matrix),
+        ("visp_documents.yaml", Format::Visp),
+        ("visp_mixed/pose_fPe_1.yaml", Format::Visp),
+    ] {
+        // The same file for both: pairing needs equal counts when one side has no times.
+        harness.state_mut().open(Role::Hand, &dir.join(file));
+        harness.state_mut().open(Role::Eye, &dir.join(file));
+        let app = harness.state();
+        assert_eq!(app.error, None, "{file}");
+        assert_eq!(app.hand.stream.format, format, "{file}");
+        assert_eq!(app.pairing.as_ref().map(|p| p.paired), Some(3), "{file}");
+        assert_eq!(app.hand.stream.poses.len(), 3, "{file}");
+    }
+    for (file, format) in [
+        ("camodocal.yml", Format::Opencv),
+        ("moveit_samples.yaml", Format::Moveit),
+        ("easy_handeye2_samples.yaml", Format::EasyHandeye),
+    ] {
+        harness.state_mut().open(Role::Eye, &dir.join(file));
+        let app = harness.state();
+        assert_eq!(app.error, None, "{file}");
+        assert_eq!(app.hand.stream.format, format, "{file}");
+        assert_eq!(app.eye.stream.format, format, "{file}");
+        // The eye stream of every fixture starts 0.5 from the pattern; the hand's does not.
+        assert_eq!(app.eye.stream.poses[0].pose.translation.z, 0.5, "{file}");
+        assert_eq!(app.hand.stream.poses[0].pose.translation.z, 0.3, "{file}");
+    }
+    // Reading options apply to the opened files at once.
+    harness.state_mut().settings.reading.hand_scale = 1000.0;
+    harness.state_mut().reread();
+    assert_eq!(
+        harness.state().hand.stream.poses[0].pose.translation.z,
+        300.0
+    );
+    assert_eq!(harness.state().eye.stream.poses[0].pose.translation.z, 0.5);
+}

@@ -16,7 +16,10 @@ use handeye::Config;
 use handeye::consistency::ConsistencyConfig;
 use handeye::evaluate::EvalConfig;
 use handeye::motion::Side;
-use handeye::pose::{self, Conventions, EyeConvention, Format, HandConvention, Pairing, Setup};
+use handeye::pose::{
+    self, AngleUnit, Conventions, EyeConvention, Format, HandConvention, Pairing, QuatOrder,
+    ReadOptions, Role, Setup,
+};
 use handeye::report::InputFile;
 use handeye::select::{LbgConfig, Method, Metric};
 use handeye::solve::Solver;
@@ -128,6 +131,42 @@ fn dispatch(cli: Cli) -> Result<()> {
 enum FormatArg {
     Tum,
     Csv,
+    Table,
+    Matrix,
+    Opencv,
+    Moveit,
+    EasyHandeye,
+    Visp,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum QuatOrderArg {
+    Xyzw,
+    Wxyz,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AnglesArg {
+    Deg,
+    Rad,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum UnitArg {
+    M,
+    Cm,
+    Mm,
+}
+
+impl UnitArg {
+    /// The factor to millimetres.
+    fn to_mm(self) -> f64 {
+        match self {
+            UnitArg::M => 1000.0,
+            UnitArg::Cm => 10.0,
+            UnitArg::Mm => 1.0,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -184,15 +223,41 @@ enum MetricArg {
 /// The input files and how to read them.
 #[derive(clap::Args)]
 struct InputArgs {
-    /// Hand poses (robot or tracker), one per line.
-    #[arg(long, value_name = "FILE")]
-    hand: PathBuf,
-    /// Eye poses (camera against the calibration pattern), one per line.
-    #[arg(long, value_name = "FILE")]
-    eye: PathBuf,
+    /// Hand poses (robot or tracker): a file, or a directory of ViSP pose files.
+    #[arg(long, value_name = "FILE", required_unless_present = "samples")]
+    hand: Option<PathBuf>,
+    /// Eye poses (camera against the calibration pattern): a file or a ViSP directory.
+    #[arg(long, value_name = "FILE", required_unless_present = "samples")]
+    eye: Option<PathBuf>,
+    /// One file with both streams (OpenCV T1_/T2_, MoveIt or easy_handeye2 samples): the same
+    /// as giving it as --hand and --eye.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["hand", "eye"])]
+    samples: Option<PathBuf>,
     /// File layout; detected from the content when not given.
     #[arg(long, value_enum)]
     format: Option<FormatArg>,
+    /// Quaternion order in TUM and headerless CSV lines.
+    #[arg(long, value_enum, default_value = "xyzw")]
+    quat_order: QuatOrderArg,
+    /// Unit of `roll pitch yaw` columns.
+    #[arg(long, value_enum, default_value = "deg")]
+    angles: AnglesArg,
+    /// How `roll pitch yaw` (about x, y, z) compose, leftmost factor first: zyx is
+    /// R = Rz(yaw) Ry(pitch) Rx(roll).
+    #[arg(long, default_value = "zyx", value_parser = parse_euler_order)]
+    euler_order: [u8; 3],
+    /// Length unit of the hand translations; with --eye-units both are converted to mm.
+    #[arg(long, value_enum, value_name = "UNIT")]
+    hand_units: Option<UnitArg>,
+    /// Length unit of the eye translations; with --hand-units both are converted to mm.
+    #[arg(long, value_enum, value_name = "UNIT")]
+    eye_units: Option<UnitArg>,
+    /// Multiply the hand translations by this factor (after --hand-units).
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    hand_scale: f64,
+    /// Multiply the eye translations by this factor (after --eye-units).
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    eye_scale: f64,
     /// Direction of the hand poses in the file.
     #[arg(long, value_enum, default_value = "base_from_gripper")]
     hand_poses: HandArg,
@@ -358,7 +423,53 @@ impl InputArgs {
         self.format.map(|f| match f {
             FormatArg::Tum => Format::Tum,
             FormatArg::Csv => Format::Csv,
+            FormatArg::Table => Format::Table,
+            FormatArg::Matrix => Format::Matrix,
+            FormatArg::Opencv => Format::Opencv,
+            FormatArg::Moveit => Format::Moveit,
+            FormatArg::EasyHandeye => Format::EasyHandeye,
+            FormatArg::Visp => Format::Visp,
         })
+    }
+
+    /// The hand and eye paths (the samples file twice when given).
+    fn paths(&self) -> Result<(&Path, &Path)> {
+        match (&self.samples, &self.hand, &self.eye) {
+            (Some(both), _, _) => Ok((both, both)),
+            (None, Some(hand), Some(eye)) => Ok((hand, eye)),
+            _ => anyhow::bail!("give --hand and --eye, or --samples"),
+        }
+    }
+
+    fn read_options(&self, role: Role) -> ReadOptions {
+        let (units, scale) = match role {
+            Role::Hand => (self.hand_units, self.hand_scale),
+            Role::Eye => (self.eye_units, self.eye_scale),
+        };
+        ReadOptions {
+            format: self.format(),
+            role: Some(role),
+            quat_order: match self.quat_order {
+                QuatOrderArg::Xyzw => QuatOrder::Xyzw,
+                QuatOrderArg::Wxyz => QuatOrder::Wxyz,
+            },
+            angle_unit: match self.angles {
+                AnglesArg::Deg => AngleUnit::Degrees,
+                AnglesArg::Rad => AngleUnit::Radians,
+            },
+            euler_order: self.euler_order,
+            scale: units.map_or(1.0, UnitArg::to_mm) * scale,
+        }
+    }
+}
+
+fn parse_euler_order(text: &str) -> std::result::Result<[u8; 3], String> {
+    let bytes = text.to_ascii_lowercase().into_bytes();
+    match bytes.as_slice() {
+        &[a, b, c] if [a, b, c].iter().all(|x| b"xyz".contains(x)) => Ok([a, b, c]),
+        _ => Err(format!(
+            "`{text}`: an Euler order is three of the letters x, y and z, such as zyx or xyz"
+        )),
     }
 }
 
@@ -371,8 +482,11 @@ struct Loaded {
 
 /// Reads, pairs and reports the inputs.
 fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
-    let hand = pose::read_poses(&input.hand, input.format()).context("reading the hand poses")?;
-    let eye = pose::read_poses(&input.eye, input.format()).context("reading the eye poses")?;
+    let (hand_path, eye_path) = input.paths()?;
+    let hand = pose::read_poses_with(hand_path, &input.read_options(Role::Hand))
+        .context("reading the hand poses")?;
+    let eye = pose::read_poses_with(eye_path, &input.read_options(Role::Eye))
+        .context("reading the eye poses")?;
     let pairing = pose::pair_streams(&hand, &eye, &config.conventions, config.max_gap_s)
         .context("pairing hand and eye poses")?;
     let truth = input
@@ -382,8 +496,8 @@ fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
         .transpose()
         .context("reading the ground truth")?;
     let mut inputs = vec![
-        InputFile::new("hand", &input.hand)?,
-        InputFile::new("eye", &input.eye)?,
+        InputFile::new("hand", hand_path)?,
+        InputFile::new("eye", eye_path)?,
     ];
     if let Some(path) = &input.truth {
         inputs.push(InputFile::new("truth", path)?);
@@ -402,9 +516,9 @@ fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
         eprintln!(
             "read {} hand poses ({}) and {} eye poses ({}); paired {} frames {how}",
             hand.poses.len(),
-            display(&input.hand),
+            display(hand_path),
             eye.poses.len(),
-            display(&input.eye),
+            display(eye_path),
             pairing.paired
         );
     }

@@ -1,11 +1,17 @@
 //! Poses as read from files, the conventions they are given in, and the pairing of a hand
 //! stream with an eye stream into frames for calibration.
 
+mod matrix;
 mod pair;
 mod read;
+mod table;
+mod yaml;
 
 pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
-pub use read::{Format, PoseStream, StampedPose, parse_poses, read_poses};
+pub use read::{
+    AngleUnit, Format, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, parse_poses,
+    parse_poses_with, read_poses, read_poses_with,
+};
 
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,7 @@
-//! Readers for pose files: TUM trajectories and the same eight columns comma separated.
+//! Readers for pose files: detection of the format, the options every reader shares, and the
+//! line formats (TUM trajectories and the same columns comma separated). The other formats
+//! live in [`super::table`] (CSV with a header), [`super::matrix`] (4×4 and 3×4 rows) and
+//! [`super::yaml`] (OpenCV FileStorage, MoveIt Calibration, easy_handeye2, ViSP).
 
 use std::path::{Path, PathBuf};
 
@@ -20,17 +23,148 @@ pub enum Format {
     Tum,
     /// The same columns comma separated, no header (ETH Zurich's hand_eye_calibration layout).
     Csv,
+    /// CSV (or whitespace separated) with a header naming the columns, in any order.
+    Table,
+    /// One 4×4 matrix per line, row-major (16 numbers, 17 with a leading timestamp), or 3×4
+    /// rows KITTI style (12 numbers, 13 with a timestamp).
+    Matrix,
+    /// OpenCV FileStorage YAML with `!!opencv-matrix` 4×4 entries (handeye_calib_camodocal:
+    /// `T1_k` hand, `T2_k` eye).
+    Opencv,
+    /// MoveIt Calibration's samples (`effector_wrt_world`, `object_wrt_sensor`).
+    Moveit,
+    /// easy_handeye2's samples (`robot`, `tracking`).
+    EasyHandeye,
+    /// ViSP's vpPoseVector YAML (translation, then θu), one pose per document or file.
+    Visp,
 }
 
 impl Format {
-    /// Guesses the format from the first data line of a file.
-    fn detect(line: &str) -> Option<Format> {
-        if line.contains(',') {
-            Some(Format::Csv)
+    /// Every format, for help texts and dialogs.
+    pub const ALL: [Format; 8] = [
+        Format::Tum,
+        Format::Csv,
+        Format::Table,
+        Format::Matrix,
+        Format::Opencv,
+        Format::Moveit,
+        Format::EasyHandeye,
+        Format::Visp,
+    ];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Tum => "tum",
+            Format::Csv => "csv",
+            Format::Table => "table",
+            Format::Matrix => "matrix",
+            Format::Opencv => "opencv",
+            Format::Moveit => "moveit",
+            Format::EasyHandeye => "easy-handeye",
+            Format::Visp => "visp",
+        }
+    }
+
+    /// Whether one file of this format holds both the hand and the eye poses.
+    pub fn holds_both(self) -> bool {
+        matches!(self, Format::Opencv | Format::Moveit | Format::EasyHandeye)
+    }
+
+    /// Guesses the format from the whole text, or from its first data line.
+    fn detect(text: &str, first_line: &str) -> Option<Format> {
+        if first_line.starts_with("%YAML") || text.contains("!!opencv-matrix") {
+            return Some(Format::Opencv);
+        }
+        if text.contains("effector_wrt_world") || text.contains("object_wrt_sensor") {
+            return Some(Format::Moveit);
+        }
+        if text.contains("tracking:") && text.contains("robot:") {
+            return Some(Format::EasyHandeye);
+        }
+        if text.contains("rows:") && text.contains("data:") {
+            return Some(Format::Visp);
+        }
+        let fields: Vec<&str> = if first_line.contains(',') {
+            first_line.split(',').map(str::trim).collect()
         } else {
-            let fields: Vec<&str> = line.split_whitespace().collect();
-            let numeric = fields.iter().all(|f| f.parse::<f64>().is_ok());
-            (numeric && (fields.len() == 7 || fields.len() == 8)).then_some(Format::Tum)
+            first_line.split_whitespace().collect()
+        };
+        let numeric = fields.iter().all(|f| f.parse::<f64>().is_ok());
+        if !numeric {
+            let named = fields
+                .iter()
+                .any(|f| f.chars().any(|c| c.is_ascii_alphabetic()));
+            return named.then_some(Format::Table);
+        }
+        match fields.len() {
+            7 | 8 if first_line.contains(',') => Some(Format::Csv),
+            7 | 8 => Some(Format::Tum),
+            12 | 13 | 16 | 17 => Some(Format::Matrix),
+            _ => None,
+        }
+    }
+}
+
+/// Which stream of a file that holds both is wanted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// The robot's or tracker's poses.
+    Hand,
+    /// The camera's poses against the pattern.
+    Eye,
+}
+
+/// Quaternion component order in headerless line formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum QuatOrder {
+    /// `qx qy qz qw` (TUM, ROS, Eigen's coeffs()).
+    #[default]
+    Xyzw,
+    /// `qw qx qy qz` (Eigen's constructor, many robot controllers).
+    Wxyz,
+}
+
+/// Unit of Euler angle columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AngleUnit {
+    /// Degrees.
+    #[default]
+    Degrees,
+    /// Radians.
+    Radians,
+}
+
+/// What every reader needs besides the text.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ReadOptions {
+    /// The format, or `None` to detect it.
+    pub format: Option<Format>,
+    /// Which stream to take from a file that holds both.
+    pub role: Option<Role>,
+    /// Quaternion order of TUM and headerless CSV lines.
+    pub quat_order: QuatOrder,
+    /// Unit of `roll pitch yaw` columns.
+    pub angle_unit: AngleUnit,
+    /// Order in which `roll pitch yaw` compose, as the axes of the leftmost factor first:
+    /// `zyx` is R = Rz(yaw) Ry(pitch) Rx(roll).
+    pub euler_order: [u8; 3],
+    /// Factor applied to every translation (for example 1000 for metres to millimetres).
+    pub scale: f64,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            format: None,
+            role: None,
+            quat_order: QuatOrder::Xyzw,
+            angle_unit: AngleUnit::Degrees,
+            euler_order: *b"zyx",
+            scale: 1.0,
         }
     }
 }
@@ -68,6 +202,42 @@ impl PoseStream {
 
 /// Reads a pose file, detecting its format unless one is given.
 pub fn read_poses(path: &Path, format: Option<Format>) -> Result<PoseStream> {
+    read_poses_with(
+        path,
+        &ReadOptions {
+            format,
+            ..ReadOptions::default()
+        },
+    )
+}
+
+/// Reads a pose file (or a directory of ViSP pose files) with the given options.
+pub fn read_poses_with(path: &Path, options: &ReadOptions) -> Result<PoseStream> {
+    if path.is_dir() {
+        return super::yaml::read_visp_directory(path, options);
+    }
+    let text = read_text(path)?;
+    let parsed = parse_poses_with(&text, path, options);
+    // One ViSP pose file stands for its numbered sequence.
+    if let Err(Error::TooFewPoses { count: 1, .. }) = parsed
+        && parse_poses_with(
+            &text,
+            path,
+            &ReadOptions {
+                format: Some(Format::Visp),
+                ..*options
+            },
+        )
+        .is_err_and(|e| matches!(e, Error::TooFewPoses { count: 1, .. }))
+        && let Some(sequence) = super::yaml::read_visp_siblings(path, options)
+    {
+        return sequence;
+    }
+    parsed
+}
+
+/// The file's text, refusing files too large to be pose files and text that is not UTF-8.
+pub(crate) fn read_text(path: &Path) -> Result<String> {
     let io_error = |source| Error::Io {
         path: path.to_path_buf(),
         source,
@@ -95,18 +265,33 @@ pub fn read_poses(path: &Path, format: Option<Format>) -> Result<PoseStream> {
             message: "the file is not UTF-8 text".into(),
         }
     })?;
-    parse_poses(&text, path, format)
+    Ok(text)
+}
+
+/// Lines with content: one-based number and trimmed text, without blanks and `#` comments.
+pub(crate) fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> + Clone {
+    text.lines()
+        .enumerate()
+        .map(|(index, line)| (index + 1, line.trim()))
+        .filter(|(_, line)| !line.is_empty() && !line.starts_with('#'))
 }
 
 /// Parses pose text; `path` is only used to name the source in errors and warnings.
 pub fn parse_poses(text: &str, path: &Path, format: Option<Format>) -> Result<PoseStream> {
-    let data_lines = text
-        .lines()
-        .enumerate()
-        .map(|(index, line)| (index + 1, line.trim()))
-        .filter(|(_, line)| !line.is_empty() && !line.starts_with('#'));
-    let first = data_lines.clone().next();
-    let format = match (format, first) {
+    parse_poses_with(
+        text,
+        path,
+        &ReadOptions {
+            format,
+            ..ReadOptions::default()
+        },
+    )
+}
+
+/// Parses pose text with the given options.
+pub fn parse_poses_with(text: &str, path: &Path, options: &ReadOptions) -> Result<PoseStream> {
+    let first = data_lines(text).next();
+    let format = match (options.format, first) {
         (Some(format), _) => format,
         (None, None) => {
             return Err(Error::TooFewPoses {
@@ -114,14 +299,74 @@ pub fn parse_poses(text: &str, path: &Path, format: Option<Format>) -> Result<Po
                 count: 0,
             });
         }
-        (None, Some((line, content))) => Format::detect(content).ok_or(Error::UnknownFormat {
-            path: path.to_path_buf(),
-            line,
-        })?,
+        (None, Some((line, content))) => {
+            Format::detect(text, content).ok_or(Error::UnknownFormat {
+                path: path.to_path_buf(),
+                line,
+            })?
+        }
     };
+    if format.holds_both() && options.role.is_none() {
+        return Err(parse_error(
+            path,
+            1,
+            format!(
+                "this {} file holds both hand and eye poses: give it as both --hand and --eye \
+                 (or --samples)",
+                format.name()
+            ),
+        ));
+    }
+    let (poses, warnings) = match format {
+        Format::Tum | Format::Csv => (parse_lines(text, path, format, options)?, Vec::new()),
+        Format::Table => super::table::parse(text, path, options)?,
+        Format::Matrix => (super::matrix::parse(text, path)?, Vec::new()),
+        Format::Opencv | Format::Moveit | Format::EasyHandeye | Format::Visp => {
+            (super::yaml::parse(text, path, format, options)?, Vec::new())
+        }
+    };
+    finish(path, format, poses, warnings, options.scale)
+}
+
+/// Scales, orders by time and checks the count: the common end of every reader.
+pub(crate) fn finish(
+    path: &Path,
+    format: Format,
+    mut poses: Vec<StampedPose>,
+    warnings: Vec<String>,
+    scale: f64,
+) -> Result<PoseStream> {
+    if scale != 1.0 {
+        for p in &mut poses {
+            p.pose.translation.vector *= scale;
+        }
+    }
+    let mut stream = PoseStream {
+        path: path.to_path_buf(),
+        format,
+        poses,
+        warnings,
+    };
+    order_by_time(&mut stream);
+    if stream.poses.len() < 3 {
+        return Err(Error::TooFewPoses {
+            path: path.to_path_buf(),
+            count: stream.poses.len(),
+        });
+    }
+    Ok(stream)
+}
+
+/// TUM and headerless CSV lines.
+fn parse_lines(
+    text: &str,
+    path: &Path,
+    format: Format,
+    options: &ReadOptions,
+) -> Result<Vec<StampedPose>> {
     let mut poses = Vec::new();
     let mut width = None;
-    for (line, content) in data_lines {
+    for (line, content) in data_lines(text) {
         let fields = split_fields(content, format, path, line)?;
         if fields.len() != 7 && fields.len() != 8 {
             return Err(parse_error(
@@ -134,37 +379,34 @@ pub fn parse_poses(text: &str, path: &Path, format: Option<Format>) -> Result<Po
                 ),
             ));
         }
-        if *width.get_or_insert(fields.len()) != fields.len() {
-            return Err(parse_error(
-                path,
-                line,
-                format!(
-                    "this line has {} numbers but earlier lines have {}: every line needs the \
-                     same columns",
-                    fields.len(),
-                    width.unwrap_or_default()
-                ),
-            ));
-        }
-        poses.push(pose_from_fields(&fields, path, line)?);
+        same_width(&mut width, fields.len(), path, line)?;
+        poses.push(pose_from_fields(&fields, path, line, options.quat_order)?);
     }
-    let mut stream = PoseStream {
-        path: path.to_path_buf(),
-        format,
-        poses,
-        warnings: Vec::new(),
-    };
-    order_by_time(&mut stream);
-    if stream.poses.len() < 3 {
-        return Err(Error::TooFewPoses {
-            path: path.to_path_buf(),
-            count: stream.poses.len(),
-        });
-    }
-    Ok(stream)
+    Ok(poses)
 }
 
-fn parse_error(path: &Path, line: usize, message: String) -> Error {
+/// Refuses a line whose number of fields differs from the first line's.
+pub(crate) fn same_width(
+    width: &mut Option<usize>,
+    fields: usize,
+    path: &Path,
+    line: usize,
+) -> Result<()> {
+    let first = *width.get_or_insert(fields);
+    if first == fields {
+        return Ok(());
+    }
+    Err(parse_error(
+        path,
+        line,
+        format!(
+            "this line has {fields} numbers but earlier lines have {first}: every line needs the \
+             same columns"
+        ),
+    ))
+}
+
+pub(crate) fn parse_error(path: &Path, line: usize, message: String) -> Error {
     Error::Parse {
         path: path.to_path_buf(),
         line,
@@ -172,10 +414,17 @@ fn parse_error(path: &Path, line: usize, message: String) -> Error {
     }
 }
 
-fn split_fields(content: &str, format: Format, path: &Path, line: usize) -> Result<Vec<f64>> {
-    let raw: Vec<&str> = match format {
-        Format::Tum => content.split_whitespace().collect(),
-        Format::Csv => content.split(',').map(str::trim).collect(),
+/// The numbers of one line, split by commas for CSV and by whitespace otherwise.
+pub(crate) fn split_fields(
+    content: &str,
+    format: Format,
+    path: &Path,
+    line: usize,
+) -> Result<Vec<f64>> {
+    let raw: Vec<&str> = if format == Format::Csv || content.contains(',') {
+        content.split(',').map(str::trim).collect()
+    } else {
+        content.split_whitespace().collect()
     };
     raw.iter()
         .map(|field| {
@@ -199,35 +448,59 @@ fn split_fields(content: &str, format: Format, path: &Path, line: usize) -> Resu
         .collect()
 }
 
-fn pose_from_fields(fields: &[f64], path: &Path, line: usize) -> Result<StampedPose> {
+fn pose_from_fields(
+    fields: &[f64],
+    path: &Path,
+    line: usize,
+    order: QuatOrder,
+) -> Result<StampedPose> {
     let (time, rest) = match fields {
         [t, rest @ ..] if fields.len() == 8 => (Some(*t), rest),
         _ => (None, fields),
     };
-    let &[tx, ty, tz, qx, qy, qz, qw] = rest else {
+    let &[tx, ty, tz, a, b, c, d] = rest else {
         return Err(parse_error(path, line, "expected 7 pose numbers".into()));
     };
-    let quaternion = Quaternion::new(qw, qx, qy, qz);
-    let norm = quaternion.norm();
-    if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
-        return Err(parse_error(
-            path,
-            line,
-            format!(
-                "the quaternion (qx qy qz qw) = ({qx} {qy} {qz} {qw}) has norm {norm:.6}, not 1: \
-                 check the column order (x y z w expected) and that the rotation is a unit \
-                 quaternion"
-            ),
-        ));
-    }
+    let quaternion = match order {
+        QuatOrder::Xyzw => Quaternion::new(d, a, b, c),
+        QuatOrder::Wxyz => Quaternion::new(a, b, c, d),
+    };
     Ok(StampedPose {
         time,
         pose: Isometry3::from_parts(
             Translation3::new(tx, ty, tz),
-            UnitQuaternion::from_quaternion(quaternion),
+            unit_quaternion(quaternion, path, line, order)?,
         ),
         line,
     })
+}
+
+/// A unit quaternion from file numbers, refusing norms far from 1 (a wrong column order or a
+/// rotation that is not a quaternion).
+pub(crate) fn unit_quaternion(
+    q: Quaternion<f64>,
+    path: &Path,
+    line: usize,
+    order: QuatOrder,
+) -> Result<UnitQuaternion<f64>> {
+    let norm = q.norm();
+    if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE || !norm.is_finite() {
+        let (expected, other) = match order {
+            QuatOrder::Xyzw => ("x y z w", "wxyz"),
+            QuatOrder::Wxyz => ("w x y z", "xyzw"),
+        };
+        return Err(parse_error(
+            path,
+            line,
+            format!(
+                "the quaternion (w x y z) = ({} {} {} {}) has norm {norm:.6}, not 1: check the \
+                 column order ({expected} expected; --quat-order {other} for the other) and that \
+                 the rotation is a unit quaternion",
+                q.w, q.i, q.j, q.k
+            ),
+        ));
+    }
+    Ok(UnitQuaternion::from_quaternion(q))
 }
 
 /// Sorts by timestamp and drops repeated timestamps, keeping the first, with warnings.

@@ -1,0 +1,184 @@
+//! CSV with a header naming the columns, in any order, comma or whitespace separated: a time
+//! (`t`, `time`, `timestamp`, `stamp`, `%time`), a translation (`x y z` or `tx ty tz`) and one
+//! rotation: a quaternion (`qx qy qz qw`, any order), a rotation vector (`rx ry rz`, radians) or
+//! Euler angles (`roll pitch yaw`, about x, y and z, in the order and unit the options state).
+//! Other columns are ignored, with a warning naming them.
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+
+use super::read::{
+    AngleUnit, QuatOrder, ReadOptions, StampedPose, data_lines, parse_error, unit_quaternion,
+};
+use crate::error::Result;
+
+/// The rotation columns found.
+enum Rotation {
+    Quaternion([usize; 4]),
+    Vector([usize; 3]),
+    Euler([usize; 3]),
+}
+
+fn split(line: &str) -> Vec<&str> {
+    if line.contains(',') {
+        line.split(',').map(str::trim).collect()
+    } else {
+        line.split_whitespace().collect()
+    }
+}
+
+/// Reads a table; returns the poses and warnings about ignored columns.
+pub(crate) fn parse(
+    text: &str,
+    path: &Path,
+    options: &ReadOptions,
+) -> Result<(Vec<StampedPose>, Vec<String>)> {
+    let mut lines = data_lines(text);
+    let Some((header_line, header)) = lines.next() else {
+        return Ok((Vec::new(), Vec::new()));
+    };
+    let names: Vec<String> = split(header)
+        .iter()
+        .map(|n| {
+            n.trim_matches(|c| c == '"' || c == '\'')
+                .to_ascii_lowercase()
+        })
+        .collect();
+    let find = |candidates: &[&str]| {
+        candidates
+            .iter()
+            .find_map(|c| names.iter().position(|n| n == c))
+    };
+    let column = |a: &str, b: &str| find(&[a, b]);
+    let time = find(&["t", "time", "timestamp", "stamp", "%time", "time_s"]);
+    let translation = match (column("x", "tx"), column("y", "ty"), column("z", "tz")) {
+        (Some(x), Some(y), Some(z)) => [x, y, z],
+        _ => {
+            return Err(parse_error(
+                path,
+                header_line,
+                format!(
+                    "the header ({}) has no translation columns: name them x y z or tx ty tz",
+                    names.join(", ")
+                ),
+            ));
+        }
+    };
+    let quaternion = [find(&["qx"]), find(&["qy"]), find(&["qz"]), find(&["qw"])];
+    let vector = [find(&["rx"]), find(&["ry"]), find(&["rz"])];
+    let angles = [find(&["roll"]), find(&["pitch"]), find(&["yaw"])];
+    let rotation = if let [Some(a), Some(b), Some(c), Some(d)] = quaternion {
+        Rotation::Quaternion([a, b, c, d])
+    } else if let [Some(a), Some(b), Some(c)] = vector {
+        Rotation::Vector([a, b, c])
+    } else if let [Some(a), Some(b), Some(c)] = angles {
+        Rotation::Euler([a, b, c])
+    } else {
+        return Err(parse_error(
+            path,
+            header_line,
+            format!(
+                "the header ({}) has no rotation columns: name them qx qy qz qw (quaternion), \
+                 rx ry rz (rotation vector, radians) or roll pitch yaw (Euler angles, see \
+                 --euler-order and --angles)",
+                names.join(", ")
+            ),
+        ));
+    };
+    let used: Vec<usize> = time
+        .into_iter()
+        .chain(translation)
+        .chain(match &rotation {
+            Rotation::Quaternion(c) => c.to_vec(),
+            Rotation::Vector(c) | Rotation::Euler(c) => c.to_vec(),
+        })
+        .collect();
+    let ignored: Vec<&str> = names
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !used.contains(k))
+        .map(|(_, n)| n.as_str())
+        .collect();
+    let mut warnings = Vec::new();
+    if !ignored.is_empty() {
+        warnings.push(format!(
+            "{}: columns ignored: {}",
+            path.display(),
+            ignored.join(", ")
+        ));
+    }
+    let mut poses = Vec::new();
+    for (line, content) in lines {
+        let fields = split(content);
+        if fields.len() != names.len() {
+            return Err(parse_error(
+                path,
+                line,
+                format!(
+                    "this row has {} fields but the header names {}",
+                    fields.len(),
+                    names.len()
+                ),
+            ));
+        }
+        let value = |k: usize| -> Result<f64> {
+            let field = fields.get(k).copied().unwrap_or_default();
+            let name = names.get(k).map_or("?", String::as_str);
+            field
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    parse_error(
+                        path,
+                        line,
+                        format!("`{field}` in column {name} is not a finite number"),
+                    )
+                })
+        };
+        let [x, y, z] = translation;
+        let t = Translation3::new(value(x)?, value(y)?, value(z)?);
+        let r = match rotation {
+            Rotation::Quaternion([qx, qy, qz, qw]) => unit_quaternion(
+                Quaternion::new(value(qw)?, value(qx)?, value(qy)?, value(qz)?),
+                path,
+                line,
+                QuatOrder::Xyzw,
+            )?,
+            Rotation::Vector([a, b, c]) => {
+                UnitQuaternion::from_scaled_axis(Vector3::new(value(a)?, value(b)?, value(c)?))
+            }
+            Rotation::Euler([roll, pitch, yaw]) => euler(
+                [value(roll)?, value(pitch)?, value(yaw)?],
+                options.euler_order,
+                options.angle_unit,
+            ),
+        };
+        poses.push(StampedPose {
+            time: time.map(value).transpose()?,
+            pose: Isometry3::from_parts(t, r),
+            line,
+        });
+    }
+    Ok((poses, warnings))
+}
+
+/// The rotation of Euler angles about x, y and z, composed in `order` (leftmost factor first:
+/// `zyx` is Rz Ry Rx).
+pub fn euler(angles: [f64; 3], order: [u8; 3], unit: AngleUnit) -> UnitQuaternion<f64> {
+    let [roll, pitch, yaw] = match unit {
+        AngleUnit::Degrees => angles.map(f64::to_radians),
+        AngleUnit::Radians => angles,
+    };
+    order
+        .iter()
+        .map(|axis| match axis {
+            b'x' => UnitQuaternion::from_axis_angle(&Vector3::x_axis(), roll),
+            b'y' => UnitQuaternion::from_axis_angle(&Vector3::y_axis(), pitch),
+            _ => UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+        })
+        .fold(UnitQuaternion::identity(), |product, factor| {
+            product * factor
+        })
+}

@@ -1,0 +1,405 @@
+//! YAML pose files of the common hand-eye tools:
+//!
+//! - OpenCV FileStorage with `!!opencv-matrix` 4×4 entries, as handeye_calib_camodocal writes
+//!   them: `frameCount`, `T1_0`, `T2_0`, … (`T1` hand, `T2` eye; a file with other names is one
+//!   stream of all its 4×4 matrices in order).
+//! - MoveIt Calibration's samples: a list of `effector_wrt_world` (hand) and
+//!   `object_wrt_sensor` (eye), 16 numbers row-major each.
+//! - easy_handeye2's samples: a list (or `samples:`) of `robot` (hand) and `tracking` (eye), each
+//!   `translation {x y z}` and `rotation {x y z w}`.
+//! - ViSP's vpPoseVector: `rows: 6`, `cols: 1`, `data:` tx ty tz θux θuy θuz; one pose per YAML
+//!   document, or a directory of such files (ViSP's `pose_fPe_1.yaml`, `pose_fPe_2.yaml`, …).
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use yaml_rust2::{Yaml, YamlLoader};
+
+use super::matrix::isometry_from_rows;
+use super::read::{
+    Format, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, finish, parse_error, read_text,
+    unit_quaternion,
+};
+use crate::error::{Error, Result};
+
+/// Documents nested deeper than this are refused: no pose format needs more, and a hostile file
+/// must not exhaust the stack.
+const MAX_DEPTH: usize = 64;
+
+/// The one-based line of the `k`-th occurrence of `needle`, or 1.
+fn nth_line(text: &str, needle: &str, k: usize) -> usize {
+    text.match_indices(needle).nth(k).map_or(1, |(at, _)| {
+        1 + text.get(..at).unwrap_or_default().matches('\n').count()
+    })
+}
+
+fn depth_of(text: &str) -> usize {
+    // Brackets and indentation both nest; counting open brackets bounds flow nesting, and
+    // indentation is bounded by the line length, which is bounded by the file size.
+    let (mut depth, mut deepest) = (0usize, 0usize);
+    for c in text.chars() {
+        match c {
+            '[' | '{' => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            ']' | '}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    deepest
+}
+
+fn load(text: &str, path: &Path) -> Result<Vec<Yaml>> {
+    if depth_of(text) > MAX_DEPTH {
+        return Err(parse_error(
+            path,
+            1,
+            format!("brackets nest deeper than {MAX_DEPTH} levels: this is not a pose file"),
+        ));
+    }
+    // OpenCV writes `%YAML:1.0`, which is not a valid YAML directive.
+    let cleaned: String = text
+        .lines()
+        .map(|l| if l.starts_with("%YAML") { "" } else { l })
+        .collect::<Vec<_>>()
+        .join("\n");
+    YamlLoader::load_from_str(&cleaned).map_err(|e| {
+        parse_error(
+            path,
+            e.marker().line().max(1),
+            format!("not valid YAML: {}", e.info()),
+        )
+    })
+}
+
+/// The numbers of a node: a sequence (nested sequences flattened) of numbers.
+fn numbers(node: &Yaml) -> Option<Vec<f64>> {
+    match node {
+        Yaml::Array(items) => {
+            let mut out = Vec::with_capacity(items.len());
+            for item in items {
+                match item {
+                    Yaml::Array(_) => out.extend(numbers(item)?),
+                    _ => out.push(number(item)?),
+                }
+            }
+            Some(out)
+        }
+        _ => None,
+    }
+}
+
+fn number(node: &Yaml) -> Option<f64> {
+    let value = match node {
+        Yaml::Real(_) => node.as_f64(),
+        Yaml::Integer(i) => Some(*i as f64),
+        Yaml::String(s) => s.trim().parse().ok(),
+        _ => None,
+    }?;
+    value.is_finite().then_some(value)
+}
+
+/// An OpenCV matrix node (`rows`, `cols`, `data`) or a plain list of 16 numbers.
+fn matrix(node: &Yaml) -> Option<Vec<f64>> {
+    if node.as_hash().is_some() {
+        numbers(&node["data"])
+    } else {
+        numbers(node)
+    }
+}
+
+/// Reads the poses of one stream from a YAML file.
+pub(crate) fn parse(
+    text: &str,
+    path: &Path,
+    format: Format,
+    options: &ReadOptions,
+) -> Result<Vec<StampedPose>> {
+    let documents = load(text, path)?;
+    let role = options.role.unwrap_or(Role::Hand);
+    match format {
+        Format::Opencv => opencv(documents.first().unwrap_or(&Yaml::Null), text, path, role),
+        Format::Moveit => moveit(documents.first().unwrap_or(&Yaml::Null), text, path, role),
+        Format::EasyHandeye => {
+            easy_handeye(documents.first().unwrap_or(&Yaml::Null), text, path, role)
+        }
+        _ => documents
+            .iter()
+            .enumerate()
+            .map(|(k, doc)| {
+                let line = nth_line(text, "data", k);
+                Ok(StampedPose {
+                    time: None,
+                    pose: visp(doc).map_err(|m| parse_error(path, line, m))?,
+                    line,
+                })
+            })
+            .collect(),
+    }
+}
+
+fn opencv(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<StampedPose>> {
+    let Some(entries) = root.as_hash() else {
+        return Err(parse_error(
+            path,
+            1,
+            "an OpenCV FileStorage file is a mapping of names to matrices".into(),
+        ));
+    };
+    let prefix = match role {
+        Role::Hand => "T1_",
+        Role::Eye => "T2_",
+    };
+    let paired = entries
+        .keys()
+        .any(|k| k.as_str().is_some_and(|k| k.starts_with("T1_")));
+    let mut chosen: Vec<(usize, &str, &Yaml)> = Vec::new();
+    for (key, value) in entries {
+        let Some(name) = key.as_str() else { continue };
+        let index = if paired {
+            match name.strip_prefix(prefix).map(str::parse::<usize>) {
+                Some(Ok(k)) => k,
+                _ => continue,
+            }
+        } else if value.as_hash().is_some_and(|h| !h.is_empty()) && !value["data"].is_badvalue() {
+            chosen.len()
+        } else {
+            continue;
+        };
+        chosen.push((index, name, value));
+    }
+    chosen.sort_by_key(|(k, _, _)| *k);
+    chosen
+        .into_iter()
+        .map(|(_, name, value)| {
+            let line = nth_line(text, &format!("{name}:"), 0);
+            let rows = matrix(value).ok_or_else(|| {
+                parse_error(
+                    path,
+                    line,
+                    format!("{name}: the matrix data are not numbers"),
+                )
+            })?;
+            let pose = isometry_from_rows(&rows)
+                .map_err(|m| parse_error(path, line, format!("{name}: {m}")))?;
+            Ok(StampedPose {
+                time: None,
+                pose,
+                line,
+            })
+        })
+        .collect()
+}
+
+/// The list of samples: the root itself or its `samples` entry.
+fn samples<'a>(root: &'a Yaml, path: &Path) -> Result<&'a Vec<Yaml>> {
+    root.as_vec()
+        .or_else(|| root["samples"].as_vec())
+        .ok_or_else(|| {
+            parse_error(
+                path,
+                1,
+                "expected a list of samples (at the top or under `samples:`)".into(),
+            )
+        })
+}
+
+fn moveit(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<StampedPose>> {
+    let key = match role {
+        Role::Hand => "effector_wrt_world",
+        Role::Eye => "object_wrt_sensor",
+    };
+    samples(root, path)?
+        .iter()
+        .enumerate()
+        .map(|(k, sample)| {
+            let line = nth_line(text, key, k);
+            let rows = numbers(&sample[key]).ok_or_else(|| {
+                parse_error(
+                    path,
+                    line,
+                    format!("sample {}: no 16 numbers under `{key}`", k + 1),
+                )
+            })?;
+            let pose = isometry_from_rows(&rows)
+                .map_err(|m| parse_error(path, line, format!("sample {}: {m}", k + 1)))?;
+            Ok(StampedPose {
+                time: None,
+                pose,
+                line,
+            })
+        })
+        .collect()
+}
+
+fn easy_handeye(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<StampedPose>> {
+    let key = match role {
+        Role::Hand => "robot",
+        Role::Eye => "tracking",
+    };
+    samples(root, path)?
+        .iter()
+        .enumerate()
+        .map(|(k, sample)| {
+            let line = nth_line(text, &format!("{key}:"), k);
+            let node = &sample[key];
+            // ROS messages may wrap the transform in `transform:`.
+            let node = if node["translation"].is_badvalue() {
+                &node["transform"]
+            } else {
+                node
+            };
+            let (t, r) = (&node["translation"], &node["rotation"]);
+            let field = |n: &Yaml, name: &str| number(&n[name]);
+            let error = || {
+                parse_error(
+                    path,
+                    line,
+                    format!(
+                        "sample {}: `{key}` needs translation {{x, y, z}} and rotation {{x, y, z, w}}",
+                        k + 1
+                    ),
+                )
+            };
+            let (Some(x), Some(y), Some(z)) = (field(t, "x"), field(t, "y"), field(t, "z")) else {
+                return Err(error());
+            };
+            let (Some(qx), Some(qy), Some(qz), Some(qw)) =
+                (field(r, "x"), field(r, "y"), field(r, "z"), field(r, "w"))
+            else {
+                return Err(error());
+            };
+            let rotation = unit_quaternion(Quaternion::new(qw, qx, qy, qz), path, line, QuatOrder::Xyzw)?;
+            Ok(StampedPose {
+                time: None,
+                pose: Isometry3::from_parts(Translation3::new(x, y, z), rotation),
+                line,
+            })
+        })
+        .collect()
+}
+
+/// A vpPoseVector document: translation, then θu (a rotation vector in radians).
+fn visp(doc: &Yaml) -> std::result::Result<Isometry3<f64>, String> {
+    let values = numbers(&doc["data"]).ok_or("expected `data:` with six numbers")?;
+    let &[tx, ty, tz, ux, uy, uz] = values.as_slice() else {
+        return Err(format!(
+            "a vpPoseVector has six numbers (tx ty tz θux θuy θuz), not {}",
+            values.len()
+        ));
+    };
+    Ok(Isometry3::from_parts(
+        Translation3::new(tx, ty, tz),
+        UnitQuaternion::from_scaled_axis(Vector3::new(ux, uy, uz)),
+    ))
+}
+
+/// The number at the end of a file stem (`pose_fPe_12` → 12), for natural ordering.
+fn trailing_number(name: &str) -> Option<u64> {
+    let digits: String = name
+        .chars()
+        .rev()
+        .take_while(char::is_ascii_digit)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .rev()
+        .collect();
+    digits.parse().ok()
+}
+
+/// A file stem without its trailing number: `pose_fPe_12` → `pose_fPe_`.
+fn prefix(stem: &str) -> &str {
+    stem.trim_end_matches(|c: char| c.is_ascii_digit())
+}
+
+/// A directory of ViSP pose files, ordered by the number in their names. ViSP keeps hand
+/// (`pose_fPe_k`) and eye (`pose_cPo_k`) files side by side: with several name prefixes, the
+/// role picks `fPe` or `cPo`, or `only_prefix` the one given.
+pub(crate) fn read_visp_directory(dir: &Path, options: &ReadOptions) -> Result<PoseStream> {
+    read_visp_files(dir, options, None)
+}
+
+/// The poses of the files next to `file` whose names differ from its name only in the number:
+/// opening one of ViSP's pose files opens its whole sequence.
+pub(crate) fn read_visp_siblings(file: &Path, options: &ReadOptions) -> Option<Result<PoseStream>> {
+    let stem = file.file_stem()?.to_str()?;
+    let dir = file
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    (trailing_number(stem).is_some()).then(|| read_visp_files(dir, options, Some(prefix(stem))))
+}
+
+fn read_visp_files(
+    dir: &Path,
+    options: &ReadOptions,
+    only_prefix: Option<&str>,
+) -> Result<PoseStream> {
+    let io_error = |source| Error::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let all: Vec<(String, Option<u64>, std::path::PathBuf)> = std::fs::read_dir(dir)
+        .map_err(io_error)?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"))
+        })
+        .filter_map(|p| {
+            let stem = p.file_stem()?.to_str()?.to_string();
+            let number = trailing_number(&stem);
+            Some((prefix(&stem).to_string(), number, p))
+        })
+        .collect();
+    let mut prefixes: Vec<&str> = all.iter().map(|(p, _, _)| p.as_str()).collect();
+    prefixes.sort_unstable();
+    prefixes.dedup();
+    let wanted = match (only_prefix, prefixes.as_slice()) {
+        (Some(p), _) => p.to_string(),
+        (None, [one]) => (*one).to_string(),
+        (None, many) => {
+            let key = match options.role {
+                Some(Role::Eye) => "cPo",
+                _ => "fPe",
+            };
+            let matching: Vec<&&str> = many.iter().filter(|p| p.contains(key)).collect();
+            match matching.as_slice() {
+                [one] => (**one).to_string(),
+                _ => {
+                    return Err(parse_error(
+                        dir,
+                        0,
+                        format!(
+                            "the directory holds pose files named {}: give one of the files \
+                             (its sequence is read) instead of the directory",
+                            many.join("…, ")
+                        ),
+                    ));
+                }
+            }
+        }
+    };
+    let mut files: Vec<(Option<u64>, std::path::PathBuf)> = all
+        .into_iter()
+        .filter(|(p, _, _)| *p == wanted)
+        .map(|(_, n, p)| (n, p))
+        .collect();
+    files.sort();
+    let mut poses = Vec::with_capacity(files.len());
+    for (k, (_, file)) in files.iter().enumerate() {
+        let text = read_text(file)?;
+        let docs = load(&text, file)?;
+        let line = nth_line(&text, "data", 0);
+        let doc = docs.first().unwrap_or(&Yaml::Null);
+        let pose = visp(doc).map_err(|m| parse_error(file, line, m))?;
+        poses.push(StampedPose {
+            time: None,
+            pose,
+            // In a directory the pose's place in the order stands in for a line.
+            line: k + 1,
+        });
+    }
+    finish(dir, Format::Visp, poses, Vec::new(), options.scale)
+}

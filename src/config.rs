@@ -11,6 +11,19 @@ use crate::select::{LbgConfig, Method, Metric};
 use crate::solve::Solver;
 use crate::solve::robust::RobustConfig;
 
+/// How the eye clock relates to the hand clock.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeOffset {
+    /// Timestamps are on one clock already.
+    #[default]
+    None,
+    /// Estimate the offset ([`crate::timing::estimate_offset`]).
+    Auto,
+    /// Add this many seconds to the eye timestamps.
+    Seconds(f64),
+}
+
 /// The parameters of one calibration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Config {
@@ -40,6 +53,8 @@ pub struct Config {
     pub eval: EvalConfig,
     /// Pairing drops eye poses further than this from a hand sample, seconds.
     pub max_gap_s: Option<f64>,
+    /// The offset between the eye and the hand clocks.
+    pub time_offset: TimeOffset,
     /// The consistency filter between pre-selection and selection.
     pub consistency: ConsistencyConfig,
     /// RANSAC over the selected motions instead of one plain solve.
@@ -67,6 +82,7 @@ impl Default for Config {
             lbg: LbgConfig::default(),
             eval: EvalConfig::default(),
             max_gap_s: None,
+            time_offset: TimeOffset::None,
             consistency: ConsistencyConfig::default(),
             robust: RobustConfig::default(),
             refine: false,

@@ -7,7 +7,7 @@
 //!
 //! 1. [`pose`]: read hand and eye poses ([`pose::read_poses`]), pair them in time
 //!    ([`pose::pair_streams`]) and bring them into the conventions `base_from_gripper` and
-//!    `camera_from_target`.
+//!    `camera_from_target`; [`timing`]: the time offset between unsynchronised streams.
 //! 2. [`motion`]: all N(N-1)/2 relative motions with their rotation axes and angles, and the
 //!    pre-selection by angle (θt, 180°-θt); [`consistency`]: drop motions whose hand and eye
 //!    rotation angles or screw pitches disagree.
@@ -35,6 +35,7 @@ pub mod report;
 pub mod select;
 pub mod solve;
 pub mod synth;
+pub mod timing;
 pub mod uncertainty;
 
 pub use config::Config;

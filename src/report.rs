@@ -102,8 +102,14 @@ pub fn transform_json(pose: &Isometry3<f64>) -> Value {
     })
 }
 
-/// The result JSON: X and its inverse, conventions, parameters, counts, errors, inputs.
-pub fn result_json(calibration: &Calibration, config: &Config, inputs: &[InputFile]) -> Value {
+/// The result JSON: X and its inverse, conventions, parameters, counts, errors, inputs, and
+/// the seconds added to the eye timestamps (`null` when none were).
+pub fn result_json(
+    calibration: &Calibration,
+    config: &Config,
+    inputs: &[InputFile],
+    time_offset_s: Option<f64>,
+) -> Value {
     let setup = config.conventions.setup;
     let mut root = Map::new();
     root.insert("tool".into(), json!("handeye"));
@@ -122,6 +128,8 @@ pub fn result_json(calibration: &Calibration, config: &Config, inputs: &[InputFi
         }),
     );
     root.insert("conventions".into(), conventions_json(config));
+    root.insert("time_offset_s".into(), json!(time_offset_s));
+    root.insert("time_offset_s".into(), json!(time_offset_s));
     root.insert("selection".into(), json!(calibration.method.name()));
     root.insert("solver".into(), json!(config.solver.name()));
     root.insert("parameters".into(), json!(config));
@@ -287,6 +295,18 @@ pub fn tum_text(times: &[f64], poses: &[Isometry3<f64>], header: &str) -> String
     text
 }
 
+/// A pose stream as TUM text (poses without a timestamp get their index).
+pub fn stream_tum_text(stream: &crate::pose::PoseStream, header: &str) -> String {
+    let times: Vec<f64> = stream
+        .poses
+        .iter()
+        .enumerate()
+        .map(|(k, p)| p.time.unwrap_or(k as f64))
+        .collect();
+    let poses: Vec<Isometry3<f64>> = stream.poses.iter().map(|p| p.pose).collect();
+    tum_text(&times, &poses, header)
+}
+
 /// A short human-readable summary of a calibration.
 pub fn summary(calibration: &Calibration, config: &Config) -> String {
     let setup = config.conventions.setup;
@@ -413,6 +433,15 @@ pub fn uncertainty_summary(u: &crate::uncertainty::Uncertainty, x: &Isometry3<f6
         .collect();
     let _ = writeln!(s, "  rotation: {}", rotation.join(", "));
     s
+}
+
+/// The time alignment in one line.
+pub fn alignment_line(a: &crate::timing::TimeAlignment) -> String {
+    format!(
+        "time offset: {:+.4} s added to the eye timestamps (estimated: angular speeds correlate \
+         {:.2} at {:+.4} s; rotation residual {:.3}° there, {:.3}° without an offset)",
+        a.offset_s, a.correlation, a.correlation_offset_s, a.residual_deg, a.residual_at_zero_deg
+    )
 }
 
 /// RANSAC's result in one line.

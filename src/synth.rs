@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::pose::Frames;
+use crate::pose::{Format, Frames, PoseStream, StampedPose};
 
 /// Parameters of a synthetic sequence. Lengths are millimetres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -93,33 +93,38 @@ impl Wave {
     }
 }
 
-/// Makes a sequence. The pattern lies in the base's xy plane at the origin; the camera looks
-/// at it from 300 mm to 500 mm, sweeping in azimuth and elevation, rolling and wobbling.
-pub fn synthesize(config: &SynthConfig) -> Synthetic {
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let gripper_from_camera = random_hand_eye(&mut rng);
-    let azimuth = Wave::new(&mut rng, 70f64.to_radians());
-    let elevation = Wave::new(&mut rng, 20f64.to_radians());
-    let distance = Wave::new(&mut rng, 80.0);
-    let roll = Wave::new(&mut rng, 40f64.to_radians());
-    let tilt = Wave::new(&mut rng, 12f64.to_radians());
-    let pan = Wave::new(&mut rng, 12f64.to_radians());
-    let azimuth_offset = rng.random_range(0.0..TAU);
-    let eye_noise = Noise::new(config.eye_rotation_noise_deg, config.eye_translation_noise);
-    let hand_noise = Noise::new(
-        config.hand_rotation_noise_deg,
-        config.hand_translation_noise,
-    );
-    let n = config.frames.max(2);
-    let mut frames = Frames::default();
-    let mut times = Vec::with_capacity(n);
-    for k in 0..n {
-        let u = k as f64 / (n - 1) as f64;
+/// The camera's smooth path: where it is and where it looks at each u in [0, 1].
+struct Trajectory {
+    azimuth: Wave,
+    elevation: Wave,
+    distance: Wave,
+    roll: Wave,
+    tilt: Wave,
+    pan: Wave,
+    azimuth_offset: f64,
+    single_axis: bool,
+}
+
+impl Trajectory {
+    fn new(rng: &mut ChaCha8Rng, single_axis: bool) -> Trajectory {
+        Trajectory {
+            azimuth: Wave::new(rng, 70f64.to_radians()),
+            elevation: Wave::new(rng, 20f64.to_radians()),
+            distance: Wave::new(rng, 80.0),
+            roll: Wave::new(rng, 40f64.to_radians()),
+            tilt: Wave::new(rng, 12f64.to_radians()),
+            pan: Wave::new(rng, 12f64.to_radians()),
+            azimuth_offset: rng.random_range(0.0..TAU),
+            single_axis,
+        }
+    }
+
+    fn base_from_camera(&self, u: f64) -> Isometry3<f64> {
         let (az, el) = (
-            azimuth_offset + azimuth.at(u),
-            50f64.to_radians() + elevation.at(u),
+            self.azimuth_offset + self.azimuth.at(u),
+            50f64.to_radians() + self.elevation.at(u),
         );
-        let d = 400.0 + distance.at(u);
+        let d = 400.0 + self.distance.at(u);
         let position = Point3::new(
             d * el.cos() * az.cos(),
             d * el.cos() * az.sin(),
@@ -127,24 +132,50 @@ pub fn synthesize(config: &SynthConfig) -> Synthetic {
         );
         // Camera z looks at the pattern's centre (OpenCV camera convention), then rolls about its
         // optical axis and wobbles off it, as a hand would.
-        let (look, wobble) = if config.single_axis {
+        let (look, wobble) = if self.single_axis {
             // A fixed viewing direction and only roll: every relative rotation is about the
             // camera's z axis.
             let fixed = Point3::new(0.0, -200.0, 400.0);
             let look = UnitQuaternion::face_towards(&(Point3::origin() - fixed), &Vector3::z());
             (
                 look,
-                UnitQuaternion::from_euler_angles(0.0, 0.0, 2.0 * roll.at(u)),
+                UnitQuaternion::from_euler_angles(0.0, 0.0, 2.0 * self.roll.at(u)),
             )
         } else {
             let look = UnitQuaternion::face_towards(&(Point3::origin() - position), &Vector3::z());
             (
                 look,
-                UnitQuaternion::from_euler_angles(tilt.at(u), pan.at(u), roll.at(u)),
+                UnitQuaternion::from_euler_angles(self.tilt.at(u), self.pan.at(u), self.roll.at(u)),
             )
         };
-        let base_from_camera =
-            Isometry3::from_parts(Translation3::from(position.coords), look * wobble);
+        Isometry3::from_parts(Translation3::from(position.coords), look * wobble)
+    }
+}
+
+/// The seeded draws every synthetic recording starts with, in a fixed order: the stream of
+/// random numbers, X, the trajectory, and the noise of each side.
+fn setup(config: &SynthConfig) -> (ChaCha8Rng, Isometry3<f64>, Trajectory, Noise, Noise) {
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let gripper_from_camera = random_hand_eye(&mut rng);
+    let trajectory = Trajectory::new(&mut rng, config.single_axis);
+    let eye_noise = Noise::new(config.eye_rotation_noise_deg, config.eye_translation_noise);
+    let hand_noise = Noise::new(
+        config.hand_rotation_noise_deg,
+        config.hand_translation_noise,
+    );
+    (rng, gripper_from_camera, trajectory, eye_noise, hand_noise)
+}
+
+/// Makes a sequence. The pattern lies in the base's xy plane at the origin; the camera looks
+/// at it from 300 mm to 500 mm, sweeping in azimuth and elevation, rolling and wobbling.
+pub fn synthesize(config: &SynthConfig) -> Synthetic {
+    let (mut rng, gripper_from_camera, trajectory, eye_noise, hand_noise) = setup(config);
+    let n = config.frames.max(2);
+    let mut frames = Frames::default();
+    let mut times = Vec::with_capacity(n);
+    for k in 0..n {
+        let u = k as f64 / (n - 1) as f64;
+        let base_from_camera = trajectory.base_from_camera(u);
         let base_from_gripper = base_from_camera * gripper_from_camera.inverse();
         let camera_from_target = base_from_camera.inverse();
         frames
@@ -161,6 +192,69 @@ pub fn synthesize(config: &SynthConfig) -> Synthetic {
         frames,
         gripper_from_camera,
         corrupted,
+    }
+}
+
+/// Two unsynchronised streams of one continuous motion, as a tracker and a camera record it.
+#[derive(Debug, Clone)]
+pub struct Streams {
+    /// `base_from_gripper` at the hand rate, on the hand clock from 0.
+    pub hand: PoseStream,
+    /// `camera_from_target` at the eye rate, stamped by the eye clock.
+    pub eye: PoseStream,
+    /// The true X.
+    pub gripper_from_camera: Isometry3<f64>,
+}
+
+/// Hand poses at `hand_rate_hz` and eye poses at `eye_rate_hz` over `duration_s` of one motion
+/// (the trajectory of [`synthesize`], `config.frames` and `config.rate_hz` unused), the eye
+/// clock running `offset_s` behind the hand clock: adding `offset_s` to the eye timestamps puts
+/// them on the hand clock.
+pub fn synthesize_streams(
+    config: &SynthConfig,
+    duration_s: f64,
+    hand_rate_hz: f64,
+    eye_rate_hz: f64,
+    offset_s: f64,
+) -> Streams {
+    let (mut rng, gripper_from_camera, trajectory, eye_noise, hand_noise) = setup(config);
+    let samples = |rate: f64| (duration_s * rate).floor() as usize + 1;
+    let mut hand = Vec::new();
+    for k in 0..samples(hand_rate_hz) {
+        let t = k as f64 / hand_rate_hz;
+        let base_from_gripper =
+            trajectory.base_from_camera(t / duration_s) * gripper_from_camera.inverse();
+        hand.push(StampedPose {
+            time: Some(t),
+            pose: hand_noise.apply(&base_from_gripper, &mut rng),
+            line: k + 1,
+        });
+    }
+    let mut eye = Vec::new();
+    // The camera starts a little later than the tracker, as it would.
+    let first = 0.1 + offset_s.abs();
+    for k in 0..samples(eye_rate_hz) {
+        let t = first + k as f64 / eye_rate_hz;
+        if t > duration_s - offset_s.abs() - 0.1 {
+            break;
+        }
+        let camera_from_target = trajectory.base_from_camera(t / duration_s).inverse();
+        eye.push(StampedPose {
+            time: Some(t - offset_s),
+            pose: eye_noise.apply(&camera_from_target, &mut rng),
+            line: k + 1,
+        });
+    }
+    let stream = |poses, name: &str| PoseStream {
+        path: name.into(),
+        format: Format::Tum,
+        poses,
+        warnings: Vec::new(),
+    };
+    Streams {
+        hand: stream(hand, "hand (synthetic)"),
+        eye: stream(eye, "eye (synthetic)"),
+        gripper_from_camera,
     }
 }
 

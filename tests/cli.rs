@@ -561,3 +561,66 @@ fn a_samples_file_gives_both_streams() {
     ]);
     assert!(!given_twice.status.success());
 }
+
+#[test]
+fn time_offset_auto_is_reported_and_written() {
+    let s = handeye::synth::synthesize_streams(&Default::default(), 20.0, 100.0, 30.0, 0.04);
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, stream: &handeye::pose::PoseStream| {
+        let times: Vec<f64> = stream.poses.iter().map(|p| p.time.unwrap()).collect();
+        let poses: Vec<_> = stream.poses.iter().map(|p| p.pose).collect();
+        let path = dir.path().join(name);
+        std::fs::write(
+            &path,
+            handeye::report::tum_text(&times, &poses, "synthetic"),
+        )
+        .unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let (hand, eye) = (write("hand.tum", &s.hand), write("eye.tum", &s.eye));
+    let json = dir.path().join("r.json");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "--hand",
+            &hand,
+            "--eye",
+            &eye,
+            "--codebook",
+            "100",
+            "--movements",
+            "10",
+            "--repetitions",
+            "2",
+            "--out",
+            json.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let out = handeye(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let result: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        (String::from_utf8_lossy(&out.stderr).into_owned(), result)
+    };
+    let (stderr, result) = run(&["--time-offset", "auto"]);
+    let offset = result["time_offset_s"].as_f64().unwrap();
+    assert!((offset - 0.04).abs() < 2e-3, "{offset}");
+    assert!(stderr.contains("time offset: +0.04"), "{stderr}");
+    let (_, result) = run(&["--time-offset", "0.04"]);
+    assert_eq!(result["time_offset_s"].as_f64(), Some(0.04));
+    let (_, result) = run(&[]);
+    assert!(result["time_offset_s"].is_null());
+    let bad = handeye(&[
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--time-offset",
+        "soon",
+    ]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("give `auto` or a number of seconds"));
+}

@@ -156,6 +156,8 @@ pub struct HandeyeApp {
     pub eye: Input,
     pub truth: Option<(Isometry3<f64>, InputFile)>,
     pub pairing: Option<Pairing>,
+    /// What `--time-offset auto` found for the current pairing.
+    pub alignment: Option<handeye::timing::TimeAlignment>,
     pub data: Option<DataSet>,
     pub results: Results,
     pub error: Option<String>,
@@ -196,6 +198,7 @@ impl HandeyeApp {
             eye: sample_input(Role::Eye),
             truth: sample_truth(),
             pairing: None,
+            alignment: None,
             data: None,
             results: Results::default(),
             error: None,
@@ -334,14 +337,9 @@ impl HandeyeApp {
 
     /// Pairs the two streams again (new files or new conventions) and starts a new data set.
     pub fn repair(&mut self) {
-        let config = &self.settings.config;
-        match pose::pair_streams(
-            &self.hand.stream,
-            &self.eye.stream,
-            &config.conventions,
-            config.max_gap_s,
-        ) {
-            Ok(pairing) => {
+        match handeye::timing::pair(&self.hand.stream, &self.eye.stream, &self.settings.config) {
+            Ok((pairing, alignment)) => {
+                self.alignment = alignment;
                 let id = self.id();
                 self.data = Some(DataSet {
                     id,
@@ -465,7 +463,8 @@ impl HandeyeApp {
         if let Some((_, record)) = &self.truth {
             inputs.push(record.clone());
         }
-        let json = report::result_json(calibration, &self.settings.config, &inputs);
+        let offset = self.pairing.as_ref().and_then(|p| p.time_offset_s);
+        let json = report::result_json(calibration, &self.settings.config, &inputs, offset);
         let written = serde_json::to_string_pretty(&json)
             .map_err(|e| e.to_string())
             .and_then(|text| {

@@ -225,6 +225,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         }
     });
     reading_ui(app, ui);
+    time_offset_ui(app, ui);
     ui.add_space(8.0);
     conventions_ui(app, ui);
     ui.add_space(8.0);
@@ -353,6 +354,51 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         .clicked()
     {
         app.dialog(None);
+    }
+}
+
+/// The offset between the eye and hand clocks: none, estimated, or given. Changing it pairs the
+/// streams again.
+fn time_offset_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    use handeye::config::TimeOffset;
+    let before = app.settings.config.time_offset;
+    let mut offset = before;
+    ui.horizontal(|ui| {
+        ui.label("Time offset");
+        ui.selectable_value(&mut offset, TimeOffset::None, "none");
+        ui.selectable_value(&mut offset, TimeOffset::Auto, "auto")
+            .on_hover_text(
+                "Estimate the seconds to add to the eye timestamps: cross-correlation of the \
+                 angular speeds, refined by the calibration residual",
+            );
+        let mut seconds = match offset {
+            TimeOffset::Seconds(s) => s,
+            _ => app
+                .pairing
+                .as_ref()
+                .and_then(|p| p.time_offset_s)
+                .unwrap_or(0.0),
+        };
+        if ui
+            .selectable_label(matches!(offset, TimeOffset::Seconds(_)), "fixed")
+            .clicked()
+        {
+            offset = TimeOffset::Seconds(seconds);
+        }
+        if let TimeOffset::Seconds(_) = offset
+            && ui
+                .add(egui::DragValue::new(&mut seconds).speed(0.001).suffix(" s"))
+                .changed()
+        {
+            offset = TimeOffset::Seconds(seconds);
+        }
+    });
+    if let Some(a) = &app.alignment {
+        ui.label(handeye::report::alignment_line(a));
+    }
+    if offset != before {
+        app.settings.config.time_offset = offset;
+        app.repair();
     }
 }
 

@@ -491,3 +491,44 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
     );
     assert_eq!(harness.state().eye.stream.poses[0].pose.translation.z, 0.5);
 }
+
+#[test]
+fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
+    let s = handeye::synth::synthesize_streams(&Default::default(), 8.0, 100.0, 30.0, 0.04);
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, stream: &handeye::pose::PoseStream| {
+        let times: Vec<f64> = stream.poses.iter().map(|p| p.time.unwrap()).collect();
+        let poses: Vec<_> = stream.poses.iter().map(|p| p.pose).collect();
+        let path = dir.path().join(name);
+        std::fs::write(
+            &path,
+            handeye::report::tum_text(&times, &poses, "synthetic"),
+        )
+        .unwrap();
+        path
+    };
+    let mut harness = harness();
+    harness.state_mut().truth = None;
+    harness
+        .state_mut()
+        .open(Role::Hand, &write("hand.tum", &s.hand));
+    harness
+        .state_mut()
+        .open(Role::Eye, &write("eye.tum", &s.eye));
+    settle(&mut harness);
+    assert_eq!(
+        harness.state().pairing.as_ref().unwrap().time_offset_s,
+        None
+    );
+    harness.get_by_label("auto").click();
+    harness.run_steps(2);
+    settle(&mut harness);
+    let app = harness.state();
+    let alignment = app.alignment.unwrap();
+    assert!((alignment.offset_s - 0.04).abs() < 2e-3, "{alignment:?}");
+    assert_eq!(
+        app.pairing.as_ref().unwrap().time_offset_s,
+        Some(alignment.offset_s)
+    );
+    harness.get_by_label(&handeye::report::alignment_line(&alignment));
+}

@@ -68,7 +68,12 @@ pub fn run(args: Args) -> Result<()> {
         print!("{}", report::summary(&calibration, &config));
     }
     if let Some(out) = &args.out {
-        let json = report::result_json(&calibration, &config, &loaded.inputs);
+        let json = report::result_json(
+            &calibration,
+            &config,
+            &loaded.inputs,
+            loaded.pairing.time_offset_s,
+        );
         let text = serde_json::to_string_pretty(&json)?;
         report::write_atomic(out, text.as_bytes())?;
         if !args.input.quiet {

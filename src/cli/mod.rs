@@ -13,6 +13,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use handeye::Config;
+use handeye::config::TimeOffset;
 use handeye::consistency::ConsistencyConfig;
 use handeye::evaluate::EvalConfig;
 use handeye::motion::Side;
@@ -270,6 +271,10 @@ struct InputArgs {
     /// Drop eye poses further than this from a hand sample when pairing by time, seconds.
     #[arg(long, value_name = "SECONDS")]
     max_gap: Option<f64>,
+    /// Seconds to add to the eye timestamps to put them on the hand clock, or `auto` to
+    /// estimate them (cross-correlation of angular speeds, refined by the calibration residual).
+    #[arg(long, value_name = "auto|SECONDS", value_parser = parse_time_offset)]
+    time_offset: Option<TimeOffset>,
     /// A ground-truth X (JSON with "gripper_from_camera": {"matrix": ...}) for the gt errors.
     #[arg(long, value_name = "FILE")]
     truth: Option<PathBuf>,
@@ -375,6 +380,7 @@ impl MethodArgs {
                 ..EvalConfig::default()
             },
             max_gap_s: input.max_gap,
+            time_offset: input.time_offset.unwrap_or_default(),
             consistency: ConsistencyConfig {
                 enabled: !self.no_consistency,
                 max_angle_gap_deg: self.max_angle_gap,
@@ -463,6 +469,17 @@ impl InputArgs {
     }
 }
 
+fn parse_time_offset(text: &str) -> std::result::Result<TimeOffset, String> {
+    if text.eq_ignore_ascii_case("auto") {
+        return Ok(TimeOffset::Auto);
+    }
+    text.parse::<f64>()
+        .ok()
+        .filter(|s| s.is_finite())
+        .map(TimeOffset::Seconds)
+        .ok_or_else(|| format!("`{text}`: give `auto` or a number of seconds"))
+}
+
 fn parse_euler_order(text: &str) -> std::result::Result<[u8; 3], String> {
     let bytes = text.to_ascii_lowercase().into_bytes();
     match bytes.as_slice() {
@@ -487,8 +504,8 @@ fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
         .context("reading the hand poses")?;
     let eye = pose::read_poses_with(eye_path, &input.read_options(Role::Eye))
         .context("reading the eye poses")?;
-    let pairing = pose::pair_streams(&hand, &eye, &config.conventions, config.max_gap_s)
-        .context("pairing hand and eye poses")?;
+    let (pairing, alignment) =
+        handeye::timing::pair(&hand, &eye, config).context("pairing hand and eye poses")?;
     let truth = input
         .truth
         .as_deref()
@@ -521,6 +538,11 @@ fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
             display(eye_path),
             pairing.paired
         );
+        if let Some(a) = &alignment {
+            eprintln!("{}", handeye::report::alignment_line(a));
+        } else if let Some(s) = pairing.time_offset_s {
+            eprintln!("time offset: {s:+.4} s added to the eye timestamps");
+        }
     }
     Ok(Loaded {
         pairing,

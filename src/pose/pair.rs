@@ -66,6 +66,8 @@ pub struct Pairing {
     pub paired: usize,
     /// Eye poses dropped (outside the hand time range or too far from a hand sample).
     pub dropped: usize,
+    /// Seconds added to the eye timestamps before pairing, when any were.
+    pub time_offset_s: Option<f64>,
     /// Things the user should know.
     pub warnings: Vec<String>,
 }
@@ -155,6 +157,7 @@ pub fn pair_streams(
         method,
         paired,
         dropped,
+        time_offset_s: None,
         warnings,
     })
 }

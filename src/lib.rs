@@ -7,7 +7,8 @@
 //!
 //! 1. [`pose`]: read hand and eye poses ([`pose::read_poses`]), pair them in time
 //!    ([`pose::pair_streams`]) and bring them into the conventions `base_from_gripper` and
-//!    `camera_from_target`; [`timing`]: the time offset between unsynchronised streams.
+//!    `camera_from_target`; [`timing`]: the time offset between unsynchronised streams;
+//!    [`detect`]: whether the pose conventions and length units look wrong.
 //! 2. [`motion`]: all N(N-1)/2 relative motions with their rotation axes and angles, and the
 //!    pre-selection by angle (θt, 180°-θt); [`consistency`]: drop motions whose hand and eye
 //!    rotation angles or screw pitches disagree.
@@ -26,6 +27,7 @@
 pub mod config;
 pub mod consistency;
 pub mod coverage;
+pub mod detect;
 pub mod error;
 pub mod evaluate;
 pub mod motion;

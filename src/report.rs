@@ -191,6 +191,22 @@ pub fn conventions_json(config: &Config) -> Value {
     })
 }
 
+/// The command-line name of a hand pose direction.
+pub fn hand_name(c: crate::pose::HandConvention) -> &'static str {
+    match c {
+        crate::pose::HandConvention::BaseFromGripper => "base_from_gripper",
+        crate::pose::HandConvention::GripperFromBase => "gripper_from_base",
+    }
+}
+
+/// The command-line name of an eye pose direction.
+pub fn eye_name(c: crate::pose::EyeConvention) -> &'static str {
+    match c {
+        crate::pose::EyeConvention::CameraFromTarget => "camera_from_target",
+        crate::pose::EyeConvention::TargetFromCamera => "target_from_camera",
+    }
+}
+
 /// A ground-truth file: `{"gripper_from_camera": {"matrix": ...}}` (or `base_from_camera`).
 pub fn truth_json(x: &Isometry3<f64>, config: &Config) -> Value {
     let mut root = Map::new();

@@ -278,6 +278,58 @@ fn inverted_conventions_give_the_same_result() {
             .to_string()
     };
     assert_eq!(translation(&a), translation(&b));
+
+    // Given without the flag, the inverted file is detected and named; `auto` fixes it.
+    let args = |extra: &'static str| {
+        let mut v = vec![
+            "calibrate".to_string(),
+            "--hand".into(),
+            inverted_path.to_str().unwrap().into(),
+            "--eye".into(),
+            eye.clone(),
+            "--codebook".into(),
+            "50".into(),
+            "--repetitions".into(),
+            "1".into(),
+        ];
+        if !extra.is_empty() {
+            v.extend(["--conventions".to_string(), extra.to_string()]);
+        }
+        v
+    };
+    let plain = handeye(&args("").iter().map(String::as_str).collect::<Vec<_>>());
+    let stderr = String::from_utf8_lossy(&plain.stderr);
+    assert!(
+        stderr.contains(
+            "warning: hand poses look like gripper_from_base: pass --hand-poses gripper_from_base"
+        ),
+        "{stderr}"
+    );
+    let auto = handeye(&args("auto").iter().map(String::as_str).collect::<Vec<_>>());
+    let stderr = String::from_utf8_lossy(&auto.stderr);
+    assert!(
+        stderr.contains(
+            "--conventions auto: reading the poses as gripper_from_base and camera_from_target"
+        ),
+        "{stderr}"
+    );
+    assert_eq!(
+        translation(&String::from_utf8_lossy(&auto.stdout)),
+        translation(&a)
+    );
+    // A right reading says nothing about conventions.
+    let right = handeye(&[
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--codebook",
+        "50",
+        "--repetitions",
+        "1",
+    ]);
+    assert!(!String::from_utf8_lossy(&right.stderr).contains("look like"));
 }
 
 #[test]

@@ -158,6 +158,8 @@ pub struct HandeyeApp {
     pub pairing: Option<Pairing>,
     /// What `--time-offset auto` found for the current pairing.
     pub alignment: Option<handeye::timing::TimeAlignment>,
+    /// Whether the files look like other conventions or units than the settings say.
+    pub detection: Option<handeye::detect::Detection>,
     pub data: Option<DataSet>,
     pub results: Results,
     pub error: Option<String>,
@@ -199,6 +201,7 @@ impl HandeyeApp {
             truth: sample_truth(),
             pairing: None,
             alignment: None,
+            detection: None,
             data: None,
             results: Results::default(),
             error: None,
@@ -337,6 +340,15 @@ impl HandeyeApp {
 
     /// Pairs the two streams again (new files or new conventions) and starts a new data set.
     pub fn repair(&mut self) {
+        let raw = Config {
+            conventions: Conventions::default(),
+            ..self.settings.config.clone()
+        };
+        self.detection = handeye::timing::pair(&self.hand.stream, &self.eye.stream, &raw)
+            .ok()
+            .and_then(|(p, _)| {
+                handeye::detect::detect(&p.frames, &self.settings.config.conventions)
+            });
         match handeye::timing::pair(&self.hand.stream, &self.eye.stream, &self.settings.config) {
             Ok((pairing, alignment)) => {
                 self.alignment = alignment;

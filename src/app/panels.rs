@@ -453,8 +453,41 @@ fn reading_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     }
 }
 
+/// The detection's warnings, each with the button that applies its fix.
+fn detection_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    let Some(d) = app.detection.clone() else {
+        return;
+    };
+    let warn = Color32::from_rgb(170, 110, 0);
+    for warning in &d.warnings {
+        ui.label(RichText::new(format!("⚠ {warning}")).color(warn));
+    }
+    if let Some(better) = d.suggestion
+        && ui
+            .button(format!(
+                "Use {} and {}",
+                handeye::report::hand_name(better.hand_poses),
+                handeye::report::eye_name(better.eye_poses)
+            ))
+            .clicked()
+    {
+        app.set_conventions(better);
+    }
+    if let (Some(ratio), Some(_)) = (d.unit_ratio, &d.unit_flags) {
+        let factor = 10f64.powf(-ratio.log10().round());
+        if ui
+            .button(format!("Scale the hand translations by {factor}"))
+            .clicked()
+        {
+            app.settings.reading.hand_scale *= factor;
+            app.reread();
+        }
+    }
+}
+
 fn conventions_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     ui.heading("Conventions");
+    detection_ui(app, ui);
     let mut c: Conventions = app.settings.config.conventions;
     egui::Grid::new("conventions")
         .num_columns(2)

@@ -532,3 +532,60 @@ fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
     );
     harness.get_by_label(&handeye::report::alignment_line(&alignment));
 }
+
+#[test]
+fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
+    let synthetic = handeye::synth::synthesize(&handeye::synth::SynthConfig {
+        frames: 60,
+        ..Default::default()
+    });
+    let times = synthetic.frames.times.clone().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    // Eye poses inverted (target_from_camera) and hand translations in metres.
+    let eye: Vec<_> = synthetic
+        .frames
+        .camera_from_target
+        .iter()
+        .map(|p| p.inverse())
+        .collect();
+    let hand: Vec<_> = synthetic
+        .frames
+        .base_from_gripper
+        .iter()
+        .map(|p| {
+            let mut p = *p;
+            p.translation.vector /= 1000.0;
+            p
+        })
+        .collect();
+    let (hand_path, eye_path) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
+    std::fs::write(&hand_path, handeye::report::tum_text(&times, &hand, "m")).unwrap();
+    std::fs::write(&eye_path, handeye::report::tum_text(&times, &eye, "mm")).unwrap();
+    let mut harness = harness();
+    harness.state_mut().truth = None;
+    harness.state_mut().open(Role::Hand, &hand_path);
+    harness.state_mut().open(Role::Eye, &eye_path);
+    harness.run_steps(2);
+    let d = harness.state().detection.clone().unwrap();
+    assert_eq!(d.warnings.len(), 2, "{:?}", d.warnings);
+    for warning in &d.warnings {
+        harness.get_by_label(&format!("⚠ {warning}"));
+    }
+    harness
+        .get_by_label("Use base_from_gripper and target_from_camera")
+        .click();
+    harness.run_steps(2);
+    assert_eq!(
+        harness.state().settings.config.conventions.eye_poses,
+        handeye::pose::EyeConvention::TargetFromCamera
+    );
+    assert_eq!(harness.state().detection.as_ref().unwrap().suggestion, None);
+    harness
+        .get_by_label("Scale the hand translations by 1000")
+        .click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().settings.reading.hand_scale, 1000.0);
+    let d = harness.state().detection.clone().unwrap();
+    assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+    settle(&mut harness);
+}

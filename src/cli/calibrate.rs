@@ -40,7 +40,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     config.bootstrap = args.bootstrap;
     config.validate()?;
-    let loaded = load(&args.input, &config)?;
+    let loaded = load(&args.input, &mut config)?;
     let frames = &loaded.pairing.frames;
     let mut calibration =
         pipeline::calibrate(frames, &config, config.select, loaded.truth.as_ref())
@@ -67,6 +67,8 @@ pub fn run(args: Args) -> Result<()> {
         }
         print!("{}", report::summary(&calibration, &config));
     }
+    // Printed by `load` already; the JSON carries them with the calibration's own.
+    calibration.warnings.extend(loaded.warnings.iter().cloned());
     if let Some(out) = &args.out {
         let json = report::result_json(
             &calibration,

@@ -140,6 +140,12 @@ enum FormatArg {
     Visp,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ConventionsArg {
+    Given,
+    Auto,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum QuatOrderArg {
     Xyzw,
@@ -271,6 +277,11 @@ struct InputArgs {
     /// Drop eye poses further than this from a hand sample when pairing by time, seconds.
     #[arg(long, value_name = "SECONDS")]
     max_gap: Option<f64>,
+    /// `auto`: read the poses the way that fits best (hand and eye pose directions), judged by
+    /// the calibration residual; `given` (default): as the flags say, with a warning when
+    /// another reading fits clearly better.
+    #[arg(long, value_enum, default_value = "given")]
+    conventions: ConventionsArg,
     /// Seconds to add to the eye timestamps to put them on the hand clock, or `auto` to
     /// estimate them (cross-correlation of angular speeds, refined by the calibration residual).
     #[arg(long, value_name = "auto|SECONDS", value_parser = parse_time_offset)]
@@ -495,15 +506,46 @@ struct Loaded {
     pairing: Pairing,
     truth: Option<Isometry3<f64>>,
     inputs: Vec<InputFile>,
+    /// What the conventions and units check found, for the result's warnings.
+    warnings: Vec<String>,
 }
 
-/// Reads, pairs and reports the inputs.
-fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
+/// Reads, checks the conventions and units, pairs and reports the inputs. With
+/// `--conventions auto` the conventions in `config` are replaced by the best reading.
+fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let (hand_path, eye_path) = input.paths()?;
     let hand = pose::read_poses_with(hand_path, &input.read_options(Role::Hand))
         .context("reading the hand poses")?;
     let eye = pose::read_poses_with(eye_path, &input.read_options(Role::Eye))
         .context("reading the eye poses")?;
+    // The files as they are, paired: what detection judges.
+    let raw_config = Config {
+        conventions: Conventions::default(),
+        ..config.clone()
+    };
+    let detection = handeye::timing::pair(&hand, &eye, &raw_config)
+        .ok()
+        .and_then(|(raw, _)| handeye::detect::detect(&raw.frames, &config.conventions));
+    let mut detection_warnings = Vec::new();
+    if let Some(d) = &detection {
+        match (input.conventions, d.suggestion) {
+            (ConventionsArg::Auto, Some(better)) => {
+                detection_warnings.push(format!(
+                    "--conventions auto: reading the poses as {} and {} (median rotation \
+                     residual {:.3}° against {:.3}° as given)",
+                    handeye::report::hand_name(better.hand_poses),
+                    handeye::report::eye_name(better.eye_poses),
+                    d.candidates
+                        .first()
+                        .map_or(f64::NAN, |c| c.rotation_residual_deg),
+                    d.given.rotation_residual_deg
+                ));
+                config.conventions = better;
+            }
+            _ => detection_warnings.extend(d.warnings.iter().take(1).cloned()),
+        }
+        detection_warnings.extend(d.warnings.iter().skip(1).cloned());
+    }
     let (pairing, alignment) =
         handeye::timing::pair(&hand, &eye, config).context("pairing hand and eye poses")?;
     let truth = input
@@ -520,7 +562,7 @@ fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
         inputs.push(InputFile::new("truth", path)?);
     }
     if !input.quiet {
-        for warning in &pairing.warnings {
+        for warning in pairing.warnings.iter().chain(&detection_warnings) {
             eprintln!("warning: {warning}");
         }
         let how = match pairing.method {
@@ -548,6 +590,7 @@ fn load(input: &InputArgs, config: &Config) -> Result<Loaded> {
         pairing,
         truth,
         inputs,
+        warnings: detection_warnings,
     })
 }
 

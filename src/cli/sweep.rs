@@ -81,9 +81,9 @@ pub fn run(args: Args) -> Result<()> {
         Some(MetricArg::Axial) => vec![Metric::Axial],
         None => vec![Metric::Hemisphere, Metric::Axial],
     };
-    let config = args.method.config(&args.input, sizes[0], None, Method::Vq);
+    let mut config = args.method.config(&args.input, sizes[0], None, Method::Vq);
     config.validate()?;
-    let loaded = load(&args.input, &config)?;
+    let loaded = load(&args.input, &mut config)?;
     let bar = progress(sizes.len() * metrics.len(), args.input.quiet, "sweep");
     let points = pipeline::sweep(
         &loaded.pairing.frames,

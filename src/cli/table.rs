@@ -27,11 +27,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let config = args
+    let mut config = args
         .method
         .config(&args.input, args.codebook, Some(args.metric), Method::Vq);
     config.validate()?;
-    let loaded = load(&args.input, &config)?;
+    let loaded = load(&args.input, &mut config)?;
     let frames = &loaded.pairing.frames;
     let bar = progress(Method::ALL.len(), args.input.quiet || args.json, "Table 1");
     let rows: Vec<(Method, handeye::Result<Calibration>)> = Method::ALL

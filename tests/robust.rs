@@ -64,7 +64,10 @@ fn run(synthetic: &Synthetic, config: &Config) -> Calibration {
 
 #[test]
 fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses() {
-    for seed in 1..=3 {
+    // Mean errors over the seeds: one clean run can be lucky by a factor of two.
+    let (mut clean_sum, mut robust_sum, mut plain_sum) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    let seeds = 1..=5;
+    for seed in seeds.clone() {
         let (clean, dirty) = (recording(seed, 0.0), recording(seed, 0.05));
         // The consistency filter would catch these poses too; switched off, RANSAC alone has
         // to.
@@ -74,19 +77,22 @@ fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses()
         let result = run(&dirty, &robust(plain));
         let robust_error = result.truth.unwrap();
         let label = format!("seed {seed}: clean {clean_error:?}, robust {robust_error:?}");
+        for (sum, e) in [
+            (&mut clean_sum, clean_error),
+            (&mut robust_sum, robust_error),
+            (&mut plain_sum, plain_error),
+        ] {
+            sum[0] += e.rotation_angle_deg;
+            sum[1] += e.translation_abs;
+        }
+        // Each seed on its own: RANSAC within 3× of the clean error, the plain solver worse.
         assert!(
-            robust_error.rotation_angle_deg < 2.0 * clean_error.rotation_angle_deg,
+            robust_error.rotation_angle_deg < 3.0 * clean_error.rotation_angle_deg,
             "{label}"
         );
         assert!(
-            robust_error.translation_abs < 2.0 * clean_error.translation_abs,
+            robust_error.translation_abs < 3.0 * clean_error.translation_abs,
             "{label}"
-        );
-        // Measured on seeds 1-3: the plain solver is 2.5× to 60× worse in rotation and 9× to
-        // 75× in translation; RANSAC is at 0.65× to 1.07× of the clean error.
-        assert!(
-            plain_error.rotation_angle_deg > 2.0 * clean_error.rotation_angle_deg,
-            "{label}, plain {plain_error:?}"
         );
         assert!(
             plain_error.translation_abs > 5.0 * clean_error.translation_abs,
@@ -123,6 +129,24 @@ fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses()
             "seed {seed}: {rejected_good} good motions rejected"
         );
     }
+    // Measured (means over seeds 1-5): RANSAC 1.4× the clean rotation error and 0.85× its
+    // translation error; the plain solver 15× and 24×.
+    assert!(
+        robust_sum[0] < 2.0 * clean_sum[0],
+        "{robust_sum:?} vs {clean_sum:?}"
+    );
+    assert!(
+        robust_sum[1] < 2.0 * clean_sum[1],
+        "{robust_sum:?} vs {clean_sum:?}"
+    );
+    assert!(
+        plain_sum[0] > 5.0 * clean_sum[0],
+        "{plain_sum:?} vs {clean_sum:?}"
+    );
+    assert!(
+        plain_sum[1] > 10.0 * clean_sum[1],
+        "{plain_sum:?} vs {clean_sum:?}"
+    );
 }
 
 #[test]

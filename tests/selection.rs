@@ -268,3 +268,44 @@ fn counts_are_reported_per_stage() {
         pipeline::calibrate(&synthetic.frames, &config, Method::Exhaustive, None).unwrap();
     assert_eq!(exhaustive.counts.used, 200);
 }
+
+#[test]
+fn coarse_stages_on_a_sample_keep_the_codebook_as_good_as_training_on_all_points() {
+    use handeye::select::lbg;
+    use rand::SeedableRng;
+    for (frames, size, seed) in [(108, 500, 1), (270, 600, 3)] {
+        let (_, all) = motions(frames, seed);
+        let candidates = all.preselect(15f64.to_radians());
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let points = metric.prepare(&candidates.axes);
+            let train = |coarse| {
+                let config = LbgConfig {
+                    coarse_points_per_cell: coarse,
+                    ..LbgConfig::default()
+                };
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+                lbg(&points, size, metric, &config, &mut rng)
+            };
+            let (exact, coarse) = (train(None), train(Some(32)));
+            assert_eq!(coarse.vectors.len(), size);
+            // The final partition is still each point's nearest codevector.
+            for (k, p) in points.iter().enumerate().step_by(97) {
+                let nearest = (0..size)
+                    .min_by(|&a, &b| {
+                        metric
+                            .distance(p, &coarse.vectors[a])
+                            .total_cmp(&metric.distance(p, &coarse.vectors[b]))
+                    })
+                    .unwrap();
+                let d = |c: usize| metric.distance(p, &coarse.vectors[c]);
+                assert!(d(coarse.assignment[k] as usize) <= d(nearest) + 1e-12);
+            }
+            // Measured: -7% to +3%.
+            let ratio = coarse.mean_distortion() / exact.mean_distortion();
+            assert!(
+                (0.85..1.10).contains(&ratio),
+                "{frames}/{size} {metric:?}: {ratio}"
+            );
+        }
+    }
+}

@@ -324,6 +324,10 @@ struct MethodArgs {
     /// LBG stops when distortion falls by less than this fraction.
     #[arg(long, default_value_t = LbgConfig::default().threshold)]
     lbg_threshold: f64,
+    /// Train every LBG stage on all axes, as the paper does (slower; by default the coarse
+    /// stages use a strided sample and only the last ones all axes).
+    #[arg(long)]
+    lbg_all_points: bool,
     /// Keep motions whose hand and eye rotation angles or screw pitches disagree.
     #[arg(long)]
     no_consistency: bool,
@@ -383,6 +387,8 @@ impl MethodArgs {
             seed: self.seed,
             lbg: LbgConfig {
                 threshold: self.lbg_threshold,
+                coarse_points_per_cell: (!self.lbg_all_points)
+                    .then_some(handeye::select::COARSE_POINTS_PER_CELL),
                 ..LbgConfig::default()
             },
             eval: EvalConfig {

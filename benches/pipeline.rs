@@ -51,6 +51,32 @@ fn end_to_end(c: &mut Criterion) {
     group.finish();
 }
 
+/// Long recordings (issue "Speed and scale"): 2,000 and 5,000 frames, vq with codebook 1,000,
+/// end to end. Peak memory is measured with `/usr/bin/time -v handeye calibrate` (see
+/// docs/PERFORMANCE.md); criterion measures time only.
+fn scale(c: &mut Criterion) {
+    // `cargo test --all-targets` runs every benchmark once in a debug build; at these sizes that
+    // is a minute and 2 GB for nothing, so the group runs only under `cargo bench`.
+    if !std::env::args().any(|a| a == "--bench") {
+        return;
+    }
+    let mut group = c.benchmark_group("scale");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(30));
+    for (n, seed) in [(2000, 4), (5000, 5)] {
+        let frames = frames(n, seed);
+        let config = Config {
+            codebook: 1000,
+            ..Config::default()
+        };
+        group.bench_function(format!("vq {n} frames codebook 1000"), |b| {
+            b.iter(|| calibrate(black_box(&frames), &config, Method::Vq, None).map(|r| r.x))
+        });
+    }
+    group.finish();
+}
+
 /// The stages on their own, to see where the time goes.
 fn stages(c: &mut Criterion) {
     let mut group = c.benchmark_group("stages 270 frames");
@@ -89,6 +115,6 @@ criterion_group! {
     name = benches;
     // Plots would need fonts that a bare machine lacks; the numbers are what matter.
     config = Criterion::default().without_plots();
-    targets = end_to_end, stages
+    targets = end_to_end, stages, scale
 }
 criterion_main!(benches);

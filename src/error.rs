@@ -107,6 +107,20 @@ pub enum Error {
         /// Motions before pre-selection.
         total: usize,
     },
+    /// Exhaustive search would take hours.
+    #[error(
+        "exhaustive search over {motions} pre-selected motions would score {pairs:.2e} pairs, \
+         more than the {limit:.0e} it is allowed (a few seconds): use --select vq, raise θt \
+         (--theta-t), or use fewer frames"
+    )]
+    TooManyPairs {
+        /// Pre-selected motions.
+        motions: usize,
+        /// Pairs of them.
+        pairs: f64,
+        /// The most pairs exhaustive search scores.
+        limit: f64,
+    },
     /// The motions do not determine X.
     #[error("degenerate motion set: {0}")]
     Degenerate(String),

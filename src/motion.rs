@@ -96,25 +96,55 @@ impl Motions {
     /// All N(N-1)/2 relative motions of the frames, with the axes of `side`.
     pub fn all(frames: &Frames, side: Side) -> Motions {
         let n = frames.len();
-        let rows: Vec<Motions> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let mut row = Motions::with_capacity(n - i - 1);
-                for j in i + 1..n {
-                    if let Some(pair) = MotionPair::between(frames, i, j) {
-                        row.push(&pair, side);
+        let total = n * n.saturating_sub(1) / 2;
+        // Filled in place, row i holding the motions (i, j > i): at 5,000 frames the 12.5
+        // million motions take 600 MB, and per-row vectors joined afterwards would need as much
+        // again.
+        let mut all = Motions {
+            frames: vec![(0, 0); total],
+            axes: vec![Vector3::zeros(); total],
+            angles: vec![0.0; total],
+            angle_gaps: vec![0.0; total],
+            pitch_gaps: vec![0.0; total],
+        };
+        let mut rows = Vec::with_capacity(n);
+        {
+            let (mut f, mut a, mut t) =
+                (&mut all.frames[..], &mut all.axes[..], &mut all.angles[..]);
+            let (mut g, mut p) = (&mut all.angle_gaps[..], &mut all.pitch_gaps[..]);
+            for i in 0..n {
+                let len = n - i - 1;
+                let (f0, f1) = std::mem::take(&mut f).split_at_mut(len);
+                let (a0, a1) = std::mem::take(&mut a).split_at_mut(len);
+                let (t0, t1) = std::mem::take(&mut t).split_at_mut(len);
+                let (g0, g1) = std::mem::take(&mut g).split_at_mut(len);
+                let (p0, p1) = std::mem::take(&mut p).split_at_mut(len);
+                rows.push((i, f0, a0, t0, g0, p0));
+                (f, a, t, g, p) = (f1, a1, t1, g1, p1);
+            }
+            rows.into_par_iter().for_each(|(i, f, a, t, g, p)| {
+                for (k, j) in (i + 1..n).enumerate() {
+                    let Some(pair) = MotionPair::between(frames, i, j) else {
+                        continue;
+                    };
+                    let rotation = match side {
+                        Side::Eye => pair.camera_j_from_camera_i.rotation,
+                        Side::Hand => pair.gripper_j_from_gripper_i.rotation,
+                    };
+                    let (axis, angle) = axis_angle(&rotation);
+                    let (angle_gap, pitch_gap) = invariant_gaps(&pair);
+                    if let (Some(f), Some(a), Some(t), Some(g), Some(p)) = (
+                        f.get_mut(k),
+                        a.get_mut(k),
+                        t.get_mut(k),
+                        g.get_mut(k),
+                        p.get_mut(k),
+                    ) {
+                        (*f, *a, *t) = (pair.frames, axis, angle);
+                        (*g, *p) = (angle_gap as f32, pitch_gap as f32);
                     }
                 }
-                row
-            })
-            .collect();
-        let mut all = Motions::with_capacity(n * n.saturating_sub(1) / 2);
-        for row in rows {
-            all.frames.extend(row.frames);
-            all.axes.extend(row.axes);
-            all.angles.extend(row.angles);
-            all.angle_gaps.extend(row.angle_gaps);
-            all.pitch_gaps.extend(row.pitch_gaps);
+            });
         }
         all
     }

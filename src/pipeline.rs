@@ -19,6 +19,10 @@ use crate::solve::robust::{self, Robust};
 use crate::solve::solve;
 use crate::uncertainty::{self, Uncertainty};
 
+/// Exhaustive search scores about 10⁹ pairs a second on two cores: beyond this it refuses
+/// (about 400 frames at θt = 15°) rather than run for minutes or hours.
+pub const MAX_EXHAUSTIVE_PAIRS: f64 = 5e9;
+
 /// How many motions each stage had.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct Counts {
@@ -203,6 +207,15 @@ fn fit(
             }
             let selection = match method {
                 Method::Exhaustive => {
+                    let m = candidates.len() as f64;
+                    let pairs = m * (m - 1.0) / 2.0;
+                    if pairs > MAX_EXHAUSTIVE_PAIRS {
+                        return Err(Error::TooManyPairs {
+                            motions: candidates.len(),
+                            pairs,
+                            limit: MAX_EXHAUSTIVE_PAIRS,
+                        });
+                    }
                     select::exhaustive(&candidates, config.exhaustive_pairs(), config.dedup)
                 }
                 Method::Vq => select::vq(

@@ -309,3 +309,23 @@ fn coarse_stages_on_a_sample_keep_the_codebook_as_good_as_training_on_all_points
         }
     }
 }
+
+#[test]
+fn exhaustive_search_refuses_what_would_take_hours_and_says_what_to_do() {
+    let (frames, _) = motions(600, 4);
+    let config = Config::default();
+    let error = pipeline::calibrate(&frames, &config, Method::Exhaustive, None).unwrap_err();
+    let Error::TooManyPairs {
+        motions,
+        pairs,
+        limit,
+    } = &error
+    else {
+        panic!("{error}")
+    };
+    assert!(*motions > 100_000 && *pairs > *limit, "{error}");
+    assert!(error.to_string().contains("use --select vq"), "{error}");
+    // vq on the same data is fine.
+    let vq = pipeline::calibrate(&frames, &config, Method::Vq, None).unwrap();
+    assert_eq!(vq.counts.used, 500);
+}

@@ -545,6 +545,15 @@ fn conventions_ui(app: &mut HandeyeApp, ui: &mut Ui) {
 }
 
 /// The sphere's points: rejected axes faint, pre-selected light, selected ringed, codebook dark.
+/// The sphere draws at most about this many axes (every n-th beyond): a software renderer keeps
+/// them interactive, and 40,000 dots already fill the sphere.
+pub const MAX_DRAWN_AXES: usize = 40_000;
+
+/// Every how many-th axis the sphere draws.
+pub fn axis_stride(motions: usize) -> usize {
+    motions.div_ceil(MAX_DRAWN_AXES).max(1)
+}
+
 /// Motions the consistency filter rejected are drawn red whether or not `show_rejected` is on:
 /// they point at bad poses.
 pub fn sphere_points(
@@ -563,24 +572,29 @@ pub fn sphere_points(
         let a = if a.z < 0.0 { -a } else { *a };
         [a.x as f32, a.y as f32, a.z as f32]
     };
-    let mut points = Vec::with_capacity(motions.len() + 2048);
+    let stride = axis_stride(motions.len());
+    let mut points = Vec::with_capacity(motions.len() / stride + 2048);
     let mut candidate_index = 0usize;
     let cell_of = vq.map(|s| s.cell_of.as_slice()).unwrap_or_default();
     for k in 0..motions.len() {
         let Some(axis) = motions.axes.get(k) else {
             continue;
         };
+        let drawn = k % stride == 0;
         let passes = motions.passes(k, *theta_t);
         if passes && consistency.is_some_and(|c| c.judge(motions, k).is_some()) {
+            // Rejected motions are few and point at bad poses: all of them are drawn.
             points.push(PointInstance::disc(flip(axis), 4.0, INCONSISTENT));
         } else if passes {
-            let colour = match cell_of.get(candidate_index) {
-                Some(&cell) if by_cluster => cluster_colour(cell),
-                _ => LIGHT,
-            };
-            points.push(PointInstance::disc(flip(axis), 3.0, colour));
+            if drawn {
+                let colour = match cell_of.get(candidate_index) {
+                    Some(&cell) if by_cluster => cluster_colour(cell),
+                    _ => LIGHT,
+                };
+                points.push(PointInstance::disc(flip(axis), 3.0, colour));
+            }
             candidate_index += 1;
-        } else if show_rejected && axis.norm() > 0.0 {
+        } else if drawn && show_rejected && axis.norm() > 0.0 {
             points.push(PointInstance::disc(flip(axis), 2.5, FAINT));
         }
     }
@@ -649,10 +663,15 @@ fn sphere_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             size_px: [rect.width() * ppp, rect.height() * ppp],
         },
     ));
-    legend_ui(ui, rect);
+    let stride = app
+        .results
+        .candidates
+        .as_ref()
+        .map_or(1, |(p, _)| axis_stride(p.motions.len()));
+    legend_ui(ui, rect, stride);
 }
 
-fn legend_ui(ui: &Ui, rect: egui::Rect) {
+fn legend_ui(ui: &Ui, rect: egui::Rect, stride: usize) {
     let painter = ui.painter_at(rect);
     let entries = [
         (LIGHT, "pre-selected axis"),
@@ -679,6 +698,15 @@ fn legend_ui(ui: &Ui, rect: egui::Rect) {
             ui.visuals().text_color(),
         );
         y += 18.0;
+    }
+    if stride > 1 {
+        painter.text(
+            egui::pos2(rect.left() + 10.0, y + 4.0),
+            egui::Align2::LEFT_CENTER,
+            format!("1 axis in {stride} shown"),
+            egui::FontId::proportional(12.0),
+            ui.visuals().weak_text_color(),
+        );
     }
     painter.text(
         rect.right_bottom() - egui::vec2(10.0, 10.0),

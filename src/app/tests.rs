@@ -589,3 +589,24 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
     assert!(d.warnings.is_empty(), "{:?}", d.warnings);
     settle(&mut harness);
 }
+
+#[test]
+fn the_sphere_draws_a_stated_subsample_of_two_million_axes() {
+    let synthetic = handeye::synth::synthesize(&handeye::synth::SynthConfig {
+        frames: 2000,
+        ..Default::default()
+    });
+    let prepared = std::sync::Arc::new(handeye::pipeline::Prepared::new(
+        &synthetic.frames,
+        handeye::motion::Side::Eye,
+    ));
+    assert_eq!(prepared.motions.len(), 1_999_000);
+    let stride = super::panels::axis_stride(prepared.motions.len());
+    assert_eq!(stride, 50);
+    let points = super::panels::sphere_points(Some(&(prepared, 0.26)), None, true, false);
+    assert!(
+        (39_000..=super::panels::MAX_DRAWN_AXES).contains(&points.len()),
+        "{}",
+        points.len()
+    );
+}

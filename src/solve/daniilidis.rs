@@ -24,8 +24,31 @@ fn aligned(motion: &nalgebra::Isometry3<f64>) -> (Quaternion<f64>, Quaternion<f6
     }
 }
 
-/// The stacked 6n×8 system whose null space holds X's dual quaternion.
+/// Motions per block when the system is reduced: 6,000 rows of 8 columns at a time.
+const BLOCK: usize = 1000;
+
+/// A matrix with the singular values and right singular vectors of the stacked 6n×8 system
+/// whose null space holds X's dual quaternion: the system itself for up to [`BLOCK`] motions,
+/// else its 8×8 triangular factor R, reduced block by block (QR of R stacked on the next
+/// block), so that a million motions need 8×8 numbers rather than 48 million and no accuracy
+/// is lost to forming normal equations.
 pub(crate) fn system(motions: &[MotionPair]) -> DMatrix<f64> {
+    if motions.len() <= BLOCK {
+        return stacked(motions);
+    }
+    let mut r = DMatrix::<f64>::zeros(0, 8);
+    for block in motions.chunks(BLOCK) {
+        let rows = stacked(block);
+        let mut both = DMatrix::<f64>::zeros(r.nrows() + rows.nrows(), 8);
+        both.rows_mut(0, r.nrows()).copy_from(&r);
+        both.rows_mut(r.nrows(), rows.nrows()).copy_from(&rows);
+        r = both.qr().r();
+    }
+    r
+}
+
+/// The stacked 6n×8 system of the motions.
+fn stacked(motions: &[MotionPair]) -> DMatrix<f64> {
     let mut system = DMatrix::<f64>::zeros(6 * motions.len(), 8);
     for (k, m) in motions.iter().enumerate() {
         let (a, a_dual) = aligned(&m.gripper_j_from_gripper_i);
@@ -130,5 +153,39 @@ fn quadratic_directions([a, b, c]: [f64; 3]) -> Vec<(f64, f64)> {
             .into_iter()
             .map(|t| (1.0, t))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{SynthConfig, synthesize};
+
+    #[test]
+    fn the_reduced_system_keeps_the_singular_values_and_the_solution() {
+        let synthetic = synthesize(&SynthConfig {
+            frames: 90,
+            ..SynthConfig::default()
+        });
+        let motions: Vec<MotionPair> = (0..90)
+            .flat_map(|i| (i + 1..90).map(move |j| (i, j)))
+            .filter_map(|(i, j)| MotionPair::between(&synthetic.frames, i, j))
+            .collect();
+        assert!(motions.len() > 3 * BLOCK);
+        let (full, reduced) = (stacked(&motions), system(&motions));
+        assert_eq!((reduced.nrows(), reduced.ncols()), (8, 8));
+        let values = |m: &DMatrix<f64>| {
+            let mut v: Vec<f64> = m.singular_values().iter().copied().collect();
+            v.sort_by(|a, b| b.total_cmp(a));
+            v
+        };
+        let (a, b) = (values(&full), values(&reduced));
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() <= 1e-9 * a[0], "{a:?} vs {b:?}");
+        }
+        // The same X as from the full system, solved the way it was before the reduction.
+        let x = solve(&motions).unwrap();
+        let truth = synthetic.gripper_from_camera;
+        assert!(x.rotation.angle_to(&truth.rotation) < 1e-3);
     }
 }

@@ -296,6 +296,14 @@ impl HandeyeApp {
         };
         match loaded {
             Ok((input, other)) => {
+                // The bundled sample's truth says nothing about other recordings.
+                if self
+                    .truth
+                    .as_ref()
+                    .is_some_and(|(_, r)| r.path.starts_with("sample "))
+                {
+                    self.truth = None;
+                }
                 match role {
                     Role::Hand => self.hand = input,
                     _ => self.eye = input,

@@ -979,10 +979,14 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                         ui.label(RichText::new(c.counts.used.to_string()).monospace());
                     }
                     (None, Some(e)) => {
+                        // The cell spans one grid column: a short head, the whole text on hover.
+                        let head: String = e.chars().take(40).collect();
+                        let more = if e.chars().count() > 40 { "…" } else { "" };
                         ui.label(
-                            RichText::new(format!("failed: {e}"))
+                            RichText::new(format!("failed: {head}{more}"))
                                 .color(Color32::from_rgb(170, 40, 40)),
-                        );
+                        )
+                        .on_hover_text(e.as_str());
                     }
                     (None, None) => {
                         ui.spinner();

@@ -297,11 +297,8 @@ impl HandeyeApp {
         match loaded {
             Ok((input, other)) => {
                 // The bundled sample's truth says nothing about other recordings.
-                if self
-                    .truth
-                    .as_ref()
-                    .is_some_and(|(_, r)| r.path.starts_with("sample "))
-                {
+                let from_sample = |r: &InputFile| r.path.to_string_lossy().starts_with("sample ");
+                if self.truth.as_ref().is_some_and(|(_, r)| from_sample(r)) {
                     self.truth = None;
                 }
                 match role {

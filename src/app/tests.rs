@@ -610,3 +610,14 @@ fn the_sphere_draws_a_stated_subsample_of_two_million_axes() {
         points.len()
     );
 }
+
+#[test]
+fn opening_a_recording_drops_the_samples_truth() {
+    let mut harness = harness();
+    assert!(harness.state().truth.is_some());
+    let dir = tempfile::tempdir().unwrap();
+    let hand = dir.path().join("hand.tum");
+    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
+    harness.state_mut().open(Role::Hand, &hand);
+    assert!(harness.state().truth.is_none());
+}

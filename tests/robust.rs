@@ -263,7 +263,7 @@ fn refinement_never_raises_the_cost_and_lowers_the_mean_error() {
                 sum[1] += (x.translation.vector - truth.translation.vector).norm();
             }
         }
-        // Measured over these seeds: Daniilidis 0.117° → 0.060°, 0.64 → 0.49 mm; the other
+        // Measured over these seeds: Daniilidis 0.121° → 0.060°, 0.62 → 0.54 mm; the other
         // solvers start closer but still gain.
         assert!(after[0] < before[0], "{solver:?}: {before:?} → {after:?}");
         assert!(after[1] < before[1], "{solver:?}: {before:?} → {after:?}");

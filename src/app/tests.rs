@@ -195,16 +195,21 @@ fn gpu_available() -> bool {
     }
 }
 
+/// The app rendered through wgpu in the light theme, for snapshots.
+fn wgpu_harness() -> Harness<'static, HandeyeApp> {
+    Harness::builder()
+        .with_size([1400.0, 900.0])
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_eframe(|cc| HandeyeApp::new(cc, Initial::default()))
+}
+
 #[test]
 fn the_window_renders_the_sphere_and_the_table() {
     if !gpu_available() {
         return;
     }
-    let mut harness = Harness::builder()
-        .with_size([1400.0, 900.0])
-        .with_theme(egui::Theme::Light)
-        .wgpu()
-        .build_eframe(|cc| HandeyeApp::new(cc, Initial::default()));
+    let mut harness = wgpu_harness();
     assert!(harness.state().has_gpu());
     settle(&mut harness);
     // Timings in the status line and the time column change from run to run: allow the pixels
@@ -313,11 +318,7 @@ fn a_corrupted_recording_with_every_check_renders() {
     if !gpu_available() {
         return;
     }
-    let mut harness = Harness::builder()
-        .with_size([1400.0, 900.0])
-        .with_theme(egui::Theme::Light)
-        .wgpu()
-        .build_eframe(|cc| HandeyeApp::new(cc, Initial::default()));
+    let mut harness = wgpu_harness();
     open_corrupted(&mut harness);
     let config = &mut harness.state_mut().settings.config;
     config.robust.enabled = true;

@@ -19,8 +19,9 @@
 use nalgebra::Isometry3;
 use serde::Serialize;
 
+use crate::config::{Config, TimeOffset};
 use crate::motion::{MotionPair, axis_angle};
-use crate::pose::{Conventions, EyeConvention, Frames, HandConvention};
+use crate::pose::{Conventions, EyeConvention, Frames, HandConvention, PoseStream};
 use crate::solve::{Solver, solve};
 
 /// Motions used for scoring, at most.
@@ -142,6 +143,24 @@ fn unit_flags(ratio: f64) -> Option<String> {
             .map(|(_, hand_name)| format!("--hand-units {hand_name} --eye-units {eye_name}"))
     });
     Some(flags.unwrap_or_else(|| format!("--hand-scale {}", 10f64.powf(-k))))
+}
+
+/// Checks the streams as stored in the files: pairs them without converting the poses, with
+/// the time offset already found (`time_offset_s`, so that `--time-offset auto` is estimated
+/// once, with the given conventions), and scores every reading against `config`'s conventions.
+pub fn check_streams(
+    hand: &PoseStream,
+    eye: &PoseStream,
+    config: &Config,
+    time_offset_s: Option<f64>,
+) -> Option<Detection> {
+    let raw = Config {
+        conventions: Conventions::default(),
+        time_offset: time_offset_s.map_or(TimeOffset::None, TimeOffset::Seconds),
+        ..config.clone()
+    };
+    let (pairing, _) = crate::timing::pair(hand, eye, &raw).ok()?;
+    detect(&pairing.frames, &config.conventions)
 }
 
 /// Scores every reading of the paired raw frames (poses as stored in the files, paired with

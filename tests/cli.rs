@@ -676,3 +676,38 @@ fn time_offset_auto_is_reported_and_written() {
     ]);
     assert!(String::from_utf8_lossy(&bad.stderr).contains("give `auto` or a number of seconds"));
 }
+
+#[test]
+fn format_is_forced_by_name_and_unknown_names_list_the_formats() {
+    let kitti = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/formats/kitti.txt");
+    let kitti = kitti.to_str().unwrap();
+    let base = [
+        "calibrate",
+        "--hand",
+        kitti,
+        "--eye",
+        kitti,
+        "--theta-t",
+        "0",
+    ];
+    let forced = handeye(
+        &[
+            &base[..],
+            &["--codebook", "2", "--format", "matrix", "--quiet"],
+        ]
+        .concat(),
+    );
+    assert!(
+        forced.status.success(),
+        "{}",
+        String::from_utf8_lossy(&forced.stderr)
+    );
+    let wrong = handeye(&[&base[..], &["--format", "nope"]].concat());
+    let stderr = String::from_utf8_lossy(&wrong.stderr);
+    assert!(
+        stderr.contains(
+            "the formats are tum, csv, table, matrix, opencv, moveit, easy-handeye, visp"
+        ),
+        "{stderr}"
+    );
+}

@@ -18,6 +18,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 use handeye::Config;
+use handeye::config::TimeOffset;
 use handeye::pipeline::{Calibration, Prepared};
 use handeye::pose::{self, Conventions, Pairing, PoseStream, ReadOptions};
 use handeye::report::{self, InputFile};
@@ -345,16 +346,17 @@ impl HandeyeApp {
 
     /// Pairs the two streams again (new files or new conventions) and starts a new data set.
     pub fn repair(&mut self) {
-        let raw = Config {
-            conventions: Conventions::default(),
-            ..self.settings.config.clone()
+        let config = &self.settings.config;
+        let paired = handeye::timing::pair(&self.hand.stream, &self.eye.stream, config);
+        // Even when pairing fails (wrong conventions can make `auto` fail), the raw check runs.
+        let offset = match (&paired, config.time_offset) {
+            (Ok((p, _)), _) => p.time_offset_s,
+            (Err(_), TimeOffset::Seconds(s)) => Some(s),
+            (Err(_), _) => None,
         };
-        self.detection = handeye::timing::pair(&self.hand.stream, &self.eye.stream, &raw)
-            .ok()
-            .and_then(|(p, _)| {
-                handeye::detect::detect(&p.frames, &self.settings.config.conventions)
-            });
-        match handeye::timing::pair(&self.hand.stream, &self.eye.stream, &self.settings.config) {
+        self.detection =
+            handeye::detect::check_streams(&self.hand.stream, &self.eye.stream, config, offset);
+        match paired {
             Ok((pairing, alignment)) => {
                 self.alignment = alignment;
                 let id = self.id();

@@ -128,18 +128,6 @@ fn dispatch(cli: Cli) -> Result<()> {
     }
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum FormatArg {
-    Tum,
-    Csv,
-    Table,
-    Matrix,
-    Opencv,
-    Moveit,
-    EasyHandeye,
-    Visp,
-}
-
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum ConventionsArg {
     Given,
@@ -240,9 +228,10 @@ struct InputArgs {
     /// as giving it as --hand and --eye.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["hand", "eye"])]
     samples: Option<PathBuf>,
-    /// File layout; detected from the content when not given.
-    #[arg(long, value_enum)]
-    format: Option<FormatArg>,
+    /// File layout, detected from the content when not given: tum, csv, table, matrix, opencv,
+    /// moveit, easy-handeye or visp.
+    #[arg(long, value_parser = parse_format)]
+    format: Option<Format>,
     /// Quaternion order in TUM and headerless CSV lines.
     #[arg(long, value_enum, default_value = "xyzw")]
     quat_order: QuatOrderArg,
@@ -442,19 +431,6 @@ impl InputArgs {
         }
     }
 
-    fn format(&self) -> Option<Format> {
-        self.format.map(|f| match f {
-            FormatArg::Tum => Format::Tum,
-            FormatArg::Csv => Format::Csv,
-            FormatArg::Table => Format::Table,
-            FormatArg::Matrix => Format::Matrix,
-            FormatArg::Opencv => Format::Opencv,
-            FormatArg::Moveit => Format::Moveit,
-            FormatArg::EasyHandeye => Format::EasyHandeye,
-            FormatArg::Visp => Format::Visp,
-        })
-    }
-
     /// The hand and eye paths (the samples file twice when given).
     fn paths(&self) -> Result<(&Path, &Path)> {
         match (&self.samples, &self.hand, &self.eye) {
@@ -470,7 +446,7 @@ impl InputArgs {
             Role::Eye => (self.eye_units, self.eye_scale),
         };
         ReadOptions {
-            format: self.format(),
+            format: self.format,
             role: Some(role),
             quat_order: match self.quat_order {
                 QuatOrderArg::Xyzw => QuatOrder::Xyzw,
@@ -484,6 +460,16 @@ impl InputArgs {
             scale: units.map_or(1.0, UnitArg::to_mm) * scale,
         }
     }
+}
+
+fn parse_format(text: &str) -> std::result::Result<Format, String> {
+    Format::ALL
+        .into_iter()
+        .find(|f| f.name() == text)
+        .ok_or_else(|| {
+            let names: Vec<&str> = Format::ALL.iter().map(|f| f.name()).collect();
+            format!("`{text}`: the formats are {}", names.join(", "))
+        })
 }
 
 fn parse_time_offset(text: &str) -> std::result::Result<TimeOffset, String> {
@@ -524,14 +510,9 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         .context("reading the hand poses")?;
     let eye = pose::read_poses_with(eye_path, &input.read_options(Role::Eye))
         .context("reading the eye poses")?;
-    // The files as they are, paired: what detection judges.
-    let raw_config = Config {
-        conventions: Conventions::default(),
-        ..config.clone()
-    };
-    let detection = handeye::timing::pair(&hand, &eye, &raw_config)
-        .ok()
-        .and_then(|(raw, _)| handeye::detect::detect(&raw.frames, &config.conventions));
+    let (mut pairing, mut alignment) =
+        handeye::timing::pair(&hand, &eye, config).context("pairing hand and eye poses")?;
+    let detection = handeye::detect::check_streams(&hand, &eye, config, pairing.time_offset_s);
     let mut detection_warnings = Vec::new();
     if let Some(d) = &detection {
         match (input.conventions, d.suggestion) {
@@ -547,13 +528,14 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
                     d.given.rotation_residual_deg
                 ));
                 config.conventions = better;
+                // Paired again in the better reading (and an `auto` offset estimated in it).
+                (pairing, alignment) = handeye::timing::pair(&hand, &eye, config)
+                    .context("pairing hand and eye poses")?;
             }
             _ => detection_warnings.extend(d.warnings.iter().take(1).cloned()),
         }
         detection_warnings.extend(d.warnings.iter().skip(1).cloned());
     }
-    let (pairing, alignment) =
-        handeye::timing::pair(&hand, &eye, config).context("pairing hand and eye poses")?;
     let truth = input
         .truth
         .as_deref()

@@ -121,6 +121,20 @@ pub enum Error {
         /// The most pairs exhaustive search scores.
         limit: f64,
     },
+    /// Too many frames to hold all their relative motions in memory.
+    #[error(
+        "{frames} frames give {motions} relative motions, more than handeye holds in memory \
+         ({limit} frames): keep every k-th frame with --every K (K = {every} fits), or use a \
+         shorter recording",
+        motions = frames * (frames - 1) / 2,
+        every = frames.div_ceil(*limit)
+    )]
+    TooManyFrames {
+        /// Paired frames.
+        frames: usize,
+        /// The most frames allowed.
+        limit: usize,
+    },
     /// The motions do not determine X.
     #[error("degenerate motion set: {0}")]
     Degenerate(String),

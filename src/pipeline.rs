@@ -83,14 +83,25 @@ pub struct Prepared {
     pub translation_scale: f64,
 }
 
+/// The most frames whose N(N-1)/2 relative motions are computed: 8,000 frames are 32 million
+/// motions, about 4.6 GB. Beyond it the machine would swap or be killed, so the user is asked
+/// to thin the recording (`--every K`) instead.
+pub const MAX_FRAMES: usize = 8_000;
+
 impl Prepared {
-    /// Computes all relative motions of the frames.
-    pub fn new(frames: &Frames, side: crate::motion::Side) -> Prepared {
-        Prepared {
+    /// Computes all relative motions of the frames, refusing more than [`MAX_FRAMES`].
+    pub fn new(frames: &Frames, side: crate::motion::Side) -> Result<Prepared> {
+        if frames.len() > MAX_FRAMES {
+            return Err(Error::TooManyFrames {
+                frames: frames.len(),
+                limit: MAX_FRAMES,
+            });
+        }
+        Ok(Prepared {
             motions: Motions::all(frames, side),
             side,
             translation_scale: translation_scale(frames),
-        }
+        })
     }
 }
 
@@ -119,7 +130,9 @@ pub fn calibrate(
     truth: Option<&Isometry3<f64>>,
 ) -> Result<Calibration> {
     let start = Instant::now();
-    let prepared = (method != Method::Temporal).then(|| Prepared::new(frames, config.axes));
+    let prepared = (method != Method::Temporal)
+        .then(|| Prepared::new(frames, config.axes))
+        .transpose()?;
     calibrate_timed(frames, prepared.as_ref(), config, method, truth, start)
 }
 
@@ -233,7 +246,7 @@ fn fit(
             (selection, candidates, noise)
         }
         (_, _) => {
-            let fresh = Prepared::new(frames, config.axes);
+            let fresh = Prepared::new(frames, config.axes)?;
             return fit(frames, Some(&fresh), config, method);
         }
     };
@@ -287,7 +300,7 @@ fn calibrate_timed(
     start: Instant,
 ) -> Result<Calibration> {
     if method != Method::Temporal && prepared.is_none_or(|p| p.side != config.axes) {
-        let fresh = Prepared::new(frames, config.axes);
+        let fresh = Prepared::new(frames, config.axes)?;
         return calibrate_timed(frames, Some(&fresh), config, method, truth, start);
     }
     let fit = fit(frames, prepared, config, method)?;
@@ -362,8 +375,9 @@ pub fn bootstrap(
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed);
                 rng.set_stream(k as u64);
                 let resampled = uncertainty::resample(frames, &mut rng);
-                let prepared =
-                    (method != Method::Temporal).then(|| Prepared::new(&resampled, config.axes));
+                let prepared = (method != Method::Temporal)
+                    .then(|| Prepared::new(&resampled, config.axes))
+                    .transpose()?;
                 fit(&resampled, prepared.as_ref(), config, method).map(|f| f.x)
             })
             .collect();
@@ -448,7 +462,7 @@ pub fn sweep(
     truth: Option<&Isometry3<f64>>,
     mut progress: impl FnMut(),
 ) -> Result<Vec<SweepPoint>> {
-    let prepared = Prepared::new(frames, config.axes);
+    let prepared = Prepared::new(frames, config.axes)?;
     sweep_prepared(frames, &prepared, config, sizes, metrics, truth, |_| {
         progress();
         true

@@ -71,7 +71,7 @@ fn motions_through_a_corrupted_pose_are_rejected_and_the_rest_kept() {
         ..SynthConfig::default()
     });
     assert_eq!(synthetic.corrupted.len(), 5);
-    let prepared = Prepared::new(&synthetic.frames, Side::Eye);
+    let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
     let candidates = prepared.motions.preselect(15f64.to_radians());
     let report = consistency::tolerances(
         &candidates,

@@ -249,7 +249,7 @@ fn counts_are_reported_per_stage() {
         codebook: 100,
         ..Config::default()
     };
-    let prepared = Prepared::new(&synthetic.frames, Side::Eye);
+    let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
     let preselected = prepared.motions.preselect(config.theta_t()).len();
     let vq = pipeline::calibrate_prepared(&synthetic.frames, &prepared, &config, Method::Vq, None)
         .unwrap();

@@ -597,10 +597,9 @@ fn the_sphere_draws_a_stated_subsample_of_two_million_axes() {
         frames: 2000,
         ..Default::default()
     });
-    let prepared = std::sync::Arc::new(handeye::pipeline::Prepared::new(
-        &synthetic.frames,
-        handeye::motion::Side::Eye,
-    ));
+    let prepared = std::sync::Arc::new(
+        handeye::pipeline::Prepared::new(&synthetic.frames, handeye::motion::Side::Eye).unwrap(),
+    );
     assert_eq!(prepared.motions.len(), 1_999_000);
     let stride = super::panels::axis_stride(prepared.motions.len());
     assert_eq!(stride, 50);

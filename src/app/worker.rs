@@ -122,7 +122,23 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
         };
         match request {
             Request::Calibrate { id, data, config } => {
-                let prepared = prepared(&mut cache, &data, config.axes);
+                let prepared = match prepared(&mut cache, &data, config.axes) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        // Too many frames: every row says why instead of computing forever.
+                        for method in [
+                            Method::Vq,
+                            Method::Temporal,
+                            Method::All,
+                            Method::Exhaustive,
+                        ] {
+                            let result = Err(e.clone());
+                            send(Response::Row { id, method, result });
+                        }
+                        send(Response::Done { id });
+                        continue;
+                    }
+                };
                 send(Response::Motions {
                     id,
                     prepared: prepared.clone(),
@@ -201,7 +217,16 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
             } => {
                 let metrics = [Metric::Hemisphere, Metric::Axial];
                 let total = sizes.len() * metrics.len();
-                let prepared = prepared(&mut cache, &data, config.axes);
+                let Ok(prepared) = prepared(&mut cache, &data, config.axes) else {
+                    let points = Some(Vec::new());
+                    send(Response::Sweep {
+                        id,
+                        done: 0,
+                        total,
+                        points,
+                    });
+                    continue;
+                };
                 let swept = pipeline::sweep_prepared(
                     &data.frames,
                     &prepared,
@@ -253,15 +278,19 @@ fn superseded(inbox: &Receiver<Request>) -> Option<Request> {
     }
 }
 
-fn prepared(cache: &mut Option<Cache>, data: &DataSet, side: Side) -> Arc<Prepared> {
+fn prepared(
+    cache: &mut Option<Cache>,
+    data: &DataSet,
+    side: Side,
+) -> Result<Arc<Prepared>, String> {
     let key = (data.id, side);
     if let Some(c) = cache.as_ref().filter(|c| c.key == key) {
-        return c.prepared.clone();
+        return Ok(c.prepared.clone());
     }
-    let prepared = Arc::new(Prepared::new(&data.frames, side));
+    let prepared = Arc::new(Prepared::new(&data.frames, side).map_err(|e| e.to_string())?);
     *cache = Some(Cache {
         key,
         prepared: prepared.clone(),
     });
-    prepared
+    Ok(prepared)
 }

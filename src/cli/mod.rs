@@ -266,6 +266,9 @@ struct InputArgs {
     /// Drop eye poses further than this from a hand sample when pairing by time, seconds.
     #[arg(long, value_name = "SECONDS")]
     max_gap: Option<f64>,
+    /// Keep every K-th paired frame (recordings too long for all N(N-1)/2 motions).
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    every: u64,
     /// `auto`: read the poses the way that fits best (hand and eye pose directions), judged by
     /// the calibration residual; `given` (default): as the flags say, with a warning when
     /// another reading fits clearly better.
@@ -535,6 +538,15 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
             _ => detection_warnings.extend(d.warnings.iter().take(1).cloned()),
         }
         detection_warnings.extend(d.warnings.iter().skip(1).cloned());
+    }
+    if input.every > 1 {
+        let before = pairing.frames.len();
+        pairing.frames = pairing.frames.every(input.every as usize);
+        pairing.warnings.push(format!(
+            "--every {}: kept {} of {before} frames",
+            input.every,
+            pairing.frames.len()
+        ));
     }
     let truth = input
         .truth

@@ -10,7 +10,7 @@ mod yaml;
 pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
 pub use read::{
     AngleUnit, Format, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, parse_poses,
-    parse_poses_with, read_poses, read_poses_with,
+    parse_poses_with, read_poses, read_poses_with, text_from_bytes,
 };
 
 use nalgebra::Isometry3;

@@ -45,6 +45,22 @@ impl Frames {
     }
 }
 
+impl Frames {
+    /// Every `k`-th frame, starting with the first: thins a long recording whose N(N-1)/2
+    /// relative motions would not fit in memory. `k` of 0 or 1 keeps all.
+    pub fn every(&self, k: usize) -> Frames {
+        let k = k.max(1);
+        Frames {
+            base_from_gripper: self.base_from_gripper.iter().step_by(k).copied().collect(),
+            camera_from_target: self.camera_from_target.iter().step_by(k).copied().collect(),
+            times: self
+                .times
+                .as_ref()
+                .map(|t| t.iter().step_by(k).copied().collect()),
+        }
+    }
+}
+
 /// How the two streams were paired.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]

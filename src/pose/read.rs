@@ -12,6 +12,14 @@ use crate::error::{Error, Result};
 
 /// Files larger than this are refused rather than read into memory.
 const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
+/// Lines longer than this are refused: no pose line comes near it, and error messages that
+/// quote a line must stay readable.
+pub(crate) const MAX_LINE_BYTES: usize = 1 << 20;
+/// Files with more poses than this are refused before they are parsed: a recording of an hour
+/// at 250 Hz fits, and nothing downstream could use more (see `pipeline::MAX_FRAMES`).
+pub(crate) const MAX_POSES: usize = 1_000_000;
+/// Quoted file content in messages is cut to this many characters.
+const MAX_QUOTE_CHARS: usize = 60;
 /// How far a quaternion's norm may stray from 1 before it is an error instead of being normalised.
 const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
 
@@ -253,7 +261,12 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
         });
     }
     let bytes = std::fs::read(path).map_err(io_error)?;
-    let text = String::from_utf8(bytes).map_err(|e| {
+    text_from_bytes(bytes, path)
+}
+
+/// The bytes as text, or an error naming the line where they stop being UTF-8.
+pub fn text_from_bytes(bytes: Vec<u8>, path: &Path) -> Result<String> {
+    String::from_utf8(bytes).map_err(|e| {
         let valid = e
             .as_bytes()
             .get(..e.utf8_error().valid_up_to())
@@ -264,8 +277,7 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
             line,
             message: "the file is not UTF-8 text".into(),
         }
-    })?;
-    Ok(text)
+    })
 }
 
 /// Lines with content: one-based number and trimmed text, without blanks and `#` comments.
@@ -288,8 +300,50 @@ pub fn parse_poses(text: &str, path: &Path, format: Option<Format>) -> Result<Po
     )
 }
 
+/// Text from a file cut short for an error message.
+pub(crate) fn shorten(text: &str) -> String {
+    match text.char_indices().nth(MAX_QUOTE_CHARS) {
+        Some((at, _)) => format!("{}…", text.get(..at).unwrap_or_default()),
+        None => text.to_string(),
+    }
+}
+
+/// Refuses text with a line too long or too many lines to be a pose file, before parsing it.
+fn check_size(text: &str, path: &Path) -> Result<()> {
+    let mut data = 0usize;
+    for (index, line) in text.lines().enumerate() {
+        if line.len() > MAX_LINE_BYTES {
+            return Err(parse_error(
+                path,
+                index + 1,
+                format!(
+                    "this line is {} bytes long, more than the {MAX_LINE_BYTES} bytes a pose file's \
+                     line may have: this is not a pose file",
+                    line.len()
+                ),
+            ));
+        }
+        let trimmed = line.trim();
+        if !trimmed.is_empty() && !trimmed.starts_with('#') {
+            data += 1;
+            // One more for a header line.
+            if data > MAX_POSES + 1 {
+                return Err(parse_error(
+                    path,
+                    index + 1,
+                    format!(
+                        "more than {MAX_POSES} poses: split the recording or keep every k-th line"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Parses pose text with the given options.
 pub fn parse_poses_with(text: &str, path: &Path, options: &ReadOptions) -> Result<PoseStream> {
+    check_size(text, path)?;
     let first = data_lines(text).next();
     let format = match (options.format, first) {
         (Some(format), _) => format,
@@ -432,7 +486,10 @@ pub(crate) fn split_fields(
                 parse_error(
                     path,
                     line,
-                    format!("`{field}` is not a number ({format:?} layout expected)"),
+                    format!(
+                        "`{}` is not a number ({format:?} layout expected)",
+                        shorten(field)
+                    ),
                 )
             })?;
             if value.is_finite() {
@@ -441,7 +498,7 @@ pub(crate) fn split_fields(
                 Err(parse_error(
                     path,
                     line,
-                    format!("`{field}` is not a finite number"),
+                    format!("`{}` is not a finite number", shorten(field)),
                 ))
             }
         })

@@ -9,7 +9,8 @@ use std::path::Path;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use super::read::{
-    AngleUnit, QuatOrder, ReadOptions, StampedPose, data_lines, parse_error, unit_quaternion,
+    AngleUnit, QuatOrder, ReadOptions, StampedPose, data_lines, parse_error, shorten,
+    unit_quaternion,
 };
 use crate::error::Result;
 
@@ -60,7 +61,7 @@ pub(crate) fn parse(
                 header_line,
                 format!(
                     "the header ({}) has no translation columns: name them x y z or tx ty tz",
-                    names.join(", ")
+                    shorten(&names.join(", "))
                 ),
             ));
         }
@@ -82,7 +83,7 @@ pub(crate) fn parse(
                 "the header ({}) has no rotation columns: name them qx qy qz qw (quaternion), \
                  rx ry rz (rotation vector, radians) or roll pitch yaw (Euler angles, see \
                  --euler-order and --angles)",
-                names.join(", ")
+                shorten(&names.join(", "))
             ),
         ));
     };
@@ -105,7 +106,7 @@ pub(crate) fn parse(
         warnings.push(format!(
             "{}: columns ignored: {}",
             path.display(),
-            ignored.join(", ")
+            shorten(&ignored.join(", "))
         ));
     }
     let mut poses = Vec::new();
@@ -133,7 +134,11 @@ pub(crate) fn parse(
                     parse_error(
                         path,
                         line,
-                        format!("`{field}` in column {name} is not a finite number"),
+                        format!(
+                            "`{}` in column {} is not a finite number",
+                            shorten(field),
+                            shorten(name)
+                        ),
                     )
                 })
         };

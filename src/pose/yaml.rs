@@ -13,18 +13,21 @@
 use std::path::Path;
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use yaml_rust2::parser::{Event, Parser};
 use yaml_rust2::{Yaml, YamlLoader};
 
 use super::matrix::isometry_from_rows;
 use super::read::{
-    Format, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, finish, parse_error, read_text,
-    unit_quaternion,
+    Format, MAX_POSES, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, finish, parse_error,
+    read_text, unit_quaternion,
 };
 use crate::error::{Error, Result};
 
 /// Documents nested deeper than this are refused: no pose format needs more, and a hostile file
 /// must not exhaust the stack.
 const MAX_DEPTH: usize = 64;
+/// YAML files larger than this are refused (64 MiB: about 200,000 MoveIt samples).
+const MAX_YAML_BYTES: usize = 64 << 20;
 
 /// The one-based line of the `k`-th occurrence of `needle`, or 1.
 fn nth_line(text: &str, needle: &str, k: usize) -> usize {
@@ -33,29 +36,61 @@ fn nth_line(text: &str, needle: &str, k: usize) -> usize {
     })
 }
 
-fn depth_of(text: &str) -> usize {
-    // Brackets and indentation both nest; counting open brackets bounds flow nesting, and
-    // indentation is bounded by the line length, which is bounded by the file size.
-    let (mut depth, mut deepest) = (0usize, 0usize);
-    for c in text.chars() {
-        match c {
-            '[' | '{' => {
+/// Walks the parser's events once before anything is built: nesting deeper than
+/// [`MAX_DEPTH`] (flow brackets or block indentation alike) and aliases are refused. The
+/// document tree is dropped recursively and aliases are expanded by copying, so either could
+/// exhaust the stack or the memory on a hostile file; no pose format uses them.
+fn check_structure(text: &str, path: &Path) -> Result<()> {
+    let mut parser = Parser::new_from_str(text);
+    let mut depth = 0usize;
+    loop {
+        let (event, marker) = match parser.next_token() {
+            Ok(next) => next,
+            // The loader reports syntax errors with their message.
+            Err(_) => return Ok(()),
+        };
+        let line = marker.line().max(1);
+        match event {
+            Event::StreamEnd => return Ok(()),
+            Event::SequenceStart(..) | Event::MappingStart(..) => {
                 depth += 1;
-                deepest = deepest.max(depth);
+                if depth > MAX_DEPTH {
+                    return Err(parse_error(
+                        path,
+                        line,
+                        format!(
+                            "lists and maps nest deeper than {MAX_DEPTH} levels here: this is \
+                             not a pose file"
+                        ),
+                    ));
+                }
             }
-            ']' | '}' => depth = depth.saturating_sub(1),
+            Event::SequenceEnd | Event::MappingEnd => depth = depth.saturating_sub(1),
+            Event::Alias(_) => {
+                return Err(parse_error(
+                    path,
+                    line,
+                    "a YAML alias (`*name`): pose files do not use aliases; write the values \
+                     out"
+                    .into(),
+                ));
+            }
             _ => {}
         }
     }
-    deepest
 }
 
 fn load(text: &str, path: &Path) -> Result<Vec<Yaml>> {
-    if depth_of(text) > MAX_DEPTH {
+    // A YAML tree takes ten times its text or more; the line formats may be larger.
+    if text.len() > MAX_YAML_BYTES {
         return Err(parse_error(
             path,
-            1,
-            format!("brackets nest deeper than {MAX_DEPTH} levels: this is not a pose file"),
+            0,
+            format!(
+                "the YAML text is {} bytes, more than the {MAX_YAML_BYTES} bytes a YAML pose \
+                 file may have: convert it to a line format (TUM, CSV)",
+                text.len()
+            ),
         ));
     }
     // OpenCV writes `%YAML:1.0`, which is not a valid YAML directive.
@@ -64,6 +99,7 @@ fn load(text: &str, path: &Path) -> Result<Vec<Yaml>> {
         .map(|l| if l.starts_with("%YAML") { "" } else { l })
         .collect::<Vec<_>>()
         .join("\n");
+    check_structure(&cleaned, path)?;
     YamlLoader::load_from_str(&cleaned).map_err(|e| {
         parse_error(
             path,
@@ -387,6 +423,16 @@ fn read_visp_files(
         .map(|(_, n, p)| (n, p))
         .collect();
     files.sort();
+    if files.len() > MAX_POSES {
+        return Err(parse_error(
+            dir,
+            0,
+            format!(
+                "{} pose files, more than the {MAX_POSES} poses handeye reads",
+                files.len()
+            ),
+        ));
+    }
     let mut poses = Vec::with_capacity(files.len());
     for (k, (_, file)) in files.iter().enumerate() {
         let text = read_text(file)?;

@@ -1,0 +1,72 @@
+//! The entry point shared by the fuzz targets under `fuzz/` and the regression tests that
+//! replay what they found: arbitrary bytes through a pose reader, with the checks that turn
+//! "silently produced nonsense" into a finding.
+
+use std::path::Path;
+
+use crate::pose::{
+    AngleUnit, Format, QuatOrder, ReadOptions, Role, parse_poses_with, text_from_bytes,
+};
+
+/// Parses `data` as `format` (or detects it) for both roles and with both quaternion orders and
+/// angle units. Panics only when a reader broke its contract: a pose that is not finite, a
+/// rotation that is not unit, times out of order, fewer than 3 poses, or an error without a
+/// line number inside the file.
+pub fn parse_any(data: &[u8], format: Option<Format>) {
+    let path = Path::new("fuzz-input");
+    let Ok(text) = text_from_bytes(data.to_vec(), path) else {
+        return;
+    };
+    let lines = text.lines().count().max(1);
+    for role in [Role::Hand, Role::Eye] {
+        for (quat_order, angle_unit) in [
+            (QuatOrder::Xyzw, AngleUnit::Degrees),
+            (QuatOrder::Wxyz, AngleUnit::Radians),
+        ] {
+            let options = ReadOptions {
+                format,
+                role: Some(role),
+                quat_order,
+                angle_unit,
+                ..ReadOptions::default()
+            };
+            match parse_poses_with(&text, path, &options) {
+                Ok(stream) => check_stream(&stream.poses),
+                Err(crate::error::Error::Parse { line, .. }) => {
+                    assert!(
+                        line <= lines + 1,
+                        "error line {line} beyond the {lines} lines"
+                    );
+                }
+                Err(_) => {}
+            }
+        }
+    }
+}
+
+fn check_stream(poses: &[crate::pose::StampedPose]) {
+    assert!(
+        poses.len() >= 3,
+        "a stream of {} poses was accepted",
+        poses.len()
+    );
+    for p in poses {
+        let t = p.pose.translation.vector;
+        assert!(
+            t.iter().all(|v| v.is_finite()),
+            "non-finite translation {t:?}"
+        );
+        let q = p.pose.rotation.quaternion();
+        assert!(
+            (q.norm() - 1.0).abs() < 1e-9,
+            "rotation of norm {}",
+            q.norm()
+        );
+        assert!(p.time.is_none_or(f64::is_finite), "non-finite time");
+    }
+    let times: Vec<f64> = poses.iter().filter_map(|p| p.time).collect();
+    assert!(
+        times.windows(2).all(|w| w[0] < w[1]),
+        "times not strictly increasing"
+    );
+}

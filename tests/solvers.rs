@@ -193,3 +193,74 @@ fn eye_to_hand_recovers_base_from_camera() {
     assert!(t.rotation_angle_deg.to_radians() < 1e-9, "{t:?}");
     assert!(t.translation_abs < 1e-7, "{t:?}");
 }
+
+/// Found by the property tests: pure rotations (no translation at all) made Daniilidis divide
+/// 0 by 0 and left Andreff's joint system without scale; X turned by 176° made Tsai's
+/// tan(φ/2) ill-conditioned (8.8e-9 rad).
+#[test]
+fn every_solver_recovers_x_from_pure_rotations_and_a_half_turned_x() {
+    let q = |i: f64, j: f64, k: f64, w: f64| {
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k))
+    };
+    let x = Isometry3::from_parts(
+        Translation3::identity(),
+        q(
+            0.8169962387727269,
+            -0.325967902768656,
+            -0.4745621650181424,
+            0.03244724532398245,
+        ),
+    );
+    let hand = [
+        q(
+            0.03271538278212758,
+            -0.10892998710059021,
+            -0.48966087794796626,
+            0.8644629467171575,
+        ),
+        q(
+            -0.5520022135797538,
+            -0.051353325372145986,
+            -0.5739294902125522,
+            0.6027116494980285,
+        ),
+        q(
+            0.4878119307814815,
+            0.4541411087694922,
+            0.6651718271804852,
+            0.3366627598030916,
+        ),
+        q(
+            0.3164864839351227,
+            0.20329394591412187,
+            0.5165503374217428,
+            0.7692097411958153,
+        ),
+        q(
+            -0.10330105770316368,
+            0.0,
+            -0.33267074465201,
+            0.9373681598657407,
+        ),
+    ];
+    let motions: Vec<MotionPair> = hand
+        .iter()
+        .map(|r| {
+            let a = Isometry3::from_parts(Translation3::identity(), *r);
+            MotionPair {
+                frames: (0, 1),
+                gripper_j_from_gripper_i: a,
+                camera_j_from_camera_i: x.inverse() * a * x,
+            }
+        })
+        .collect();
+    for solver in Solver::ALL {
+        let found = solve(solver, &motions).unwrap();
+        let rotation = rotation_error(&found, &x);
+        assert!(
+            rotation < 1e-12,
+            "{solver:?}: rotation error {rotation:e} rad"
+        );
+        assert!(found.translation.vector.norm() < 1e-9, "{solver:?}");
+    }
+}

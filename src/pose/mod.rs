@@ -5,6 +5,7 @@ mod matrix;
 mod pair;
 mod read;
 mod table;
+mod write;
 mod yaml;
 
 pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
@@ -12,6 +13,7 @@ pub use read::{
     AngleUnit, Format, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, parse_poses,
     parse_poses_with, read_poses, read_poses_with, text_from_bytes,
 };
+pub use write::{write_poses, write_samples};
 
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};

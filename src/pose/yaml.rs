@@ -29,11 +29,26 @@ const MAX_DEPTH: usize = 64;
 /// YAML files larger than this are refused (64 MiB: about 200,000 MoveIt samples).
 const MAX_YAML_BYTES: usize = 64 << 20;
 
-/// The one-based line of the `k`-th occurrence of `needle`, or 1.
-fn nth_line(text: &str, needle: &str, k: usize) -> usize {
-    text.match_indices(needle).nth(k).map_or(1, |(at, _)| {
-        1 + text.get(..at).unwrap_or_default().matches('\n').count()
-    })
+/// The one-based lines of every occurrence of `needle`, in one pass: looking each one up from
+/// the start would be quadratic in a file of many samples.
+fn occurrence_lines(text: &str, needle: &str) -> Vec<usize> {
+    let (mut line, mut scanned) = (1, 0);
+    text.match_indices(needle)
+        .map(|(at, _)| {
+            line += text
+                .get(scanned..at)
+                .unwrap_or_default()
+                .matches('\n')
+                .count();
+            scanned = at;
+            line
+        })
+        .collect()
+}
+
+/// The line of the `k`-th occurrence, or 1.
+fn nth(lines: &[usize], k: usize) -> usize {
+    lines.get(k).copied().unwrap_or(1)
 }
 
 /// Walks the parser's events once before anything is built: nesting deeper than
@@ -160,18 +175,21 @@ pub(crate) fn parse(
         Format::EasyHandeye => {
             easy_handeye(documents.first().unwrap_or(&Yaml::Null), text, path, role)
         }
-        _ => documents
-            .iter()
-            .enumerate()
-            .map(|(k, doc)| {
-                let line = nth_line(text, "data", k);
-                Ok(StampedPose {
-                    time: None,
-                    pose: visp(doc).map_err(|m| parse_error(path, line, m))?,
-                    line,
+        _ => {
+            let lines = occurrence_lines(text, "data");
+            documents
+                .iter()
+                .enumerate()
+                .map(|(k, doc)| {
+                    let line = nth(&lines, k);
+                    Ok(StampedPose {
+                        time: None,
+                        pose: visp(doc).map_err(|m| parse_error(path, line, m))?,
+                        line,
+                    })
                 })
-            })
-            .collect(),
+                .collect()
+        }
     }
 }
 
@@ -206,10 +224,16 @@ fn opencv(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<Stampe
         chosen.push((index, name, value));
     }
     chosen.sort_by_key(|(k, _, _)| *k);
+    let mut key_lines = std::collections::HashMap::new();
+    for (index, text_line) in text.lines().enumerate() {
+        if let Some((key, _)) = text_line.split_once(':') {
+            key_lines.entry(key.trim()).or_insert(index + 1);
+        }
+    }
     chosen
         .into_iter()
         .map(|(_, name, value)| {
-            let line = nth_line(text, &format!("{name}:"), 0);
+            let line = key_lines.get(name).copied().unwrap_or(1);
             let rows = matrix(value).ok_or_else(|| {
                 parse_error(
                     path,
@@ -246,11 +270,12 @@ fn moveit(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<Stampe
         Role::Hand => "effector_wrt_world",
         Role::Eye => "object_wrt_sensor",
     };
+    let lines = occurrence_lines(text, key);
     samples(root, path)?
         .iter()
         .enumerate()
         .map(|(k, sample)| {
-            let line = nth_line(text, key, k);
+            let line = nth(&lines, k);
             let rows = numbers(&sample[key]).ok_or_else(|| {
                 parse_error(
                     path,
@@ -274,11 +299,12 @@ fn easy_handeye(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<
         Role::Hand => "robot",
         Role::Eye => "tracking",
     };
+    let lines = occurrence_lines(text, &format!("{key}:"));
     samples(root, path)?
         .iter()
         .enumerate()
         .map(|(k, sample)| {
-            let line = nth_line(text, &format!("{key}:"), k);
+            let line = nth(&lines, k);
             let node = &sample[key];
             // ROS messages may wrap the transform in `transform:`.
             let node = if node["translation"].is_badvalue() {
@@ -437,7 +463,7 @@ fn read_visp_files(
     for (k, (_, file)) in files.iter().enumerate() {
         let text = read_text(file)?;
         let docs = load(&text, file)?;
-        let line = nth_line(&text, "data", 0);
+        let line = nth(&occurrence_lines(&text, "data"), 0);
         let doc = docs.first().unwrap_or(&Yaml::Null);
         let pose = visp(doc).map_err(|m| parse_error(file, line, m))?;
         poses.push(StampedPose {

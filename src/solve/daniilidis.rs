@@ -133,26 +133,25 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
 }
 
 /// Directions (l1, l2) solving a·l1² + b·l1·l2 + c·l2² = 0; the discriminant is clamped at zero
-/// because noise can push a double root slightly complex.
+/// because noise can push a double root slightly complex. The roots are taken in the stable
+/// homogeneous form (q, a) and (c, q) with q = −(b + sign(b)·√Δ)/2, never divided: when a and
+/// c both vanish (pure rotations, no translation at all) a quotient would be 0/0.
 fn quadratic_directions([a, b, c]: [f64; 3]) -> Vec<(f64, f64)> {
     let scale = a.abs().max(b.abs()).max(c.abs());
-    if scale == 0.0 {
+    if scale == 0.0 || !scale.is_finite() {
         return vec![(1.0, 0.0), (0.0, 1.0)];
     }
     let (a, b, c) = (a / scale, b / scale, c / scale);
     let root = (b * b - 4.0 * a * c).max(0.0).sqrt();
-    if a.abs() >= c.abs() {
-        // s = l1 / l2 solves a s² + b s + c = 0.
-        [(-b + root) / (2.0 * a), (-b - root) / (2.0 * a)]
-            .into_iter()
-            .map(|s| (s, 1.0))
-            .collect()
+    let q = -0.5 * (b + b.signum() * root);
+    let directions: Vec<(f64, f64)> = [(q, a), (c, q)]
+        .into_iter()
+        .filter(|&(l1, l2)| l1.is_finite() && l2.is_finite() && l1 * l1 + l2 * l2 > 1e-30)
+        .collect();
+    if directions.is_empty() {
+        vec![(1.0, 0.0), (0.0, 1.0)]
     } else {
-        // t = l2 / l1 solves c t² + b t + a = 0.
-        [(-b + root) / (2.0 * c), (-b - root) / (2.0 * c)]
-            .into_iter()
-            .map(|t| (1.0, t))
-            .collect()
+        directions
     }
 }
 

@@ -135,6 +135,15 @@ pub enum Error {
         /// The most frames allowed.
         limit: usize,
     },
+    /// An output would replace one of the calibration's input files.
+    #[error(
+        "{path} is an input of this calibration, and handeye never writes its inputs: choose \
+         another file name"
+    )]
+    WouldOverwriteInput {
+        /// The output path given.
+        path: PathBuf,
+    },
     /// The motions do not determine X.
     #[error("degenerate motion set: {0}")]
     Degenerate(String),

@@ -17,7 +17,8 @@ pub fn parse_any(data: &[u8], format: Option<Format>) {
     let Ok(text) = text_from_bytes(data.to_vec(), path) else {
         return;
     };
-    let lines = text.lines().count().max(1);
+    // YAML counts a lone carriage return as a line break too (old Mac files).
+    let lines = 1 + text.matches('\n').count() + text.matches('\r').count();
     for role in [Role::Hand, Role::Eye] {
         for (quat_order, angle_unit) in [
             (QuatOrder::Xyzw, AngleUnit::Degrees),

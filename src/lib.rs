@@ -36,6 +36,7 @@ pub mod pipeline;
 pub mod pose;
 pub mod report;
 pub mod select;
+pub mod session;
 pub mod solve;
 pub mod synth;
 pub mod timing;

@@ -221,10 +221,7 @@ pub fn truth_json(x: &Isometry3<f64>, config: &Config) -> Value {
 
 /// Reads X from a ground-truth or result JSON file.
 pub fn read_truth(path: &Path, setup: Setup) -> Result<Isometry3<f64>> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::pose::read_text_file(path)?;
     parse_truth(&text, path, setup)
 }
 
@@ -279,18 +276,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let temporary = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = std::fs::File::create(&temporary)
-        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()))
-        .and_then(|()| std::fs::rename(&temporary, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temporary);
-    }
-    result.map_err(io_error)
+    let mut temporary = tempfile::NamedTempFile::new_in(dir).map_err(io_error)?;
+    temporary.write_all(bytes).map_err(io_error)?;
+    temporary.as_file().sync_all().map_err(io_error)?;
+    temporary.persist(path).map_err(|e| io_error(e.error))?;
+    Ok(())
 }
 
 /// Poses as a TUM trajectory: `timestamp tx ty tz qx qy qz qw`, full precision.

@@ -41,6 +41,11 @@ pub fn run(args: Args) -> Result<()> {
     config.bootstrap = args.bootstrap;
     config.validate()?;
     let loaded = load(&args.input, &mut config)?;
+    let input_paths: Vec<&std::path::Path> =
+        loaded.inputs.iter().map(|i| i.path.as_path()).collect();
+    for out in args.out.iter().chain(&args.input.session) {
+        handeye::session::refuse_inputs(out, &input_paths)?;
+    }
     let frames = &loaded.pairing.frames;
     let mut calibration =
         pipeline::calibrate(frames, &config, config.select, loaded.truth.as_ref())
@@ -69,18 +74,53 @@ pub fn run(args: Args) -> Result<()> {
     }
     // Printed by `load` already; the JSON carries them with the calibration's own.
     calibration.warnings.extend(loaded.warnings.iter().cloned());
+    let json = report::result_json(
+        &calibration,
+        &config,
+        &loaded.inputs,
+        loaded.pairing.time_offset_s,
+    );
     if let Some(out) = &args.out {
-        let json = report::result_json(
-            &calibration,
-            &config,
-            &loaded.inputs,
-            loaded.pairing.time_offset_s,
-        );
         let text = serde_json::to_string_pretty(&json)?;
         report::write_atomic(out, text.as_bytes())?;
         if !args.input.quiet {
             println!("wrote {}", out.display());
         }
     }
+    match (&loaded.opened, &args.input.session) {
+        (Some(opened), _) => {
+            if !args.input.quiet {
+                println!("{}", compared_with_session(opened, &calibration.x));
+            }
+        }
+        (None, Some(path)) => {
+            let session =
+                handeye::session::Session::new(&loaded.inputs, loaded.reading, &config, Some(json));
+            session.save(path)?;
+            if !args.input.quiet {
+                println!("saved the session to {}", path.display());
+            }
+        }
+        (None, None) => {}
+    }
     Ok(())
+}
+
+/// Whether the recomputed X is the one the session saved.
+fn compared_with_session(
+    session: &handeye::session::Session,
+    x: &nalgebra::Isometry3<f64>,
+) -> String {
+    let Some(saved) = session.x() else {
+        return "the session holds no result to compare with".into();
+    };
+    let rotation = saved.rotation.angle_to(&x.rotation).to_degrees();
+    let translation = (saved.translation.vector - x.translation.vector).norm();
+    if rotation < 1e-9 && translation < 1e-9 {
+        "the recomputed X is the session's".into()
+    } else {
+        format!(
+            "the recomputed X differs from the session's by {rotation:.4}° and {translation:.4} units"
+        )
+    }
 }

@@ -219,11 +219,17 @@ enum MetricArg {
 #[derive(clap::Args)]
 struct InputArgs {
     /// Hand poses (robot or tracker): a file, or a directory of ViSP pose files.
-    #[arg(long, value_name = "FILE", required_unless_present = "samples")]
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["samples", "session"])]
     hand: Option<PathBuf>,
     /// Eye poses (camera against the calibration pattern): a file or a ViSP directory.
-    #[arg(long, value_name = "FILE", required_unless_present = "samples")]
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["samples", "session"])]
     eye: Option<PathBuf>,
+    /// A session file. With --hand/--eye (or --samples), `calibrate` saves the session there:
+    /// inputs with SHA-256, reading options, parameters, result. Alone, the inputs, reading
+    /// options and parameters come from the session (parameter flags are then ignored), and
+    /// inputs changed since it was saved are named.
+    #[arg(long, value_name = "FILE")]
+    session: Option<PathBuf>,
     /// One file with both streams (OpenCV T1_/T2_, MoveIt or easy_handeye2 samples): the same
     /// as giving it as --hand and --eye.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["hand", "eye"])]
@@ -498,6 +504,10 @@ fn parse_euler_order(text: &str) -> std::result::Result<[u8; 3], String> {
 
 /// Everything read from the input files.
 struct Loaded {
+    /// The session the inputs came from, when one was opened.
+    opened: Option<handeye::session::Session>,
+    /// How the inputs were read, for a session to save.
+    reading: handeye::session::SessionReading,
     pairing: Pairing,
     truth: Option<Isometry3<f64>>,
     inputs: Vec<InputFile>,
@@ -507,12 +517,87 @@ struct Loaded {
 
 /// Reads, checks the conventions and units, pairs and reports the inputs. With
 /// `--conventions auto` the conventions in `config` are replaced by the best reading.
+/// Where the inputs are and how to read them: from the flags, or from an opened session.
+struct Sources {
+    hand: PathBuf,
+    eye: PathBuf,
+    truth: Option<PathBuf>,
+    reading: handeye::session::SessionReading,
+    opened: Option<handeye::session::Session>,
+}
+
+impl Sources {
+    fn new(input: &InputArgs, config: &mut Config) -> Result<Sources> {
+        let given = input.hand.is_some() || input.eye.is_some() || input.samples.is_some();
+        match (&input.session, given) {
+            (Some(path), false) => Sources::from_session(path, input.quiet, config),
+            _ => {
+                let (hand, eye) = input.paths()?;
+                Ok(Sources {
+                    hand: hand.to_path_buf(),
+                    eye: eye.to_path_buf(),
+                    truth: input.truth.clone(),
+                    reading: handeye::session::SessionReading {
+                        hand: input.read_options(Role::Hand),
+                        eye: input.read_options(Role::Eye),
+                        every: input.every as usize,
+                    },
+                    opened: None,
+                })
+            }
+        }
+    }
+
+    fn from_session(path: &Path, quiet: bool, config: &mut Config) -> Result<Sources> {
+        let session = handeye::session::Session::open(path).context("opening the session")?;
+        let checks = session.check_inputs(Some(path));
+        let mut missing = Vec::new();
+        for check in &checks {
+            match (&check.state, check.message()) {
+                (handeye::session::InputState::Missing(_), Some(m)) => missing.push(m),
+                (_, Some(m)) if !quiet => eprintln!("warning: {m}"),
+                _ => {}
+            }
+        }
+        if !missing.is_empty() {
+            anyhow::bail!("{}: {}", path.display(), missing.join("; "));
+        }
+        let find = |role: &str| {
+            checks
+                .iter()
+                .find(|c| c.input.role == role)
+                .map(|c| c.path().to_path_buf())
+        };
+        let (Some(hand), Some(eye)) = (find("hand"), find("eye")) else {
+            anyhow::bail!(
+                "{}: the session names no hand or no eye file: it cannot be recomputed",
+                path.display()
+            );
+        };
+        *config = session.config.clone();
+        if !quiet {
+            eprintln!(
+                "opened session {} (the parameters are the session's)",
+                path.display()
+            );
+        }
+        Ok(Sources {
+            hand,
+            eye,
+            truth: find("truth"),
+            reading: session.reading.clone(),
+            opened: Some(session),
+        })
+    }
+}
+
 fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
-    let (hand_path, eye_path) = input.paths()?;
-    let hand = pose::read_poses_with(hand_path, &input.read_options(Role::Hand))
+    let sources = Sources::new(input, config)?;
+    let (hand_path, eye_path) = (sources.hand.as_path(), sources.eye.as_path());
+    let hand = pose::read_poses_with(hand_path, &sources.reading.hand)
         .context("reading the hand poses")?;
-    let eye = pose::read_poses_with(eye_path, &input.read_options(Role::Eye))
-        .context("reading the eye poses")?;
+    let eye =
+        pose::read_poses_with(eye_path, &sources.reading.eye).context("reading the eye poses")?;
     let (mut pairing, mut alignment) =
         handeye::timing::pair(&hand, &eye, config).context("pairing hand and eye poses")?;
     let detection = handeye::detect::check_streams(&hand, &eye, config, pairing.time_offset_s);
@@ -539,16 +624,16 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         }
         detection_warnings.extend(d.warnings.iter().skip(1).cloned());
     }
-    if input.every > 1 {
+    let every = sources.reading.every;
+    if every > 1 {
         let before = pairing.frames.len();
-        pairing.frames = pairing.frames.every(input.every as usize);
+        pairing.frames = pairing.frames.every(every);
         pairing.warnings.push(format!(
-            "--every {}: kept {} of {before} frames",
-            input.every,
+            "--every {every}: kept {} of {before} frames",
             pairing.frames.len()
         ));
     }
-    let truth = input
+    let truth = sources
         .truth
         .as_deref()
         .map(|path| handeye::report::read_truth(path, config.conventions.setup))
@@ -558,7 +643,7 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         InputFile::new("hand", hand_path)?,
         InputFile::new("eye", eye_path)?,
     ];
-    if let Some(path) = &input.truth {
+    if let Some(path) = &sources.truth {
         inputs.push(InputFile::new("truth", path)?);
     }
     if !input.quiet {
@@ -587,6 +672,8 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         }
     }
     Ok(Loaded {
+        opened: sources.opened,
+        reading: sources.reading,
         pairing,
         truth,
         inputs,

@@ -11,7 +11,7 @@ mod yaml;
 pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
 pub use read::{
     AngleUnit, Format, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, parse_poses,
-    parse_poses_with, read_poses, read_poses_with, text_from_bytes,
+    parse_poses_with, read_poses, read_poses_with, read_text_file, text_from_bytes,
 };
 pub use write::{write_poses, write_samples};
 

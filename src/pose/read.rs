@@ -244,6 +244,12 @@ pub fn read_poses_with(path: &Path, options: &ReadOptions) -> Result<PoseStream>
     parsed
 }
 
+/// The text of a file handeye reads (a pose, truth or session file), refusing files larger
+/// than 512 MiB and text that is not UTF-8, with the file (and line) in the error.
+pub fn read_text_file(path: &Path) -> Result<String> {
+    read_text(path)
+}
+
 /// The file's text, refusing files too large to be pose files and text that is not UTF-8.
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     let io_error = |source| Error::Io {

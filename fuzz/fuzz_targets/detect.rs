@@ -1,0 +1,9 @@
+//! Fuzzes format detection and whichever reader it picks: any bytes must give poses or a typed error, never a panic,
+//! hang or unbounded allocation.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    handeye::fuzzing::parse_any(data, None);
+});

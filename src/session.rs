@@ -1,0 +1,274 @@
+//! Sessions: everything needed to redo or review a calibration in one JSON file — the input
+//! files with their SHA-256, how they were read, the parameters and the result. Opening a
+//! session tells whether its inputs have changed or gone since it was saved. Sessions are
+//! written atomically and never over one of their own inputs.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::pose::ReadOptions;
+use crate::report::{InputFile, write_atomic};
+
+/// The session format's version; a newer one is refused with a message rather than misread.
+pub const SESSION_VERSION: u32 = 1;
+
+/// One input file as it was when the session was saved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionInput {
+    /// "hand", "eye" or "truth".
+    pub role: String,
+    /// Absolute path (a directory for ViSP pose files).
+    pub path: PathBuf,
+    /// Hex SHA-256 of the content then.
+    pub sha256: String,
+}
+
+/// How the inputs were read and thinned.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionReading {
+    /// Reader options of the hand file.
+    pub hand: ReadOptions,
+    /// Reader options of the eye file.
+    pub eye: ReadOptions,
+    /// Every k-th paired frame was kept (1: all).
+    pub every: usize,
+}
+
+/// A saved calibration session.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Session {
+    /// Format version, [`SESSION_VERSION`].
+    pub handeye_session: u32,
+    /// When it was saved, seconds since 1970 (UTC).
+    pub saved_unix_s: u64,
+    /// The inputs with their hashes.
+    pub inputs: Vec<SessionInput>,
+    /// How they were read.
+    pub reading: SessionReading,
+    /// Every parameter of the calibration.
+    pub config: Config,
+    /// The result JSON of the calibration, when there was one.
+    pub result: Option<serde_json::Value>,
+}
+
+/// What became of an input since the session was saved.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InputState {
+    /// Same content.
+    Unchanged,
+    /// Different content; the new hash.
+    Changed(String),
+    /// Not readable at the recorded path (the reason), nor beside the session file.
+    Missing(String),
+    /// Not at the recorded path but found beside the session file (a folder that was moved or
+    /// copied whole); `changed` holds the new hash when its content differs too.
+    Moved {
+        /// Where it is now.
+        to: PathBuf,
+        /// The new hash, when the content changed as well.
+        changed: Option<String>,
+    },
+}
+
+/// An input and its state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputCheck {
+    /// The input as recorded.
+    pub input: SessionInput,
+    /// Its state now.
+    pub state: InputState,
+}
+
+impl InputCheck {
+    /// Where to read the input now: the recorded path, or where it moved to.
+    pub fn path(&self) -> &Path {
+        match &self.state {
+            InputState::Moved { to, .. } => to,
+            _ => &self.input.path,
+        }
+    }
+
+    /// A sentence for the user when the input is not as it was, else `None`.
+    pub fn message(&self) -> Option<String> {
+        let (role, path) = (&self.input.role, self.input.path.display());
+        let short = |hash: &str| hash.get(..12).unwrap_or(hash).to_string();
+        match &self.state {
+            InputState::Unchanged => None,
+            InputState::Changed(now) => Some(format!(
+                "the {role} file {path} has changed since the session was saved (SHA-256 {}… \
+                 then, {}… now): the results are recomputed from the file as it is now",
+                short(&self.input.sha256),
+                short(now)
+            )),
+            InputState::Missing(why) => Some(format!(
+                "the {role} file {path} cannot be read ({why}): put it back or open its \
+                 recording again"
+            )),
+            InputState::Moved { to, changed: None } => Some(format!(
+                "the {role} file is no longer at {path}; the unchanged copy at {} is used",
+                to.display()
+            )),
+            InputState::Moved {
+                to,
+                changed: Some(now),
+            } => Some(format!(
+                "the {role} file is no longer at {path}, and the file of its name at {} has \
+                 other content (SHA-256 {}… then, {}… now): the results are recomputed from it",
+                to.display(),
+                short(&self.input.sha256),
+                short(now)
+            )),
+        }
+    }
+}
+
+impl Session {
+    /// A session of the given inputs, reading, parameters and result. Input paths are made
+    /// absolute so the session opens from any working directory.
+    pub fn new(
+        inputs: &[InputFile],
+        reading: SessionReading,
+        config: &Config,
+        result: Option<serde_json::Value>,
+    ) -> Session {
+        let saved_unix_s = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        Session {
+            handeye_session: SESSION_VERSION,
+            saved_unix_s,
+            inputs: inputs
+                .iter()
+                .map(|i| SessionInput {
+                    role: i.role.to_string(),
+                    path: std::path::absolute(&i.path).unwrap_or_else(|_| i.path.clone()),
+                    sha256: i.sha256.clone(),
+                })
+                .collect(),
+            reading,
+            config: config.clone(),
+            result,
+        }
+    }
+
+    /// The X of the saved result, when there is one.
+    pub fn x(&self) -> Option<nalgebra::Isometry3<f64>> {
+        let result = self.result.as_ref()?.to_string();
+        crate::report::parse_truth(&result, Path::new("session"), self.config.conventions.setup)
+            .ok()
+    }
+
+    /// The input of a role, if the session has one.
+    pub fn input(&self, role: &str) -> Option<&SessionInput> {
+        self.inputs.iter().find(|i| i.role == role)
+    }
+
+    /// The session as pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Writes the session atomically, refusing to write over one of its inputs.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let paths: Vec<&Path> = self.inputs.iter().map(|i| i.path.as_path()).collect();
+        refuse_inputs(path, &paths)?;
+        write_atomic(path, self.to_json().as_bytes())
+    }
+
+    /// Reads a session file.
+    pub fn open(path: &Path) -> Result<Session> {
+        let text = crate::pose::read_text_file(path)?;
+        Session::from_json(&text, path)
+    }
+
+    /// Parses session text; `path` names the source in errors.
+    pub fn from_json(text: &str, path: &Path) -> Result<Session> {
+        let json_error = |message: String| Error::Json {
+            path: path.to_path_buf(),
+            message,
+        };
+        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+            json_error(format!(
+                "line {}: not a session file (invalid JSON: {e})",
+                e.line()
+            ))
+        })?;
+        match value
+            .get("handeye_session")
+            .and_then(serde_json::Value::as_u64)
+        {
+            None => {
+                return Err(json_error(
+                    "not a handeye session (no \"handeye_session\" version): open a file that \
+                     `handeye calibrate --session` or the app's Save session wrote"
+                        .into(),
+                ));
+            }
+            Some(v) if v > u64::from(SESSION_VERSION) => {
+                return Err(json_error(format!(
+                    "session version {v} is newer than this handeye reads \
+                     ({SESSION_VERSION}): update handeye"
+                )));
+            }
+            Some(_) => {}
+        }
+        serde_json::from_value(value).map_err(|e| json_error(format!("a malformed session: {e}")))
+    }
+
+    /// Hashes every input again. `session_path` is where the session file is, to find inputs
+    /// moved together with it.
+    pub fn check_inputs(&self, session_path: Option<&Path>) -> Vec<InputCheck> {
+        self.inputs
+            .iter()
+            .map(|input| InputCheck {
+                input: input.clone(),
+                state: input_state(input, session_path),
+            })
+            .collect()
+    }
+}
+
+fn input_state(input: &SessionInput, session_path: Option<&Path>) -> InputState {
+    let hash = |path: &Path| InputFile::new("input", path).map(|f| f.sha256);
+    match hash(&input.path) {
+        Ok(now) if now == input.sha256 => InputState::Unchanged,
+        Ok(now) => InputState::Changed(now),
+        Err(error) => {
+            let beside = session_path
+                .and_then(Path::parent)
+                .zip(input.path.file_name())
+                .map(|(dir, name)| dir.join(name));
+            match beside.map(|p| (hash(&p), p)) {
+                Some((Ok(now), to)) => InputState::Moved {
+                    to,
+                    changed: (now != input.sha256).then_some(now),
+                },
+                _ => InputState::Missing(match error {
+                    Error::Io { source, .. } => source.to_string(),
+                    other => other.to_string(),
+                }),
+            }
+        }
+    }
+}
+
+/// Refuses an output path that is one of the inputs: handeye never writes its inputs.
+pub fn refuse_inputs(output: &Path, inputs: &[&Path]) -> Result<()> {
+    let canonical = |p: &Path| std::fs::canonicalize(p).ok();
+    let Some(out) = canonical(output) else {
+        // A file that does not exist yet is no input.
+        return Ok(());
+    };
+    if inputs
+        .iter()
+        .any(|i| canonical(i).is_some_and(|i| i == out))
+    {
+        return Err(Error::WouldOverwriteInput {
+            path: output.to_path_buf(),
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,246 @@
+//! Sessions: saved with the inputs' SHA-256, opened again with the same parameters and result,
+//! changed, moved and missing inputs named; outputs written atomically and never over an input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use handeye::report::InputFile;
+use handeye::session::{InputState, Session, SessionReading};
+use handeye::{Config, Error};
+
+fn handeye(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_handeye"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// A small recording in a fresh directory.
+fn recording() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let out = handeye(
+        &["synth", "--out", ".", "--frames", "40", "--seed", "3"],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    dir
+}
+
+fn session_of(dir: &Path) -> Session {
+    let inputs = [
+        InputFile::new("hand", &dir.join("hand.tum")).unwrap(),
+        InputFile::new("eye", &dir.join("eye.tum")).unwrap(),
+    ];
+    let reading = SessionReading {
+        hand: Default::default(),
+        eye: Default::default(),
+        every: 1,
+    };
+    let config = Config {
+        theta_t_deg: 20.0,
+        codebook: 123,
+        ..Config::default()
+    };
+    Session::new(&inputs, reading, &config, None)
+}
+
+#[test]
+fn a_saved_session_opens_with_the_same_inputs_and_parameters() {
+    let dir = recording();
+    let session = session_of(dir.path());
+    let path = dir.path().join("s.session.json");
+    session.save(&path).unwrap();
+    let opened = Session::open(&path).unwrap();
+    assert_eq!(opened, session);
+    assert_eq!(opened.config.codebook, 123);
+    assert!(opened.input("hand").unwrap().path.is_absolute());
+    let checks = opened.check_inputs(Some(&path));
+    assert_eq!(checks.len(), 2);
+    assert!(checks.iter().all(|c| c.state == InputState::Unchanged));
+    assert!(checks.iter().all(|c| c.message().is_none()));
+    // Written atomically: nothing but the session and the recording in the directory.
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["eye.tum", "hand.tum", "s.session.json", "truth.json"]
+    );
+}
+
+#[test]
+fn changed_moved_and_missing_inputs_are_named() {
+    let dir = recording();
+    let path = dir.path().join("s.json");
+    session_of(dir.path()).save(&path).unwrap();
+    // Changed: one appended comment line.
+    let eye = dir.path().join("eye.tum");
+    let mut content = std::fs::read_to_string(&eye).unwrap();
+    content.push_str("# edited\n");
+    std::fs::write(&eye, content).unwrap();
+    let checks = Session::open(&path).unwrap().check_inputs(Some(&path));
+    assert_eq!(checks[0].state, InputState::Unchanged);
+    assert!(matches!(checks[1].state, InputState::Changed(_)));
+    let message = checks[1].message().unwrap();
+    assert!(message.contains("the eye file"), "{message}");
+    assert!(
+        message.contains("has changed since the session was saved"),
+        "{message}"
+    );
+    // Moved with the session: found beside it.
+    let moved = dir.path().join("moved");
+    std::fs::create_dir(&moved).unwrap();
+    for name in ["hand.tum", "s.json"] {
+        std::fs::rename(dir.path().join(name), moved.join(name)).unwrap();
+    }
+    let path = moved.join("s.json");
+    let checks = Session::open(&path).unwrap().check_inputs(Some(&path));
+    assert_eq!(
+        checks[0].state,
+        InputState::Moved {
+            to: moved.join("hand.tum"),
+            changed: None
+        }
+    );
+    assert_eq!(checks[0].path(), moved.join("hand.tum"));
+    // Missing: the eye file is neither where it was nor beside the session.
+    std::fs::remove_file(&eye).unwrap();
+    let checks = Session::open(&path).unwrap().check_inputs(Some(&path));
+    assert!(matches!(checks[1].state, InputState::Missing(_)));
+    assert!(checks[1].message().unwrap().contains("cannot be read"));
+}
+
+#[test]
+fn a_session_is_never_written_over_an_input() {
+    let dir = recording();
+    let hand = dir.path().join("hand.tum");
+    let before = std::fs::read(&hand).unwrap();
+    let error = session_of(dir.path()).save(&hand).unwrap_err();
+    assert!(
+        matches!(error, Error::WouldOverwriteInput { .. }),
+        "{error}"
+    );
+    assert!(error.to_string().contains("never writes its inputs"));
+    assert_eq!(std::fs::read(&hand).unwrap(), before);
+}
+
+#[test]
+fn files_that_are_not_sessions_are_refused_with_the_reason() {
+    let cases = [
+        ("{", "not a session file (invalid JSON"),
+        ("{\"tool\": \"handeye\"}", "not a handeye session"),
+        ("{\"handeye_session\": 99}", "session version 99 is newer"),
+        (
+            "{\"handeye_session\": 1, \"inputs\": 3}",
+            "a malformed session",
+        ),
+    ];
+    for (text, expected) in cases {
+        let error = Session::from_json(text, Path::new("x.json")).unwrap_err();
+        let message = error.to_string();
+        assert!(message.starts_with("x.json: "), "{message}");
+        assert!(message.contains(expected), "{message}");
+    }
+}
+
+#[test]
+fn the_cli_saves_reopens_and_notices_changes() {
+    let dir = recording();
+    let d = dir.path();
+    let out = handeye(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--theta-t",
+            "20",
+            "--codebook",
+            "150",
+            "--session",
+            "run.json",
+            "--out",
+            "result.json",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(text(&out).contains("saved the session to run.json"));
+    let session = Session::open(&d.join("run.json")).unwrap();
+    assert_eq!(session.config.theta_t_deg, 20.0);
+    assert_eq!(session.config.codebook, 150);
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("result.json")).unwrap()).unwrap();
+    assert_eq!(session.result.as_ref(), Some(&result));
+
+    // Reopened alone: the session's parameters, the same X.
+    let out = handeye(&["calibrate", "--session", "run.json"], d);
+    assert!(out.status.success(), "{}", text(&out));
+    let said = text(&out);
+    assert!(said.contains("opened session run.json"), "{said}");
+    assert!(said.contains("the recomputed X is the session's"), "{said}");
+    assert!(said.contains("θt = 20°"), "{said}");
+
+    // A changed input is named, and the X recomputed from it.
+    let hand = d.join("hand.tum");
+    let content = std::fs::read_to_string(&hand).unwrap();
+    let edited: Vec<&str> = content
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(5)
+        .collect();
+    std::fs::write(&hand, edited.join("\n")).unwrap();
+    let out = handeye(&["calibrate", "--session", "run.json"], d);
+    assert!(out.status.success(), "{}", text(&out));
+    let said = text(&out);
+    assert!(said.contains("warning: the hand file"), "{said}");
+    assert!(
+        said.contains("has changed since the session was saved"),
+        "{said}"
+    );
+
+    // A missing input stops with one line naming it.
+    std::fs::remove_file(d.join("eye.tum")).unwrap();
+    let out = handeye(&["calibrate", "--session", "run.json"], d);
+    assert!(!out.status.success());
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("the eye file"), "{said}");
+    assert!(said.contains("cannot be read"), "{said}");
+}
+
+#[test]
+fn the_cli_never_writes_an_input() {
+    let dir = recording();
+    let d = dir.path();
+    let before = std::fs::read(d.join("eye.tum")).unwrap();
+    for flag in ["--out", "--session"] {
+        let out = handeye(
+            &[
+                "calibrate",
+                "--hand",
+                "hand.tum",
+                "--eye",
+                "eye.tum",
+                flag,
+                "eye.tum",
+            ],
+            d,
+        );
+        assert!(!out.status.success(), "{flag}");
+        let said = String::from_utf8_lossy(&out.stderr);
+        assert!(said.contains("never writes its inputs"), "{flag}: {said}");
+        assert_eq!(std::fs::read(d.join("eye.tum")).unwrap(), before);
+    }
+}

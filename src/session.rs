@@ -144,7 +144,8 @@ impl Session {
                 .iter()
                 .map(|i| SessionInput {
                     role: i.role.to_string(),
-                    path: std::path::absolute(&i.path).unwrap_or_else(|_| i.path.clone()),
+                    // Content that is no file (the app's bundled sample) keeps its name.
+                    path: std::fs::canonicalize(&i.path).unwrap_or_else(|_| i.path.clone()),
                     sha256: i.sha256.clone(),
                 })
                 .collect(),

@@ -4,6 +4,7 @@
 //! every number comes from the library through [`worker`].
 
 mod panels;
+pub mod session;
 pub mod sphere;
 mod sweep;
 pub mod worker;
@@ -40,6 +41,8 @@ pub struct Initial {
     pub hand: Option<PathBuf>,
     pub eye: Option<PathBuf>,
     pub truth: Option<PathBuf>,
+    /// Where to autosave the session, and the slot the panic hook writes from.
+    pub autosave: Option<(PathBuf, session::Slot)>,
 }
 
 /// What persists between runs.
@@ -123,6 +126,8 @@ pub enum Role {
 enum Dialog {
     Open(Role, PathBuf),
     Export(PathBuf),
+    OpenSession(PathBuf),
+    SaveSession(PathBuf),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -165,6 +170,9 @@ pub struct HandeyeApp {
     pub results: Results,
     pub error: Option<String>,
     pub status: Option<String>,
+    /// Things to know about an opened or restored session (changed inputs, for example).
+    pub notes: Vec<String>,
+    pub autosave: Option<session::Autosave>,
     pub tab: Tab,
     pub sweep: sweep::SweepState,
     /// Where the sphere was last drawn, for hovering.
@@ -207,6 +215,8 @@ impl HandeyeApp {
             results: Results::default(),
             error: None,
             status: None,
+            notes: Vec::new(),
+            autosave: None,
             tab: Tab::Calibration,
             sweep: sweep::SweepState::default(),
             sphere_rect: None,
@@ -220,6 +230,7 @@ impl HandeyeApp {
             dialogs: channel(),
             gpu,
         };
+        let files_given = initial.hand.is_some() || initial.eye.is_some();
         let given = [
             (Role::Hand, initial.hand),
             (Role::Eye, initial.eye),
@@ -228,6 +239,23 @@ impl HandeyeApp {
         for (role, path) in given {
             if let Some(path) = path {
                 app.open(role, &path);
+            }
+        }
+        if let Some((path, slot)) = initial.autosave {
+            let left_behind = path.exists();
+            app.autosave = Some(session::Autosave::new(path.clone(), slot));
+            if left_behind && !files_given {
+                app.restore_autosave();
+            } else if left_behind {
+                // Files were asked for: the crashed run's session is kept, not replaced.
+                let kept = path.with_extension(format!("recovered-{}.json", std::process::id()));
+                if std::fs::rename(&path, &kept).is_ok() {
+                    app.notes.push(format!(
+                        "the last run did not end normally; its session was kept as {}: File → \
+                         Open session… restores it",
+                        kept.display()
+                    ));
+                }
             }
         }
         app.repair();
@@ -459,6 +487,8 @@ impl HandeyeApp {
             match dialog {
                 Dialog::Open(role, path) => self.open(role, &path),
                 Dialog::Export(path) => self.export(&path),
+                Dialog::OpenSession(path) => self.open_session(&path),
+                Dialog::SaveSession(path) => self.save_session(&path),
             }
         }
     }
@@ -484,6 +514,11 @@ impl HandeyeApp {
         }
         let offset = self.pairing.as_ref().and_then(|p| p.time_offset_s);
         let json = report::result_json(calibration, &self.settings.config, &inputs, offset);
+        let paths: Vec<&Path> = inputs.iter().map(|i| i.path.as_path()).collect();
+        if let Err(e) = handeye::session::refuse_inputs(path, &paths) {
+            self.error = Some(e.to_string());
+            return;
+        }
         let written = serde_json::to_string_pretty(&json)
             .map_err(|e| e.to_string())
             .and_then(|text| {
@@ -513,6 +548,29 @@ impl HandeyeApp {
                     .add_filter("JSON", &["json"])
                     .save_file()
                     .map(Dialog::Export),
+            };
+            if let Some(answer) = answer {
+                let _ = tx.send(answer);
+            }
+        });
+    }
+
+    /// Opens a session dialog (open, or save) on its own thread.
+    pub fn session_dialog(&self, save: bool) {
+        let tx = self.dialogs.0.clone();
+        std::thread::spawn(move || {
+            let dialog = rfd::FileDialog::new().add_filter("handeye session", &["json"]);
+            let answer = if save {
+                dialog
+                    .set_title("Save session")
+                    .set_file_name("handeye.session.json")
+                    .save_file()
+                    .map(Dialog::SaveSession)
+            } else {
+                dialog
+                    .set_title("Open session")
+                    .pick_file()
+                    .map(Dialog::OpenSession)
             };
             if let Some(answer) = answer {
                 let _ = tx.send(answer);
@@ -646,6 +704,11 @@ impl eframe::App for HandeyeApp {
         self.request();
         self.update_points();
         panels::ui(self, ui);
+        self.autosave_tick();
+        if self.autosave.is_some() {
+            // A change made just after a write is written on a later frame.
+            ctx.request_repaint_after(std::time::Duration::from_secs(1));
+        }
         if !self.results.done || self.sweep.running() {
             // Keep the spinner and elapsed time moving while the worker runs.
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
@@ -654,6 +717,10 @@ impl eframe::App for HandeyeApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, eframe::APP_KEY, &self.settings);
+    }
+
+    fn on_exit(&mut self) {
+        self.end_autosave();
     }
 }
 

@@ -23,6 +23,7 @@ pub(crate) const INCONSISTENT: [f32; 4] = [0.80, 0.0, 0.65, 0.9];
 /// The whole window.
 pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
     menu_ui(app, ui);
+    notes_ui(app, ui);
     egui::Panel::left("parameters")
         .resizable(true)
         .default_size(300.0)
@@ -62,6 +63,21 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
     });
 }
 
+/// What an opened or restored session needs the user to know, until dismissed.
+fn notes_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    if app.notes.is_empty() {
+        return;
+    }
+    egui::Panel::top("notes").show(ui, |ui| {
+        for note in &app.notes {
+            ui.label(RichText::new(format!("⚠ {note}")).color(Color32::from_rgb(170, 100, 0)));
+        }
+        if ui.small_button("dismiss").clicked() {
+            app.notes.clear();
+        }
+    });
+}
+
 fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     egui::Panel::top("menu").show(ui, |ui| {
         egui::MenuBar::new().ui(ui, |ui| {
@@ -91,6 +107,13 @@ fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                     .clicked()
                 {
                     app.dialog(None);
+                }
+                ui.separator();
+                if ui.button("Open session…").clicked() {
+                    app.session_dialog(false);
+                }
+                if ui.button("Save session…").clicked() {
+                    app.session_dialog(true);
                 }
                 if !app.settings.recent.is_empty() {
                     ui.separator();

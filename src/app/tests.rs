@@ -621,3 +621,147 @@ fn opening_a_recording_drops_the_samples_truth() {
     harness.state_mut().open(Role::Hand, &hand);
     assert!(harness.state().truth.is_none());
 }
+
+/// The sample written to files, opened, with parameters that differ from the defaults.
+fn open_sample_files(harness: &mut Harness<'_, HandeyeApp>, dir: &std::path::Path) {
+    let (hand, eye) = (dir.join("hand.tum"), dir.join("eye.tum"));
+    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
+    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    harness.state_mut().open(Role::Hand, &hand);
+    harness.state_mut().open(Role::Eye, &eye);
+    harness.state_mut().settings.config.codebook = 180;
+    harness.state_mut().settings.config.theta_t_deg = 22.0;
+    settle(harness);
+}
+
+#[test]
+fn a_saved_session_reopens_with_its_files_parameters_and_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut first = harness();
+    open_sample_files(&mut first, dir.path());
+    let path = dir.path().join("s.session.json");
+    first.state_mut().save_session(&path);
+    assert!(first.state().error.is_none(), "{:?}", first.state().error);
+    let x = first.state().current().unwrap().x;
+
+    let mut second = harness();
+    second.state_mut().open_session(&path);
+    settle(&mut second);
+    let app = second.state();
+    assert!(app.error.is_none(), "{:?}", app.error);
+    assert!(app.notes.is_empty(), "{:?}", app.notes);
+    assert_eq!(app.settings.config.codebook, 180);
+    assert_eq!(app.settings.config.theta_t_deg, 22.0);
+    assert_eq!(
+        app.hand.path.as_deref(),
+        Some(
+            dir.path()
+                .join("hand.tum")
+                .canonicalize()
+                .unwrap()
+                .as_path()
+        )
+    );
+    assert_eq!(app.current().unwrap().x, x);
+    assert!(app.truth.is_none(), "the sample's truth does not come back");
+
+    // The same session in the CLI: same inputs, same X.
+    let args = [
+        "handeye",
+        "calibrate",
+        "--session",
+        path.to_str().unwrap(),
+        "--quiet",
+    ];
+    crate::cli::run_args(args).unwrap();
+
+    // An edited input is named when the session is opened again.
+    let eye = dir.path().join("eye.tum");
+    std::fs::write(&eye, format!("{}# edited\n", super::SAMPLE_EYE)).unwrap();
+    let mut third = harness();
+    third.state_mut().open_session(&path);
+    settle(&mut third);
+    let notes = third.state().notes.join("\n");
+    assert!(notes.contains("the eye file"), "{notes}");
+    assert!(
+        notes.contains("has changed since the session was saved"),
+        "{notes}"
+    );
+    third.get_by_label(&format!("⚠ {}", third.state().notes[0]));
+    // Saving over an input is refused, and the input stays as it was.
+    let before = std::fs::read(&eye).unwrap();
+    third.state_mut().save_session(&eye);
+    assert!(
+        third
+            .state()
+            .error
+            .as_ref()
+            .unwrap()
+            .contains("never writes its inputs")
+    );
+    third.state_mut().export(&eye);
+    assert_eq!(std::fs::read(&eye).unwrap(), before);
+}
+
+#[test]
+fn the_autosave_is_written_by_the_panic_hook_and_restored_after_a_crash() {
+    let dir = tempfile::tempdir().unwrap();
+    let autosave = dir.path().join("state").join(super::session::AUTOSAVE_NAME);
+    let slot = super::session::Slot::default();
+    let with_autosave = |slot: super::session::Slot| {
+        let path = autosave.clone();
+        Harness::builder()
+            .with_size([1400.0, 900.0])
+            .build_eframe(move |cc| {
+                HandeyeApp::new(
+                    cc,
+                    Initial {
+                        autosave: Some((path, slot)),
+                        ..Initial::default()
+                    },
+                )
+            })
+    };
+    let mut first = with_autosave(slot.clone());
+    open_sample_files(&mut first, dir.path());
+    first.run_steps(3);
+    assert!(autosave.exists(), "no autosave at {}", autosave.display());
+
+    // A crash: the panic hook writes the newest state even when the file is gone.
+    std::fs::remove_file(&autosave).unwrap();
+    first.state_mut().settings.config.codebook = 181;
+    std::thread::sleep(Duration::from_millis(600));
+    first.run_steps(1);
+    super::session::install_panic_hook(slot.clone());
+    let crashed = std::panic::catch_unwind(|| panic!("a bug"));
+    let _ = std::panic::take_hook();
+    assert!(crashed.is_err());
+    let written = handeye::session::Session::open(&autosave).unwrap();
+    assert_eq!(written.config.codebook, 181);
+    drop(first);
+
+    // The next start restores it and says so.
+    let mut second = with_autosave(super::session::Slot::default());
+    settle(&mut second);
+    let app = second.state();
+    assert_eq!(app.settings.config.codebook, 181);
+    assert_eq!(app.settings.config.theta_t_deg, 22.0);
+    assert_eq!(
+        app.hand.path.as_deref(),
+        Some(
+            dir.path()
+                .join("hand.tum")
+                .canonicalize()
+                .unwrap()
+                .as_path()
+        )
+    );
+    assert!(
+        app.notes[0].contains("restored the session autosaved"),
+        "{:?}",
+        app.notes
+    );
+    // A clean exit removes it: nothing to restore next time.
+    second.state_mut().end_autosave();
+    assert!(!autosave.exists());
+}

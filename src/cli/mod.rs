@@ -72,10 +72,13 @@ struct GuiArgs {
 
 /// Opens the window; returns when it is closed.
 fn gui(args: GuiArgs) -> Result<()> {
+    let slot = crate::app::session::Slot::default();
+    crate::app::session::install_panic_hook(slot.clone());
     let initial = crate::app::Initial {
         hand: args.hand,
         eye: args.eye,
         truth: args.truth,
+        autosave: crate::app::session::default_autosave_path().map(|path| (path, slot)),
     };
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()

@@ -1,0 +1,237 @@
+//! The app's sessions: Save session… and Open session… (the same files as `handeye calibrate
+//! --session`), and the autosave that survives a crash. The session is rebuilt twice a second
+//! into a shared slot and written to disk when it changed (at most every few seconds); a panic
+//! hook writes the slot's newest state before the process dies, and a clean exit deletes the
+//! file, so an autosave found at start-up means the last run did not end normally and is
+//! restored.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use handeye::report;
+use handeye::session::{InputState, Session, SessionReading};
+
+use super::{HandeyeApp, Role, sample_input, sample_truth};
+
+/// How often the session is rebuilt into the slot the panic hook writes.
+const SNAPSHOT_EVERY: Duration = Duration::from_millis(500);
+/// How often, at most, a changed session is written to disk.
+const WRITE_EVERY: Duration = Duration::from_secs(3);
+/// The file name of the autosave in the app's storage directory.
+pub const AUTOSAVE_NAME: &str = "autosave.session.json";
+
+/// The newest session text and where it goes, shared with the panic hook.
+pub type Slot = Arc<Mutex<Option<(PathBuf, String)>>>;
+
+/// The autosave of one window.
+pub struct Autosave {
+    pub path: PathBuf,
+    pub slot: Slot,
+    snapshot: Option<Instant>,
+    written: Option<(Instant, String)>,
+}
+
+impl Autosave {
+    pub fn new(path: PathBuf, slot: Slot) -> Autosave {
+        Autosave {
+            path,
+            slot,
+            snapshot: None,
+            written: None,
+        }
+    }
+}
+
+/// Where the autosave lives: the app's storage directory (`~/.local/share/handeye` on Linux).
+pub fn default_autosave_path() -> Option<PathBuf> {
+    eframe::storage_dir("handeye").map(|dir| dir.join(AUTOSAVE_NAME))
+}
+
+/// Writes the slot's session when the process panics, then runs the previous hook.
+pub fn install_panic_hook(slot: Slot) {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        // try_lock: the panicking thread may hold the lock.
+        if let Ok(guard) = slot.try_lock()
+            && let Some((path, text)) = guard.as_ref()
+        {
+            let _ = report::write_atomic(path, text.as_bytes());
+        }
+        previous(info);
+    }));
+}
+
+/// The bundled sample's inputs are recorded as `sample …`, not as files.
+fn is_sample(path: &Path) -> bool {
+    path.to_string_lossy().starts_with("sample ")
+}
+
+impl HandeyeApp {
+    /// The current session: the open files, how they are read, the parameters and the result
+    /// of the chosen method (when it has finished).
+    pub fn session(&self) -> Session {
+        let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
+        if let Some((_, record)) = &self.truth {
+            inputs.push(record.clone());
+        }
+        let reading = SessionReading {
+            hand: self.settings.reading.for_role(handeye::pose::Role::Hand),
+            eye: self.settings.reading.for_role(handeye::pose::Role::Eye),
+            every: 1,
+        };
+        let offset = self.pairing.as_ref().and_then(|p| p.time_offset_s);
+        let result = self
+            .current()
+            .map(|c| report::result_json(c, &self.settings.config, &inputs, offset));
+        Session::new(&inputs, reading, &self.settings.config, result)
+    }
+
+    /// Saves the session atomically (never over an input).
+    pub fn save_session(&mut self, path: &Path) {
+        match self.session().save(path) {
+            Ok(()) => self.status = Some(format!("saved session {}", path.display())),
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Opens a session: its reading options, parameters and files; inputs that changed or
+    /// moved since it was saved are named in the notes.
+    pub fn open_session(&mut self, path: &Path) {
+        let session = match Session::open(path) {
+            Ok(s) => s,
+            Err(e) => {
+                self.error = Some(e.to_string());
+                return;
+            }
+        };
+        self.apply_session(&session, Some(path));
+        if self.error.is_none() {
+            self.status = Some(format!("opened session {}", path.display()));
+        }
+    }
+
+    fn apply_session(&mut self, session: &Session, path: Option<&Path>) {
+        let reading = &session.reading;
+        self.settings.reading.options = handeye::pose::ReadOptions {
+            role: None,
+            scale: 1.0,
+            ..reading.hand
+        };
+        self.settings.reading.hand_scale = reading.hand.scale;
+        self.settings.reading.eye_scale = reading.eye.scale;
+        self.settings.config = session.config.clone();
+        let mut notes = Vec::new();
+        let mut errors = Vec::new();
+        self.truth = None;
+        for check in session.check_inputs(path) {
+            let role = match check.input.role.as_str() {
+                "hand" => Role::Hand,
+                "eye" => Role::Eye,
+                _ => Role::Truth,
+            };
+            if is_sample(&check.input.path) {
+                match role {
+                    Role::Hand => self.hand = sample_input(Role::Hand),
+                    Role::Eye => self.eye = sample_input(Role::Eye),
+                    Role::Truth => self.truth = sample_truth(),
+                }
+                continue;
+            }
+            if let InputState::Missing(_) = check.state {
+                errors.extend(check.message());
+                continue;
+            }
+            notes.extend(check.message());
+            self.error = None;
+            self.open(role, check.path());
+            errors.extend(self.error.take());
+        }
+        self.notes = notes;
+        self.error = (!errors.is_empty()).then(|| errors.join("\n"));
+        self.repair();
+    }
+
+    /// Restores an autosave left by a run that did not end normally.
+    pub fn restore_autosave(&mut self) {
+        let Some(autosave) = &self.autosave else {
+            return;
+        };
+        let path = autosave.path.clone();
+        let Ok(session) = Session::open(&path) else {
+            return;
+        };
+        self.apply_session(&session, None);
+        let when = session.saved_unix_s;
+        self.notes.insert(
+            0,
+            format!(
+                "restored the session autosaved {} ago: handeye did not close normally last \
+                 time",
+                ago(when)
+            ),
+        );
+    }
+
+    /// Rebuilds the session into the slot twice a second and writes it when it changed.
+    pub fn autosave_tick(&mut self) {
+        let now = Instant::now();
+        let Some(autosave) = &self.autosave else {
+            return;
+        };
+        if autosave
+            .snapshot
+            .is_some_and(|t| now.duration_since(t) < SNAPSHOT_EVERY)
+        {
+            return;
+        }
+        // The time stamp would make every snapshot differ.
+        let mut session = self.session();
+        session.saved_unix_s = 0;
+        let unstamped = session.to_json();
+        let Some(autosave) = &mut self.autosave else {
+            return;
+        };
+        autosave.snapshot = Some(now);
+        session.saved_unix_s = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let text = session.to_json();
+        if let Ok(mut slot) = autosave.slot.lock() {
+            *slot = Some((autosave.path.clone(), text.clone()));
+        }
+        let due = autosave.written.as_ref().is_none_or(|(at, previous)| {
+            *previous != unstamped && now.duration_since(*at) >= WRITE_EVERY
+        });
+        if due {
+            if let Some(dir) = autosave.path.parent() {
+                let _ = std::fs::create_dir_all(dir);
+            }
+            if report::write_atomic(&autosave.path, text.as_bytes()).is_ok() {
+                autosave.written = Some((now, unstamped));
+            }
+        }
+    }
+
+    /// A clean exit: the autosave is not needed any more.
+    pub fn end_autosave(&mut self) {
+        if let Some(autosave) = &self.autosave {
+            let _ = std::fs::remove_file(&autosave.path);
+            if let Ok(mut slot) = autosave.slot.lock() {
+                *slot = None;
+            }
+        }
+    }
+}
+
+fn ago(unix_s: u64) -> String {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let seconds = now.saturating_sub(unix_s);
+    match seconds {
+        0..=119 => format!("{seconds} s"),
+        120..=7199 => format!("{} min", seconds / 60),
+        _ => format!("{} h", seconds / 3600),
+    }
+}

@@ -14,8 +14,8 @@ pub enum Error {
         /// What the operating system said.
         source: std::io::Error,
     },
-    /// A line that is not what the format expects.
-    #[error("{path}:{line}: {message}")]
+    /// A line that is not what the format expects (line 0: the file as a whole).
+    #[error("{}{}: {message}", path.display(), at_line(*line))]
     Parse {
         /// The file.
         path: PathBuf,
@@ -107,6 +107,9 @@ pub enum Error {
         /// Motions before pre-selection.
         total: usize,
     },
+    /// The time offset between the streams could not be estimated.
+    #[error("{0}")]
+    TimeOffset(String),
     /// Exhaustive search would take hours.
     #[error(
         "exhaustive search over {motions} pre-selected motions would score {pairs:.2e} pairs, \
@@ -158,6 +161,15 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+}
+
+/// `:line` after a file name, or nothing for an error about the whole file.
+fn at_line(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(":{line}")
+    }
 }
 
 /// Result type of the library.

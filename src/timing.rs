@@ -262,7 +262,7 @@ pub fn estimate_offset(
 ) -> Result<TimeAlignment> {
     let (hand_poses, eye_poses) = (timed(hand), timed(eye));
     let fail = |why: &str| {
-        Error::Degenerate(format!(
+        Error::TimeOffset(format!(
             "the time offset between {} and {} could not be estimated: {why}; give it with \
              --time-offset SECONDS",
             hand.path.display(),

@@ -99,7 +99,7 @@ fn auto_needs_timestamps_and_says_what_to_do() {
         p.time = None;
     }
     let error = estimate_offset(&s.hand, &untimed, &Default::default(), 1.0).unwrap_err();
-    assert!(matches!(error, Error::Degenerate(_)));
+    assert!(matches!(error, Error::TimeOffset(_)));
     assert!(
         error.to_string().contains("--time-offset SECONDS"),
         "{error}"

@@ -93,7 +93,12 @@ fn gui(args: GuiArgs) -> Result<()> {
         options,
         Box::new(|cc| Ok(Box::new(crate::app::HandeyeApp::new(cc, initial)))),
     )
-    .map_err(|e| anyhow::anyhow!("the window could not be opened: {e}"))
+    .map_err(|e| {
+        anyhow::anyhow!(
+            "the window could not be opened ({e}): start the app on a desktop session, or use \
+             `handeye calibrate` on the command line"
+        )
+    })
 }
 
 /// Runs the command line and turns an error into one line on stderr and exit code 1.

@@ -436,7 +436,10 @@ fn read_visp_files(
                         format!(
                             "the directory holds pose files named {}: give one of the files \
                              (its sequence is read) instead of the directory",
-                            many.join("…, ")
+                            many.iter()
+                                .map(|p| format!("{p}…"))
+                                .collect::<Vec<_>>()
+                                .join(", ")
                         ),
                     ));
                 }

@@ -1,0 +1,522 @@
+//! docs/ERRORS.md is the catalogue of every error a user can see. Each entry there
+//! (`### \`id\``, then `> words of the message`) has a case here that provokes the error and
+//! checks that the message carries those words, and every case here has its entry there.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+use handeye::pose::{Format, ReadOptions, Role, parse_poses_with, read_poses};
+use handeye::select::Method;
+use handeye::synth::{SynthConfig, synthesize};
+use handeye::{Config, pipeline};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+/// The message of reading `text` as `format` (detected when `None`) for the hand.
+fn parse(text: &str, format: Option<Format>) -> String {
+    let options = ReadOptions {
+        format,
+        role: Some(Role::Hand),
+        ..ReadOptions::default()
+    };
+    match parse_poses_with(text, Path::new("poses.txt"), &options) {
+        Ok(_) => panic!("{text:?} was read"),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// stderr of the binary run in `dir`.
+fn cli(args: &[&str], dir: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_handeye"))
+        .args(args)
+        .current_dir(dir)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "{args:?} succeeded");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn recording(dir: &Path, frames: usize) {
+    let out = Command::new(env!("CARGO_BIN_EXE_handeye"))
+        .args(["synth", "--out", ".", "--frames", &frames.to_string()])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+}
+
+fn calibrate(frames: &handeye::pose::Frames, config: &Config, method: Method) -> String {
+    match pipeline::calibrate(frames, config, method, None) {
+        Ok(_) => panic!("calibrated"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn synthetic(frames: usize) -> handeye::pose::Frames {
+    synthesize(&SynthConfig {
+        frames,
+        ..SynthConfig::default()
+    })
+    .frames
+}
+
+fn invalid(config: Config) -> String {
+    config.validate().unwrap_err().to_string()
+}
+
+const TUM: &str = "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n";
+
+/// Provokes one error in a scratch directory and returns its message.
+type Case = Box<dyn Fn(&Path) -> String>;
+
+fn cases() -> BTreeMap<&'static str, Case> {
+    let mut cases: BTreeMap<&'static str, Case> = BTreeMap::new();
+    let mut add = |id: &'static str, case: Case| {
+        assert!(cases.insert(id, case).is_none(), "{id} twice");
+    };
+    add(
+        "read/cannot-read",
+        Box::new(|d| {
+            read_poses(&d.join("missing.tum"), None)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "read/too-large",
+        Box::new(|d| {
+            let path = d.join("huge.tum");
+            std::fs::File::create(&path)
+                .unwrap()
+                .set_len(600 << 20)
+                .unwrap();
+            read_poses(&path, None).unwrap_err().to_string()
+        }),
+    );
+    add(
+        "read/not-utf8",
+        Box::new(|d| {
+            let path = d.join("latin1.tum");
+            std::fs::write(&path, b"# caf\xe9\n").unwrap();
+            read_poses(&path, None).unwrap_err().to_string()
+        }),
+    );
+    add(
+        "read/long-line",
+        Box::new(|_| parse(&"1".repeat(2 << 20), None)),
+    );
+    add(
+        "read/too-many-poses",
+        Box::new(|_| parse(&"1 0 0 0 0 0 0 1\n".repeat(1_000_002), None)),
+    );
+    add("read/unknown-format", Box::new(|_| parse("1 2 3\n", None)));
+    add(
+        "read/too-few-poses",
+        Box::new(|_| parse("0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n", None)),
+    );
+    add(
+        "read/holds-both",
+        Box::new(|_| {
+            let options = ReadOptions {
+                format: Some(Format::Moveit),
+                ..ReadOptions::default()
+            };
+            parse_poses_with("- {}\n", Path::new("samples.yaml"), &options)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "line/field-count",
+        Box::new(|_| parse("0 0 0 0 0 1\n", Some(Format::Tum))),
+    );
+    add(
+        "line/columns-change",
+        Box::new(|_| parse("0 0 0 0 0 0 0 1\n0 0 0 0 0 0 1\n", Some(Format::Tum))),
+    );
+    add(
+        "line/not-a-number",
+        Box::new(|_| parse("0 0 zero 0 0 0 0 1\n", Some(Format::Tum))),
+    );
+    add(
+        "line/not-finite",
+        Box::new(|_| parse("0 0 inf 0 0 0 0 1\n", Some(Format::Tum))),
+    );
+    add(
+        "line/quaternion-norm",
+        Box::new(|_| parse("0 0 0 0 0 0 0 2\n", Some(Format::Tum))),
+    );
+    add(
+        "matrix/count",
+        Box::new(|_| parse(&format!("{}\n", "0 ".repeat(14)), Some(Format::Matrix))),
+    );
+    add(
+        "matrix/last-row",
+        Box::new(|_| parse("1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1\n", Some(Format::Matrix))),
+    );
+    add(
+        "matrix/not-a-rotation",
+        Box::new(|_| parse("2 0 0 0 0 1 0 0 0 0 1 0\n", Some(Format::Matrix))),
+    );
+    add(
+        "table/no-translation",
+        Box::new(|_| {
+            parse(
+                "time,a,b,c,qx,qy,qz,qw\n0,0,0,0,0,0,0,1\n",
+                Some(Format::Table),
+            )
+        }),
+    );
+    add(
+        "table/no-rotation",
+        Box::new(|_| parse("time,x,y,z\n0,0,0,0\n", Some(Format::Table))),
+    );
+    add(
+        "table/row-width",
+        Box::new(|_| parse("x,y,z,qx,qy,qz,qw\n0,0,0,0,0,1\n", Some(Format::Table))),
+    );
+    add(
+        "table/not-finite",
+        Box::new(|_| parse("x,y,z,qx,qy,qz,qw\n0,a,0,0,0,0,1\n", Some(Format::Table))),
+    );
+    add(
+        "yaml/invalid",
+        Box::new(|_| parse("a: [1, 2\n", Some(Format::Visp))),
+    );
+    add(
+        "yaml/too-deep",
+        Box::new(|_| parse(&format!("{}1\n", "- ".repeat(100)), Some(Format::Visp))),
+    );
+    add(
+        "yaml/alias",
+        Box::new(|_| parse("a: &a [1]\nb: *a\n", Some(Format::Visp))),
+    );
+    add(
+        "yaml/too-large",
+        Box::new(|_| parse(&"# padding\n".repeat(7_000_000), Some(Format::Visp))),
+    );
+    add(
+        "opencv/not-a-mapping",
+        Box::new(|_| parse("%YAML:1.0\n- 1\n- 2\n", Some(Format::Opencv))),
+    );
+    add(
+        "opencv/not-numbers",
+        Box::new(|_| {
+            parse(
+                "%YAML:1.0\nT1_0: !!opencv-matrix\n   rows: 4\n   cols: 4\n   data: [a, b]\n",
+                Some(Format::Opencv),
+            )
+        }),
+    );
+    add(
+        "samples/not-a-list",
+        Box::new(|_| parse("robot: 1\n", Some(Format::EasyHandeye))),
+    );
+    add(
+        "moveit/no-matrix",
+        Box::new(|_| parse("- effector_wrt_world: [1, 2]\n", Some(Format::Moveit))),
+    );
+    add(
+        "easy-handeye/fields",
+        Box::new(|_| {
+            parse(
+                "- robot: {translation: {x: 1}}\n",
+                Some(Format::EasyHandeye),
+            )
+        }),
+    );
+    add(
+        "visp/six-numbers",
+        Box::new(|_| parse("rows: 6\ncols: 1\ndata: [1, 2, 3]\n", Some(Format::Visp))),
+    );
+    add(
+        "visp/ambiguous-directory",
+        Box::new(|d| {
+            let dir = d.join("visp");
+            std::fs::create_dir(&dir).unwrap();
+            for name in ["a_1.yaml", "b_1.yaml"] {
+                std::fs::write(dir.join(name), "data: [0, 0, 0, 0, 0, 0]\n").unwrap();
+            }
+            read_poses(&dir, None).unwrap_err().to_string()
+        }),
+    );
+    add(
+        "pair/length-mismatch",
+        Box::new(|d| {
+            std::fs::write(d.join("hand.txt"), "0 0 0 0 0 0 1\n".repeat(4)).unwrap();
+            std::fs::write(d.join("eye.txt"), "0 0 0 0 0 0 1\n".repeat(3)).unwrap();
+            cli(&["calibrate", "--hand", "hand.txt", "--eye", "eye.txt"], d)
+        }),
+    );
+    add(
+        "pair/mixed-timestamps",
+        Box::new(|d| {
+            std::fs::write(d.join("hand.txt"), TUM).unwrap();
+            std::fs::write(d.join("eye.txt"), "0 0 0 0 0 0 1\n".repeat(4)).unwrap();
+            cli(&["calibrate", "--hand", "hand.txt", "--eye", "eye.txt"], d)
+        }),
+    );
+    add(
+        "pair/no-overlap",
+        Box::new(|d| {
+            std::fs::write(d.join("hand.txt"), TUM).unwrap();
+            let later = "10 0 0 0 0 0 0 1\n11 0 0 0 0 0 0 1\n12 0 0 0 0 0 0 1\n13 0 0 0 0 0 0 1\n";
+            std::fs::write(d.join("eye.txt"), later).unwrap();
+            cli(&["calibrate", "--hand", "hand.txt", "--eye", "eye.txt"], d)
+        }),
+    );
+    add(
+        "pair/time-offset",
+        Box::new(|d| {
+            std::fs::write(d.join("hand.txt"), TUM).unwrap();
+            std::fs::write(d.join("eye.txt"), TUM).unwrap();
+            let args = ["calibrate", "--hand", "hand.txt", "--eye", "eye.txt"];
+            cli(&[&args[..], &["--time-offset", "auto"]].concat(), d)
+        }),
+    );
+    add(
+        "motions/too-many-frames",
+        Box::new(|_| {
+            calibrate(
+                &synthetic(pipeline::MAX_FRAMES + 1),
+                &Config::default(),
+                Method::Vq,
+            )
+        }),
+    );
+    add(
+        "motions/too-few",
+        Box::new(|_| {
+            let config = Config {
+                theta_t_deg: 89.9,
+                ..Config::default()
+            };
+            calibrate(&synthetic(20), &config, Method::Vq)
+        }),
+    );
+    add(
+        "exhaustive/too-many-pairs",
+        Box::new(|_| {
+            let config = Config {
+                theta_t_deg: 0.0,
+                ..Config::default()
+            };
+            calibrate(&synthetic(500), &config, Method::Exhaustive)
+        }),
+    );
+    add(
+        "solve/degenerate",
+        Box::new(|_| {
+            // Every rotation about one axis: nothing fixes X's translation along it.
+            let x =
+                Isometry3::from_parts(Translation3::new(1.0, 2.0, 3.0), UnitQuaternion::identity());
+            let motions: Vec<handeye::motion::MotionPair> = (1..6)
+                .map(|k| {
+                    let a = Isometry3::from_parts(
+                        Translation3::new(k as f64, 0.0, 0.0),
+                        UnitQuaternion::from_scaled_axis(Vector3::z() * 0.3 * k as f64),
+                    );
+                    handeye::motion::MotionPair {
+                        frames: (0, k),
+                        gripper_j_from_gripper_i: a,
+                        camera_j_from_camera_i: x.inverse() * a * x,
+                    }
+                })
+                .collect();
+            handeye::solve::solve(handeye::solve::Solver::Daniilidis, &motions)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "robust/no-pair",
+        Box::new(|_| {
+            let mut config = Config {
+                codebook: 1,
+                ..Config::default()
+            };
+            config.robust.enabled = true;
+            calibrate(&synthetic(30), &config, Method::Vq)
+        }),
+    );
+    add(
+        "params/theta-t",
+        Box::new(|_| {
+            invalid(Config {
+                theta_t_deg: 95.0,
+                ..Config::default()
+            })
+        }),
+    );
+    add(
+        "params/codebook",
+        Box::new(|_| {
+            invalid(Config {
+                codebook: 0,
+                ..Config::default()
+            })
+        }),
+    );
+    add(
+        "params/bootstrap",
+        Box::new(|_| {
+            invalid(Config {
+                bootstrap: 1,
+                ..Config::default()
+            })
+        }),
+    );
+    add(
+        "params/positive",
+        Box::new(|_| {
+            let mut config = Config::default();
+            config.consistency.max_angle_gap_deg = Some(-1.0);
+            invalid(config)
+        }),
+    );
+    add(
+        "params/max-gap",
+        Box::new(|_| {
+            invalid(Config {
+                max_gap_s: Some(-1.0),
+                ..Config::default()
+            })
+        }),
+    );
+    add(
+        "truth/no-transform",
+        Box::new(|d| {
+            std::fs::write(d.join("truth.json"), "{}").unwrap();
+            handeye::report::read_truth(&d.join("truth.json"), handeye::pose::Setup::EyeInHand)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "truth/not-a-rotation",
+        Box::new(|_| {
+            let text =
+                r#"{"gripper_from_camera": {"matrix": [[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}"#;
+            handeye::report::parse_truth(
+                text,
+                Path::new("truth.json"),
+                handeye::pose::Setup::EyeInHand,
+            )
+            .unwrap_err()
+            .to_string()
+        }),
+    );
+    add(
+        "session/not-a-session",
+        Box::new(|_| {
+            handeye::session::Session::from_json("{}", Path::new("s.json"))
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "session/newer",
+        Box::new(|_| {
+            handeye::session::Session::from_json(r#"{"handeye_session": 7}"#, Path::new("s.json"))
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "session/missing-input",
+        Box::new(|d| {
+            recording(d, 20);
+            let args = [
+                "calibrate",
+                "--hand",
+                "hand.tum",
+                "--eye",
+                "eye.tum",
+                "--quiet",
+            ];
+            let out = Command::new(env!("CARGO_BIN_EXE_handeye"))
+                .args([&args[..], &["--session", "s.json"]].concat())
+                .current_dir(d)
+                .output()
+                .unwrap();
+            assert!(out.status.success());
+            std::fs::remove_file(d.join("eye.tum")).unwrap();
+            cli(&["calibrate", "--session", "s.json"], d)
+        }),
+    );
+    add(
+        "output/input-file",
+        Box::new(|d| {
+            recording(d, 20);
+            cli(
+                &[
+                    "calibrate",
+                    "--hand",
+                    "hand.tum",
+                    "--eye",
+                    "eye.tum",
+                    "--out",
+                    "hand.tum",
+                ],
+                d,
+            )
+        }),
+    );
+    add(
+        "cli/usage",
+        Box::new(|d| cli(&["calibrate", "--hand", "h", "--eye", "e", "--bogus"], d)),
+    );
+    add("app/no-window", Box::new(|d| cli(&["gui"], d)));
+    cases
+}
+
+/// `(id, words)` of every entry of docs/ERRORS.md.
+fn catalogue() -> Vec<(String, String)> {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/ERRORS.md"))
+            .unwrap();
+    let mut entries = Vec::new();
+    let mut lines = text.lines().peekable();
+    while let Some(line) = lines.next() {
+        if let Some(id) = line.strip_prefix("### `").and_then(|l| l.strip_suffix('`')) {
+            let words = lines
+                .by_ref()
+                .map(str::trim)
+                .find(|l| !l.is_empty())
+                .and_then(|l| l.strip_prefix("> "))
+                .unwrap_or_else(|| panic!("{id}: no `> words` line after the heading"));
+            entries.push((id.to_string(), words.to_string()));
+        }
+    }
+    entries
+}
+
+#[test]
+fn every_catalogued_error_is_provoked_and_says_what_the_catalogue_says() {
+    let cases = cases();
+    let entries = catalogue();
+    let documented: Vec<&str> = entries.iter().map(|(id, _)| id.as_str()).collect();
+    for id in cases.keys() {
+        assert!(
+            documented.contains(id),
+            "{id} is tested but not in docs/ERRORS.md"
+        );
+    }
+    for (id, words) in &entries {
+        let case = cases
+            .get(id.as_str())
+            .unwrap_or_else(|| panic!("docs/ERRORS.md lists {id}, which no case provokes"));
+        let dir = tempfile::tempdir().unwrap();
+        let message = case(dir.path());
+        // The catalogue quotes the message with `…` where file names and numbers vary.
+        for part in words.split('…').map(str::trim).filter(|p| !p.is_empty()) {
+            assert!(
+                message.contains(part),
+                "{id}: {part:?} is not in\n{message}"
+            );
+        }
+    }
+    assert!(entries.len() >= 50, "{} entries", entries.len());
+}

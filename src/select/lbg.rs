@@ -128,12 +128,13 @@ pub fn lbg(
             _ => 1,
         };
         if wanted != stride {
+            let previous = (std::mem::take(&mut states), stride);
             stride = wanted;
             if stride > 1 {
                 sample = points.iter().step_by(stride).copied().collect();
             }
             let working = if stride > 1 { &sample[..] } else { points };
-            states = full_search(working, &vectors, metric);
+            states = search_from(working, stride, &previous, &vectors, metric);
         }
         let working = if stride > 1 { &sample[..] } else { points };
         let cell_distortion = cell_sums(&states, vectors.len(), metric);
@@ -567,6 +568,32 @@ fn full_search(
         .par_iter()
         .with_min_len(4096)
         .map(|x| searcher.search(x, metric))
+        .collect()
+}
+
+/// The nearest codevector of every point of a new sample (every `stride`-th point), each search
+/// starting from the cell of the nearest point by index of the previous sample: motions next to
+/// each other in index order are motions from one frame to neighbouring frames, with nearly the
+/// same axis, so the local search settles almost all of them without the tree. The result is
+/// the same as a full search.
+fn search_from(
+    points: &[Vector3<f64>],
+    stride: usize,
+    (previous, previous_stride): &(Vec<PointState>, usize),
+    vectors: &[Vector3<f64>],
+    metric: Metric,
+) -> Vec<PointState> {
+    let searcher = Searcher::new(vectors, metric, None);
+    points
+        .par_iter()
+        .enumerate()
+        .with_min_len(4096)
+        .map(|(k, x)| {
+            let guess = previous
+                .get(k * stride / (*previous_stride).max(1))
+                .map_or(0, |s| s.cell as usize);
+            searcher.search_near(x, guess, metric)
+        })
         .collect()
 }
 

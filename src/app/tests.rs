@@ -765,3 +765,13 @@ fn the_autosave_is_written_by_the_panic_hook_and_restored_after_a_crash() {
     second.state_mut().end_autosave();
     assert!(!autosave.exists());
 }
+
+#[test]
+fn the_file_menu_offers_the_session_commands() {
+    let mut harness = harness();
+    harness.run_steps(2);
+    harness.get_by_label("File").click();
+    harness.run_steps(2);
+    harness.get_by_label("Open session…");
+    harness.get_by_label("Save session…");
+}

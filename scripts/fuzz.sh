@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
-# Runs every fuzz target for SECONDS each (default 300), two at a time, from the committed seeds
+# `scripts/fuzz.sh SECONDS [TARGET…]`: runs every fuzz target (each pose format, format
+# detection, ground truth, sessions), or the ones named, for SECONDS each (default 300), two at
+# a time, from the committed seeds
 # (fuzz/seeds/<target>) into a growing corpus (fuzz/corpus/<target>). Crashes land in
 # fuzz/artifacts/<target>/; copy each into tests/fixtures/fuzz/ so that tests/fuzz_regressions.rs
 # replays it. Needs the nightly toolchain and cargo-fuzz (`cargo install cargo-fuzz`).
 set -euo pipefail
 seconds="${1:-300}"
 cd "$(dirname "$0")/../fuzz"
-targets=(tum csv table matrix opencv moveit easy_handeye visp detect)
+targets=(tum csv table matrix opencv moveit easy_handeye visp detect truth session)
+shift || true
+if (($# > 0)); then targets=("$@"); fi
 cargo +nightly fuzz build
 run() {
     local target="$1"

@@ -1,6 +1,6 @@
-//! The entry point shared by the fuzz targets under `fuzz/` and the regression tests that
-//! replay what they found: arbitrary bytes through a pose reader, with the checks that turn
-//! "silently produced nonsense" into a finding.
+//! The entry points shared by the fuzz targets under `fuzz/` and the regression tests that
+//! replay what they found: arbitrary bytes through a pose, truth or session reader, with the
+//! checks that turn "silently produced nonsense" into a finding.
 
 use std::path::Path;
 
@@ -70,4 +70,42 @@ fn check_stream(poses: &[crate::pose::StampedPose]) {
         times.windows(2).all(|w| w[0] < w[1]),
         "times not strictly increasing"
     );
+}
+
+/// Parses `data` as a ground-truth (or result) JSON for both setups. Panics when an accepted
+/// transform is not rigid.
+pub fn parse_truth_any(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    for setup in [crate::pose::Setup::EyeInHand, crate::pose::Setup::EyeToHand] {
+        if let Ok(x) = crate::report::parse_truth(text, Path::new("fuzz-truth.json"), setup) {
+            let t = x.translation.vector;
+            assert!(
+                t.iter().all(|v| v.is_finite()),
+                "non-finite translation {t:?}"
+            );
+            let q = x.rotation.quaternion();
+            assert!(
+                (q.norm() - 1.0).abs() < 1e-9,
+                "rotation of norm {}",
+                q.norm()
+            );
+        }
+    }
+}
+
+/// Parses `data` as a session file and, when it is one, checks its inputs (which do not
+/// exist) and writes it back to text: none of it may panic.
+pub fn parse_session_any(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    if let Ok(session) = crate::session::Session::from_json(text, Path::new("fuzz.session.json")) {
+        let _ = session.x();
+        let _ = session.to_json();
+        for check in session.check_inputs(None) {
+            let _ = check.message();
+        }
+    }
 }

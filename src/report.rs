@@ -57,7 +57,7 @@ impl InputFile {
                         .map(|n| n.as_encoded_bytes())
                         .unwrap_or_default(),
                 );
-                hasher.update(std::fs::read(file).map_err(io_error)?);
+                hasher.update(hashable(file)?);
             }
             return Ok(InputFile {
                 role,
@@ -65,8 +65,7 @@ impl InputFile {
                 sha256: hex(&hasher.finalize()),
             });
         }
-        let bytes = std::fs::read(path).map_err(io_error)?;
-        Ok(InputFile::from_bytes(role, path, &bytes))
+        Ok(InputFile::from_bytes(role, path, &hashable(path)?))
     }
 
     /// Records content that did not come from a file of its own (the bundled sample).
@@ -77,6 +76,12 @@ impl InputFile {
             sha256: hex(&Sha256::digest(bytes)),
         }
     }
+}
+
+/// The bytes of an input to hash, bounded like every read (a session naming `/dev/zero` must
+/// not hang).
+fn hashable(path: &Path) -> Result<Vec<u8>> {
+    crate::pose::read_bounded(path)
 }
 
 fn hex(bytes: &[u8]) -> String {

@@ -96,6 +96,14 @@ fn cases() -> BTreeMap<&'static str, Case> {
         }),
     );
     add(
+        "read/never-ends",
+        Box::new(|_| {
+            read_poses(Path::new("/dev/zero"), None)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
         "read/not-utf8",
         Box::new(|d| {
             let path = d.join("latin1.tum");

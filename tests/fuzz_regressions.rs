@@ -20,15 +20,20 @@ fn every_fuzzer_finding_is_fixed() {
     for target in std::fs::read_dir(&root).unwrap() {
         let target = target.unwrap().path();
         let name = target.file_name().unwrap().to_str().unwrap().to_string();
+        let known = ["detect", "truth", "session"].contains(&name.as_str());
         assert!(
-            name == "detect" || format_of(&name).is_some(),
+            known || format_of(&name).is_some(),
             "{name} is no fuzz target"
         );
         for input in std::fs::read_dir(&target).unwrap() {
             let input = input.unwrap().path();
             let bytes = std::fs::read(&input).unwrap();
             // Panics, as the fuzzer's target does, if a reader breaks its contract.
-            handeye::fuzzing::parse_any(&bytes, format_of(&name));
+            match name.as_str() {
+                "truth" => handeye::fuzzing::parse_truth_any(&bytes),
+                "session" => handeye::fuzzing::parse_session_any(&bytes),
+                _ => handeye::fuzzing::parse_any(&bytes, format_of(&name)),
+            }
             replayed += 1;
         }
     }

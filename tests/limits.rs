@@ -181,3 +181,24 @@ fn every_keeps_every_kth_frame_from_the_first() {
         );
     }
 }
+
+#[test]
+fn a_device_that_never_ends_is_refused_after_the_size_limit() {
+    let zero = Path::new("/dev/zero");
+    if !zero.exists() {
+        return;
+    }
+    let message = read_poses(zero, None).unwrap_err().to_string();
+    assert!(
+        message.contains("a device or a stream that does not end"),
+        "{message}"
+    );
+    // Hashing an input (for results and sessions) is bounded the same way.
+    let message = handeye::report::InputFile::new("hand", zero)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("a device or a stream that does not end"),
+        "{message}"
+    );
+}

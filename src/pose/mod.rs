@@ -10,8 +10,9 @@ mod yaml;
 
 pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
 pub use read::{
-    AngleUnit, Format, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, parse_poses,
-    parse_poses_with, read_poses, read_poses_with, read_text_file, text_from_bytes,
+    AngleUnit, Format, MAX_FILE_BYTES, PoseStream, QuatOrder, ReadOptions, Role, StampedPose,
+    parse_poses, parse_poses_with, read_bounded, read_poses, read_poses_with, read_text_file,
+    text_from_bytes,
 };
 pub use write::{write_poses, write_samples};
 

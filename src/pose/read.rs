@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 
 /// Files larger than this are refused rather than read into memory.
-const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
+pub const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
 /// Lines longer than this are refused: no pose line comes near it, and error messages that
 /// quote a line must stay readable.
 pub(crate) const MAX_LINE_BYTES: usize = 1 << 20;
@@ -252,22 +252,44 @@ pub fn read_text_file(path: &Path) -> Result<String> {
 
 /// The file's text, refusing files too large to be pose files and text that is not UTF-8.
 pub(crate) fn read_text(path: &Path) -> Result<String> {
+    text_from_bytes(read_bounded(path)?, path)
+}
+
+/// The bytes of a file, refusing more than [`MAX_FILE_BYTES`]. The limit is checked on what is
+/// read, not only on the size the file system reports, so that a device (`/dev/zero`) or a pipe
+/// cannot make handeye read forever.
+pub fn read_bounded(path: &Path) -> Result<Vec<u8>> {
+    use std::io::Read;
     let io_error = |source| Error::Io {
         path: path.to_path_buf(),
         source,
     };
+    let too_large = |size: u64| Error::Parse {
+        path: path.to_path_buf(),
+        line: 0,
+        message: format!(
+            "the file is {size} bytes, more than the {MAX_FILE_BYTES} bytes a pose file may have"
+        ),
+    };
     let size = std::fs::metadata(path).map_err(io_error)?.len();
     if size > MAX_FILE_BYTES {
+        return Err(too_large(size));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(io_error)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
         return Err(Error::Parse {
             path: path.to_path_buf(),
             line: 0,
             message: format!(
-                "the file is {size} bytes, more than the {MAX_FILE_BYTES} bytes a pose file may have"
+                "more than the {MAX_FILE_BYTES} bytes a pose file may have (a device or a \
+                 stream that does not end?)"
             ),
         });
     }
-    let bytes = std::fs::read(path).map_err(io_error)?;
-    text_from_bytes(bytes, path)
+    Ok(bytes)
 }
 
 /// The bytes as text, or an error naming the line where they stop being UTF-8.

@@ -1,0 +1,8 @@
+//! Fuzzes the session reader: any bytes must give a result or a typed error, never a panic.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    handeye::fuzzing::parse_session_any(data);
+});

@@ -91,6 +91,10 @@ proptest! {
             .max(1.0);
         for solver in Solver::ALL {
             let x = solve(solver, &motions).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            if solver == Solver::Daniilidis {
+                // ±q are one rotation; the printed quaternion is the one with w ≥ 0.
+                prop_assert!(x.rotation.w >= 0.0);
+            }
             let rotation = x.rotation.angle_to(&gripper_from_camera.rotation);
             let translation =
                 (x.translation.vector - gripper_from_camera.translation.vector).norm();

@@ -123,7 +123,9 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
             "the dual-quaternion solution has no rotation part".into(),
         ));
     }
-    let (real, dual) = (real / scale, dual / scale);
+    // ±(real, dual) are the same transform; w ≥ 0 makes the printed quaternion canonical.
+    let sign = if real.w < 0.0 { -1.0 } else { 1.0 };
+    let (real, dual) = (real * (sign / scale), dual * (sign / scale));
     // t = 2 q_dual q_real*, the inverse of nalgebra's dual = ½ t q_real.
     let translation = (dual * real.conjugate() * 2.0).imag();
     Ok(Isometry3::from_parts(

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix3, Matrix4, Translation3, UnitQuaternion};
 use serde_json::{Map, Value, json};
 use sha2::{Digest, Sha256};
 
@@ -266,7 +266,9 @@ pub fn parse_truth(text: &str, path: &Path, setup: Setup) -> Result<Isometry3<f6
     }
     Ok(Isometry3::from_parts(
         Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
+        // The nearest rotation: a matrix within the tolerance of orthonormal is not exactly one,
+        // and its quaternion would not be of unit norm (found by fuzzing).
+        UnitQuaternion::from_matrix(&r),
     ))
 }
 

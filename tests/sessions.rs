@@ -243,4 +243,45 @@ fn the_cli_never_writes_an_input() {
         assert!(said.contains("never writes its inputs"), "{flag}: {said}");
         assert_eq!(std::fs::read(d.join("eye.tum")).unwrap(), before);
     }
+    let sweep = [
+        "sweep",
+        "--hand",
+        "hand.tum",
+        "--eye",
+        "eye.tum",
+        "--codebook",
+        "50:100:50",
+    ];
+    for outputs in [
+        &["--out", "eye.tum"][..],
+        &["--out", "sweep.csv", "--plot", "eye.tum"][..],
+    ] {
+        let out = handeye(&[&sweep[..], outputs].concat(), d);
+        assert!(!out.status.success(), "{outputs:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("never writes its inputs"));
+        assert_eq!(std::fs::read(d.join("eye.tum")).unwrap(), before);
+    }
+    // Outputs are readable like any file, although written through a private temporary file.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let out = handeye(
+            &[
+                "calibrate",
+                "--hand",
+                "hand.tum",
+                "--eye",
+                "eye.tum",
+                "--out",
+                "r.json",
+            ],
+            d,
+        );
+        assert!(out.status.success());
+        let mode = std::fs::metadata(d.join("r.json"))
+            .unwrap()
+            .permissions()
+            .mode();
+        assert_eq!(mode & 0o777, 0o644);
+    }
 }

@@ -22,17 +22,31 @@ pub fn plot_sweep(path: &Path, points: &[SweepPoint]) -> Result<()> {
     let svg = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    // Drawn into a temporary file beside the target and renamed over it, so a crash never
+    // leaves half a plot.
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let temporary = handeye::report::output_builder()
+        .suffix(if svg { ".svg" } else { ".png" })
+        .tempfile_in(dir)
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let drawn = temporary.path().to_path_buf();
     if svg {
-        let root = SVGBackend::new(path, size).into_drawing_area();
+        let root = SVGBackend::new(&drawn, size).into_drawing_area();
         draw(&root, points, with_truth)?;
         root.present()
             .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     } else {
-        let root = BitMapBackend::new(path, size).into_drawing_area();
+        let root = BitMapBackend::new(&drawn, size).into_drawing_area();
         draw(&root, points, with_truth)?;
         root.present()
             .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     }
+    temporary
+        .persist(path)
+        .map_err(|e| anyhow!("{}: {}", path.display(), e.error))?;
     Ok(())
 }
 

@@ -1,12 +1,15 @@
 //! The app's sessions: Save session… and Open session… (the same files as `handeye calibrate
 //! --session`), and the autosave that survives a crash. The session is rebuilt twice a second
-//! into a shared slot and written to disk when it changed (at most every few seconds); a panic
+//! into a shared slot and written to disk when it changed (at most every few seconds, on a
+//! thread of its own so that an fsync never stalls a frame); a panic
 //! hook writes the slot's newest state before the process dies, and a clean exit deletes the
 //! file, so an autosave found at start-up means the last run did not end normally and is
 //! restored.
 
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Sender, channel};
 use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use handeye::report;
@@ -24,21 +27,53 @@ pub const AUTOSAVE_NAME: &str = "autosave.session.json";
 /// The newest session text and where it goes, shared with the panic hook.
 pub type Slot = Arc<Mutex<Option<(PathBuf, String)>>>;
 
+/// A session text and where to write it.
+type Job = (PathBuf, String);
+
 /// The autosave of one window.
 pub struct Autosave {
     pub path: PathBuf,
     pub slot: Slot,
     snapshot: Option<Instant>,
     written: Option<(Instant, String)>,
+    /// Writes (with their fsync) happen on this thread, never on the UI thread, in order.
+    writer: Option<(Sender<Job>, JoinHandle<()>)>,
 }
 
 impl Autosave {
     pub fn new(path: PathBuf, slot: Slot) -> Autosave {
+        let (tx, rx) = channel::<Job>();
+        let writer = std::thread::Builder::new()
+            .name("autosave".into())
+            .spawn(move || {
+                while let Ok(mut job) = rx.recv() {
+                    // Only the newest of the queued sessions matters.
+                    while let Ok(newer) = rx.try_recv() {
+                        job = newer;
+                    }
+                    let (path, text) = job;
+                    if let Some(dir) = path.parent() {
+                        let _ = std::fs::create_dir_all(dir);
+                    }
+                    let _ = report::write_atomic(&path, text.as_bytes());
+                }
+            })
+            .ok()
+            .map(|handle| (tx, handle));
         Autosave {
             path,
             slot,
             snapshot: None,
             written: None,
+            writer,
+        }
+    }
+
+    /// Waits for the writes queued so far.
+    fn flush(&mut self) {
+        if let Some((tx, handle)) = self.writer.take() {
+            drop(tx);
+            let _ = handle.join();
         }
     }
 }
@@ -203,19 +238,19 @@ impl HandeyeApp {
         let due = autosave.written.as_ref().is_none_or(|(at, previous)| {
             *previous != unstamped && now.duration_since(*at) >= WRITE_EVERY
         });
-        if due {
-            if let Some(dir) = autosave.path.parent() {
-                let _ = std::fs::create_dir_all(dir);
-            }
-            if report::write_atomic(&autosave.path, text.as_bytes()).is_ok() {
-                autosave.written = Some((now, unstamped));
-            }
+        if due
+            && let Some((tx, _)) = &autosave.writer
+            && tx.send((autosave.path.clone(), text)).is_ok()
+        {
+            autosave.written = Some((now, unstamped));
         }
     }
 
     /// A clean exit: the autosave is not needed any more.
     pub fn end_autosave(&mut self) {
-        if let Some(autosave) = &self.autosave {
+        if let Some(autosave) = &mut self.autosave {
+            // A write still queued must not recreate the file after it is removed.
+            autosave.flush();
             let _ = std::fs::remove_file(&autosave.path);
             if let Ok(mut slot) = autosave.slot.lock() {
                 *slot = None;

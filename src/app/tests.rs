@@ -725,7 +725,16 @@ fn the_autosave_is_written_by_the_panic_hook_and_restored_after_a_crash() {
     let mut first = with_autosave(slot.clone());
     open_sample_files(&mut first, dir.path());
     first.run_steps(3);
-    assert!(autosave.exists(), "no autosave at {}", autosave.display());
+    // Written on the autosave thread.
+    let start = Instant::now();
+    while !autosave.exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "no autosave at {}",
+            autosave.display()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
 
     // A crash: the panic hook writes the newest state even when the file is gone.
     std::fs::remove_file(&autosave).unwrap();

@@ -477,10 +477,19 @@ impl HandeyeApp {
                         }
                     }
                 },
+                Response::Crashed { message } => {
+                    self.results.done = true;
+                    self.error = Some(crashed(&message));
+                }
                 _ => {}
             }
         }
         while let Ok(response) = self.sweep_worker.responses.try_recv() {
+            if let Response::Crashed { message } = &response {
+                self.sweep.points = Some(Vec::new());
+                self.error = Some(crashed(message));
+                continue;
+            }
             self.sweep.receive(response);
         }
         while let Ok(dialog) = self.dialogs.1.try_recv() {
@@ -646,6 +655,14 @@ impl HandeyeApp {
             self.dialog(None);
         }
     }
+}
+
+/// What the window says when a calculation panicked.
+fn crashed(message: &str) -> String {
+    format!(
+        "internal error while calculating ({message}): the calculation restarted and the session \
+         is autosaved; change a parameter to try again, and please report this"
+    )
 }
 
 /// DejaVu Sans (bundled, as for the CLI's plots) behind egui's own font, for θ, ≥, ▶, ⚠ and

@@ -784,3 +784,31 @@ fn the_file_menu_offers_the_session_commands() {
     harness.get_by_label("Open session…");
     harness.get_by_label("Save session…");
 }
+
+#[test]
+fn a_panic_in_a_calculation_is_reported_and_the_worker_keeps_working() {
+    let mut harness = harness();
+    settle(&mut harness);
+    harness.state().worker.send(super::worker::Request::Crash);
+    let start = Instant::now();
+    while !harness
+        .state()
+        .error
+        .as_ref()
+        .is_some_and(|e| e.contains("internal error while calculating (a bug on purpose)"))
+    {
+        harness.step();
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no crash reported"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // The restarted worker calculates again.
+    harness.state_mut().error = None;
+    harness.state_mut().settings.config.codebook = 123;
+    settle(&mut harness);
+    let app = harness.state();
+    assert!(app.error.is_none(), "{:?}", app.error);
+    assert_eq!(app.current().unwrap().counts.used, 123);
+}

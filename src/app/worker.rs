@@ -36,6 +36,9 @@ pub enum Request {
         config: Config,
         sizes: Vec<usize>,
     },
+    /// A bug, on purpose: the tests' way to check that a panic in the worker is survived.
+    #[cfg(test)]
+    Crash,
 }
 
 /// What the worker answers; every answer carries the id of its request.
@@ -69,6 +72,8 @@ pub enum Response {
         total: usize,
         points: Option<Vec<SweepPoint>>,
     },
+    /// The computation panicked (a bug); the worker has restarted with an empty cache.
+    Crashed { message: String },
 }
 
 /// The handle the UI keeps.
@@ -84,7 +89,25 @@ impl Worker {
         let (outbox, responses) = channel::<Response>();
         std::thread::Builder::new()
             .name("handeye-worker".into())
-            .spawn(move || run(&inbox, &outbox, &wake))
+            .spawn(move || {
+                // A bug in a calculation must not leave the window waiting forever: the panic
+                // hook has written the autosave, the UI is told, and the worker starts afresh.
+                loop {
+                    let run = std::panic::AssertUnwindSafe(|| run(&inbox, &outbox, &wake));
+                    match std::panic::catch_unwind(run) {
+                        Ok(()) => return,
+                        Err(payload) => {
+                            let message = payload
+                                .downcast_ref::<&str>()
+                                .map(|s| s.to_string())
+                                .or_else(|| payload.downcast_ref::<String>().cloned())
+                                .unwrap_or_else(|| "a panic".into());
+                            let _ = outbox.send(Response::Crashed { message });
+                            wake();
+                        }
+                    }
+                }
+            })
             .ok();
         Worker {
             requests,
@@ -209,6 +232,8 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                     }
                 }
             }
+            #[cfg(test)]
+            Request::Crash => panic!("a bug on purpose"),
             Request::Sweep {
                 id,
                 data,

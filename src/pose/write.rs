@@ -59,46 +59,41 @@ fn times(poses: &[StampedPose]) -> Result<Option<Vec<f64>>> {
 /// hold both streams are written with [`write_samples`].
 pub fn write_poses(format: Format, poses: &[StampedPose]) -> Result<String> {
     let times = times(poses)?;
-    let time = |k: usize| times.as_ref().and_then(|t| t.get(k).copied());
+    let timed = times.is_some();
     let mut out = String::new();
-    match format {
-        Format::Tum | Format::Csv => {
-            let separator = if format == Format::Csv { "," } else { " " };
-            if format == Format::Tum {
-                let first = if times.is_some() { "timestamp " } else { "" };
-                out.push_str(&format!("# {first}tx ty tz qx qy qz qw\n"));
-            }
-            for (k, p) in poses.iter().enumerate() {
-                let mut values: Vec<f64> = time(k).into_iter().collect();
-                values.extend(translation_quaternion(&p.pose));
-                out.push_str(&numbers(&values, separator));
-                out.push('\n');
-            }
-        }
-        Format::Table => {
-            let first = if times.is_some() { "time," } else { "" };
-            out.push_str(&format!("{first}x,y,z,qx,qy,qz,qw\n"));
-            for (k, p) in poses.iter().enumerate() {
-                let mut values: Vec<f64> = time(k).into_iter().collect();
-                values.extend(translation_quaternion(&p.pose));
-                out.push_str(&numbers(&values, ","));
-                out.push('\n');
-            }
-        }
-        Format::Matrix => {
-            let first = if times.is_some() {
-                "timestamp, then "
-            } else {
-                ""
-            };
-            out.push_str(&format!("# {first}the 4x4 matrix row by row\n"));
-            for (k, p) in poses.iter().enumerate() {
-                let mut values: Vec<f64> = time(k).into_iter().collect();
+    // The line formats: an optional header, then one line of numbers per pose.
+    let header = |with: &str, without: &str, rest: &str| {
+        format!("{}{rest}\n", if timed { with } else { without })
+    };
+    let lines = match format {
+        Format::Tum => Some((header("# timestamp ", "# ", "tx ty tz qx qy qz qw"), " ")),
+        Format::Csv => Some((String::new(), ",")),
+        Format::Table => Some((header("time,", "", "x,y,z,qx,qy,qz,qw"), ",")),
+        Format::Matrix => Some((
+            header("# timestamp, then ", "# ", "the 4x4 matrix row by row"),
+            " ",
+        )),
+        _ => None,
+    };
+    if let Some((header, separator)) = lines {
+        out.push_str(&header);
+        for (k, p) in poses.iter().enumerate() {
+            let mut values: Vec<f64> = times
+                .as_ref()
+                .and_then(|t| t.get(k).copied())
+                .into_iter()
+                .collect();
+            if format == Format::Matrix {
                 values.extend(rows(&p.pose));
-                out.push_str(&numbers(&values, " "));
-                out.push('\n');
+            } else {
+                values.extend(translation_quaternion(&p.pose));
             }
+            out.push_str(&numbers(&values, separator));
+            out.push('\n');
         }
+        return Ok(out);
+    }
+    match format {
         Format::Visp => {
             for (k, p) in poses.iter().enumerate() {
                 if k > 0 {
@@ -112,7 +107,7 @@ pub fn write_poses(format: Format, poses: &[StampedPose]) -> Result<String> {
                 }
             }
         }
-        Format::Opencv | Format::Moveit | Format::EasyHandeye => {
+        _ => {
             return Err(Error::InvalidParameter(format!(
                 "a {} file holds both hand and eye poses: write both streams into it",
                 format.name()

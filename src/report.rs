@@ -57,7 +57,7 @@ impl InputFile {
                         .map(|n| n.as_encoded_bytes())
                         .unwrap_or_default(),
                 );
-                hasher.update(hashable(file)?);
+                hasher.update(crate::pose::read_bounded(file)?);
             }
             return Ok(InputFile {
                 role,
@@ -65,7 +65,12 @@ impl InputFile {
                 sha256: hex(&hasher.finalize()),
             });
         }
-        Ok(InputFile::from_bytes(role, path, &hashable(path)?))
+        // Bounded like every read: a session naming `/dev/zero` must not hang.
+        Ok(InputFile::from_bytes(
+            role,
+            path,
+            &crate::pose::read_bounded(path)?,
+        ))
     }
 
     /// Records content that did not come from a file of its own (the bundled sample).
@@ -76,12 +81,6 @@ impl InputFile {
             sha256: hex(&Sha256::digest(bytes)),
         }
     }
-}
-
-/// The bytes of an input to hash, bounded like every read (a session naming `/dev/zero` must
-/// not hang).
-fn hashable(path: &Path) -> Result<Vec<u8>> {
-    crate::pose::read_bounded(path)
 }
 
 fn hex(bytes: &[u8]) -> String {

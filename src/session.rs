@@ -174,8 +174,7 @@ impl Session {
 
     /// Writes the session atomically, refusing to write over one of its inputs.
     pub fn save(&self, path: &Path) -> Result<()> {
-        let paths: Vec<&Path> = self.inputs.iter().map(|i| i.path.as_path()).collect();
-        refuse_inputs(path, &paths)?;
+        refuse_inputs(path, self.inputs.iter().map(|i| i.path.as_path()))?;
         write_atomic(path, self.to_json().as_bytes())
     }
 
@@ -257,14 +256,14 @@ fn input_state(input: &SessionInput, session_path: Option<&Path>) -> InputState 
 }
 
 /// Refuses an output path that is one of the inputs: handeye never writes its inputs.
-pub fn refuse_inputs(output: &Path, inputs: &[&Path]) -> Result<()> {
+pub fn refuse_inputs<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
     let canonical = |p: &Path| std::fs::canonicalize(p).ok();
     let Some(out) = canonical(output) else {
         // A file that does not exist yet is no input.
         return Ok(());
     };
     if inputs
-        .iter()
+        .into_iter()
         .any(|i| canonical(i).is_some_and(|i| i == out))
     {
         return Err(Error::WouldOverwriteInput {

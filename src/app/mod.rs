@@ -523,8 +523,9 @@ impl HandeyeApp {
         }
         let offset = self.pairing.as_ref().and_then(|p| p.time_offset_s);
         let json = report::result_json(calibration, &self.settings.config, &inputs, offset);
-        let paths: Vec<&Path> = inputs.iter().map(|i| i.path.as_path()).collect();
-        if let Err(e) = handeye::session::refuse_inputs(path, &paths) {
+        if let Err(e) =
+            handeye::session::refuse_inputs(path, inputs.iter().map(|i| i.path.as_path()))
+        {
             self.error = Some(e.to_string());
             return;
         }

@@ -41,10 +41,8 @@ pub fn run(args: Args) -> Result<()> {
     config.bootstrap = args.bootstrap;
     config.validate()?;
     let loaded = load(&args.input, &mut config)?;
-    let input_paths: Vec<&std::path::Path> =
-        loaded.inputs.iter().map(|i| i.path.as_path()).collect();
     for out in args.out.iter().chain(&args.input.session) {
-        handeye::session::refuse_inputs(out, &input_paths)?;
+        handeye::session::refuse_inputs(out, loaded.input_paths())?;
     }
     let frames = &loaded.pairing.frames;
     let mut calibration =

@@ -523,8 +523,6 @@ struct Loaded {
     warnings: Vec<String>,
 }
 
-/// Reads, checks the conventions and units, pairs and reports the inputs. With
-/// `--conventions auto` the conventions in `config` are replaced by the best reading.
 /// Where the inputs are and how to read them: from the flags, or from an opened session.
 struct Sources {
     hand: PathBuf,
@@ -599,6 +597,16 @@ impl Sources {
     }
 }
 
+impl Loaded {
+    /// The input files' paths, which no output may replace.
+    fn input_paths(&self) -> impl Iterator<Item = &Path> {
+        self.inputs.iter().map(|i| i.path.as_path())
+    }
+}
+
+/// Reads, checks the conventions and units, pairs and reports the inputs. With
+/// `--conventions auto` the conventions in `config` are replaced by the best reading; with a
+/// session opened, `config` becomes the session's.
 fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let sources = Sources::new(input, config)?;
     let (hand_path, eye_path) = (sources.hand.as_path(), sources.eye.as_path());

@@ -84,9 +84,8 @@ pub fn run(args: Args) -> Result<()> {
     let mut config = args.method.config(&args.input, sizes[0], None, Method::Vq);
     config.validate()?;
     let loaded = load(&args.input, &mut config)?;
-    let inputs: Vec<&std::path::Path> = loaded.inputs.iter().map(|i| i.path.as_path()).collect();
     for out in std::iter::once(&args.out).chain(&args.plot) {
-        handeye::session::refuse_inputs(out, &inputs)?;
+        handeye::session::refuse_inputs(out, loaded.input_paths())?;
     }
     let bar = progress(sizes.len() * metrics.len(), args.input.quiet, "sweep");
     let points = pipeline::sweep(

@@ -224,7 +224,7 @@ pub fn read_poses_with(path: &Path, options: &ReadOptions) -> Result<PoseStream>
     if path.is_dir() {
         return super::yaml::read_visp_directory(path, options);
     }
-    let text = read_text(path)?;
+    let text = read_text_file(path)?;
     let parsed = parse_poses_with(&text, path, options);
     // One ViSP pose file stands for its numbered sequence.
     if let Err(Error::TooFewPoses { count: 1, .. }) = parsed
@@ -247,11 +247,6 @@ pub fn read_poses_with(path: &Path, options: &ReadOptions) -> Result<PoseStream>
 /// The text of a file handeye reads (a pose, truth or session file), refusing files larger
 /// than 512 MiB and text that is not UTF-8, with the file (and line) in the error.
 pub fn read_text_file(path: &Path) -> Result<String> {
-    read_text(path)
-}
-
-/// The file's text, refusing files too large to be pose files and text that is not UTF-8.
-pub(crate) fn read_text(path: &Path) -> Result<String> {
     text_from_bytes(read_bounded(path)?, path)
 }
 

@@ -19,7 +19,7 @@ use yaml_rust2::{Yaml, YamlLoader};
 use super::matrix::isometry_from_rows;
 use super::read::{
     Format, MAX_POSES, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, finish, parse_error,
-    read_text, unit_quaternion,
+    read_text_file, unit_quaternion,
 };
 use crate::error::{Error, Result};
 
@@ -464,7 +464,7 @@ fn read_visp_files(
     }
     let mut poses = Vec::with_capacity(files.len());
     for (k, (_, file)) in files.iter().enumerate() {
-        let text = read_text(file)?;
+        let text = read_text_file(file)?;
         let docs = load(&text, file)?;
         let line = nth(&occurrence_lines(&text, "data"), 0);
         let doc = docs.first().unwrap_or(&Yaml::Null);

@@ -237,6 +237,15 @@ pub fn parse_truth(text: &str, path: &Path, setup: Setup) -> Result<Isometry3<f6
     };
     let value: Value = serde_json::from_str(text)
         .map_err(|e| json_error(format!("line {}: not valid JSON: {e}", e.line())))?;
+    truth_from_json(&value, path, setup)
+}
+
+/// The X of a parsed ground-truth or result JSON; `path` names the source in errors.
+pub fn truth_from_json(value: &Value, path: &Path, setup: Setup) -> Result<Isometry3<f64>> {
+    let json_error = |message: String| Error::Json {
+        path: path.to_path_buf(),
+        message,
+    };
     let key = setup.result_name();
     let rows = value
         .get(key)

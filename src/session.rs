@@ -157,9 +157,9 @@ impl Session {
 
     /// The X of the saved result, when there is one.
     pub fn x(&self) -> Option<nalgebra::Isometry3<f64>> {
-        let result = self.result.as_ref()?.to_string();
-        crate::report::parse_truth(&result, Path::new("session"), self.config.conventions.setup)
-            .ok()
+        let result = self.result.as_ref()?;
+        let setup = self.config.conventions.setup;
+        crate::report::truth_from_json(result, Path::new("session"), setup).ok()
     }
 
     /// The input of a role, if the session has one.
@@ -215,7 +215,14 @@ impl Session {
             }
             Some(_) => {}
         }
-        serde_json::from_value(value).map_err(|e| json_error(format!("a malformed session: {e}")))
+        let session: Session = serde_json::from_value(value)
+            .map_err(|e| json_error(format!("a malformed session: {e}")))?;
+        // Hand-edited parameters are checked as the command line's are.
+        session
+            .config
+            .validate()
+            .map_err(|e| json_error(format!("a malformed session: {e}")))?;
+        Ok(session)
     }
 
     /// Hashes every input again. `session_path` is where the session file is, to find inputs

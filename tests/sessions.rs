@@ -155,6 +155,24 @@ fn files_that_are_not_sessions_are_refused_with_the_reason() {
 }
 
 #[test]
+fn a_session_with_parameters_out_of_range_is_refused() {
+    let dir = recording();
+    let mut session = session_of(dir.path());
+    session.config.theta_t_deg = 95.0;
+    let message = Session::from_json(&session.to_json(), Path::new("edited.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.starts_with("edited.json: a malformed session"),
+        "{message}"
+    );
+    assert!(
+        message.contains("θt = 95° is outside [0°, 90°)"),
+        "{message}"
+    );
+}
+
+#[test]
 fn the_cli_saves_reopens_and_notices_changes() {
     let dir = recording();
     let d = dir.path();

@@ -149,12 +149,7 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                     Ok(p) => p,
                     Err(e) => {
                         // Too many frames: every row says why instead of computing forever.
-                        for method in [
-                            Method::Vq,
-                            Method::Temporal,
-                            Method::All,
-                            Method::Exhaustive,
-                        ] {
+                        for method in Method::ALL {
                             let result = Err(e.clone());
                             send(Response::Row { id, method, result });
                         }

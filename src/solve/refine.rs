@@ -47,12 +47,19 @@ pub struct Scales {
     pub translation: f64,
 }
 
+/// The rotation residual of one motion for a rotation of X: R_Aᵀ R_X R_B R_Xᵀ as a rotation
+/// vector, radians.
+pub fn rotation_residual(motion: &MotionPair, rotation: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let a = &motion.gripper_j_from_gripper_i.rotation;
+    let b = &motion.camera_j_from_camera_i.rotation;
+    (a.inverse() * rotation * b * rotation.inverse()).scaled_axis()
+}
+
 /// The rotation residual (radians) and translation residual (length units) of one motion.
 pub fn residuals(motion: &MotionPair, x: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let a = &motion.gripper_j_from_gripper_i;
     let b = &motion.camera_j_from_camera_i;
-    let rotation =
-        (a.rotation.inverse() * x.rotation * b.rotation * x.rotation.inverse()).scaled_axis();
+    let rotation = rotation_residual(motion, &x.rotation);
     let translation = a.rotation * x.translation.vector + a.translation.vector
         - x.rotation * b.translation.vector
         - x.translation.vector;

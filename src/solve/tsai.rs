@@ -43,15 +43,11 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     ))
 }
 
-/// Σ of the squared angles between R_A R_X and R_X R_B: how well a rotation fits.
+/// Σ of the squared rotation residuals: how well a rotation fits.
 fn residual(motions: &[MotionPair], rotation: &UnitQuaternion<f64>) -> f64 {
     motions
         .iter()
-        .map(|m| {
-            let lhs = m.gripper_j_from_gripper_i.rotation * rotation;
-            let rhs = rotation * m.camera_j_from_camera_i.rotation;
-            lhs.angle_to(&rhs).powi(2)
-        })
+        .map(|m| super::refine::rotation_residual(m, rotation).norm_squared())
         .sum()
 }
 

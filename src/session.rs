@@ -134,12 +134,9 @@ impl Session {
         config: &Config,
         result: Option<serde_json::Value>,
     ) -> Session {
-        let saved_unix_s = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
         Session {
             handeye_session: SESSION_VERSION,
-            saved_unix_s,
+            saved_unix_s: unix_now(),
             inputs: inputs
                 .iter()
                 .map(|i| SessionInput {
@@ -236,6 +233,13 @@ impl Session {
             })
             .collect()
     }
+}
+
+/// Seconds since 1970 (UTC), the sessions' time stamps.
+pub fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
 }
 
 fn input_state(input: &SessionInput, session_path: Option<&Path>) -> InputState {

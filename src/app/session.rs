@@ -34,8 +34,14 @@ type Job = (PathBuf, String);
 pub struct Autosave {
     pub path: PathBuf,
     pub slot: Slot,
-    snapshot: Option<Instant>,
-    written: Option<(Instant, String)>,
+    /// When the session was last rebuilt.
+    checked: Option<Instant>,
+    /// The last session seen, without its time stamp, to tell a change.
+    last: Option<Session>,
+    /// The text of a change not written yet.
+    pending: Option<String>,
+    /// When the last write was queued.
+    written: Option<Instant>,
     /// Writes (with their fsync) happen on this thread, never on the UI thread, in order.
     writer: Option<(Sender<Job>, JoinHandle<()>)>,
 }
@@ -63,7 +69,9 @@ impl Autosave {
         Autosave {
             path,
             slot,
-            snapshot: None,
+            checked: None,
+            last: None,
+            pending: None,
             written: None,
             writer,
         }
@@ -208,41 +216,44 @@ impl HandeyeApp {
         );
     }
 
-    /// Rebuilds the session into the slot twice a second and writes it when it changed.
+    /// Rebuilds the session twice a second; a change goes into the slot at once and to disk
+    /// at most every few seconds.
     pub fn autosave_tick(&mut self) {
         let now = Instant::now();
-        let Some(autosave) = &self.autosave else {
-            return;
+        let recent = |a: &Autosave| {
+            a.checked
+                .is_some_and(|t| now.duration_since(t) < SNAPSHOT_EVERY)
         };
-        if autosave
-            .snapshot
-            .is_some_and(|t| now.duration_since(t) < SNAPSHOT_EVERY)
-        {
+        if self.autosave.as_ref().is_none_or(recent) {
             return;
         }
-        // The time stamp would make every snapshot differ.
-        let mut session = self.session();
-        session.saved_unix_s = 0;
-        let unstamped = session.to_json();
+        let session = self.session();
         let Some(autosave) = &mut self.autosave else {
             return;
         };
-        autosave.snapshot = Some(now);
-        session.saved_unix_s = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
-        let text = session.to_json();
-        if let Ok(mut slot) = autosave.slot.lock() {
-            *slot = Some((autosave.path.clone(), text.clone()));
+        autosave.checked = Some(now);
+        // The time stamp would make every snapshot differ.
+        let unstamped = Session {
+            saved_unix_s: 0,
+            ..session.clone()
+        };
+        if autosave.last.as_ref() != Some(&unstamped) {
+            let text = session.to_json();
+            if let Ok(mut slot) = autosave.slot.lock() {
+                *slot = Some((autosave.path.clone(), text.clone()));
+            }
+            autosave.pending = Some(text);
+            autosave.last = Some(unstamped);
         }
-        let due = autosave.written.as_ref().is_none_or(|(at, previous)| {
-            *previous != unstamped && now.duration_since(*at) >= WRITE_EVERY
-        });
+        let due = autosave
+            .written
+            .is_none_or(|at| now.duration_since(at) >= WRITE_EVERY);
         if due
+            && let Some(text) = autosave.pending.take()
             && let Some((tx, _)) = &autosave.writer
             && tx.send((autosave.path.clone(), text)).is_ok()
         {
-            autosave.written = Some((now, unstamped));
+            autosave.written = Some(now);
         }
     }
 
@@ -260,10 +271,7 @@ impl HandeyeApp {
 }
 
 fn ago(unix_s: u64) -> String {
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let seconds = now.saturating_sub(unix_s);
+    let seconds = handeye::session::unix_now().saturating_sub(unix_s);
     match seconds {
         0..=119 => format!("{seconds} s"),
         120..=7199 => format!("{} min", seconds / 60),

@@ -168,21 +168,34 @@ struct Fit {
     refinement: Option<Refinement>,
 }
 
-/// Pre-selection, consistency filter, selection, solver, RANSAC and refinement.
-fn fit(
+/// The motions selection chooses from, which depend on θt, the axes and the consistency
+/// filter but not on the selection's own parameters: a sweep over codebook sizes computes them
+/// once.
+#[derive(Clone)]
+struct Candidates {
+    /// Motions left after pre-selection and the consistency filter (temporal: consecutive).
+    motions: Motions,
+    /// Frames, relative, pre-selected and inconsistent counts.
+    counts: Counts,
+    /// The filter's report, when it ran.
+    consistency: Option<Consistency>,
+    /// Noise estimates of the invariants, for RANSAC's thresholds.
+    noise: Consistency,
+}
+
+/// Pre-selection and the consistency filter (temporal order: the consecutive motions).
+/// `prepared` must hold the axes of `config.axes` unless the method is temporal.
+fn candidates(
     frames: &Frames,
     prepared: Option<&Prepared>,
     config: &Config,
     method: Method,
-) -> Result<Fit> {
-    config.validate()?;
-    let n = frames.len();
+) -> Result<Candidates> {
     let mut counts = Counts {
-        frames: n,
+        frames: frames.len(),
         ..Counts::default()
     };
-    let mut report = None;
-    let (selection, candidates, noise) = match (method, prepared) {
+    let prepared = match (method, prepared) {
         (Method::Temporal, _) => {
             let consecutive = Motions::consecutive(frames, config.axes);
             counts.relative = consecutive.len();
@@ -192,63 +205,104 @@ fn fit(
                 &config.consistency,
                 translation_scale(frames),
             );
-            (select::temporal(n), consecutive, noise)
+            return Ok(Candidates {
+                motions: consecutive,
+                counts,
+                consistency: None,
+                noise,
+            });
         }
-        (_, Some(prepared)) if prepared.side == config.axes => {
-            let candidates = prepared.motions.preselect(config.theta_t());
-            counts.relative = prepared.motions.len();
-            counts.preselected = candidates.len();
-            let noise = consistency::tolerances(
-                &candidates,
-                &config.consistency,
-                prepared.translation_scale,
-            );
-            let candidates = if config.consistency.enabled {
-                let (kept, filtered) = consistency::filter(candidates, noise);
-                counts.inconsistent = filtered.rejected();
-                report = Some(filtered);
-                kept
-            } else {
-                candidates
-            };
-            if candidates.len() < 2 {
-                return Err(Error::TooFewMotions {
-                    theta_t_deg: config.theta_t_deg,
-                    kept: candidates.len(),
-                    total: prepared.motions.len(),
+        (_, Some(prepared)) => prepared,
+        (_, None) => {
+            return Err(Error::InvalidParameter(
+                "relative motions are needed for this method".into(),
+            ));
+        }
+    };
+    let motions = prepared.motions.preselect(config.theta_t());
+    counts.relative = prepared.motions.len();
+    counts.preselected = motions.len();
+    let noise = consistency::tolerances(&motions, &config.consistency, prepared.translation_scale);
+    let (motions, report) = if config.consistency.enabled {
+        let (kept, filtered) = consistency::filter(motions, noise);
+        counts.inconsistent = filtered.rejected();
+        (kept, Some(filtered))
+    } else {
+        (motions, None)
+    };
+    if motions.len() < 2 {
+        return Err(Error::TooFewMotions {
+            theta_t_deg: config.theta_t_deg,
+            kept: motions.len(),
+            total: prepared.motions.len(),
+        });
+    }
+    Ok(Candidates {
+        motions,
+        counts,
+        consistency: report,
+        noise,
+    })
+}
+
+/// Pre-selection, consistency filter, selection, solver, RANSAC and refinement.
+fn fit(
+    frames: &Frames,
+    prepared: Option<&Prepared>,
+    config: &Config,
+    method: Method,
+) -> Result<Fit> {
+    config.validate()?;
+    if method != Method::Temporal && prepared.is_none_or(|p| p.side != config.axes) {
+        let fresh = Prepared::new(frames, config.axes)?;
+        return fit(frames, Some(&fresh), config, method);
+    }
+    fit_candidates(
+        frames,
+        candidates(frames, prepared, config, method)?,
+        config,
+        method,
+    )
+}
+
+/// Selection, solver, RANSAC and refinement on given candidates.
+fn fit_candidates(
+    frames: &Frames,
+    candidates: Candidates,
+    config: &Config,
+    method: Method,
+) -> Result<Fit> {
+    let Candidates {
+        motions: candidates,
+        mut counts,
+        consistency: report,
+        noise,
+    } = candidates;
+    let selection = match method {
+        Method::Temporal => select::temporal(frames.len()),
+        Method::Exhaustive => {
+            let m = candidates.len() as f64;
+            let pairs = m * (m - 1.0) / 2.0;
+            if pairs > MAX_EXHAUSTIVE_PAIRS {
+                return Err(Error::TooManyPairs {
+                    motions: candidates.len(),
+                    pairs,
+                    limit: MAX_EXHAUSTIVE_PAIRS,
                 });
             }
-            let selection = match method {
-                Method::Exhaustive => {
-                    let m = candidates.len() as f64;
-                    let pairs = m * (m - 1.0) / 2.0;
-                    if pairs > MAX_EXHAUSTIVE_PAIRS {
-                        return Err(Error::TooManyPairs {
-                            motions: candidates.len(),
-                            pairs,
-                            limit: MAX_EXHAUSTIVE_PAIRS,
-                        });
-                    }
-                    select::exhaustive(&candidates, config.exhaustive_pairs(), config.dedup)
-                }
-                Method::Vq => select::vq(
-                    &candidates,
-                    config.codebook,
-                    config.metric,
-                    &config.lbg,
-                    config.seed,
-                ),
-                Method::All | Method::Temporal => Selection {
-                    frames: candidates.frames.clone(),
-                    ..Selection::default()
-                },
-            };
-            (selection, candidates, noise)
+            select::exhaustive(&candidates, config.exhaustive_pairs(), config.dedup)
         }
-        (_, _) => {
-            let fresh = Prepared::new(frames, config.axes)?;
-            return fit(frames, Some(&fresh), config, method);
-        }
+        Method::Vq => select::vq(
+            &candidates,
+            config.codebook,
+            config.metric,
+            &config.lbg,
+            config.seed,
+        ),
+        Method::All => Selection {
+            frames: candidates.frames.clone(),
+            ..Selection::default()
+        },
     };
     let motions: Vec<MotionPair> = selection
         .frames
@@ -481,6 +535,13 @@ pub fn sweep_prepared(
     mut progress: impl FnMut(usize) -> bool,
 ) -> Result<Vec<SweepPoint>> {
     let mut points = Vec::with_capacity(sizes.len() * metrics.len());
+    config.validate()?;
+    if prepared.side != config.axes {
+        let fresh = Prepared::new(frames, config.axes)?;
+        return sweep_prepared(frames, &fresh, config, sizes, metrics, truth, progress);
+    }
+    // The same for every point: only the codebook and the metric change.
+    let shared = candidates(frames, Some(prepared), config, Method::Vq)?;
     for &metric in metrics {
         for &codebook in sizes {
             let config = Config {
@@ -488,9 +549,10 @@ pub fn sweep_prepared(
                 metric,
                 ..config.clone()
             };
+            config.validate()?;
             // Not `calibrate`: a sweep point needs the errors but not the coverage report.
             let start = Instant::now();
-            let fit = fit(frames, Some(prepared), &config, Method::Vq)?;
+            let fit = fit_candidates(frames, shared.clone(), &config, Method::Vq)?;
             let seconds = start.elapsed().as_secs_f64();
             points.push(SweepPoint {
                 metric,

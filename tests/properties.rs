@@ -104,12 +104,16 @@ proptest! {
             let rotation = x.rotation.angle_to(&gripper_from_camera.rotation);
             let translation =
                 (x.translation.vector - gripper_from_camera.translation.vector).norm();
-            // Measured over 20,000 random cases: every solver's rotation within 1.5e-11 rad
-            // but Andreff's (1.4e-9: its joint 12-unknown system mixes rotation and
-            // translation rows), and translations within 6.2e-9 of the largest translation
-            // (the shared translation system (R_A - I) t_X = … is ill-conditioned when the
-            // axes are nearly parallel). The fixed-data tests in solvers.rs hold 1e-9.
-            let rotation_bound = if solver == Solver::Andreff { 1e-8 } else { 1e-9 };
+            // Measured over 20,000 cases of this seed: Daniilidis, Park and Horaud within
+            // 1.3e-13 rad, Tsai 1.8e-9 (tan(φ/2) of a pre-rotated X of up to 120°), Andreff
+            // 2.5e-9 (its joint 12-unknown system mixes rotation and translation rows);
+            // translations within 1.1e-9 of the largest translation here and 6.2e-9 in a run of
+            // random seeds (the shared system (R_A - I) t_X = … with nearly parallel axes).
+            // The fixed-data tests in solvers.rs hold 1e-9.
+            let rotation_bound = match solver {
+                Solver::Tsai | Solver::Andreff => 1e-8,
+                _ => 1e-9,
+            };
             prop_assert!(
                 rotation < rotation_bound,
                 "{solver:?}: rotation error {rotation:e} rad"

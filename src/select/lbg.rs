@@ -103,9 +103,10 @@ impl Codebook {
 /// change of distortion drops below the threshold; an empty cell is re-seeded with the point
 /// furthest from its codevector in the cell of highest distortion.
 ///
-/// Assignment uses Hamerly's bounds: a point whose distance to its codevector is below a lower
-/// bound on the distance to every other codevector keeps its cell without a search. The result
-/// is the same partition as a brute-force search (up to exact ties).
+/// Assignment uses Hamerly's bounds, with each point's runner-up kept by name: a point nearer
+/// to its codevector than to its runner-up and than a lower bound on every other codevector
+/// keeps its cell without a search (or passes to the runner-up). The result is the same
+/// partition as a brute-force search (up to exact ties).
 pub fn lbg(
     points: &[Vector3<f64>],
     size: usize,
@@ -174,8 +175,15 @@ pub fn lbg(
             if let Some(n) = neighbours.as_mut() {
                 n.drifted(&moved);
             }
-            let kept = neighbours.take().filter(|n| !n.stale());
-            (neighbours, total) = reassign(working, &vectors, metric, &moved, &mut states, kept);
+            let previous_lists = neighbours.take();
+            (neighbours, total) = reassign(
+                working,
+                &vectors,
+                metric,
+                &moved,
+                &mut states,
+                previous_lists,
+            );
         }
     }
     if stride > 1 {
@@ -217,13 +225,60 @@ impl Metric {
     }
 }
 
-/// A point's cell with Hamerly's bounds: `upper` is the exact distance to its codevector after
-/// every pass, `lower` a lower bound on the distance to any other codevector.
+/// A point's cell, its runner-up and a bound on the rest (Hamerly's bounds with the runner-up
+/// kept by name): `upper` is the exact distance to the codevector of `cell` after every pass,
+/// `rest` a lower bound on the distance to every codevector other than `cell` and `second`.
+///
+/// A point near the border of two cells keeps both distances exact, which costs two distances
+/// a pass; only a point near a third cell needs a search. With one lower bound for all other
+/// codevectors, nine in ten searches found the point's cell unchanged.
 #[derive(Debug, Clone, Copy)]
 struct PointState {
     cell: u32,
+    second: u32,
     upper: f64,
-    lower: f64,
+    rest: f64,
+}
+
+/// The three nearest codevectors offered so far; ties go to the first offered.
+#[derive(Debug, Clone, Copy)]
+struct Nearest {
+    first: (u32, f64),
+    second: (u32, f64),
+    third: f64,
+}
+
+impl Nearest {
+    fn new(cell: u32, distance: f64) -> Nearest {
+        Nearest {
+            first: (cell, distance),
+            second: (cell, f64::INFINITY),
+            third: f64::INFINITY,
+        }
+    }
+
+    fn offer(&mut self, cell: u32, distance: f64) {
+        if distance < self.first.1 {
+            self.third = self.second.1;
+            self.second = self.first;
+            self.first = (cell, distance);
+        } else if distance < self.second.1 {
+            self.third = self.second.1;
+            self.second = (cell, distance);
+        } else if distance < self.third {
+            self.third = distance;
+        }
+    }
+
+    /// The state, with `unseen` a lower bound on the distance to every codevector not offered.
+    fn state(self, unseen: f64) -> PointState {
+        PointState {
+            cell: self.first.0,
+            second: self.second.0,
+            upper: self.first.1,
+            rest: self.third.min(unseen),
+        }
+    }
 }
 
 fn metric_normalize(v: Vector3<f64>, metric: Metric) -> Vector3<f64> {
@@ -247,28 +302,14 @@ fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     }
 }
 
-/// Nearest and second-nearest codevector of one point by brute force; ties go to the lower
-/// index.
+/// Nearest, second- and third-nearest codevector of one point by brute force; ties go to the
+/// lower index.
 fn search(x: &Vector3<f64>, vectors: &[Vector3<f64>], metric: Metric) -> PointState {
-    let mut state = PointState {
-        cell: 0,
-        upper: f64::INFINITY,
-        lower: f64::INFINITY,
-    };
+    let mut near = Nearest::new(0, f64::INFINITY);
     for (k, c) in vectors.iter().enumerate() {
-        let d = metric.euclidean(x, c);
-        if d < state.upper {
-            state.lower = state.upper;
-            state = PointState {
-                cell: k as u32,
-                upper: d,
-                lower: state.lower,
-            };
-        } else if d < state.lower {
-            state.lower = d;
-        }
+        near.offer(k as u32, metric.euclidean(x, c));
     }
-    state
+    near.state(f64::INFINITY)
 }
 
 /// Finds the nearest and second-nearest codevector of a point: by brute force for small
@@ -407,7 +448,8 @@ impl<'a> Searcher<'a> {
 
     /// Nearest and second-nearest codevector of a point that was last in cell `previous`:
     /// first among that cell's neighbours, which settles it when the best found is nearer than
-    /// any codevector outside the list can be; otherwise by a full search.
+    /// any codevector outside the list can be; otherwise by a full search. `rest` then bounds
+    /// the third-nearest and everything the search did not look at.
     fn search_near(&self, x: &Vector3<f64>, previous: usize, metric: Metric) -> PointState {
         let Searcher::Tree {
             vectors,
@@ -432,17 +474,14 @@ impl<'a> Searcher<'a> {
         let d_own = metric.euclidean(x, own);
         // Any codevector outside the list is at least radius - d_own from x.
         let outside = radius - d_own;
-        let mut state = PointState {
-            cell: previous as u32,
-            upper: d_own,
-            lower: f64::INFINITY,
-        };
+        let mut near = Nearest::new(previous as u32, d_own);
+        let mut unseen = outside;
         for (&cell, &built) in list.iter().zip(built) {
             // Triangle inequality: no neighbour from here on can be nearer than this, and the
             // list is sorted by the distance it was built with.
             let beyond = built - shrink - d_own;
-            if beyond >= state.upper {
-                state.lower = state.lower.min(beyond);
+            if beyond >= near.second.1 {
+                unseen = unseen.min(beyond);
                 break;
             }
             if cell as usize == previous {
@@ -451,19 +490,10 @@ impl<'a> Searcher<'a> {
             let d = vectors
                 .get(cell as usize)
                 .map_or(f64::INFINITY, |c| metric.euclidean(x, c));
-            if d < state.upper {
-                state = PointState {
-                    cell,
-                    upper: d,
-                    lower: state.upper,
-                };
-            } else if d < state.lower {
-                state.lower = d;
-            }
+            near.offer(cell, d);
         }
-        if state.upper <= outside {
-            state.lower = state.lower.min(outside);
-            state
+        if near.first.1 <= outside {
+            near.state(unseen)
         } else {
             self.search(x, metric)
         }
@@ -535,26 +565,43 @@ impl<'a> Searcher<'a> {
             Searcher::Tree { vectors, tree, .. } => (vectors, tree),
         };
         let k = vectors.len();
-        // Three entries always hold two distinct cells: ±c of one cell are 2 apart.
+        // Each cell has at most two entries (±c), so five entries hold three distinct cells.
+        let asked = match metric {
+            Metric::Hemisphere => 3,
+            Metric::Axial => 5,
+        };
         let found = tree
             .query(&[x.x, x.y, x.z])
-            .nearest_n::<SquaredEuclidean<f64>>(NonZero::<usize>::MIN.saturating_add(2))
+            .nearest_n::<SquaredEuclidean<f64>>(
+                NonZero::new(asked).unwrap_or(NonZero::<usize>::MIN),
+            )
             .execute();
         let mut cells = found.iter().map(|item| item.item as usize % k);
         let Some(first) = cells.next() else {
             return search(x, vectors, metric);
         };
-        let second = cells.find(|&c| c != first);
         let distance = |cell: usize| {
             vectors
                 .get(cell)
                 .map_or(f64::INFINITY, |c| metric.euclidean(x, c))
         };
-        PointState {
-            cell: first as u32,
-            upper: distance(first),
-            lower: second.map_or(f64::INFINITY, distance),
+        let mut near = Nearest::new(first as u32, distance(first));
+        for cell in cells {
+            // Both entries (±c) of an axial cell can be among those found: offer a cell once
+            // (a repeat of the third has its distance, which changes nothing).
+            if cell != near.first.0 as usize && cell != near.second.0 as usize {
+                near.offer(cell as u32, distance(cell));
+            }
         }
+        // Entries not returned are at least as far as the last returned one.
+        let unseen = if found.len() == asked {
+            found
+                .last()
+                .map_or(0.0, |item| item.distance.max(0.0).sqrt())
+        } else {
+            f64::INFINITY
+        };
+        near.state(unseen)
     }
 }
 
@@ -597,26 +644,46 @@ fn search_from(
         .collect()
 }
 
-/// One assignment pass after the codevectors moved by `moved`; returns the neighbour lists for
-/// the next pass and the total distortion.
+/// The largest movement of the codevectors in each cell's neighbour list: how much nearer any
+/// of them can have come to a point of the cell.
+fn list_drift(neighbours: &Neighbours, moved: &[f64]) -> Vec<f64> {
+    neighbours
+        .cells
+        .chunks(NEIGHBOURS)
+        .map(|list| {
+            list.iter()
+                .filter_map(|&j| moved.get(j as usize))
+                .fold(0.0f64, |a, &b| a.max(b))
+        })
+        .collect()
+}
+
+/// One assignment pass after the codevectors moved by `moved`, with the neighbour lists of the
+/// last pass (drifted by `moved`); returns the lists for the next pass and the total
+/// distortion.
 fn reassign(
     points: &[Vector3<f64>],
     vectors: &[Vector3<f64>],
     metric: Metric,
     moved: &[f64],
     states: &mut [PointState],
-    kept: Option<Neighbours>,
+    previous: Option<Neighbours>,
 ) -> (Option<Neighbours>, f64) {
-    // The largest and second-largest movement, so that each point can exclude its own cell.
-    let (mut first, mut second, mut first_cell) = (0.0f64, 0.0f64, usize::MAX);
-    for (k, &m) in moved.iter().enumerate() {
-        if m > first {
-            (second, first, first_cell) = (first, m, k);
-        } else if m > second {
-            second = m;
-        }
-    }
-    let searcher = Searcher::new(vectors, metric, kept);
+    // A point's `rest` bounds the codevectors in its cell's last list (all of them without
+    // lists): they came nearer by at most the list's drift, the others are beyond the list's
+    // radius. Both together bound every other codevector, whatever the lists are now.
+    let largest = moved.iter().fold(0.0f64, |a, &b| a.max(b));
+    let carried: Option<(Vec<f64>, Vec<f64>)> = previous.as_ref().map(|n| {
+        let radius = (0..n.radius.len())
+            .map(|k| n.radius(k).unwrap_or(0.0))
+            .collect();
+        (list_drift(n, moved), radius)
+    });
+    let searcher = Searcher::new(vectors, metric, previous.filter(|n| !n.stale()));
+    let lists = match &searcher {
+        Searcher::Tree { neighbours, .. } => Some(neighbours),
+        Searcher::Brute(_) => None,
+    };
     // Half the distance from each codevector to its nearest neighbour: a point closer than that
     // to its own codevector cannot be closer to any other (Hamerly's second test).
     // Sequential: a parallel region per iteration costs more in wake-ups than this saves.
@@ -629,15 +696,43 @@ fn reassign(
         .with_min_len(4096)
         .for_each(|(state, x)| {
             let cell = state.cell as usize;
-            let others = if cell == first_cell { second } else { first };
-            state.lower -= others;
-            state.upper = vectors
-                .get(cell)
-                .map_or(f64::INFINITY, |c| metric.euclidean(x, c));
-            let gap = half_gap.get(cell).copied().unwrap_or(0.0);
-            if state.upper > state.lower.max(gap) {
-                *state = searcher.search_near(x, cell, metric);
+            let distance = |k: u32| {
+                vectors
+                    .get(k as usize)
+                    .map_or(f64::INFINITY, |c| metric.euclidean(x, c))
+            };
+            let upper = distance(state.cell);
+            // Every codevector outside the cell's list is at least this far from x.
+            let outside = match lists {
+                Some(n) => n.radius(cell).unwrap_or(0.0) - upper,
+                None => f64::INFINITY,
+            };
+            state.rest = match &carried {
+                Some((drift, radius)) => (state.rest
+                    - drift.get(cell).copied().unwrap_or(f64::INFINITY))
+                .min(radius.get(cell).copied().unwrap_or(0.0) - upper),
+                None => state.rest - largest,
+            };
+            state.upper = upper;
+            if upper <= half_gap.get(cell).copied().unwrap_or(0.0) {
+                return;
             }
+            let runner_up = distance(state.second);
+            let bound = state.rest.min(outside);
+            if upper <= runner_up && upper <= bound {
+                return;
+            }
+            if runner_up < upper && runner_up <= bound {
+                // The runner-up took the point over; the old cell becomes the runner-up.
+                *state = PointState {
+                    cell: state.second,
+                    second: state.cell,
+                    upper: runner_up,
+                    rest: bound,
+                };
+                return;
+            }
+            *state = searcher.search_near(x, cell, metric);
         });
     (searcher.into_neighbours(), total_distortion(states, metric))
 }
@@ -764,6 +859,41 @@ mod tests {
                     .abs()
                         < 1e-12
                 );
+            }
+        }
+    }
+
+    /// Clustered axes (a few tight bundles, as a recording with few motion directions gives)
+    /// and a codebook near the number of points: cells split, empty and are re-seeded, the
+    /// neighbour lists go stale often, and the runner-up takes points over.
+    #[test]
+    fn bounds_hold_on_clustered_axes_and_large_codebooks() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let centres = random_axes(6, 12);
+        let axes: Vec<Vector3<f64>> = (0..4000)
+            .map(|p| {
+                let spread = if p % 2 == 0 { 0.02 } else { 0.2 };
+                (centres[p % 6] + random_unit(&mut rng) * spread * rng.random_range(0.0..1.0))
+                    .normalize()
+            })
+            .collect();
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let points = metric.prepare(&axes);
+            for size in [20, 900, 2500] {
+                let mut rng = ChaCha8Rng::seed_from_u64(size as u64);
+                let codebook = lbg(&points, size, metric, &LbgConfig::default(), &mut rng);
+                for (p, x) in points.iter().enumerate() {
+                    let brute = search(x, &codebook.vectors, metric);
+                    let got = codebook.assignment[p] as usize;
+                    // Exact ties may go either way; anything else must be the nearest.
+                    let d = metric.euclidean(x, &codebook.vectors[got]);
+                    assert!(
+                        got == brute.cell as usize || d == brute.upper,
+                        "{metric:?} size {size} point {p}: cell {got} at {d}, nearest {} at {}",
+                        brute.cell,
+                        brute.upper
+                    );
+                }
             }
         }
     }

@@ -154,11 +154,12 @@ pub fn lbg(
         // A point's new nearest codevector is almost always one of the two halves of its old
         // one or their neighbours, which the local search checks first.
         let searcher = Searcher::new(&vectors, metric, None);
-        let mut total = searcher.reassign_all(working, metric, &mut states);
+        let mut tally = searcher.reassign_all(working, metric, &mut states);
         let mut neighbours = searcher.into_neighbours();
         let mut previous = f64::INFINITY;
         for _ in 0..config.max_iterations.max(1) {
             iterations += 1;
+            let total = tally.total;
             let converged = total <= 0.0
                 || (previous.is_finite() && (previous - total) <= config.threshold * total);
             if converged {
@@ -166,7 +167,7 @@ pub fn lbg(
             }
             previous = total;
             let before = vectors.clone();
-            update(working, &states, &mut vectors, metric);
+            update(working, &states, &tally, &mut vectors, metric);
             let moved: Vec<f64> = before
                 .iter()
                 .zip(&vectors)
@@ -176,7 +177,7 @@ pub fn lbg(
                 n.drifted(&moved);
             }
             let previous_lists = neighbours.take();
-            (neighbours, total) = reassign(
+            (neighbours, tally) = reassign(
                 working,
                 &vectors,
                 metric,
@@ -544,19 +545,16 @@ impl<'a> Searcher<'a> {
         }
     }
 
-    /// Re-searches every point from its previous cell; returns the total distortion.
+    /// Re-searches every point from its previous cell.
     fn reassign_all(
         &self,
         points: &[Vector3<f64>],
         metric: Metric,
         states: &mut [PointState],
-    ) -> f64 {
-        states
-            .par_iter_mut()
-            .zip(points.par_iter())
-            .with_min_len(4096)
-            .for_each(|(state, x)| *state = self.search_near(x, state.cell as usize, metric));
-        total_distortion(states, metric)
+    ) -> Tally {
+        assign(points, states, self.vectors().len(), metric, |state, x| {
+            *state = self.search_near(x, state.cell as usize, metric);
+        })
     }
 
     fn search(&self, x: &Vector3<f64>, metric: Metric) -> PointState {
@@ -659,8 +657,7 @@ fn list_drift(neighbours: &Neighbours, moved: &[f64]) -> Vec<f64> {
 }
 
 /// One assignment pass after the codevectors moved by `moved`, with the neighbour lists of the
-/// last pass (drifted by `moved`); returns the lists for the next pass and the total
-/// distortion.
+/// last pass (drifted by `moved`); returns the lists for the next pass and the new cells' sums.
 fn reassign(
     points: &[Vector3<f64>],
     vectors: &[Vector3<f64>],
@@ -668,7 +665,7 @@ fn reassign(
     moved: &[f64],
     states: &mut [PointState],
     previous: Option<Neighbours>,
-) -> (Option<Neighbours>, f64) {
+) -> (Option<Neighbours>, Tally) {
     // A point's `rest` bounds the codevectors in its cell's last list (all of them without
     // lists): they came nearer by at most the list's drift, the others are beyond the list's
     // radius. Both together bound every other codevector, whatever the lists are now.
@@ -690,57 +687,139 @@ fn reassign(
     let half_gap: Vec<f64> = (0..vectors.len())
         .map(|k| searcher.nearest_other_bound(k, metric) / 2.0)
         .collect();
-    states
-        .par_iter_mut()
-        .zip(points.par_iter())
-        .with_min_len(4096)
-        .for_each(|(state, x)| {
-            let cell = state.cell as usize;
-            let distance = |k: u32| {
-                vectors
-                    .get(k as usize)
-                    .map_or(f64::INFINITY, |c| metric.euclidean(x, c))
+    let tally = assign(points, states, vectors.len(), metric, |state, x| {
+        let cell = state.cell as usize;
+        let distance = |k: u32| {
+            vectors
+                .get(k as usize)
+                .map_or(f64::INFINITY, |c| metric.euclidean(x, c))
+        };
+        let upper = distance(state.cell);
+        // Every codevector outside the cell's list is at least this far from x.
+        let outside = match lists {
+            Some(n) => n.radius(cell).unwrap_or(0.0) - upper,
+            None => f64::INFINITY,
+        };
+        state.rest = match &carried {
+            Some((drift, radius)) => (state.rest
+                - drift.get(cell).copied().unwrap_or(f64::INFINITY))
+            .min(radius.get(cell).copied().unwrap_or(0.0) - upper),
+            None => state.rest - largest,
+        };
+        state.upper = upper;
+        if upper <= half_gap.get(cell).copied().unwrap_or(0.0) {
+            return;
+        }
+        let runner_up = distance(state.second);
+        let bound = state.rest.min(outside);
+        if upper <= runner_up && upper <= bound {
+            return;
+        }
+        if runner_up < upper && runner_up <= bound {
+            // The runner-up took the point over; the old cell becomes the runner-up.
+            *state = PointState {
+                cell: state.second,
+                second: state.cell,
+                upper: runner_up,
+                rest: bound,
             };
-            let upper = distance(state.cell);
-            // Every codevector outside the cell's list is at least this far from x.
-            let outside = match lists {
-                Some(n) => n.radius(cell).unwrap_or(0.0) - upper,
-                None => f64::INFINITY,
-            };
-            state.rest = match &carried {
-                Some((drift, radius)) => (state.rest
-                    - drift.get(cell).copied().unwrap_or(f64::INFINITY))
-                .min(radius.get(cell).copied().unwrap_or(0.0) - upper),
-                None => state.rest - largest,
-            };
-            state.upper = upper;
-            if upper <= half_gap.get(cell).copied().unwrap_or(0.0) {
-                return;
-            }
-            let runner_up = distance(state.second);
-            let bound = state.rest.min(outside);
-            if upper <= runner_up && upper <= bound {
-                return;
-            }
-            if runner_up < upper && runner_up <= bound {
-                // The runner-up took the point over; the old cell becomes the runner-up.
-                *state = PointState {
-                    cell: state.second,
-                    second: state.cell,
-                    upper: runner_up,
-                    rest: bound,
-                };
-                return;
-            }
-            *state = searcher.search_near(x, cell, metric);
-        });
-    (searcher.into_neighbours(), total_distortion(states, metric))
+            return;
+        }
+        *state = searcher.search_near(x, cell, metric);
+    });
+    (searcher.into_neighbours(), tally)
 }
 
-/// The total distortion, summed in order so that the convergence test, and with it the codebook,
-/// does not depend on how rayon split the work.
-fn total_distortion(states: &[PointState], metric: Metric) -> f64 {
-    states.iter().map(|s| metric.distortion(s.upper)).sum()
+/// One assignment pass's sums per cell: what the centroid update and the convergence test
+/// need, gathered on both cores while the points are assigned rather than in a sequential
+/// pass of their own.
+struct Tally {
+    counts: Vec<usize>,
+    sums: Vec<Vector3<f64>>,
+    /// Scatter matrices, the sums of x xᵀ (axial metric only).
+    scatters: Vec<Matrix3<f64>>,
+    /// Distortion per cell.
+    distortion: Vec<f64>,
+    /// Total distortion.
+    total: f64,
+}
+
+impl Tally {
+    fn new(cells: usize, metric: Metric) -> Tally {
+        Tally {
+            counts: vec![0; cells],
+            sums: vec![Vector3::zeros(); cells],
+            scatters: vec![Matrix3::zeros(); if metric == Metric::Axial { cells } else { 0 }],
+            distortion: vec![0.0; cells],
+            total: 0.0,
+        }
+    }
+
+    fn add(&mut self, x: &Vector3<f64>, state: &PointState, metric: Metric) {
+        let cell = state.cell as usize;
+        let d = metric.distortion(state.upper);
+        if let (Some(count), Some(sum), Some(distortion)) = (
+            self.counts.get_mut(cell),
+            self.sums.get_mut(cell),
+            self.distortion.get_mut(cell),
+        ) {
+            *count += 1;
+            *sum += x;
+            *distortion += d;
+        }
+        if let Some(scatter) = self.scatters.get_mut(cell) {
+            *scatter += x * x.transpose();
+        }
+        self.total += d;
+    }
+
+    fn merge(mut self, other: Tally) -> Tally {
+        for (a, b) in self.counts.iter_mut().zip(other.counts) {
+            *a += b;
+        }
+        for (a, b) in self.sums.iter_mut().zip(other.sums) {
+            *a += b;
+        }
+        for (a, b) in self.scatters.iter_mut().zip(other.scatters) {
+            *a += b;
+        }
+        for (a, b) in self.distortion.iter_mut().zip(other.distortion) {
+            *a += b;
+        }
+        self.total += other.total;
+        self
+    }
+}
+
+/// Runs `step` on every point's state on both cores and tallies the resulting cells. The
+/// points are cut into chunks that depend only on their number and the chunks' sums are added
+/// in order, so that the sums, and with them the codebook, do not depend on the number of
+/// threads or on how rayon scheduled the work.
+fn assign(
+    points: &[Vector3<f64>],
+    states: &mut [PointState],
+    cells: usize,
+    metric: Metric,
+    step: impl Fn(&mut PointState, &Vector3<f64>) + Sync,
+) -> Tally {
+    // At most 64 chunks: each holds a tally as large as the codebook.
+    let chunk = points.len().div_ceil(64).max(4096);
+    let parts: Vec<Tally> = states
+        .par_chunks_mut(chunk)
+        .zip(points.par_chunks(chunk))
+        .map(|(states, points)| {
+            let mut tally = Tally::new(cells, metric);
+            for (state, x) in states.iter_mut().zip(points) {
+                step(state, x);
+                tally.add(x, state, metric);
+            }
+            tally
+        })
+        .collect();
+    parts
+        .into_iter()
+        .reduce(Tally::merge)
+        .unwrap_or_else(|| Tally::new(cells, metric))
 }
 
 fn cell_sums(states: &[PointState], cells: usize, metric: Metric) -> Vec<f64> {
@@ -753,37 +832,32 @@ fn cell_sums(states: &[PointState], cells: usize, metric: Metric) -> Vec<f64> {
     sums
 }
 
-/// Moves each codevector to its cell's centroid and re-seeds empty cells.
+/// Moves each codevector to its cell's centroid (from the tally of the points' cells) and
+/// re-seeds empty cells.
 fn update(
     points: &[Vector3<f64>],
     states: &[PointState],
+    tally: &Tally,
     vectors: &mut [Vector3<f64>],
     metric: Metric,
 ) {
     let k = vectors.len();
-    let mut counts = vec![0usize; k];
-    let mut sums = vec![Vector3::zeros(); k];
-    let mut scatters = vec![Matrix3::zeros(); if metric == Metric::Axial { k } else { 0 }];
-    for (x, s) in points.iter().zip(states) {
-        let cell = s.cell as usize;
-        if let (Some(count), Some(sum)) = (counts.get_mut(cell), sums.get_mut(cell)) {
-            *count += 1;
-            *sum += x;
-        }
-        if let Some(scatter) = scatters.get_mut(cell) {
-            *scatter += x * x.transpose();
-        }
-    }
+    let mut counts = tally.counts.clone();
+    counts.resize(k, 0);
     for cell in 0..k {
         if counts[cell] == 0 {
             continue;
         }
         vectors[cell] = match metric {
-            Metric::Hemisphere => sums[cell] / counts[cell] as f64,
-            Metric::Axial => principal_axis(&scatters[cell], &vectors[cell]),
+            Metric::Hemisphere => tally.sums[cell] / counts[cell] as f64,
+            Metric::Axial => principal_axis(&tally.scatters[cell], &vectors[cell]),
         };
     }
-    let mut distortion = cell_sums(states, k, metric);
+    if counts.iter().all(|&c| c > 0) {
+        return;
+    }
+    let mut distortion = tally.distortion.clone();
+    distortion.resize(k, 0.0);
     let mut taken: Vec<usize> = Vec::new();
     for cell in 0..k {
         if counts[cell] > 0 {

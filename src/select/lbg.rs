@@ -2,6 +2,7 @@
 //! rotation axes: grow the codebook by splitting, refine it by Lloyd iterations.
 
 use std::num::NonZero;
+use std::sync::OnceLock;
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
@@ -320,7 +321,10 @@ enum Searcher<'a> {
     Brute(&'a [Vector3<f64>]),
     Tree {
         vectors: &'a [Vector3<f64>],
-        tree: Box<ImmutableKdTree<f64, 3>>,
+        metric: Metric,
+        /// Built when first needed: kept neighbour lists settle almost every search, so most
+        /// passes need no tree.
+        tree: OnceLock<Option<Box<ImmutableKdTree<f64, 3>>>>,
         neighbours: Neighbours,
     },
 }
@@ -370,25 +374,32 @@ const NEIGHBOURS: usize = 16;
 /// Codebooks at least this large are searched through a k-d tree.
 const TREE_FROM: usize = 32;
 
+/// A k-d tree of the codevectors (and, for the axial metric, their negations: entry k + i is
+/// -c_i).
+fn build_tree(vectors: &[Vector3<f64>], metric: Metric) -> Option<Box<ImmutableKdTree<f64, 3>>> {
+    let mut entries: Vec<[f64; 3]> = vectors.iter().map(|v| [v.x, v.y, v.z]).collect();
+    if metric == Metric::Axial {
+        entries.extend(vectors.iter().map(|v| [-v.x, -v.y, -v.z]));
+    }
+    ImmutableKdTree::new_from_slice(&entries).ok().map(Box::new)
+}
+
 impl<'a> Searcher<'a> {
     fn new(vectors: &'a [Vector3<f64>], metric: Metric, kept: Option<Neighbours>) -> Searcher<'a> {
         if vectors.len() < TREE_FROM {
             return Searcher::Brute(vectors);
         }
-        let mut entries: Vec<[f64; 3]> = vectors.iter().map(|v| [v.x, v.y, v.z]).collect();
-        if metric == Metric::Axial {
-            entries.extend(vectors.iter().map(|v| [-v.x, -v.y, -v.z]));
-        }
-        let Ok(tree) = ImmutableKdTree::new_from_slice(&entries).map(Box::new) else {
-            return Searcher::Brute(vectors);
-        };
         if let Some(neighbours) = kept.filter(|n| n.radius.len() == vectors.len()) {
             return Searcher::Tree {
                 vectors,
-                tree,
+                metric,
+                tree: OnceLock::new(),
                 neighbours,
             };
         }
+        let Some(tree) = build_tree(vectors, metric) else {
+            return Searcher::Brute(vectors);
+        };
         let k = vectors.len();
         let lists: Vec<(Vec<(u32, f64)>, f64)> = vectors
             .par_iter()
@@ -442,7 +453,8 @@ impl<'a> Searcher<'a> {
         };
         Searcher::Tree {
             vectors,
-            tree,
+            metric,
+            tree: OnceLock::from(Some(tree)),
             neighbours,
         }
     }
@@ -452,13 +464,34 @@ impl<'a> Searcher<'a> {
     /// any codevector outside the list can be; otherwise by a full search. `rest` then bounds
     /// the third-nearest and everything the search did not look at.
     fn search_near(&self, x: &Vector3<f64>, previous: usize, metric: Metric) -> PointState {
+        // A point that left its cell's neighbourhood is most likely near the best cell found
+        // there: one more local search from that cell before the tree.
+        let mut from = previous;
+        for _ in 0..2 {
+            match self.search_list(x, from, metric) {
+                Ok(state) => return state,
+                Err(best) if best != from => from = best,
+                Err(_) => break,
+            }
+        }
+        self.search(x, metric)
+    }
+
+    /// The local search from cell `previous`: the state if it settles the point, otherwise the
+    /// best cell it found.
+    fn search_list(
+        &self,
+        x: &Vector3<f64>,
+        previous: usize,
+        metric: Metric,
+    ) -> Result<PointState, usize> {
         let Searcher::Tree {
             vectors,
             neighbours,
             ..
         } = self
         else {
-            return self.search(x, metric);
+            return Err(previous);
         };
         let range = previous * NEIGHBOURS..(previous + 1) * NEIGHBOURS;
         let (Some(own), Some(radius), Some(list), Some(built), Some(drift)) = (
@@ -468,7 +501,7 @@ impl<'a> Searcher<'a> {
             neighbours.distances.get(range),
             neighbours.drift.get(previous),
         ) else {
-            return self.search(x, metric);
+            return Err(previous);
         };
         // How much nearer a neighbour may have come since the lists were built.
         let shrink = drift + neighbours.max_drift;
@@ -494,9 +527,9 @@ impl<'a> Searcher<'a> {
             near.offer(cell, d);
         }
         if near.first.1 <= outside {
-            near.state(unseen)
+            Ok(near.state(unseen))
         } else {
-            self.search(x, metric)
+            Err(near.first.0 as usize)
         }
     }
 
@@ -518,16 +551,26 @@ impl<'a> Searcher<'a> {
                 ..
             } => {
                 // The nearest is in the list, or outside it and at least the radius away.
-                let listed = neighbours
-                    .cells
-                    .get(k * NEIGHBOURS..(k + 1) * NEIGHBOURS)
-                    .unwrap_or_default()
-                    .iter()
-                    .filter(|&&j| j as usize != k)
-                    .filter_map(|&j| vectors.get(j as usize))
-                    .map(|c| metric.movement(own, c))
-                    .fold(f64::INFINITY, f64::min);
-                listed.min(neighbours.radius(k).unwrap_or(0.0)).max(0.0)
+                let range = k * NEIGHBOURS..(k + 1) * NEIGHBOURS;
+                let (Some(list), Some(built), Some(drift)) = (
+                    neighbours.cells.get(range.clone()),
+                    neighbours.distances.get(range),
+                    neighbours.drift.get(k),
+                ) else {
+                    return 0.0;
+                };
+                let shrink = drift + neighbours.max_drift;
+                let mut nearest = neighbours.radius(k).unwrap_or(0.0);
+                for (&j, &built) in list.iter().zip(built) {
+                    // Sorted by the distance when built: none further on can be nearer.
+                    if built - shrink >= nearest {
+                        break;
+                    }
+                    if let Some(c) = vectors.get(j as usize).filter(|_| j as usize != k) {
+                        nearest = nearest.min(metric.movement(own, c));
+                    }
+                }
+                nearest.max(0.0)
             }
         }
     }
@@ -560,7 +603,15 @@ impl<'a> Searcher<'a> {
     fn search(&self, x: &Vector3<f64>, metric: Metric) -> PointState {
         let (vectors, tree) = match self {
             Searcher::Brute(vectors) => return search(x, vectors, metric),
-            Searcher::Tree { vectors, tree, .. } => (vectors, tree),
+            Searcher::Tree {
+                vectors,
+                metric,
+                tree,
+                ..
+            } => match tree.get_or_init(|| build_tree(vectors, *metric)) {
+                Some(tree) => (vectors, tree),
+                None => return search(x, vectors, *metric),
+            },
         };
         let k = vectors.len();
         // Each cell has at most two entries (±c), so five entries hold three distinct cells.
@@ -734,23 +785,26 @@ fn reassign(
 /// need, gathered on both cores while the points are assigned rather than in a sequential
 /// pass of their own.
 struct Tally {
-    counts: Vec<usize>,
-    sums: Vec<Vector3<f64>>,
+    cells: Vec<CellSum>,
     /// Scatter matrices, the sums of x xᵀ (axial metric only).
     scatters: Vec<Matrix3<f64>>,
-    /// Distortion per cell.
-    distortion: Vec<f64>,
     /// Total distortion.
     total: f64,
+}
+
+/// One cell's points: how many, their sum and their distortion.
+#[derive(Debug, Clone, Copy, Default)]
+struct CellSum {
+    count: usize,
+    sum: Vector3<f64>,
+    distortion: f64,
 }
 
 impl Tally {
     fn new(cells: usize, metric: Metric) -> Tally {
         Tally {
-            counts: vec![0; cells],
-            sums: vec![Vector3::zeros(); cells],
+            cells: vec![CellSum::default(); cells],
             scatters: vec![Matrix3::zeros(); if metric == Metric::Axial { cells } else { 0 }],
-            distortion: vec![0.0; cells],
             total: 0.0,
         }
     }
@@ -758,14 +812,10 @@ impl Tally {
     fn add(&mut self, x: &Vector3<f64>, state: &PointState, metric: Metric) {
         let cell = state.cell as usize;
         let d = metric.distortion(state.upper);
-        if let (Some(count), Some(sum), Some(distortion)) = (
-            self.counts.get_mut(cell),
-            self.sums.get_mut(cell),
-            self.distortion.get_mut(cell),
-        ) {
-            *count += 1;
-            *sum += x;
-            *distortion += d;
+        if let Some(sum) = self.cells.get_mut(cell) {
+            sum.count += 1;
+            sum.sum += x;
+            sum.distortion += d;
         }
         if let Some(scatter) = self.scatters.get_mut(cell) {
             *scatter += x * x.transpose();
@@ -774,16 +824,12 @@ impl Tally {
     }
 
     fn merge(mut self, other: Tally) -> Tally {
-        for (a, b) in self.counts.iter_mut().zip(other.counts) {
-            *a += b;
-        }
-        for (a, b) in self.sums.iter_mut().zip(other.sums) {
-            *a += b;
+        for (a, b) in self.cells.iter_mut().zip(other.cells) {
+            a.count += b.count;
+            a.sum += b.sum;
+            a.distortion += b.distortion;
         }
         for (a, b) in self.scatters.iter_mut().zip(other.scatters) {
-            *a += b;
-        }
-        for (a, b) in self.distortion.iter_mut().zip(other.distortion) {
             *a += b;
         }
         self.total += other.total;
@@ -842,21 +888,21 @@ fn update(
     metric: Metric,
 ) {
     let k = vectors.len();
-    let mut counts = tally.counts.clone();
+    let mut counts: Vec<usize> = tally.cells.iter().map(|c| c.count).collect();
     counts.resize(k, 0);
-    for cell in 0..k {
-        if counts[cell] == 0 {
+    for (cell, sum) in tally.cells.iter().enumerate().take(k) {
+        if sum.count == 0 {
             continue;
         }
-        vectors[cell] = match metric {
-            Metric::Hemisphere => tally.sums[cell] / counts[cell] as f64,
-            Metric::Axial => principal_axis(&tally.scatters[cell], &vectors[cell]),
+        vectors[cell] = match (metric, tally.scatters.get(cell)) {
+            (Metric::Axial, Some(scatter)) => principal_axis(scatter, &vectors[cell]),
+            _ => sum.sum / sum.count as f64,
         };
     }
     if counts.iter().all(|&c| c > 0) {
         return;
     }
-    let mut distortion = tally.distortion.clone();
+    let mut distortion: Vec<f64> = tally.cells.iter().map(|c| c.distortion).collect();
     distortion.resize(k, 0.0);
     let mut taken: Vec<usize> = Vec::new();
     for cell in 0..k {

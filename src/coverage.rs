@@ -2,6 +2,7 @@
 //! them, the rotation angles, and the conditioning of the solver's system, each with a verdict
 //! in plain words and the direction that is missing.
 
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::Serialize;
 
@@ -93,8 +94,15 @@ pub fn coverage(
         }
     }
     let mut angles: Vec<f64> = candidates.angles.clone();
-    angles.sort_by(f64::total_cmp);
-    let median_angle_deg = angles.get(angles.len() / 2).map_or(0.0, |a| a.to_degrees());
+    let middle = angles.len() / 2;
+    let median_angle_deg = if angles.is_empty() {
+        0.0
+    } else {
+        angles
+            .select_nth_unstable_by(middle, f64::total_cmp)
+            .1
+            .to_degrees()
+    };
     let singular_values = system_singular_values(selected);
     let conditioning = match (singular_values.first(), singular_values.get(5)) {
         (Some(&first), Some(&sixth)) if first > 0.0 => sixth / first,
@@ -206,6 +214,13 @@ fn largest_gap(axes: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
     }
     let step = axes.len().div_ceil(GAP_AXES).max(1);
     let sample: Vec<&Vector3<f64>> = axes.iter().step_by(step).collect();
+    // The nearest of ±a in Euclidean distance is the axis of largest |a·d|: a k-d tree of both
+    // finds it without trying every axis for every direction.
+    let entries: Vec<[f64; 3]> = sample
+        .iter()
+        .flat_map(|a| [[a.x, a.y, a.z], [-a.x, -a.y, -a.z]])
+        .collect();
+    let tree = ImmutableKdTree::new_from_slice(&entries).ok();
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     let mut worst = (0.0f64, Vector3::z());
     for k in 0..GAP_SAMPLES {
@@ -214,10 +229,21 @@ fn largest_gap(axes: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
         let radius = (1.0 - z * z).max(0.0).sqrt();
         let theta = golden * k as f64;
         let d = Vector3::new(radius * theta.cos(), radius * theta.sin(), z);
-        let nearest = sample
-            .iter()
-            .map(|a| a.dot(&d).abs())
-            .fold(0.0f64, f64::max);
+        let found = tree.as_ref().and_then(|tree| {
+            let item = tree
+                .query(&[d.x, d.y, d.z])
+                .nearest_one::<SquaredEuclidean<f64>>()
+                .execute()
+                .item;
+            sample.get(item as usize / 2)
+        });
+        let nearest = match found {
+            Some(a) => a.dot(&d).abs(),
+            None => sample
+                .iter()
+                .map(|a| a.dot(&d).abs())
+                .fold(0.0f64, f64::max),
+        };
         let gap = nearest.min(1.0).acos().to_degrees();
         if gap > worst.0 {
             worst = (gap, d);
@@ -232,4 +258,45 @@ fn system_singular_values(selected: &[MotionPair]) -> Vec<f64> {
         return Vec::new();
     }
     crate::solve::dual_quaternion_singular_values(selected)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The gap by trying every axis for every direction, as the tree must find it.
+    fn brute_gap(axes: &[Vector3<f64>]) -> f64 {
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        (0..GAP_SAMPLES)
+            .map(|k| {
+                let z = 1.0 - (k as f64 + 0.5) / GAP_SAMPLES as f64;
+                let radius = (1.0 - z * z).max(0.0).sqrt();
+                let theta = golden * k as f64;
+                let d = Vector3::new(radius * theta.cos(), radius * theta.sin(), z);
+                let nearest = axes.iter().map(|a| a.dot(&d).abs()).fold(0.0, f64::max);
+                nearest.min(1.0).acos().to_degrees()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_tree_finds_the_gap_of_the_brute_force_search() {
+        // A band of axes around the equator, one cluster near z, and axes pointing down (the
+        // tree holds ±a, so -z counts as z).
+        let mut axes = Vec::new();
+        for k in 0..300 {
+            let t = k as f64 * 0.021;
+            axes.push(Vector3::new(t.cos(), t.sin(), 0.1 * (3.0 * t).sin()).normalize());
+        }
+        for k in 0..40 {
+            let t = k as f64 * 0.3;
+            axes.push(Vector3::new(0.05 * t.cos(), 0.05 * t.sin(), -1.0).normalize());
+        }
+        let (gap, direction) = largest_gap(&axes);
+        assert!((gap - brute_gap(&axes)).abs() < 1e-9, "{gap}");
+        assert!(gap > 20.0 && gap < 70.0, "{gap}");
+        assert!((direction.norm() - 1.0).abs() < 1e-12);
+        assert_eq!(largest_gap(&[Vector3::z()]).0, brute_gap(&[Vector3::z()]));
+        assert!((largest_gap(&[Vector3::z()]).0 - 90.0).abs() < 0.1);
+    }
 }

@@ -405,8 +405,13 @@ impl<'a> Searcher<'a> {
             .par_iter()
             .enumerate()
             .map(|(own, c)| {
-                // Entries of one cell (±c) can both appear, so ask for twice as many.
-                let asked = NonZero::new(2 * NEIGHBOURS + 2).unwrap_or(NonZero::<usize>::MIN);
+                // Its own entry and the list (the radius is then the last one's distance); for
+                // the axial metric both entries of a cell (±c) can appear, so twice as many.
+                let asked = match metric {
+                    Metric::Hemisphere => NEIGHBOURS + 1,
+                    Metric::Axial => 2 * NEIGHBOURS + 2,
+                };
+                let asked = NonZero::new(asked).unwrap_or(NonZero::<usize>::MIN);
                 let found = tree
                     .query(&[c.x, c.y, c.z])
                     .nearest_n::<SquaredEuclidean<f64>>(asked)

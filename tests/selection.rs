@@ -286,7 +286,10 @@ fn coarse_stages_on_a_sample_keep_the_codebook_as_good_as_training_on_all_points
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
                 lbg(&points, size, metric, &config, &mut rng)
             };
-            let (exact, coarse) = (train(None), train(Some(32)));
+            let (exact, coarse) = (
+                train(None),
+                train(Some(handeye::select::COARSE_POINTS_PER_CELL)),
+            );
             assert_eq!(coarse.vectors.len(), size);
             // The final partition is still each point's nearest codevector.
             for (k, p) in points.iter().enumerate().step_by(97) {
@@ -300,10 +303,10 @@ fn coarse_stages_on_a_sample_keep_the_codebook_as_good_as_training_on_all_points
                 let d = |c: usize| metric.distance(p, &coarse.vectors[c]);
                 assert!(d(coarse.assignment[k] as usize) <= d(nearest) + 1e-12);
             }
-            // Measured: -7% to +3%.
+            // Measured: -4.5% to +1.6%.
             let ratio = coarse.mean_distortion() / exact.mean_distortion();
             assert!(
-                (0.85..1.10).contains(&ratio),
+                (0.90..1.06).contains(&ratio),
                 "{frames}/{size} {metric:?}: {ratio}"
             );
         }

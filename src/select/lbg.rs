@@ -123,6 +123,8 @@ pub fn lbg(
     let mut sample: Vec<Vector3<f64>> = Vec::new();
     let mut states = full_search(points, &vectors, metric);
     let mut iterations = 0;
+    // The last stage's neighbour lists, still valid for its final codebook.
+    let mut lists: Option<Neighbours> = None;
     while vectors.len() < size && !points.is_empty() {
         let split_count = vectors.len().min(size - vectors.len());
         let target = vectors.len() + split_count;
@@ -137,7 +139,8 @@ pub fn lbg(
                 sample = points.iter().step_by(stride).copied().collect();
             }
             let working = if stride > 1 { &sample[..] } else { points };
-            states = search_from(working, stride, &previous, &vectors, metric);
+            let searcher = Searcher::new(&vectors, metric, lists.take().filter(|n| !n.stale()));
+            states = search_from(working, stride, &previous, &searcher, metric);
         }
         let working = if stride > 1 { &sample[..] } else { points };
         let cell_distortion = cell_sums(&states, vectors.len(), metric);
@@ -188,6 +191,7 @@ pub fn lbg(
                 previous_lists,
             );
         }
+        lists = neighbours;
     }
     if stride > 1 {
         states = full_search(points, &vectors, metric);
@@ -682,10 +686,9 @@ fn search_from(
     points: &[Vector3<f64>],
     stride: usize,
     (previous, previous_stride): &(Vec<PointState>, usize),
-    vectors: &[Vector3<f64>],
+    searcher: &Searcher,
     metric: Metric,
 ) -> Vec<PointState> {
-    let searcher = Searcher::new(vectors, metric, None);
     points
         .par_iter()
         .enumerate()

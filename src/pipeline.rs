@@ -360,9 +360,12 @@ fn calibrate_timed(
     let fit = fit(frames, prepared, config, method)?;
     let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
-    let errors = motion_errors(frames, &x, &config.eval);
     let all = prepared.map_or(&fit.candidates, |p| &p.motions);
-    let coverage = coverage(&fit.candidates, all, &fit.motions, config.axes);
+    // Independent of each other, and each a millisecond or two: one per core.
+    let (errors, coverage) = rayon::join(
+        || motion_errors(frames, &x, &config.eval),
+        || coverage(&fit.candidates, all, &fit.motions, config.axes),
+    );
     let mut warnings = fit.selection.warnings.clone();
     if let Some(c) = fit
         .consistency

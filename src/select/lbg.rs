@@ -150,16 +150,24 @@ pub fn lbg(
                 .total_cmp(&cell_distortion[a])
                 .then(a.cmp(&b))
         });
+        let mut twins: Vec<Option<u32>> = vec![None; vectors.len()];
+        let mut displacement = 0.0f64;
         for &cell in order.iter().take(split_count) {
             let offset = random_unit(rng) * config.perturbation;
             let base = vectors[cell];
-            vectors[cell] = metric_normalize(base + offset, metric);
-            vectors.push(metric_normalize(base - offset, metric));
+            let (plus, minus) = (
+                metric_normalize(base + offset, metric),
+                metric_normalize(base - offset, metric),
+            );
+            displacement = displacement
+                .max(metric.movement(&base, &plus))
+                .max(metric.movement(&base, &minus));
+            vectors[cell] = plus;
+            twins[cell] = Some(vectors.len() as u32);
+            vectors.push(minus);
         }
-        // A point's new nearest codevector is almost always one of the two halves of its old
-        // one or their neighbours, which the local search checks first.
         let searcher = Searcher::new(&vectors, metric, None);
-        let mut tally = searcher.reassign_all(working, metric, &mut states);
+        let mut tally = searcher.reassign_split(working, &twins, displacement, metric, &mut states);
         let mut neighbours = searcher.into_neighbours();
         let mut previous = f64::INFINITY;
         for _ in 0..config.max_iterations.max(1) {
@@ -598,15 +606,58 @@ impl<'a> Searcher<'a> {
         }
     }
 
-    /// Re-searches every point from its previous cell.
-    fn reassign_all(
+    /// Reassigns the points after some codevectors were split in two (`twins[p]` is the new
+    /// half of p, each half at most `displacement` from where p was). A point's new cell is
+    /// almost always a half of its cell or of its runner-up, and every other codevector came
+    /// nearer by at most the displacement, so the bounds settle most points with up to four
+    /// distances; the rest are searched from their cell.
+    fn reassign_split(
         &self,
         points: &[Vector3<f64>],
+        twins: &[Option<u32>],
+        displacement: f64,
         metric: Metric,
         states: &mut [PointState],
     ) -> Tally {
-        assign(points, states, self.vectors().len(), metric, |state, x| {
-            *state = self.search_near(x, state.cell as usize, metric);
+        let vectors = self.vectors();
+        let neighbours = match self {
+            Searcher::Tree { neighbours, .. } => Some(neighbours),
+            Searcher::Brute(_) => None,
+        };
+        assign(points, states, vectors.len(), metric, |state, x| {
+            let (cell, second) = (state.cell, state.second);
+            let twin = |c: u32| twins.get(c as usize).copied().flatten();
+            let family = [Some(cell), twin(cell), Some(second), twin(second)];
+            let Some(mut near) = family.iter().flatten().next().and_then(|&c| {
+                Some(Nearest::new(
+                    c,
+                    metric.euclidean(x, vectors.get(c as usize)?),
+                ))
+            }) else {
+                *state = self.search_near(x, cell as usize, metric);
+                return;
+            };
+            for (k, &c) in family.iter().enumerate().skip(1) {
+                let repeat = family.get(..k).is_some_and(|before| before.contains(&c));
+                if let (Some(c), false) = (c, repeat) {
+                    let d = vectors
+                        .get(c as usize)
+                        .map_or(f64::INFINITY, |v| metric.euclidean(x, v));
+                    near.offer(c, d);
+                }
+            }
+            let candidate = near.state(state.rest - displacement);
+            let outside = match neighbours {
+                Some(n) => n
+                    .radius(candidate.cell as usize)
+                    .map_or(f64::NEG_INFINITY, |r| r - candidate.upper),
+                None => f64::INFINITY,
+            };
+            if candidate.upper <= candidate.rest && candidate.upper <= outside {
+                *state = candidate;
+            } else {
+                *state = self.search_near(x, candidate.cell as usize, metric);
+            }
         })
     }
 

@@ -69,8 +69,19 @@ pub struct Motions {
 /// The hand-eye invariants of one motion: how far its hand and eye rotation angles and screw
 /// pitches disagree. `A = X B X⁻¹` makes both zero for any X.
 pub fn invariant_gaps(pair: &MotionPair) -> (f64, f64) {
-    let (axis_in_gripper, angle_hand) = axis_angle(&pair.gripper_j_from_gripper_i.rotation);
-    let (axis_in_camera, angle_eye) = axis_angle(&pair.camera_j_from_camera_i.rotation);
+    gaps(
+        pair,
+        axis_angle(&pair.gripper_j_from_gripper_i.rotation),
+        axis_angle(&pair.camera_j_from_camera_i.rotation),
+    )
+}
+
+/// [`invariant_gaps`] with both sides' axes and angles already known.
+fn gaps(
+    pair: &MotionPair,
+    (axis_in_gripper, angle_hand): (Vector3<f64>, f64),
+    (axis_in_camera, angle_eye): (Vector3<f64>, f64),
+) -> (f64, f64) {
     let pitch_hand = pair
         .gripper_j_from_gripper_i
         .translation
@@ -127,12 +138,13 @@ impl Motions {
                     let Some(pair) = MotionPair::between(frames, i, j) else {
                         continue;
                     };
-                    let rotation = match side {
-                        Side::Eye => pair.camera_j_from_camera_i.rotation,
-                        Side::Hand => pair.gripper_j_from_gripper_i.rotation,
+                    let hand = axis_angle(&pair.gripper_j_from_gripper_i.rotation);
+                    let eye = axis_angle(&pair.camera_j_from_camera_i.rotation);
+                    let (axis, angle) = match side {
+                        Side::Eye => eye,
+                        Side::Hand => hand,
                     };
-                    let (axis, angle) = axis_angle(&rotation);
-                    let (angle_gap, pitch_gap) = invariant_gaps(&pair);
+                    let (angle_gap, pitch_gap) = gaps(&pair, hand, eye);
                     if let (Some(f), Some(a), Some(t), Some(g), Some(p)) = (
                         f.get_mut(k),
                         a.get_mut(k),

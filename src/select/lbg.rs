@@ -728,11 +728,13 @@ fn full_search(
         .collect()
 }
 
-/// The nearest codevector of every point of a new sample (every `stride`-th point), each search
-/// starting from the cell of the nearest point by index of the previous sample: motions next to
-/// each other in index order are motions from one frame to neighbouring frames, with nearly the
-/// same axis, so the local search settles almost all of them without the tree. The result is
-/// the same as a full search.
+/// The nearest codevector of every point of a new sample (every `stride`-th point). Motions
+/// next to each other in index order are motions from one frame to neighbouring frames, with
+/// nearly the same axis: each point inherits the cells and bounds of the point before it, moved
+/// by the distance between the two (the triangle inequality), which settles most points with
+/// three distances. The others, and the first point of each chunk, are searched starting from
+/// that cell or from the cell of the nearest point by index of the previous sample. The result
+/// is the same as a full search.
 fn search_from(
     points: &[Vector3<f64>],
     stride: usize,
@@ -740,17 +742,70 @@ fn search_from(
     searcher: &Searcher,
     metric: Metric,
 ) -> Vec<PointState> {
-    points
-        .par_iter()
+    let vectors = searcher.vectors();
+    let neighbours = match searcher {
+        Searcher::Tree { neighbours, .. } => Some(neighbours),
+        Searcher::Brute(_) => None,
+    };
+    let distance = |x: &Vector3<f64>, c: u32| {
+        vectors
+            .get(c as usize)
+            .map_or(f64::INFINITY, |v| metric.euclidean(x, v))
+    };
+    let chunk = 4096;
+    let mut states = vec![
+        PointState {
+            cell: 0,
+            second: 0,
+            upper: f64::INFINITY,
+            rest: f64::NEG_INFINITY,
+        };
+        points.len()
+    ];
+    states
+        .par_chunks_mut(chunk)
+        .zip(points.par_chunks(chunk))
         .enumerate()
-        .with_min_len(4096)
-        .map(|(k, x)| {
-            let guess = previous
-                .get(k * stride / (*previous_stride).max(1))
-                .map_or(0, |s| s.cell as usize);
-            searcher.search_near(x, guess, metric)
-        })
-        .collect()
+        .for_each(|(c, (states, points))| {
+            let mut before: Option<(&Vector3<f64>, PointState)> = None;
+            for (k, (state, x)) in states.iter_mut().zip(points).enumerate() {
+                let inherited = before.map(|(y, last): (&Vector3<f64>, PointState)| {
+                    let (a, b) = (distance(x, last.cell), distance(x, last.second));
+                    let (near, far) = if b < a {
+                        ((last.second, b), (last.cell, a))
+                    } else {
+                        ((last.cell, a), (last.second, b))
+                    };
+                    let rest = last.rest - metric.movement(x, y);
+                    let outside = neighbours.map_or(f64::INFINITY, |n| {
+                        n.radius(near.0 as usize)
+                            .map_or(f64::NEG_INFINITY, |r| r - near.1)
+                    });
+                    if near.1 <= rest && near.1 <= outside {
+                        Ok(PointState {
+                            cell: near.0,
+                            second: far.0,
+                            upper: near.1,
+                            rest,
+                        })
+                    } else {
+                        Err(near.0)
+                    }
+                });
+                *state = match inherited {
+                    Some(Ok(found)) => found,
+                    Some(Err(cell)) => searcher.search_near(x, cell as usize, metric),
+                    None => {
+                        let guess = previous
+                            .get((c * chunk + k) * stride / (*previous_stride).max(1))
+                            .map_or(0, |s| s.cell as usize);
+                        searcher.search_near(x, guess, metric)
+                    }
+                };
+                before = Some((x, *state));
+            }
+        });
+    states
 }
 
 /// The largest movement of the codevectors in each cell's neighbour list: how much nearer any

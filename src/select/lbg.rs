@@ -139,7 +139,7 @@ pub fn lbg(
                 sample = points.iter().step_by(stride).copied().collect();
             }
             let working = if stride > 1 { &sample[..] } else { points };
-            let searcher = Searcher::new(&vectors, metric, lists.take().filter(|n| !n.stale()));
+            let searcher = Searcher::new(&vectors, metric, lists.take());
             states = search_from(working, stride, &previous, &searcher, metric);
         }
         let working = if stride > 1 { &sample[..] } else { points };
@@ -398,18 +398,28 @@ fn build_tree(vectors: &[Vector3<f64>], metric: Metric) -> Option<Box<ImmutableK
 }
 
 impl<'a> Searcher<'a> {
-    fn new(vectors: &'a [Vector3<f64>], metric: Metric, kept: Option<Neighbours>) -> Searcher<'a> {
+    /// `previous`: the lists of these codevectors from the last pass, kept unless stale; stale
+    /// ones still bound how far each codevector's new list reaches, which narrows the queries.
+    fn new(
+        vectors: &'a [Vector3<f64>],
+        metric: Metric,
+        previous: Option<Neighbours>,
+    ) -> Searcher<'a> {
         if vectors.len() < TREE_FROM {
             return Searcher::Brute(vectors);
         }
-        if let Some(neighbours) = kept.filter(|n| n.radius.len() == vectors.len()) {
-            return Searcher::Tree {
-                vectors,
-                metric,
-                tree: OnceLock::new(),
-                neighbours,
-            };
-        }
+        let previous = previous.filter(|n| n.radius.len() == vectors.len());
+        let hint = match previous {
+            Some(neighbours) if !neighbours.stale() => {
+                return Searcher::Tree {
+                    vectors,
+                    metric,
+                    tree: OnceLock::new(),
+                    neighbours,
+                };
+            }
+            other => other,
+        };
         let Some(tree) = build_tree(vectors, metric) else {
             return Searcher::Brute(vectors);
         };
@@ -425,30 +435,44 @@ impl<'a> Searcher<'a> {
                     Metric::Axial => 2 * NEIGHBOURS + 2,
                 };
                 let asked = NonZero::new(asked).unwrap_or(NonZero::<usize>::MIN);
-                let found = tree
-                    .query(&[c.x, c.y, c.z])
-                    .nearest_n::<SquaredEuclidean<f64>>(asked)
-                    .execute();
+                // The old list's members are still within its last distance plus the drift of
+                // both ends, so the new list lies within that too.
+                let reach = hint.as_ref().and_then(|n| {
+                    let last = *n.distances.get((own + 1) * NEIGHBOURS - 1)?;
+                    let reach = last + n.drift.get(own)? + n.max_drift;
+                    reach.is_finite().then_some(reach * (1.0 + 1e-9) + 1e-12)
+                });
+                let at = [c.x, c.y, c.z];
+                let query = tree.query(&at).nearest_n::<SquaredEuclidean<f64>>(asked);
+                let found = match reach {
+                    Some(reach) => query
+                        .within::<SquaredEuclidean<f64>>(reach * reach)
+                        .execute(),
+                    None => query.execute(),
+                };
                 let mut cells = Vec::with_capacity(NEIGHBOURS);
-                // With fewer entries than asked the tree holds no others: nothing lies outside.
-                let mut radius = f64::INFINITY;
+                let mut radius = None;
                 for item in &found {
                     let cell = item.item as usize % k;
                     if cell == own || cells.iter().any(|&(c, _)| c == cell as u32) {
                         continue;
                     }
                     if cells.len() == NEIGHBOURS {
-                        radius = item.distance.max(0.0).sqrt();
+                        radius = Some(item.distance.max(0.0).sqrt());
                         break;
                     }
                     cells.push((cell as u32, item.distance.max(0.0).sqrt()));
                 }
-                if radius.is_infinite() && found.len() == asked.get() {
-                    // Every entry not returned is at least as far as the last one returned.
-                    radius = found
+                // Every entry not returned is at least as far as the last one returned, or
+                // beyond the reach when fewer were found than asked (infinitely far without
+                // one: the tree holds no others).
+                let radius = radius.unwrap_or(if found.len() == asked.get() {
+                    found
                         .last()
-                        .map_or(0.0, |item| item.distance.max(0.0).sqrt());
-                }
+                        .map_or(0.0, |item| item.distance.max(0.0).sqrt())
+                } else {
+                    reach.unwrap_or(f64::INFINITY)
+                });
                 cells.resize(NEIGHBOURS, (own as u32, f64::INFINITY));
                 (cells, radius)
             })
@@ -842,7 +866,7 @@ fn reassign(
             .collect();
         (list_drift(n, moved), radius)
     });
-    let searcher = Searcher::new(vectors, metric, previous.filter(|n| !n.stale()));
+    let searcher = Searcher::new(vectors, metric, previous);
     let lists = match &searcher {
         Searcher::Tree { neighbours, .. } => Some(neighbours),
         Searcher::Brute(_) => None,

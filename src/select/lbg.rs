@@ -874,33 +874,39 @@ fn reassign(
     // Half the distance from each codevector to its nearest neighbour: a point closer than that
     // to its own codevector cannot be closer to any other (Hamerly's second test).
     // Sequential: a parallel region per iteration costs more in wake-ups than this saves.
-    let half_gap: Vec<f64> = (0..vectors.len())
-        .map(|k| searcher.nearest_other_bound(k, metric) / 2.0)
+    // What a point needs of its cell, in one place.
+    let cells: Vec<CellBounds> = vectors
+        .iter()
+        .enumerate()
+        .map(|(k, &vector)| CellBounds {
+            vector,
+            half_gap: searcher.nearest_other_bound(k, metric) / 2.0,
+            drift: carried
+                .as_ref()
+                .map_or(largest, |(d, _)| d.get(k).copied().unwrap_or(f64::INFINITY)),
+            carried_radius: carried
+                .as_ref()
+                .map_or(f64::INFINITY, |(_, r)| r.get(k).copied().unwrap_or(0.0)),
+            radius: lists.map_or(f64::INFINITY, |n| n.radius(k).unwrap_or(0.0)),
+        })
         .collect();
     let tally = assign(points, states, vectors.len(), metric, |state, x| {
         let cell = state.cell as usize;
-        let distance = |k: u32| {
-            vectors
-                .get(k as usize)
-                .map_or(f64::INFINITY, |c| metric.euclidean(x, c))
+        let Some(own) = cells.get(cell) else {
+            *state = searcher.search_near(x, cell, metric);
+            return;
         };
-        let upper = distance(state.cell);
+        let upper = metric.euclidean(x, &own.vector);
         // Every codevector outside the cell's list is at least this far from x.
-        let outside = match lists {
-            Some(n) => n.radius(cell).unwrap_or(0.0) - upper,
-            None => f64::INFINITY,
-        };
-        state.rest = match &carried {
-            Some((drift, radius)) => (state.rest
-                - drift.get(cell).copied().unwrap_or(f64::INFINITY))
-            .min(radius.get(cell).copied().unwrap_or(0.0) - upper),
-            None => state.rest - largest,
-        };
+        let outside = own.radius - upper;
+        state.rest = (state.rest - own.drift).min(own.carried_radius - upper);
         state.upper = upper;
-        if upper <= half_gap.get(cell).copied().unwrap_or(0.0) {
+        if upper <= own.half_gap {
             return;
         }
-        let runner_up = distance(state.second);
+        let runner_up = cells
+            .get(state.second as usize)
+            .map_or(f64::INFINITY, |c| metric.euclidean(x, &c.vector));
         let bound = state.rest.min(outside);
         if upper <= runner_up && upper <= bound {
             return;
@@ -918,6 +924,20 @@ fn reassign(
         *state = searcher.search_near(x, cell, metric);
     });
     (searcher.into_neighbours(), tally)
+}
+
+/// A cell as one assignment pass sees it.
+struct CellBounds {
+    vector: Vector3<f64>,
+    /// Half the distance to the nearest other codevector (Hamerly's second test): a point
+    /// nearer than this is nearer to this codevector than to any other.
+    half_gap: f64,
+    /// How much nearer the codevectors of the cell's last list (all, without lists) came.
+    drift: f64,
+    /// Every codevector outside the last list is at least this far (infinite without lists).
+    carried_radius: f64,
+    /// The same for the current list.
+    radius: f64,
 }
 
 /// One assignment pass's sums per cell: what the centroid update and the convergence test

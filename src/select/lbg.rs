@@ -382,7 +382,7 @@ impl Neighbours {
 }
 
 /// How many neighbours the local search tries before falling back to the tree.
-const NEIGHBOURS: usize = 16;
+const NEIGHBOURS: usize = 14;
 
 /// Codebooks at least this large are searched through a k-d tree.
 const TREE_FROM: usize = 32;

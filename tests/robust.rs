@@ -129,8 +129,8 @@ fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses()
             "seed {seed}: {rejected_good} good motions rejected"
         );
     }
-    // Measured (means over seeds 1-5): RANSAC 1.4× the clean rotation error and 0.85× its
-    // translation error; the plain solver 15× and 24×.
+    // Measured (means over seeds 1-5): RANSAC 1.1× the clean rotation error and 1.1× its
+    // translation error; the plain solver 14× and 24×.
     assert!(
         robust_sum[0] < 2.0 * clean_sum[0],
         "{robust_sum:?} vs {clean_sum:?}"
@@ -264,8 +264,8 @@ fn refinement_never_raises_the_cost_and_lowers_the_mean_error() {
             }
         }
         // Measured over these seeds (mean rotation and translation errors): Daniilidis
-        // 0.121° → 0.060°, 0.62 → 0.54 mm; Tsai, Park, Horaud 0.061–0.062° → 0.060°,
-        // 0.553–0.557 → 0.546 mm; Andreff 0.061° → 0.060°, 0.535 → 0.546 mm: it starts at the
+        // 0.121° → 0.062°, 0.66 → 0.52 mm; Tsai, Park, Horaud 0.064–0.066° → 0.061°,
+        // 0.534–0.537 → 0.516 mm; Andreff 0.063° → 0.061°, 0.508 → 0.516 mm: it starts at the
         // optimum's accuracy, and a lower cost need not mean a smaller error against the truth.
         assert!(after[0] < before[0], "{solver:?}: {before:?} → {after:?}");
         assert!(

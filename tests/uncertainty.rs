@@ -52,7 +52,7 @@ fn ninety_five_percent_intervals_contain_the_truth_about_95_percent_of_the_time(
         }
         total += 1;
     }
-    // Measured: 223 of 240 (93%), per component 36 to 38 of 40; without --refine 214 (89%).
+    // Measured: 220 of 240 (92%), per component 35 to 38 of 40; without --refine 209 (87%).
     let all: usize = inside.iter().sum();
     assert!(all * 100 >= 85 * 6 * total, "{inside:?} of {total}");
     assert!(inside.iter().all(|&k| k * 100 >= 80 * total), "{inside:?}");

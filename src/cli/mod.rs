@@ -331,7 +331,7 @@ struct MethodArgs {
     #[arg(long, default_value_t = LbgConfig::default().threshold)]
     lbg_threshold: f64,
     /// Train every LBG stage on all axes, as the paper does (slower; by default the coarse
-    /// stages use a strided sample and only the last ones all axes).
+    /// stages use a strided sample of about 8 axes per cell and only the last one all axes).
     #[arg(long)]
     lbg_all_points: bool,
     /// Keep motions whose hand and eye rotation angles or screw pitches disagree.

@@ -443,10 +443,9 @@ impl HandeyeApp {
                     id,
                     prepared,
                     theta_t,
+                    preselected,
                 } if id == self.results.id => {
-                    let m = &prepared.motions;
-                    let kept = (0..m.len()).filter(|&k| m.passes(k, theta_t)).count();
-                    self.results.preselected = Some(kept);
+                    self.results.preselected = Some(preselected);
                     self.results.candidates = Some((prepared, theta_t));
                     self.results.candidates_id = id;
                 }

@@ -622,11 +622,30 @@ pub fn sphere_points(
         }
     }
     if let Some(selection) = vq {
-        let chosen: std::collections::HashSet<(u32, u32)> =
-            selection.frames.iter().copied().collect();
-        for k in 0..motions.len() {
-            if let (Some(f), Some(axis)) = (motions.frames.get(k), motions.axes.get(k))
-                && chosen.contains(f)
+        // The selected motions by their place among all N(N-1)/2, not by a search through
+        // millions of them on the UI thread.
+        let indices: Vec<usize> = match all_pairs_frames(motions.len()) {
+            Some(n) => selection
+                .frames
+                .iter()
+                .filter_map(|&(i, j)| {
+                    let k = pair_index(n, i as usize, j as usize)?;
+                    (motions.frames.get(k) == Some(&(i, j))).then_some(k)
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        let indices = if indices.len() == selection.frames.len() {
+            indices
+        } else {
+            let chosen: std::collections::HashSet<(u32, u32)> =
+                selection.frames.iter().copied().collect();
+            (0..motions.len())
+                .filter(|&k| motions.frames.get(k).is_some_and(|f| chosen.contains(f)))
+                .collect()
+        };
+        for k in indices {
+            if let Some(axis) = motions.axes.get(k)
                 && motions.passes(k, *theta_t)
             {
                 points.push(PointInstance::ring(flip(axis), 8.0, RING));
@@ -641,6 +660,17 @@ pub fn sphere_points(
         }
     }
     points
+}
+
+/// N when `len` is N(N-1)/2: the motions of all frame pairs, row by row.
+pub fn all_pairs_frames(len: usize) -> Option<usize> {
+    let n = ((1.0 + (1.0 + 8.0 * len as f64).sqrt()) / 2.0).round() as usize;
+    (n * n.saturating_sub(1) / 2 == len).then_some(n)
+}
+
+/// Where the motion of frames i < j sits among all pairs of `n` frames (row i holds j > i).
+pub fn pair_index(n: usize, i: usize, j: usize) -> Option<usize> {
+    (i < j && j < n).then(|| i * (n - 1) - i * i.saturating_sub(1) / 2 + (j - i - 1))
 }
 
 fn cluster_colour(cell: u32) -> [f32; 4] {

@@ -48,6 +48,9 @@ pub enum Response {
         id: u64,
         prepared: Arc<Prepared>,
         theta_t: f64,
+        /// How many pass pre-selection: counted here, not over millions of motions on the UI
+        /// thread.
+        preselected: usize,
     },
     /// One method's row (or why it failed).
     Row {
@@ -157,10 +160,15 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                         continue;
                     }
                 };
+                let m = &prepared.motions;
+                let preselected = (0..m.len())
+                    .filter(|&k| m.passes(k, config.theta_t()))
+                    .count();
                 send(Response::Motions {
                     id,
                     prepared: prepared.clone(),
                     theta_t: config.theta_t(),
+                    preselected,
                 });
                 // The chosen method first, the slow exhaustive search last.
                 let mut order = vec![config.select];

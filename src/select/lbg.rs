@@ -4,12 +4,16 @@
 use std::num::NonZero;
 use std::sync::OnceLock;
 
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use kiddo::{Eytzinger, KdTree, SquaredEuclidean, VecOfArenas};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+
+/// A k-d tree of the codevectors: kiddo's immutable tree with leaves of 16 instead of its
+/// default 32, which measured 1-5 % fewer instructions for these short neighbour queries.
+type Tree = KdTree<f64, u32, Eytzinger, VecOfArenas<f64, u32, 3, 16>, 3, 16>;
 
 /// How axes are compared.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -337,7 +341,7 @@ enum Searcher<'a> {
         metric: Metric,
         /// Built when first needed: kept neighbour lists settle almost every search, so most
         /// passes need no tree.
-        tree: OnceLock<Option<Box<ImmutableKdTree<f64, 3>>>>,
+        tree: OnceLock<Option<Box<Tree>>>,
         neighbours: Neighbours,
     },
 }
@@ -389,12 +393,12 @@ const TREE_FROM: usize = 32;
 
 /// A k-d tree of the codevectors (and, for the axial metric, their negations: entry k + i is
 /// -c_i).
-fn build_tree(vectors: &[Vector3<f64>], metric: Metric) -> Option<Box<ImmutableKdTree<f64, 3>>> {
+fn build_tree(vectors: &[Vector3<f64>], metric: Metric) -> Option<Box<Tree>> {
     let mut entries: Vec<[f64; 3]> = vectors.iter().map(|v| [v.x, v.y, v.z]).collect();
     if metric == Metric::Axial {
         entries.extend(vectors.iter().map(|v| [-v.x, -v.y, -v.z]));
     }
-    ImmutableKdTree::new_from_slice(&entries).ok().map(Box::new)
+    Tree::new_from_slice(&entries).ok().map(Box::new)
 }
 
 impl<'a> Searcher<'a> {

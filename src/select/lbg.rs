@@ -627,6 +627,13 @@ impl<'a> Searcher<'a> {
         }
     }
 
+    fn neighbours(&self) -> Option<&Neighbours> {
+        match self {
+            Searcher::Brute(_) => None,
+            Searcher::Tree { neighbours, .. } => Some(neighbours),
+        }
+    }
+
     fn into_neighbours(self) -> Option<Neighbours> {
         match self {
             Searcher::Brute(_) => None,
@@ -647,11 +654,7 @@ impl<'a> Searcher<'a> {
         metric: Metric,
         states: &mut [PointState],
     ) -> Tally {
-        let vectors = self.vectors();
-        let neighbours = match self {
-            Searcher::Tree { neighbours, .. } => Some(neighbours),
-            Searcher::Brute(_) => None,
-        };
+        let (vectors, neighbours) = (self.vectors(), self.neighbours());
         assign(points, states, vectors.len(), metric, |state, x| {
             let (cell, second) = (state.cell, state.second);
             let twin = |c: u32| twins.get(c as usize).copied().flatten();
@@ -770,11 +773,7 @@ fn search_from(
     searcher: &Searcher,
     metric: Metric,
 ) -> Vec<PointState> {
-    let vectors = searcher.vectors();
-    let neighbours = match searcher {
-        Searcher::Tree { neighbours, .. } => Some(neighbours),
-        Searcher::Brute(_) => None,
-    };
+    let (vectors, neighbours) = (searcher.vectors(), searcher.neighbours());
     let distance = |x: &Vector3<f64>, c: u32| {
         vectors
             .get(c as usize)
@@ -871,10 +870,7 @@ fn reassign(
         (list_drift(n, moved), radius)
     });
     let searcher = Searcher::new(vectors, metric, previous);
-    let lists = match &searcher {
-        Searcher::Tree { neighbours, .. } => Some(neighbours),
-        Searcher::Brute(_) => None,
-    };
+    let lists = searcher.neighbours();
     // Half the distance from each codevector to its nearest neighbour: a point closer than that
     // to its own codevector cannot be closer to any other (Hamerly's second test).
     // Sequential: a parallel region per iteration costs more in wake-ups than this saves.

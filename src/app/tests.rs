@@ -634,6 +634,12 @@ fn open_sample_files(harness: &mut Harness<'_, HandeyeApp>, dir: &std::path::Pat
     settle(harness);
 }
 
+/// The app's hand file is `hand.tum` in `dir`, by its canonical path.
+fn assert_hand_is(app: &HandeyeApp, dir: &std::path::Path) {
+    let expected = dir.join("hand.tum").canonicalize().unwrap();
+    assert_eq!(app.hand.path.as_deref(), Some(expected.as_path()));
+}
+
 #[test]
 fn a_saved_session_reopens_with_its_files_parameters_and_result() {
     let dir = tempfile::tempdir().unwrap();
@@ -652,16 +658,7 @@ fn a_saved_session_reopens_with_its_files_parameters_and_result() {
     assert!(app.notes.is_empty(), "{:?}", app.notes);
     assert_eq!(app.settings.config.codebook, 180);
     assert_eq!(app.settings.config.theta_t_deg, 22.0);
-    assert_eq!(
-        app.hand.path.as_deref(),
-        Some(
-            dir.path()
-                .join("hand.tum")
-                .canonicalize()
-                .unwrap()
-                .as_path()
-        )
-    );
+    assert_hand_is(app, dir.path());
     assert_eq!(app.current().unwrap().x, x);
     assert!(app.truth.is_none(), "the sample's truth does not come back");
 
@@ -755,16 +752,7 @@ fn the_autosave_is_written_by_the_panic_hook_and_restored_after_a_crash() {
     let app = second.state();
     assert_eq!(app.settings.config.codebook, 181);
     assert_eq!(app.settings.config.theta_t_deg, 22.0);
-    assert_eq!(
-        app.hand.path.as_deref(),
-        Some(
-            dir.path()
-                .join("hand.tum")
-                .canonicalize()
-                .unwrap()
-                .as_path()
-        )
-    );
+    assert_hand_is(app, dir.path());
     assert!(
         app.notes[0].contains("restored the session autosaved"),
         "{:?}",

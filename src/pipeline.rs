@@ -129,11 +129,15 @@ pub fn calibrate(
     method: Method,
     truth: Option<&Isometry3<f64>>,
 ) -> Result<Calibration> {
-    let start = Instant::now();
-    let prepared = (method != Method::Temporal)
-        .then(|| Prepared::new(frames, config.axes))
-        .transpose()?;
-    calibrate_timed(frames, prepared.as_ref(), config, method, truth, start)
+    // On a worker of rayon's pool, so that the pipeline's many short parallel steps do not
+    // each hand their work over from this thread and sleep until it is done (see `lbg`).
+    rayon::scope(|_| {
+        let start = Instant::now();
+        let prepared = (method != Method::Temporal)
+            .then(|| Prepared::new(frames, config.axes))
+            .transpose()?;
+        calibrate_timed(frames, prepared.as_ref(), config, method, truth, start)
+    })
 }
 
 /// Runs one method reusing already computed motions; `seconds` then excludes computing them.
@@ -144,14 +148,16 @@ pub fn calibrate_prepared(
     method: Method,
     truth: Option<&Isometry3<f64>>,
 ) -> Result<Calibration> {
-    calibrate_timed(
-        frames,
-        Some(prepared),
-        config,
-        method,
-        truth,
-        Instant::now(),
-    )
+    rayon::scope(|_| {
+        calibrate_timed(
+            frames,
+            Some(prepared),
+            config,
+            method,
+            truth,
+            Instant::now(),
+        )
+    })
 }
 
 /// Everything up to X: what the evaluation and the bootstrap build on.

@@ -120,6 +120,20 @@ pub fn lbg(
     config: &LbgConfig,
     rng: &mut ChaCha8Rng,
 ) -> Codebook {
+    // A pass is a few hundred microseconds of work for both cores. From a thread outside
+    // rayon's pool, every pass would hand its work to the pool and sleep until it is done, two
+    // thread wake-ups per pass (34,000 context switches in 40 runs at 190/1100, against 4,000
+    // from inside the pool); on a worker, a pass only lets the other worker take half.
+    rayon::scope(|_| train(points, size, metric, config, rng))
+}
+
+fn train(
+    points: &[Vector3<f64>],
+    size: usize,
+    metric: Metric,
+    config: &LbgConfig,
+    rng: &mut ChaCha8Rng,
+) -> Codebook {
     let size = size.min(points.len()).max(1);
     let mut vectors = vec![centroid_of_all(points, metric)];
     // The points the current stage trains on: all of them, or every `stride`-th.

@@ -405,6 +405,9 @@ const NEIGHBOURS: usize = 14;
 /// Codebooks at least this large are searched through a k-d tree.
 const TREE_FROM: usize = 32;
 
+/// Subtrees of at least this many codevectors are built on both cores.
+const PARALLEL_TREE_FROM: usize = 256;
+
 /// A k-d tree of the codevectors (and, for the axial metric, their negations: entry k + i is
 /// -c_i).
 fn build_tree(vectors: &[Vector3<f64>], metric: Metric) -> Option<Box<Tree>> {
@@ -412,7 +415,11 @@ fn build_tree(vectors: &[Vector3<f64>], metric: Metric) -> Option<Box<Tree>> {
     if metric == Metric::Axial {
         entries.extend(vectors.iter().map(|v| [-v.x, -v.y, -v.z]));
     }
-    Tree::new_from_slice(&entries).ok().map(Box::new)
+    Tree::builder()
+        .with_parallel_construction_threshold(PARALLEL_TREE_FROM)
+        .build_from_slice(&entries)
+        .ok()
+        .map(Box::new)
 }
 
 impl<'a> Searcher<'a> {
@@ -442,10 +449,17 @@ impl<'a> Searcher<'a> {
             return Searcher::Brute(vectors);
         };
         let k = vectors.len();
-        let lists: Vec<(Vec<(u32, f64)>, f64)> = vectors
-            .par_iter()
+        // Written in place, one list per task: no list of its own to allocate and gather.
+        let mut cells = vec![0u32; k * NEIGHBOURS];
+        let mut distances = vec![f64::INFINITY; k * NEIGHBOURS];
+        let mut radius = vec![f64::INFINITY; k];
+        cells
+            .par_chunks_mut(NEIGHBOURS)
+            .zip(distances.par_chunks_mut(NEIGHBOURS))
+            .zip(radius.par_iter_mut())
+            .zip(vectors.par_iter())
             .enumerate()
-            .map(|(own, c)| {
+            .for_each(|(own, (((list, built), radius), c))| {
                 // Its own entry and the list (the radius is then the last one's distance); for
                 // the axial metric both entries of a cell (±c) can appear, so twice as many.
                 let asked = match metric {
@@ -468,44 +482,47 @@ impl<'a> Searcher<'a> {
                         .execute(),
                     None => query.execute(),
                 };
-                let mut cells = Vec::with_capacity(NEIGHBOURS);
-                let mut radius = None;
+                let mut filled = 0;
+                let mut edge = None;
                 for item in &found {
                     let cell = item.item as usize % k;
-                    if cell == own || cells.iter().any(|&(c, _)| c == cell as u32) {
+                    let seen = list
+                        .get(..filled)
+                        .is_some_and(|l| l.contains(&(cell as u32)));
+                    if cell == own || seen {
                         continue;
                     }
-                    if cells.len() == NEIGHBOURS {
-                        radius = Some(item.distance.max(0.0).sqrt());
-                        break;
+                    let distance = item.distance.max(0.0).sqrt();
+                    match (list.get_mut(filled), built.get_mut(filled)) {
+                        (Some(l), Some(b)) => {
+                            (*l, *b) = (cell as u32, distance);
+                            filled += 1;
+                        }
+                        _ => {
+                            edge = Some(distance);
+                            break;
+                        }
                     }
-                    cells.push((cell as u32, item.distance.max(0.0).sqrt()));
+                }
+                // Padding: the cell itself, infinitely far.
+                for l in list.iter_mut().skip(filled) {
+                    *l = own as u32;
                 }
                 // Every entry not returned is at least as far as the last one returned, or
                 // beyond the reach when fewer were found than asked (infinitely far without
                 // one: the tree holds no others).
-                let radius = radius.unwrap_or(if found.len() == asked.get() {
+                *radius = edge.unwrap_or(if found.len() == asked.get() {
                     found
                         .last()
                         .map_or(0.0, |item| item.distance.max(0.0).sqrt())
                 } else {
                     reach.unwrap_or(f64::INFINITY)
                 });
-                cells.resize(NEIGHBOURS, (own as u32, f64::INFINITY));
-                (cells, radius)
-            })
-            .collect();
-        let radius: Vec<f64> = lists.iter().map(|(_, r)| *r).collect();
+            });
         let finite: Vec<f64> = radius.iter().copied().filter(|r| r.is_finite()).collect();
         let neighbours = Neighbours {
-            cells: lists
-                .iter()
-                .flat_map(|(c, _)| c.iter().map(|&(cell, _)| cell))
-                .collect(),
-            distances: lists
-                .iter()
-                .flat_map(|(c, _)| c.iter().map(|&(_, d)| d))
-                .collect(),
+            cells,
+            distances,
             mean_radius: finite.iter().sum::<f64>() / finite.len().max(1) as f64,
             drift: vec![0.0; radius.len()],
             max_drift: 0.0,

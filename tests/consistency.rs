@@ -146,16 +146,15 @@ fn fixed_tolerances_reject_exactly_the_motions_beyond_them() {
 }
 
 #[test]
-fn the_filter_rescues_a_recording_with_five_percent_bad_eye_poses() {
-    let synthetic = |outlier_fraction| {
+fn the_filter_rescues_recordings_with_five_percent_bad_eye_poses() {
+    let synthetic = |seed, outlier_fraction| {
         synthesize(&SynthConfig {
             frames: 108,
+            seed,
             outlier_fraction,
             ..SynthConfig::default()
         })
     };
-    let (clean, dirty) = (synthetic(0.0), synthetic(0.05));
-    let truth = clean.gripper_from_camera;
     let on = Config {
         eval: quick(),
         ..Config::default()
@@ -167,22 +166,40 @@ fn the_filter_rescues_a_recording_with_five_percent_bad_eye_poses() {
         },
         ..on.clone()
     };
-    let error = |frames, config: &Config| {
-        pipeline::calibrate(frames, config, Method::Vq, Some(&truth))
-            .unwrap()
-            .truth
-            .unwrap()
-    };
-    let clean_error = error(&clean.frames, &off);
-    let filtered = error(&dirty.frames, &on);
-    let unfiltered = error(&dirty.frames, &off);
-    assert!(
-        filtered.translation_abs < 2.0 * clean_error.translation_abs,
-        "{filtered:?} vs clean {clean_error:?}"
-    );
-    assert!(filtered.rotation_angle_deg < 2.0 * clean_error.rotation_angle_deg);
-    assert!(unfiltered.translation_abs > 10.0 * clean_error.translation_abs);
-    assert!(unfiltered.rotation_angle_deg > 10.0 * clean_error.rotation_angle_deg);
+    // Mean errors over a few recordings: one clean recording can be lucky by a factor of five.
+    let seeds = 1..=5u64;
+    let (mut clean, mut filtered, mut unfiltered) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    for seed in seeds.clone() {
+        let (good, bad) = (synthetic(seed, 0.0), synthetic(seed, 0.05));
+        let truth = good.gripper_from_camera;
+        let error = |frames, config: &Config| {
+            let e = pipeline::calibrate(frames, config, Method::Vq, Some(&truth))
+                .unwrap()
+                .truth
+                .unwrap();
+            [e.translation_abs, e.rotation_angle_deg]
+        };
+        for (sum, e) in [
+            (&mut clean, error(&good.frames, &off)),
+            (&mut filtered, error(&bad.frames, &on)),
+            (&mut unfiltered, error(&bad.frames, &off)),
+        ] {
+            sum[0] += e[0];
+            sum[1] += e[1];
+        }
+    }
+    // Measured (sums over the seeds): clean 2.5 mm and 0.29°, filtered 1.1× and 1.5× those,
+    // unfiltered 25× and 17×.
+    for k in 0..2 {
+        assert!(
+            filtered[k] < 2.0 * clean[k],
+            "{filtered:?} vs clean {clean:?}"
+        );
+        assert!(
+            unfiltered[k] > 10.0 * clean[k],
+            "{unfiltered:?} vs clean {clean:?}"
+        );
+    }
 }
 
 #[test]

@@ -273,6 +273,7 @@ proptest! {
         let metric = if axial { Metric::Axial } else { Metric::Hemisphere };
         let config = LbgConfig {
             coarse_points_per_cell: if all_points { None } else { LbgConfig::default().coarse_points_per_cell },
+            coarse_threshold: if all_points { None } else { LbgConfig::default().coarse_threshold },
             ..LbgConfig::default()
         };
         let selection = vq(&motions, codebook, metric, &config, seed);

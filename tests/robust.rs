@@ -129,8 +129,8 @@ fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses()
             "seed {seed}: {rejected_good} good motions rejected"
         );
     }
-    // Measured (means over seeds 1-5): RANSAC 1.1× the clean rotation error and 1.1× its
-    // translation error; the plain solver 14× and 24×.
+    // Measured (means over seeds 1-5): RANSAC 1.0× the clean rotation error and 0.9× its
+    // translation error; the plain solver 17× and 25×.
     assert!(
         robust_sum[0] < 2.0 * clean_sum[0],
         "{robust_sum:?} vs {clean_sum:?}"
@@ -242,8 +242,9 @@ fn selected(seed: u64) -> (Vec<MotionPair>, nalgebra::Isometry3<f64>) {
 }
 
 #[test]
-fn refinement_never_raises_the_cost_and_lowers_the_mean_error() {
+fn refinement_never_raises_the_cost_and_reaches_the_same_optimum_from_every_solver() {
     let seeds = 1..=20;
+    let mut means = Vec::new();
     for solver in Solver::ALL {
         let (mut before, mut after) = ([0.0; 2], [0.0; 2]);
         for seed in seeds.clone() {
@@ -263,15 +264,29 @@ fn refinement_never_raises_the_cost_and_lowers_the_mean_error() {
                 sum[1] += (x.translation.vector - truth.translation.vector).norm();
             }
         }
-        // Measured over these seeds (mean rotation and translation errors): Daniilidis
-        // 0.121° → 0.062°, 0.66 → 0.52 mm; Tsai, Park, Horaud 0.064–0.066° → 0.061°,
-        // 0.534–0.537 → 0.516 mm; Andreff 0.063° → 0.061°, 0.508 → 0.516 mm: it starts at the
-        // optimum's accuracy, and a lower cost need not mean a smaller error against the truth.
-        assert!(after[0] < before[0], "{solver:?}: {before:?} → {after:?}");
-        assert!(
-            after[1] < before[1] * 1.03,
-            "{solver:?}: {before:?} → {after:?}"
-        );
+        means.push((solver, before.map(|s| s / 20.0), after.map(|s| s / 20.0)));
+    }
+    // Measured over these seeds (mean rotation and translation errors): Daniilidis
+    // 0.116° → 0.064°, 0.67 → 0.57 mm; Tsai, Park, Horaud 0.063–0.064° → 0.064°,
+    // 0.570–0.574 → 0.567 mm; Andreff 0.061° → 0.064°, 0.544 → 0.567 mm. The four that start
+    // near the optimum may end a little better or worse against the truth (a lower cost need
+    // not mean a smaller error); all five end at the same optimum.
+    let Some(&(_, first, last)) = means.iter().find(|(s, ..)| *s == Solver::Daniilidis) else {
+        panic!("Daniilidis is one of the solvers");
+    };
+    assert!(last[0] < 0.7 * first[0], "Daniilidis: {first:?} → {last:?}");
+    assert!(last[1] < 0.9 * first[1], "Daniilidis: {first:?} → {last:?}");
+    for (solver, before, after) in &means {
+        for k in 0..2 {
+            assert!(
+                (after[k] - last[k]).abs() <= 0.01 * last[k],
+                "{solver:?} ends at {after:?}, Daniilidis at {last:?}"
+            );
+            assert!(
+                after[k] < 1.1 * before[k],
+                "{solver:?}: {before:?} → {after:?}"
+            );
+        }
     }
 }
 

@@ -278,18 +278,17 @@ fn coarse_stages_on_a_sample_keep_the_codebook_as_good_as_training_on_all_points
         let candidates = all.preselect(15f64.to_radians());
         for metric in [Metric::Hemisphere, Metric::Axial] {
             let points = metric.prepare(&candidates.axes);
-            let train = |coarse| {
-                let config = LbgConfig {
-                    coarse_points_per_cell: coarse,
-                    ..LbgConfig::default()
-                };
+            let train = |config: LbgConfig| {
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
                 lbg(&points, size, metric, &config, &mut rng)
             };
-            let (exact, coarse) = (
-                train(None),
-                train(Some(handeye::select::COARSE_POINTS_PER_CELL)),
-            );
+            // The paper's algorithm: every stage on all points, iterated to the threshold.
+            let paper = LbgConfig {
+                coarse_points_per_cell: None,
+                coarse_threshold: None,
+                ..LbgConfig::default()
+            };
+            let (exact, coarse) = (train(paper), train(LbgConfig::default()));
             assert_eq!(coarse.vectors.len(), size);
             // The final partition is still each point's nearest codevector.
             for (k, p) in points.iter().enumerate().step_by(97) {
@@ -303,10 +302,10 @@ fn coarse_stages_on_a_sample_keep_the_codebook_as_good_as_training_on_all_points
                 let d = |c: usize| metric.distance(p, &coarse.vectors[c]);
                 assert!(d(coarse.assignment[k] as usize) <= d(nearest) + 1e-12);
             }
-            // Measured: -4.5% to +1.6%.
+            // Measured: -9.1% to +1.6% (lower is better).
             let ratio = coarse.mean_distortion() / exact.mean_distortion();
             assert!(
-                (0.90..1.06).contains(&ratio),
+                (0.85..1.06).contains(&ratio),
                 "{frames}/{size} {metric:?}: {ratio}"
             );
         }

@@ -52,7 +52,7 @@ fn ninety_five_percent_intervals_contain_the_truth_about_95_percent_of_the_time(
         }
         total += 1;
     }
-    // Measured: 220 of 240 (92%), per component 35 to 38 of 40; without --refine 209 (87%).
+    // Measured: 226 of 240 (94%), per component 34 to 39 of 40; without --refine 213 (89%).
     let all: usize = inside.iter().sum();
     assert!(all * 100 >= 85 * 6 * total, "{inside:?} of {total}");
     assert!(inside.iter().all(|&k| k * 100 >= 80 * total), "{inside:?}");

@@ -330,8 +330,9 @@ struct MethodArgs {
     /// LBG stops when distortion falls by less than this fraction.
     #[arg(long, default_value_t = LbgConfig::default().threshold)]
     lbg_threshold: f64,
-    /// Train every LBG stage on all axes, as the paper does (slower; by default the coarse
-    /// stages use a strided sample of about 8 axes per cell and only the last one all axes).
+    /// Train every LBG stage on all axes to the full threshold, as the paper does (slower; by
+    /// default the coarse stages use a strided sample of about 8 axes per cell and stop at a
+    /// 3 % decrease, and only the last one trains on all axes to the threshold).
     #[arg(long)]
     lbg_all_points: bool,
     /// Keep motions whose hand and eye rotation angles or screw pitches disagree.
@@ -395,6 +396,8 @@ impl MethodArgs {
                 threshold: self.lbg_threshold,
                 coarse_points_per_cell: (!self.lbg_all_points)
                     .then_some(handeye::select::COARSE_POINTS_PER_CELL),
+                coarse_threshold: (!self.lbg_all_points)
+                    .then_some(handeye::select::COARSE_THRESHOLD),
                 ..LbgConfig::default()
             },
             eval: EvalConfig {

@@ -848,6 +848,17 @@ fn search_from(
         .for_each(|(c, (states, points))| {
             let mut before: Option<(&Vector3<f64>, PointState)> = None;
             for (k, (state, x)) in states.iter_mut().zip(points).enumerate() {
+                // A point of the previous sample keeps its state: the codebook is the same.
+                let index = (c * chunk + k) * stride;
+                let step = (*previous_stride).max(1);
+                if let Some(known) = previous
+                    .get(index / step)
+                    .filter(|_| index.is_multiple_of(step))
+                {
+                    *state = *known;
+                    before = Some((x, *state));
+                    continue;
+                }
                 let inherited = before.map(|(y, last): (&Vector3<f64>, PointState)| {
                     let (a, b) = (distance(x, last.cell), distance(x, last.second));
                     let (near, far) = if b < a {
@@ -875,9 +886,7 @@ fn search_from(
                     Some(Ok(found)) => found,
                     Some(Err(cell)) => searcher.search_near(x, cell as usize, metric),
                     None => {
-                        let guess = previous
-                            .get((c * chunk + k) * stride / (*previous_stride).max(1))
-                            .map_or(0, |s| s.cell as usize);
+                        let guess = previous.get(index / step).map_or(0, |s| s.cell as usize);
                         searcher.search_near(x, guess, metric)
                     }
                 };

@@ -50,8 +50,8 @@ impl Metric {
 
 /// Default points per cell in the coarse stages. The coarse stages only seed the codebook that
 /// the final stage refines on all points: measured on the samples (108/500, 190/1100, 270/600,
-/// both metrics), the final distortion is within -5% to +2% of the all-points algorithm's and
-/// the Table 1 errors within 0.5% (tested in selection.rs). 8 rather than 32 (the first choice)
+/// both metrics, before the coarse threshold), the final distortion is within -5% to +2% of
+/// the all-points algorithm's and the Table 1 errors within 0.5%. 8 rather than 32 (the first choice)
 /// takes a quarter less time at 190/1100 and 270/600 with codebooks as good.
 pub const COARSE_POINTS_PER_CELL: usize = 8;
 

@@ -51,15 +51,16 @@ impl Metric {
 /// Default points per cell in the coarse stages. The coarse stages only seed the codebook that
 /// the final stage refines on all points: measured on the samples (108/500, 190/1100, 270/600,
 /// both metrics, before the coarse threshold), the final distortion is within -5% to +2% of
-/// the all-points algorithm's and the Table 1 errors within 0.5%. 8 rather than 32 (the first choice)
-/// takes a quarter less time at 190/1100 and 270/600 with codebooks as good.
+/// the all-points algorithm's and the Table 1 errors within 0.5%. 8 rather than 32 (the first
+/// choice) takes a quarter less time at 190/1100 and 270/600 with codebooks as good.
 pub const COARSE_POINTS_PER_CELL: usize = 8;
 
 /// Default convergence threshold of the coarse stages. Their codebooks only seed the next
 /// split, and iterating them to the final threshold mostly polishes cells that are split again
 /// right after. Measured over 8 synthetic sequences at each of 108/500, 190/1100 and 270/600:
-/// LBG takes 11-18 % less time on average (never more in 24 runs), the final distortion is the
-/// same on average (within -4 % to +6 % per sequence); tested in selection.rs.
+/// LBG needs 14 %, 21 % and 6 % fewer instructions on average (at most 1.3 % more on any of
+/// the 24), the final distortion is the same on average (within -4 % to +6 % per sequence);
+/// tested in selection.rs.
 pub const COARSE_THRESHOLD: f64 = 0.03;
 
 /// Parameters of the LBG algorithm.

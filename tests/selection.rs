@@ -331,3 +331,24 @@ fn exhaustive_search_refuses_what_would_take_hours_and_says_what_to_do() {
     let vq = pipeline::calibrate(&frames, &config, Method::Vq, None).unwrap();
     assert_eq!(vq.counts.used, 500);
 }
+
+#[test]
+fn coarse_stages_stop_at_their_own_threshold_and_never_iterate_longer_than_the_final_one() {
+    use handeye::select::lbg;
+    use rand::SeedableRng;
+    let (_, all) = motions(108, 1);
+    let points = Metric::Hemisphere.prepare(&all.preselect(15f64.to_radians()).axes);
+    let train = |coarse_threshold| {
+        let config = LbgConfig {
+            coarse_threshold,
+            ..LbgConfig::default()
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        lbg(&points, 500, Metric::Hemisphere, &config, &mut rng)
+    };
+    let (coarse, full) = (train(Some(0.03)), train(None));
+    // Lloyd iterations summed over all stages (measured).
+    assert_eq!((coarse.iterations, full.iterations), (53, 74));
+    // A coarse threshold below the final one changes nothing: the larger of the two applies.
+    assert_eq!(train(Some(1e-9)), full);
+}

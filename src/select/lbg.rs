@@ -408,6 +408,14 @@ impl Neighbours {
         Some(r - d - self.max_drift)
     }
 
+    /// Cell k's list, the distances it was built with, and how much nearer to codevector k
+    /// than that any of its members can have come since.
+    fn list(&self, k: usize) -> Option<(&[u32], &[f64], f64)> {
+        let range = k * NEIGHBOURS..(k + 1) * NEIGHBOURS;
+        let (cells, built) = (self.cells.get(range.clone())?, self.distances.get(range)?);
+        Some((cells, built, self.drift.get(k)? + self.max_drift))
+    }
+
     fn drifted(&mut self, moved: &[f64]) {
         for (d, m) in self.drift.iter_mut().zip(moved) {
             *d += m;
@@ -492,8 +500,8 @@ impl<'a> Searcher<'a> {
                 // The old list's members are still within its last distance plus the drift of
                 // both ends, so the new list lies within that too.
                 let reach = hint.as_ref().and_then(|n| {
-                    let last = *n.distances.get((own + 1) * NEIGHBOURS - 1)?;
-                    let reach = last + n.drift.get(own)? + n.max_drift;
+                    let (_, built, shrink) = n.list(own)?;
+                    let reach = built.last()? + shrink;
                     reach.is_finite().then_some(reach * (1.0 + 1e-9) + 1e-12)
                 });
                 let at = [c.x, c.y, c.z];
@@ -592,18 +600,14 @@ impl<'a> Searcher<'a> {
         else {
             return Err(previous);
         };
-        let range = previous * NEIGHBOURS..(previous + 1) * NEIGHBOURS;
-        let (Some(own), Some(radius), Some(list), Some(built), Some(drift)) = (
+        // `shrink`: how much nearer a neighbour may have come since the lists were built.
+        let (Some(own), Some(radius), Some((list, built, shrink))) = (
             vectors.get(previous),
             neighbours.radius(previous),
-            neighbours.cells.get(range.clone()),
-            neighbours.distances.get(range),
-            neighbours.drift.get(previous),
+            neighbours.list(previous),
         ) else {
             return Err(previous);
         };
-        // How much nearer a neighbour may have come since the lists were built.
-        let shrink = drift + neighbours.max_drift;
         let d_own = metric.euclidean(x, own);
         // Any codevector outside the list is at least radius - d_own from x.
         let outside = radius - d_own;
@@ -650,15 +654,9 @@ impl<'a> Searcher<'a> {
                 ..
             } => {
                 // The nearest is in the list, or outside it and at least the radius away.
-                let range = k * NEIGHBOURS..(k + 1) * NEIGHBOURS;
-                let (Some(list), Some(built), Some(drift)) = (
-                    neighbours.cells.get(range.clone()),
-                    neighbours.distances.get(range),
-                    neighbours.drift.get(k),
-                ) else {
+                let Some((list, built, shrink)) = neighbours.list(k) else {
                     return 0.0;
                 };
-                let shrink = drift + neighbours.max_drift;
                 let mut nearest = neighbours.radius(k).unwrap_or(0.0);
                 for (&j, &built) in list.iter().zip(built) {
                     // Sorted by the distance when built: none further on can be nearer.
@@ -935,7 +933,7 @@ fn reassign(
     let lists = searcher.neighbours();
     // Half the distance from each codevector to its nearest neighbour: a point closer than that
     // to its own codevector cannot be closer to any other (Hamerly's second test).
-    // Sequential: a parallel region per iteration costs more in wake-ups than this saves.
+    // Sequential: on both cores it measured within the noise.
     // What a point needs of its cell, in one place.
     let cells: Vec<CellBounds> = vectors
         .iter()

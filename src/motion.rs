@@ -104,6 +104,18 @@ fn gaps(
 }
 
 impl Motions {
+    /// N when `len` is N(N-1)/2: as many motions as [`Motions::all`] makes of N frames.
+    pub fn frames_of_all(len: usize) -> Option<usize> {
+        let n = ((1.0 + (1.0 + 8.0 * len as f64).sqrt()) / 2.0).round() as usize;
+        (n * n.saturating_sub(1) / 2 == len).then_some(n)
+    }
+
+    /// Where [`Motions::all`] of `n` frames puts the motion of frames i < j (row i holds the
+    /// motions (i, j > i)).
+    pub fn index_in_all(n: usize, i: usize, j: usize) -> Option<usize> {
+        (i < j && j < n).then(|| i * (n - 1) - i * i.saturating_sub(1) / 2 + (j - i - 1))
+    }
+
     /// All N(N-1)/2 relative motions of the frames, with the axes of `side`.
     pub fn all(frames: &Frames, side: Side) -> Motions {
         let n = frames.len();

@@ -352,3 +352,16 @@ fn coarse_stages_stop_at_their_own_threshold_and_never_iterate_longer_than_the_f
     // A coarse threshold below the final one changes nothing: the larger of the two applies.
     assert_eq!(train(Some(1e-9)), full);
 }
+
+#[test]
+fn selected_motions_are_found_by_their_place_among_all_pairs() {
+    let (_, motions) = motions(9, 1);
+    assert_eq!(Motions::frames_of_all(motions.len()), Some(9));
+    for (k, &(i, j)) in motions.frames.iter().enumerate() {
+        assert_eq!(Motions::index_in_all(9, i as usize, j as usize), Some(k));
+    }
+    assert_eq!(Motions::index_in_all(9, 3, 3), None);
+    assert_eq!(Motions::index_in_all(9, 3, 9), None);
+    assert_eq!(Motions::frames_of_all(35), None);
+    assert_eq!(Motions::frames_of_all(0), Some(1));
+}

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use eframe::egui_wgpu;
 use egui::{Color32, RichText, Ui};
-use handeye::motion::Side;
+use handeye::motion::{Motions, Side};
 use handeye::pipeline::{Calibration, Prepared};
 use handeye::pose::{Conventions, EyeConvention, HandConvention, PairingMethod, Setup};
 use handeye::select::{Method, Metric};
@@ -624,12 +624,12 @@ pub fn sphere_points(
     if let Some(selection) = vq {
         // The selected motions by their place among all N(N-1)/2, not by a search through
         // millions of them on the UI thread.
-        let indices: Vec<usize> = match all_pairs_frames(motions.len()) {
+        let indices: Vec<usize> = match Motions::frames_of_all(motions.len()) {
             Some(n) => selection
                 .frames
                 .iter()
                 .filter_map(|&(i, j)| {
-                    let k = pair_index(n, i as usize, j as usize)?;
+                    let k = Motions::index_in_all(n, i as usize, j as usize)?;
                     (motions.frames.get(k) == Some(&(i, j))).then_some(k)
                 })
                 .collect(),
@@ -660,17 +660,6 @@ pub fn sphere_points(
         }
     }
     points
-}
-
-/// N when `len` is N(N-1)/2: the motions of all frame pairs, row by row.
-pub fn all_pairs_frames(len: usize) -> Option<usize> {
-    let n = ((1.0 + (1.0 + 8.0 * len as f64).sqrt()) / 2.0).round() as usize;
-    (n * n.saturating_sub(1) / 2 == len).then_some(n)
-}
-
-/// Where the motion of frames i < j sits among all pairs of `n` frames (row i holds j > i).
-pub fn pair_index(n: usize, i: usize, j: usize) -> Option<usize> {
-    (i < j && j < n).then(|| i * (n - 1) - i * i.saturating_sub(1) / 2 + (j - i - 1))
 }
 
 fn cluster_colour(cell: u32) -> [f32; 4] {

@@ -800,23 +800,3 @@ fn a_panic_in_a_calculation_is_reported_and_the_worker_keeps_working() {
     assert!(app.error.is_none(), "{:?}", app.error);
     assert_eq!(app.current().unwrap().counts.used, 123);
 }
-
-#[test]
-fn selected_motions_are_found_by_their_place_among_all_pairs() {
-    let synthetic = handeye::synth::synthesize(&handeye::synth::SynthConfig {
-        frames: 9,
-        ..Default::default()
-    });
-    let motions = handeye::motion::Motions::all(&synthetic.frames, handeye::motion::Side::Eye);
-    assert_eq!(super::panels::all_pairs_frames(motions.len()), Some(9));
-    for (k, &(i, j)) in motions.frames.iter().enumerate() {
-        assert_eq!(
-            super::panels::pair_index(9, i as usize, j as usize),
-            Some(k)
-        );
-    }
-    assert_eq!(super::panels::pair_index(9, 3, 3), None);
-    assert_eq!(super::panels::pair_index(9, 3, 9), None);
-    assert_eq!(super::panels::all_pairs_frames(35), None);
-    assert_eq!(super::panels::all_pairs_frames(0), Some(1));
-}

@@ -221,14 +221,8 @@ fn largest_gap(axes: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
         .flat_map(|a| [[a.x, a.y, a.z], [-a.x, -a.y, -a.z]])
         .collect();
     let tree = ImmutableKdTree::new_from_slice(&entries).ok();
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     let mut worst = (0.0f64, Vector3::z());
-    for k in 0..GAP_SAMPLES {
-        // Only the upper hemisphere: r and -r are the same axis.
-        let z = 1.0 - (k as f64 + 0.5) / GAP_SAMPLES as f64;
-        let radius = (1.0 - z * z).max(0.0).sqrt();
-        let theta = golden * k as f64;
-        let d = Vector3::new(radius * theta.cos(), radius * theta.sin(), z);
+    for d in gap_directions() {
         let found = tree.as_ref().and_then(|tree| {
             let item = tree
                 .query(&[d.x, d.y, d.z])
@@ -252,6 +246,18 @@ fn largest_gap(axes: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
     worst
 }
 
+/// The directions the largest gap is looked for in: a Fibonacci lattice over the upper
+/// hemisphere only, as r and -r are the same axis.
+fn gap_directions() -> impl Iterator<Item = Vector3<f64>> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..GAP_SAMPLES).map(move |k| {
+        let z = 1.0 - (k as f64 + 0.5) / GAP_SAMPLES as f64;
+        let radius = (1.0 - z * z).max(0.0).sqrt();
+        let theta = golden * k as f64;
+        Vector3::new(radius * theta.cos(), radius * theta.sin(), z)
+    })
+}
+
 /// Singular values of Daniilidis' 6n×8 system for the selected motions, largest first.
 fn system_singular_values(selected: &[MotionPair]) -> Vec<f64> {
     if selected.len() < 2 {
@@ -266,13 +272,8 @@ mod tests {
 
     /// The gap by trying every axis for every direction, as the tree must find it.
     fn brute_gap(axes: &[Vector3<f64>]) -> f64 {
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        (0..GAP_SAMPLES)
-            .map(|k| {
-                let z = 1.0 - (k as f64 + 0.5) / GAP_SAMPLES as f64;
-                let radius = (1.0 - z * z).max(0.0).sqrt();
-                let theta = golden * k as f64;
-                let d = Vector3::new(radius * theta.cos(), radius * theta.sin(), z);
+        gap_directions()
+            .map(|d| {
                 let nearest = axes.iter().map(|a| a.dot(&d).abs()).fold(0.0, f64::max);
                 nearest.min(1.0).acos().to_degrees()
             })

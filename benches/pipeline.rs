@@ -104,7 +104,7 @@ fn stages(c: &mut Criterion) {
         seed: 3,
         ..SynthConfig::default()
     })
-    .gripper_from_camera;
+    .x;
     group.bench_function("Table 1 evaluation 100 x 100", |b| {
         b.iter(|| motion_errors(black_box(&frames), &x, &EvalConfig::default()))
     });

@@ -34,6 +34,7 @@ pub mod fuzzing;
 pub mod motion;
 pub mod pipeline;
 pub mod pose;
+pub mod recording;
 pub mod report;
 pub mod select;
 pub mod session;

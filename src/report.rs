@@ -13,6 +13,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::pipeline::Calibration;
 use crate::pose::Setup;
+use crate::recording::Recording;
 
 /// The tool's version, written into every result.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -106,15 +107,17 @@ pub fn transform_json(pose: &Isometry3<f64>) -> Value {
     })
 }
 
-/// The result JSON: X and its inverse, conventions, parameters, counts, errors, inputs, and
-/// the seconds added to the eye timestamps (`null` when none were).
+/// The result JSON: X and its inverse, conventions (with what detection found), units,
+/// parameters, counts, errors, inputs, the time offset, and every warning of the recording and
+/// the calibration.
 pub fn result_json(
     calibration: &Calibration,
     config: &Config,
     inputs: &[InputFile],
-    time_offset_s: Option<f64>,
+    recording: Option<&Recording>,
 ) -> Value {
     let setup = config.conventions.setup;
+    let units = recording.map(|r| r.units);
     let mut root = Map::new();
     root.insert("tool".into(), json!("handeye"));
     root.insert("version".into(), json!(VERSION));
@@ -126,14 +129,32 @@ pub fn result_json(
     root.insert(
         "units".into(),
         json!({
-            "translation": "the length unit of the input poses",
+            "translation": units.map_or("the length unit of the input poses", |u| u.name()),
+            "translation_source": units.map(|u| u.source),
+            "camera_to_pattern_distance": units.map(|u| u.camera_distance),
             "angles": "degrees",
             "quaternion": "unit quaternion, components x y z w",
         }),
     );
-    root.insert("conventions".into(), conventions_json(config));
-    root.insert("time_offset_s".into(), json!(time_offset_s));
-    root.insert("time_offset_s".into(), json!(time_offset_s));
+    let mut conventions = conventions_json(config);
+    if let (Some(d), Some(object)) = (
+        recording.and_then(|r| r.detection.as_ref()),
+        conventions.as_object_mut(),
+    ) {
+        object.insert(
+            "detection".into(),
+            detection_json(d, units.map_or("units", |u| u.name())),
+        );
+    }
+    root.insert("conventions".into(), conventions);
+    let pairing = recording.map(|r| &r.pairing);
+    root.insert(
+        "time_offset_s".into(),
+        json!(pairing.and_then(|p| p.time_offset_s)),
+    );
+    if let Some(a) = recording.and_then(|r| r.alignment.as_ref()) {
+        root.insert("time_alignment".into(), json!(a));
+    }
     root.insert("selection".into(), json!(calibration.method.name()));
     root.insert("solver".into(), json!(config.solver.name()));
     root.insert("parameters".into(), json!(config));
@@ -178,7 +199,13 @@ pub fn result_json(
                 .collect(),
         ),
     );
-    root.insert("warnings".into(), json!(calibration.warnings));
+    let warnings: Vec<&String> = recording
+        .map(|r| r.warnings.as_slice())
+        .unwrap_or_default()
+        .iter()
+        .chain(&calibration.warnings)
+        .collect();
+    root.insert("warnings".into(), json!(warnings));
     Value::Object(root)
 }
 
@@ -190,25 +217,75 @@ pub fn conventions_json(config: &Config) -> Value {
         "hand_poses": c.hand_poses,
         "eye_poses": c.eye_poses,
         "setup": c.setup,
-        "relative_motions": "A = gripper_j_from_gripper_i, B = camera_j_from_camera_i, A X = X B",
+        "relative_motions": relative_motions(c.setup),
         "cardan": CARDAN,
     })
 }
 
-/// The command-line name of a hand pose direction.
-pub fn hand_name(c: crate::pose::HandConvention) -> &'static str {
-    match c {
-        crate::pose::HandConvention::BaseFromGripper => "base_from_gripper",
-        crate::pose::HandConvention::GripperFromBase => "gripper_from_base",
+/// What the relative motions A and B are for a mounting.
+pub fn relative_motions(setup: Setup) -> &'static str {
+    match setup {
+        Setup::EyeInHand => {
+            "A = gripper_j_from_gripper_i, B = camera_j_from_camera_i, A X = X B with X = \
+             gripper_from_camera"
+        }
+        Setup::EyeToHand => {
+            "A = base_from_gripper_j * gripper_from_base_i (the base's motion seen from the \
+             gripper), B = camera_j_from_camera_i, A X = X B with X = base_from_camera"
+        }
     }
 }
 
-/// The command-line name of an eye pose direction.
-pub fn eye_name(c: crate::pose::EyeConvention) -> &'static str {
-    match c {
-        crate::pose::EyeConvention::CameraFromTarget => "camera_from_target",
-        crate::pose::EyeConvention::TargetFromCamera => "target_from_camera",
+/// What detection found: every reading with its residual and the X it gives, the choice and
+/// its reasons.
+pub fn detection_json(d: &crate::detect::Detection, unit: &str) -> Value {
+    let reading = |c: &crate::pose::Conventions| json!({"hand_poses": c.hand_poses, "eye_poses": c.eye_poses, "setup": c.setup});
+    json!({
+        "mode": d.mode,
+        "chosen": reading(&d.chosen),
+        "given": reading(&d.given),
+        "tied": d.tied.as_ref().map(reading),
+        "classes_separated_by": d.separation,
+        "clear": d.clear,
+        "contradicted": d.contradicted,
+        "reasons": d.reasons,
+        "doubts": d.doubts,
+        "unit_ratio": d.unit_ratio,
+        "candidates": d.candidates.iter().map(|c| json!({
+            "hand_poses": c.conventions.hand_poses,
+            "eye_poses": c.conventions.eye_poses,
+            "setup": c.conventions.setup,
+            "fits": c.fits,
+            "rotation_residual_deg": c.rotation_residual_deg,
+            "translation_residual": c.translation_residual,
+            "x_translation_length": c.x_length(),
+            "mounted_length": c.mounted_length,
+            "fixed_length": c.fixed_length,
+            "eye_off_axis_deg": c.eye_off_axis_deg,
+            "meaning": crate::detect::meaning(c, unit),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// The conventions in one line: what was read how, and why.
+pub fn conventions_line(d: &crate::detect::Detection, units: &crate::recording::Units) -> String {
+    let mut line = format!("conventions: {}", crate::detect::describe(&d.chosen));
+    if let Some(c) = d.chosen_candidate() {
+        let _ = write!(line, "; X is {}", crate::detect::meaning(c, units.name()));
     }
+    line.push_str(match (d.mode, d.chosen == d.given, d.clear) {
+        (crate::detect::Mode::Given, ..) => " (as given)",
+        (_, false, _) => " (detected)",
+        (_, true, true) => " (as declared or the defaults, and the data agree)",
+        (_, true, false) => " (as declared or the defaults: the data cannot tell)",
+    });
+    for reason in &d.reasons {
+        let _ = write!(line, "\n  because {reason}");
+    }
+    for doubt in &d.doubts {
+        let _ = write!(line, "\n  ? {doubt}");
+    }
+    line
 }
 
 /// A ground-truth file: `{"gripper_from_camera": {"matrix": ...}}` (or `base_from_camera`).
@@ -470,10 +547,23 @@ pub fn uncertainty_summary(u: &crate::uncertainty::Uncertainty, x: &Isometry3<f6
 
 /// The time alignment in one line.
 pub fn alignment_line(a: &crate::timing::TimeAlignment) -> String {
+    let [low, high] = a.interval_s;
     format!(
-        "time offset: {:+.4} s added to the eye timestamps (estimated: angular speeds correlate \
-         {:.2} at {:+.4} s; rotation residual {:.3}° there, {:.3}° without an offset)",
-        a.offset_s, a.correlation, a.correlation_offset_s, a.residual_deg, a.residual_at_zero_deg
+        "time offset: {:+.4} s added to the eye timestamps (estimated: where the rotation \
+         residual is lowest, {:.3}° against {:.3}° without an offset; within 2σ of it from \
+         {:+.4} to {:+.4} s{})",
+        a.offset_s,
+        a.residual_deg,
+        a.residual_at_zero_deg,
+        low,
+        high,
+        match a.correlation_offset_s {
+            Some(peak) => format!(
+                "; the angular speeds correlate best, {:.2}, at {peak:+.4} s",
+                a.correlation
+            ),
+            None => String::new(),
+        }
     )
 }
 

@@ -1,21 +1,23 @@
 //! Time alignment of unsynchronised hand and eye streams (`--time-offset auto`).
 //!
-//! Both streams see the same rotation, so their angular speeds agree at every instant whatever
-//! X is and whatever the pose conventions are (the angle of a relative rotation survives
-//! inversion and conjugation). The offset is found in two steps:
-//!
-//! 1. the peak of the normalised cross-correlation of the two angular speeds, resampled onto a
-//!    common grid, coarse (5 ms steps over the search range) then fine (0.25 ms) with a
-//!    parabola through the peak;
-//! 2. the calibration residual: pair the streams at that offset, solve X (Daniilidis) from
-//!    motions across the recording, and search (golden section) for the offset that minimises
-//!    the mean rotation residual of `A X = X B`; twice, the second time with X solved at the
-//!    first refined offset. Unlike the speeds, the residual compares whole rotations, so it
-//!    sees misalignment in every direction, and it uses the poses rather than derivatives.
-//!
 //! The offset is the number of seconds to add to eye timestamps to put them on the hand clock.
+//! It is found by the calibration residual: pair each eye pose E with the hand pose H
+//! interpolated at its time plus the offset; with the poses right, `H X E = C` (C the pattern's
+//! pose in the base frame) for every frame, so the RMS rotation of `C⁻¹ H X E` over the frames,
+//! with X and C solved again at every offset, is the best any X can do there. The residual
+//! compares whole poses rather than derivatives, so camera jitter that drowns the angular speeds
+//! in noise hardly moves it, and each frame's error is its own, so the frames are independent
+//! evidence. It is scanned over the whole search window (10 ms steps), then refined by
+//! golden-section search.
+//!
+//! The cross-correlation of the two streams' angular speeds (both smoothed over the same
+//! window, since jitter differentiates into noise) is computed too and reported beside it: it
+//! needs no conventions and shows whether the streams record the same motion, but it is not
+//! trusted for the offset. The estimate is refused only when the residual has no clear
+//! minimum; how sharp the minimum is (its curvature, and the offsets whose residual is within
+//! two standard errors of it) is part of the result.
 
-use nalgebra::{Isometry3, Translation3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::Serialize;
 
 use crate::config::{Config, TimeOffset};
@@ -27,23 +29,40 @@ use crate::solve::{Solver, solve};
 /// What alignment found.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TimeAlignment {
-    /// Seconds to add to eye timestamps to bring them onto the hand clock.
+    /// Seconds to add to eye timestamps to bring them onto the hand clock: the residual's
+    /// minimum.
     pub offset_s: f64,
-    /// The offset at the cross-correlation peak, before refinement.
-    pub correlation_offset_s: f64,
-    /// The normalised cross-correlation at the peak (1 would be a perfect match).
-    pub correlation: f64,
-    /// Mean rotation residual of `A X = X B` at the offset, degrees.
+    /// The offsets whose residual is within two standard errors of the minimum, seconds.
+    pub interval_s: [f64; 2],
+    /// Curvature of the RMS residual at the minimum, degrees per second squared (a parabola
+    /// through the residuals within 20 ms of it): larger is sharper.
+    pub curvature_deg_per_s2: f64,
+    /// RMS rotation residual of `H X E = C` over the frames at the offset, degrees.
     pub residual_deg: f64,
-    /// The same with no offset (and the same X), for comparison.
+    /// The same with no offset, for comparison.
     pub residual_at_zero_deg: f64,
+    /// The standard error of the RMS residual, degrees.
+    pub residual_error_deg: f64,
+    /// The offset at the peak of the angular speeds' cross-correlation, when they overlap.
+    pub correlation_offset_s: Option<f64>,
+    /// The normalised cross-correlation at that peak (1 would be a perfect match).
+    pub correlation: f64,
+    /// The reading of the poses the residual was computed in.
+    pub conventions: Conventions,
 }
 
 /// Search range of `--time-offset auto`, seconds either way.
 pub const MAX_OFFSET_S: f64 = 1.0;
+/// Step of the residual's scan over the window.
+const SCAN_STEP_S: f64 = 0.01;
+/// Motions in the scan, at most; the refinement uses all of them.
+const SCAN_MOTIONS: usize = 1500;
+/// The minimum is clear when the residual rises this many standard errors above it somewhere
+/// in the window.
+const CLEAR_RISE: f64 = 4.0;
 
 /// Pairs the streams after bringing the eye timestamps onto the hand clock as `config` says;
-/// with `auto`, also what the estimate found.
+/// with `auto`, also what the estimate found (in `config`'s conventions).
 pub fn pair(
     hand: &PoseStream,
     eye: &PoseStream,
@@ -53,7 +72,7 @@ pub fn pair(
         TimeOffset::None => (None, None),
         TimeOffset::Seconds(s) => (Some(s), None),
         TimeOffset::Auto => {
-            let found = estimate_offset(hand, eye, &config.conventions, MAX_OFFSET_S)?;
+            let found = estimate_offset(hand, eye, &[config.conventions], MAX_OFFSET_S)?;
             (Some(found.offset_s), Some(found))
         }
     };
@@ -74,37 +93,10 @@ pub fn shift(eye: &PoseStream, offset_s: f64) -> PoseStream {
     shifted
 }
 
-/// Angular speed samples (time, rad/s) at the midpoints of consecutive poses; pairs further
-/// apart than five typical periods (the pattern was not seen) are left out.
-fn angular_speed(poses: &[(f64, Isometry3<f64>)]) -> Vec<(f64, f64)> {
-    let mut periods: Vec<f64> = poses.windows(2).map(|w| w[1].0 - w[0].0).collect();
-    periods.sort_by(|a, b| a.total_cmp(b));
-    let typical = periods.get(periods.len() / 2).copied().unwrap_or(0.0);
-    poses
-        .windows(2)
-        .filter_map(|w| {
-            let dt = w[1].0 - w[0].0;
-            (dt > 0.0 && dt <= 5.0 * typical).then(|| {
-                let angle = w[0].1.rotation.angle_to(&w[1].1.rotation);
-                (0.5 * (w[0].0 + w[1].0), angle / dt)
-            })
-        })
-        .collect()
-}
-
-/// Linear interpolation of samples at t, `None` outside them or across a left-out gap.
-fn sample_at(samples: &[(f64, f64)], t: f64, max_step: f64) -> Option<f64> {
-    let after = samples.partition_point(|s| s.0 < t);
-    let (t1, v1) = *samples.get(after)?;
-    if after == 0 {
-        return (t1 == t).then_some(v1);
-    }
-    let (t0, v0) = *samples.get(after - 1)?;
-    if t1 - t0 > max_step {
-        return None;
-    }
-    let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
-    Some(v0 + s * (v1 - v0))
+/// A stream's timed poses and the longest step interpolated across.
+struct Timed {
+    poses: Vec<(f64, Isometry3<f64>)>,
+    max_step: f64,
 }
 
 fn timed(stream: &PoseStream) -> Vec<(f64, Isometry3<f64>)> {
@@ -115,22 +107,63 @@ fn timed(stream: &PoseStream) -> Vec<(f64, Isometry3<f64>)> {
         .collect()
 }
 
-/// Normalised cross-correlation of the eye speed with the hand speed shifted by `lag`.
-fn correlation(
-    eye: &[(f64, f64)],
-    hand: &[(f64, f64)],
+/// The median spacing of the timestamps.
+fn period(poses: &[(f64, Isometry3<f64>)]) -> f64 {
+    let mut d: Vec<f64> = poses.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let middle = d.len() / 2;
+    *d.select_nth_unstable_by(middle, f64::total_cmp).1
+}
+
+/// The pose interpolated at t (lerp, slerp), `None` outside the samples or across a gap longer
+/// than `max_step`.
+fn pose_at(poses: &[(f64, Isometry3<f64>)], t: f64, max_step: f64) -> Option<Isometry3<f64>> {
+    let after = poses.partition_point(|h| h.0 < t);
+    let (t1, p1) = *poses.get(after)?;
+    if after == 0 {
+        return (t1 == t).then_some(p1);
+    }
+    let (t0, p0) = *poses.get(after - 1)?;
+    if t1 - t0 > max_step {
+        return None;
+    }
+    let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+    let translation = p0.translation.vector.lerp(&p1.translation.vector, s);
+    let rotation = p0
+        .rotation
+        .try_slerp(&p1.rotation, s, 1e-12)
+        .unwrap_or(p0.rotation);
+    Some(Isometry3::from_parts(
+        Translation3::from(translation),
+        rotation,
+    ))
+}
+
+/// Angular speed (rad/s) on `grid`, each from the poses `window` apart around the grid time:
+/// a derivative over a long baseline, so that pose jitter averages out.
+fn smoothed_speed(
+    poses: &[(f64, Isometry3<f64>)],
     grid: &[f64],
-    lag: f64,
+    window: f64,
     max_step: f64,
-) -> Option<f64> {
-    let pairs: Vec<(f64, f64)> = grid
-        .iter()
-        .filter_map(|&t| {
-            Some((
-                sample_at(eye, t, max_step)?,
-                sample_at(hand, t + lag, max_step)?,
-            ))
+) -> Vec<Option<f64>> {
+    grid.iter()
+        .map(|&t| {
+            let a = pose_at(poses, t - 0.5 * window, max_step)?;
+            let b = pose_at(poses, t + 0.5 * window, max_step)?;
+            Some(a.rotation.angle_to(&b.rotation) / window)
         })
+        .collect()
+}
+
+/// Normalised cross-correlation of two series, over the samples present in both.
+fn correlation(a: &[Option<f64>], b: &[Option<f64>]) -> Option<f64> {
+    let pairs: Vec<(f64, f64)> = a
+        .iter()
+        .zip(b)
+        .filter_map(|(x, y)| Some(((*x)?, (*y)?)))
         .collect();
     if pairs.len() < 10 {
         return None;
@@ -148,32 +181,53 @@ fn correlation(
     (aa > 0.0 && bb > 0.0).then(|| ab / (aa * bb).sqrt())
 }
 
-/// The hand pose interpolated at t (lerp, slerp).
-fn hand_at(hand: &[(f64, Isometry3<f64>)], t: f64) -> Option<Isometry3<f64>> {
-    let after = hand.partition_point(|h| h.0 < t);
-    let (t1, p1) = *hand.get(after)?;
-    let (t0, p0) = if after == 0 {
-        (t1, p1)
-    } else {
-        *hand.get(after - 1)?
+/// The peak of the smoothed angular speeds' cross-correlation over ±`max_offset_s` (5 ms, then
+/// 0.5 ms steps): where the eye speed, shifted by the offset, best matches the hand speed.
+fn correlation_peak(
+    hand: &[(f64, Isometry3<f64>)],
+    eye: &[(f64, Isometry3<f64>)],
+    max_offset_s: f64,
+) -> Option<(f64, f64)> {
+    let (hand_period, eye_period) = (period(hand), period(eye));
+    let window = (4.0 * hand_period.max(eye_period)).max(0.1);
+    let max_step = 5.0 * hand_period.max(eye_period);
+    let (start, end) = (eye.first()?.0, eye.last()?.0);
+    let step = (0.5 * eye_period).max(1e-3);
+    let count = ((end - start) / step).floor();
+    if !(10.0..=2e6).contains(&count) {
+        return None;
+    }
+    let grid: Vec<f64> = (0..count as usize)
+        .map(|k| start + k as f64 * step)
+        .collect();
+    let eye_speed = smoothed_speed(eye, &grid, window, max_step);
+    let at = |lag: f64| {
+        let shifted: Vec<f64> = grid.iter().map(|t| t + lag).collect();
+        correlation(
+            &eye_speed,
+            &smoothed_speed(hand, &shifted, window, max_step),
+        )
     };
-    let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
-    let translation = p0.translation.vector.lerp(&p1.translation.vector, s);
-    let rotation = p0
-        .rotation
-        .try_slerp(&p1.rotation, s, 1e-12)
-        .unwrap_or(p0.rotation);
-    Some(Isometry3::from_parts(
-        Translation3::from(translation),
-        rotation,
-    ))
+    let scan = |from: f64, to: f64, by: f64| -> Option<(f64, f64)> {
+        let steps = ((to - from) / by).round() as i64;
+        (0..=steps)
+            .filter_map(|k| {
+                let lag = from + k as f64 * by;
+                Some((lag, at(lag)?))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    };
+    let (coarse, _) = scan(-max_offset_s, max_offset_s, 5e-3)?;
+    scan(coarse - 5e-3, coarse + 5e-3, 5e-4)
 }
 
-/// Motions between eye poses at least this far apart in time enter the residual: long
-/// enough for rotations that determine X, short enough to keep their number linear.
-const MOTION_SPAN_S: [f64; 3] = [0.5, 1.0, 2.0];
+/// Motions between eye poses this far apart in time enter the residual: a few per pose, so
+/// their number stays linear, and long enough for rotations well above the camera's jitter
+/// (on a slow sweep half a second rotates by a few degrees only).
+const MOTION_SPAN_S: [f64; 5] = [0.5, 1.0, 2.0, 5.0, 10.0];
 
-/// Eye pose index pairs (i, j) for the residual: each pose with the poses 0.5, 1 and 2 s later.
+/// Eye pose index pairs (i, j) for the residual: each pose with the poses 0.5, 1, 2, 5 and 10 s
+/// later.
 fn motion_pairs(eye: &[(f64, Isometry3<f64>)]) -> Vec<(usize, usize)> {
     let mut pairs = Vec::new();
     for (i, (ti, _)) in eye.iter().enumerate() {
@@ -190,7 +244,7 @@ fn motion_pairs(eye: &[(f64, Isometry3<f64>)]) -> Vec<(usize, usize)> {
 /// The motions (i, j) with the hand interpolated at the eye times plus `offset`, in the
 /// pipeline's conventions; pairs without a hand pose are skipped.
 fn motions_at(
-    hand: &[(f64, Isometry3<f64>)],
+    hand: &Timed,
     eye: &[(f64, Isometry3<f64>)],
     pairs: &[(usize, usize)],
     offset: f64,
@@ -198,7 +252,8 @@ fn motions_at(
 ) -> Vec<MotionPair> {
     let frame = |k: usize| -> Option<(Isometry3<f64>, Isometry3<f64>)> {
         let (t, e) = eye.get(k)?;
-        let h = hand_at(hand, t + offset)?;
+        // Not across a gap in the hand stream: that pose would be made up.
+        let h = pose_at(&hand.poses, t + offset, hand.max_step)?;
         Some((
             conventions.hand_to_internal(h),
             conventions.eye_to_internal(*e),
@@ -217,16 +272,50 @@ fn motions_at(
         .collect()
 }
 
-/// Mean rotation residual (radians) of X over the motions.
-fn rotation_residual(motions: &[MotionPair], x: &Isometry3<f64>) -> f64 {
-    if motions.is_empty() {
-        return f64::INFINITY;
-    }
-    motions
+/// The residual at one offset, frame by frame: with each eye pose E paired to the hand pose H
+/// at its time plus the offset, the rotations of `C⁻¹ H X E` (C the pattern's fixed pose) are the
+/// identity when the offset is right. X's rotation starts from Park-Martin on the motions
+/// (the residual is about rotations only, and on small noisy motions Daniilidis' joint solve
+/// lets translation noise bend the rotation by degrees); X and C are then refined by turns,
+/// each the mean rotation given the other. Returns the mean squared rotation residual and its
+/// standard error (radians²): every frame's noise is its own, so the frames are independent.
+/// `None` when X cannot be solved or too few eye poses have a hand pose.
+fn residual(
+    hand: &Timed,
+    eye: &[(f64, Isometry3<f64>)],
+    pairs: &[(usize, usize)],
+    offset: f64,
+    conventions: &Conventions,
+) -> Option<(f64, f64)> {
+    let frames: Vec<(UnitQuaternion<f64>, UnitQuaternion<f64>)> = eye
         .iter()
-        .map(|m| crate::solve::refine::residuals(m, x).0.norm())
-        .sum::<f64>()
-        / motions.len() as f64
+        .filter_map(|(t, e)| {
+            let h = pose_at(&hand.poses, t + offset, hand.max_step)?;
+            Some((
+                conventions.hand_to_internal(h).rotation,
+                conventions.eye_to_internal(*e).rotation,
+            ))
+        })
+        .collect();
+    // Offsets that leave most of the recording without a hand pose are not comparable.
+    if frames.len() * 2 < eye.len() || frames.len() < 10 {
+        return None;
+    }
+    let motions = motions_at(hand, eye, pairs, offset, conventions);
+    let mut x = solve(Solver::Park, &motions).ok()?.rotation;
+    let mut c = UnitQuaternion::identity();
+    for _ in 0..4 {
+        c = crate::solve::mean_rotation(frames.iter().map(|(h, e)| h * x * e))?;
+        x = crate::solve::mean_rotation(frames.iter().map(|(h, e)| h.inverse() * c * e.inverse()))?;
+    }
+    let values: Vec<f64> = frames
+        .iter()
+        .map(|(h, e)| (c.inverse() * h * x * e).angle().powi(2))
+        .collect();
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    Some((mean, (variance / n).sqrt()))
 }
 
 /// The minimum of `f` on [a, b] by golden-section search, to 10 µs.
@@ -252,12 +341,13 @@ fn golden_section(mut a: f64, mut b: f64, f: impl Fn(f64) -> f64) -> f64 {
     0.5 * (a + b)
 }
 
-/// Estimates the offset between the streams (in the given conventions), searching
-/// ±`max_offset_s`.
+/// Estimates the offset between the streams, searching ±`max_offset_s`, in whichever of the
+/// given readings fits best (readings of the two classes of [`crate::detect`] fit at different
+/// offsets, or not at all).
 pub fn estimate_offset(
     hand: &PoseStream,
     eye: &PoseStream,
-    conventions: &Conventions,
+    readings: &[Conventions],
     max_offset_s: f64,
 ) -> Result<TimeAlignment> {
     let (hand_poses, eye_poses) = (timed(hand), timed(eye));
@@ -272,79 +362,153 @@ pub fn estimate_offset(
     if hand_poses.len() < 10 || eye_poses.len() < 10 {
         return Err(fail("both streams need timestamps and at least 10 poses"));
     }
-    let (hand_speed, eye_speed) = (angular_speed(&hand_poses), angular_speed(&eye_poses));
-    let period = |s: &[(f64, f64)]| {
-        let mut d: Vec<f64> = s.windows(2).map(|w| w[1].0 - w[0].0).collect();
-        d.sort_by(|a, b| a.total_cmp(b));
-        d.get(d.len() / 2).copied().unwrap_or(0.0)
-    };
-    let max_step = 5.0 * period(&eye_speed).max(period(&hand_speed));
-    let (Some(&(start, _)), Some(&(end, _))) = (eye_speed.first(), eye_speed.last()) else {
-        return Err(fail("the eye stream has no usable consecutive poses"));
-    };
-    // The eye speed's own sampling, doubled: finer adds nothing the interpolation does not.
-    let step = (0.5 * period(&eye_speed)).max(1e-4);
-    let grid: Vec<f64> = (0..)
-        .map(|k| start + k as f64 * step)
-        .take_while(|&t| t <= end)
-        .collect();
-    let scan = |from: f64, to: f64, by: f64| -> Option<(f64, f64)> {
-        let steps = ((to - from) / by).round() as i64;
-        (0..=steps)
-            .filter_map(|k| {
-                let lag = from + k as f64 * by;
-                Some((
-                    lag,
-                    correlation(&eye_speed, &hand_speed, &grid, lag, max_step)?,
-                ))
-            })
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-    };
-    let coarse = 5e-3;
-    let Some((lag, _)) = scan(-max_offset_s, max_offset_s, coarse) else {
+    if !(max_offset_s.is_finite() && max_offset_s > 0.0) {
         return Err(fail(
-            "the streams do not overlap in time within the search range",
+            "the search range must be a positive number of seconds",
+        ));
+    }
+    let hand_timed = Timed {
+        max_step: 5.0 * period(&hand_poses),
+        poses: hand_poses.clone(),
+    };
+    let all_pairs = motion_pairs(&eye_poses);
+    let stride = all_pairs.len().div_ceil(SCAN_MOTIONS).max(1);
+    let scan_pairs: Vec<(usize, usize)> = all_pairs.iter().copied().step_by(stride).collect();
+    let steps = (max_offset_s / SCAN_STEP_S).round() as i64;
+    // The scan: every reading at every offset of the window.
+    let mut best: Option<(f64, f64, Conventions)> = None;
+    let mut scans = Vec::new();
+    for conventions in readings {
+        let curve: Vec<(f64, f64, f64)> = (-steps..=steps)
+            .filter_map(|k| {
+                let offset = k as f64 * SCAN_STEP_S;
+                let (mean, error) =
+                    residual(&hand_timed, &eye_poses, &scan_pairs, offset, conventions)?;
+                Some((offset, mean, error))
+            })
+            .collect();
+        if let Some(&(offset, mean, _)) = curve.iter().min_by(|a, b| a.1.total_cmp(&b.1))
+            && best.is_none_or(|(_, m, _)| mean < m)
+        {
+            best = Some((offset, mean, *conventions));
+        }
+        scans.push((*conventions, curve));
+    }
+    let Some((coarse, _, conventions)) = best else {
+        return Err(fail(
+            "the streams do not overlap in time within the search range, or X cannot be solved \
+             at any offset",
         ));
     };
-    let fine = 2.5e-4;
-    let Some((peak, best)) = scan(lag - coarse, lag + coarse, fine) else {
-        return Err(fail("the correlation has no peak"));
+    let Some((_, curve)) = scans.iter().find(|(c, _)| *c == conventions) else {
+        return Err(fail("the scan lost its own reading"));
     };
-    let at = |lag: f64| correlation(&eye_speed, &hand_speed, &grid, lag, max_step).unwrap_or(best);
-    let (left, right) = (at(peak - fine), at(peak + fine));
-    let curvature = left - 2.0 * best + right;
-    let vertex = if curvature < 0.0 {
-        peak + 0.5 * fine * (left - right) / curvature
-    } else {
-        peak
+    let at = |offset: f64| residual(&hand_timed, &eye_poses, &all_pairs, offset, &conventions);
+    let cost = |offset: f64| at(offset).map_or(f64::INFINITY, |(m, _)| m);
+    let offset = golden_section(
+        (coarse - 1.5 * SCAN_STEP_S).max(-max_offset_s),
+        (coarse + 1.5 * SCAN_STEP_S).min(max_offset_s),
+        cost,
+    );
+    let Some((minimum, error)) = at(offset) else {
+        return Err(fail("X cannot be solved at the residual's minimum"));
     };
-    if best < 0.3 {
+    // Sharpness: the largest rise over the window, in standard errors (both of the scan's own
+    // motions), and the offsets within two standard errors of the minimum.
+    let (scan_low, scan_error) = curve
+        .iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or((minimum, error), |&(_, m, e)| (m, e));
+    let rise = curve
+        .iter()
+        .map(|(_, m, _)| m - scan_low)
+        .fold(0.0f64, f64::max);
+    let scan_error = scan_error.max(1e-12);
+    let error = error.max(1e-12);
+    let at_edge = (offset.abs() - max_offset_s).abs() < 2.0 * SCAN_STEP_S;
+    if rise < CLEAR_RISE * scan_error || at_edge {
         return Err(fail(&format!(
-            "the angular speeds of the two streams hardly correlate (best {best:.2}): they may \
-             not record the same motion"
+            "the calibration residual has no clear minimum within ±{max_offset_s} s (it varies \
+             by {:.3}° RMS at most, {:.1} standard errors{}): the streams may not record the same \
+             motion, or the offset lies outside the range",
+            ((scan_low + rise).sqrt() - scan_low.sqrt()).to_degrees(),
+            rise / scan_error,
+            if at_edge {
+                ", and is lowest at the edge of the range"
+            } else {
+                ""
+            }
         )));
     }
-    // The calibration residual, twice: X from the correlation's offset, then from the first
-    // refined one.
-    let pairs = motion_pairs(&eye_poses);
-    let motions = |offset: f64| motions_at(&hand_poses, &eye_poses, &pairs, offset, conventions);
-    let mut offset = vertex;
-    let mut x = Isometry3::identity();
-    for range in [0.05, 0.01] {
-        x = solve(Solver::Daniilidis, &motions(offset)).map_err(|e| {
-            fail(&format!(
-                "X could not be solved at the estimated offset: {e}"
-            ))
-        })?;
-        offset = golden_section(offset - range, offset + range, |o| {
-            rotation_residual(&motions(o), &x)
-        });
-    }
+    let within = |o: f64| cost(o) <= minimum + 2.0 * error;
+    // Outwards in the scan's steps to the first offset outside, then bisection.
+    let bound = |direction: f64| {
+        let mut inside = offset;
+        let mut outside = None;
+        for k in 1..=steps.saturating_mul(2) {
+            let o = offset + direction * k as f64 * SCAN_STEP_S;
+            if o.abs() > max_offset_s {
+                break;
+            }
+            if within(o) {
+                inside = o;
+            } else {
+                outside = Some(o);
+                break;
+            }
+        }
+        let Some(mut outside) = outside else {
+            return inside;
+        };
+        for _ in 0..8 {
+            let middle = 0.5 * (inside + outside);
+            if within(middle) {
+                inside = middle;
+            } else {
+                outside = middle;
+            }
+        }
+        inside
+    };
+    let interval_s = [bound(-1.0), bound(1.0)];
+    // A parabola r = a + b d + c d² through the residuals within 20 ms of the minimum.
+    let samples: Vec<(f64, f64)> = (-4..=4)
+        .filter_map(|k| {
+            let d = k as f64 * 5e-3;
+            let r = cost(offset + d);
+            r.is_finite().then_some((d, r.sqrt().to_degrees()))
+        })
+        .collect();
+    let curvature_deg_per_s2 = parabola_curvature(&samples);
+    let peak = correlation_peak(&hand_poses, &eye_poses, max_offset_s);
     Ok(TimeAlignment {
         offset_s: offset,
-        correlation_offset_s: vertex,
-        correlation: best,
-        residual_deg: rotation_residual(&motions(offset), &x).to_degrees(),
-        residual_at_zero_deg: rotation_residual(&motions(0.0), &x).to_degrees(),
+        interval_s,
+        curvature_deg_per_s2,
+        residual_deg: minimum.sqrt().to_degrees(),
+        residual_at_zero_deg: cost(0.0).sqrt().to_degrees(),
+        residual_error_deg: (0.5 * error / minimum.sqrt().max(1e-12)).to_degrees(),
+        correlation_offset_s: peak.map(|p| p.0),
+        correlation: peak.map_or(f64::NAN, |p| p.1),
+        conventions,
     })
+}
+
+/// Twice the quadratic coefficient of the least-squares parabola through the samples (the
+/// second derivative), 0 when there are too few.
+fn parabola_curvature(samples: &[(f64, f64)]) -> f64 {
+    if samples.len() < 3 {
+        return 0.0;
+    }
+    let mut normal = nalgebra::Matrix3::<f64>::zeros();
+    let mut rhs = nalgebra::Vector3::<f64>::zeros();
+    for &(d, r) in samples {
+        let row = nalgebra::Vector3::new(1.0, d, d * d);
+        normal += row * row.transpose();
+        rhs += row * r;
+    }
+    normal
+        .lu()
+        .solve(&rhs)
+        .map_or(0.0, |coefficients| 2.0 * coefficients[2])
 }

@@ -31,7 +31,7 @@ fn vq_beats_temporal_order_by_far_on_noisy_sequences() {
             },
             ..Config::default()
         };
-        let truth = synthetic.gripper_from_camera;
+        let truth = synthetic.x;
         let rows = pipeline::table(&synthetic.frames, &config, Some(&truth));
         let (temporal, vq, exhaustive) = (
             row(&rows, Method::Temporal),
@@ -85,7 +85,7 @@ fn the_error_measures_are_zero_for_the_true_x_and_grow_with_its_error() {
         eye_translation_noise: 0.0,
         ..SynthConfig::default()
     });
-    let truth = synthetic.gripper_from_camera;
+    let truth = synthetic.x;
     let config = EvalConfig::default();
     let exact = motion_errors(&synthetic.frames, &truth, &config);
     assert_eq!(exact.samples, 10_000);
@@ -128,7 +128,7 @@ fn the_error_measures_are_zero_for_the_true_x_and_grow_with_its_error() {
 #[test]
 fn the_evaluation_is_seeded() {
     let synthetic = synthesize(&SynthConfig::default());
-    let x = synthetic.gripper_from_camera;
+    let x = synthetic.x;
     let a = motion_errors(&synthetic.frames, &x, &EvalConfig::default());
     let b = motion_errors(&synthetic.frames, &x, &EvalConfig::default());
     assert_eq!(a, b);

@@ -279,7 +279,8 @@ fn inverted_conventions_give_the_same_result() {
     };
     assert_eq!(translation(&a), translation(&b));
 
-    // Given without the flag, the inverted file is detected and named; `auto` fixes it.
+    // Without the flag, `auto` (the default) reads it right and names the flag; `given` keeps
+    // the default reading and says that it does not fit.
     let args = |extra: &'static str| {
         let mut v = vec![
             "calibrate".to_string(),
@@ -297,25 +298,25 @@ fn inverted_conventions_give_the_same_result() {
         }
         v
     };
-    let plain = handeye(&args("").iter().map(String::as_str).collect::<Vec<_>>());
-    let stderr = String::from_utf8_lossy(&plain.stderr);
-    assert!(
-        stderr.contains(
-            "warning: hand poses look like gripper_from_base: pass --hand-poses gripper_from_base"
-        ),
-        "{stderr}"
-    );
-    let auto = handeye(&args("auto").iter().map(String::as_str).collect::<Vec<_>>());
+    let auto = handeye(&args("").iter().map(String::as_str).collect::<Vec<_>>());
     let stderr = String::from_utf8_lossy(&auto.stderr);
     assert!(
         stderr.contains(
-            "--conventions auto: reading the poses as gripper_from_base and camera_from_target"
+            "warning: reading the poses as hand poses gripper_from_base, eye poses \
+             camera_from_target, eye-in-hand (--hand-poses gripper_from_base)"
         ),
         "{stderr}"
     );
     assert_eq!(
         translation(&String::from_utf8_lossy(&auto.stdout)),
         translation(&a)
+    );
+    let given = handeye(&args("given").iter().map(String::as_str).collect::<Vec<_>>());
+    let stderr = String::from_utf8_lossy(&given.stderr);
+    assert!(
+        stderr.contains("warning: the poses as given do not fit")
+            && stderr.contains("(--hand-poses gripper_from_base)"),
+        "{stderr}"
     );
     // A right reading says nothing about conventions.
     let right = handeye(&[
@@ -329,7 +330,11 @@ fn inverted_conventions_give_the_same_result() {
         "--repetitions",
         "1",
     ]);
-    assert!(!String::from_utf8_lossy(&right.stderr).contains("look like"));
+    assert!(
+        !String::from_utf8_lossy(&right.stderr).contains("warning"),
+        "{}",
+        String::from_utf8_lossy(&right.stderr)
+    );
 }
 
 #[test]
@@ -562,7 +567,32 @@ fn hand_poses_in_metres_with_eye_poses_in_millimetres_calibrate_with_units() {
     // Noise of 0.5 mm per eye pose: X within a few mm once the units agree.
     assert!(with_units < 3.0, "{with_units}");
     assert!((with_units - with_scale).abs() < 1e-9);
-    // Without them the translation is nonsense (or the filter rejects almost everything).
+    // Without them the mismatch is found by the screw pitches, fixed, and named.
+    let out = handeye(&[
+        "calibrate",
+        "--hand",
+        hand_m.to_str().unwrap(),
+        "--eye",
+        &eye,
+        "--truth",
+        &truth,
+        "--codebook",
+        "100",
+        "--out",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("multiplied by 1000") && stderr.contains("--hand-units m --eye-units mm"),
+        "{stderr}"
+    );
+    let result: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(
+        (result["truth_errors"]["translation_abs"].as_f64().unwrap() - with_units).abs() < 1e-6
+    );
+    // Given, the mismatch is only warned about and X is nonsense (or the filter rejects almost
+    // everything).
     let mixed = handeye(&[
         "calibrate",
         "--hand",
@@ -572,6 +602,10 @@ fn hand_poses_in_metres_with_eye_poses_in_millimetres_calibrate_with_units() {
         "--truth",
         &truth,
         "--quiet",
+        "--hand-scale",
+        "1",
+        "--eye-scale",
+        "1.0000001",
         "--no-consistency",
         "--out",
         json.to_str().unwrap(),
@@ -616,7 +650,13 @@ fn a_samples_file_gives_both_streams() {
 
 #[test]
 fn time_offset_auto_is_reported_and_written() {
-    let s = handeye::synth::synthesize_streams(&Default::default(), 20.0, 100.0, 30.0, 0.04);
+    let s = handeye::synth::synthesize_streams(
+        &Default::default(),
+        &handeye::synth::StreamConfig {
+            offset_s: 0.04,
+            ..Default::default()
+        },
+    );
     let dir = tempfile::tempdir().unwrap();
     let write = |name: &str, stream: &handeye::pose::PoseStream| {
         let times: Vec<f64> = stream.poses.iter().map(|p| p.time.unwrap()).collect();

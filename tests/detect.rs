@@ -1,25 +1,74 @@
-//! Convention and unit detection: every wrong reading of the pose files and a mm/m mix is
-//! found and named, and a right reading raises nothing.
+//! Convention and unit detection: recordings written every wrong way are read right by `auto`,
+//! with a warning that names the flags; readings that tie are resolved by the stated priors and
+//! never by the residual alone; the shared ETH recordings read the same from either hand file.
 
-use handeye::detect::detect;
-use handeye::pose::{Conventions, EyeConvention, Frames, HandConvention, Setup};
-use handeye::synth::{SynthConfig, synthesize};
+use std::path::PathBuf;
 
-/// The synthetic recording as files would hold it: hand and eye poses inverted or not, hand
-/// translations scaled.
-fn files(seed: u64, invert_hand: bool, invert_eye: bool, hand_scale: f64) -> Frames {
-    let s = synthesize(&SynthConfig {
+use handeye::detect::{Declared, Mode, detect};
+use handeye::pipeline;
+use handeye::pose::{
+    Conventions, EyeConvention, Format, Frames, HandConvention, PoseStream, ReadOptions, Role,
+    Setup, StampedPose,
+};
+use handeye::recording::{Interpretation, prepare};
+use handeye::select::Method;
+use handeye::synth::{SynthConfig, Synthetic, synthesize};
+use handeye::{Config, evaluate::EvalConfig};
+
+fn recording(seed: u64, setup: Setup) -> Synthetic {
+    synthesize(&SynthConfig {
         frames: 60,
         seed,
+        setup,
         ..SynthConfig::default()
-    });
+    })
+}
+
+/// How a recording is written to its files.
+#[derive(Debug, Clone, Copy)]
+struct Written {
+    invert_hand: bool,
+    invert_eye: bool,
+    /// Hand translations multiplied by this (0.001: the hand in metres, the eye in mm).
+    hand_scale: f64,
+    /// Eye translations multiplied by this.
+    eye_scale: f64,
+}
+
+const AS_IS: Written = Written {
+    invert_hand: false,
+    invert_eye: false,
+    hand_scale: 1.0,
+    eye_scale: 1.0,
+};
+
+fn stream(poses: Vec<nalgebra::Isometry3<f64>>, times: &[f64], name: &str) -> PoseStream {
+    PoseStream {
+        path: PathBuf::from(name),
+        format: Format::Tum,
+        poses: poses
+            .into_iter()
+            .zip(times)
+            .enumerate()
+            .map(|(k, (pose, &time))| StampedPose {
+                time: Some(time),
+                pose,
+                line: k + 1,
+            })
+            .collect(),
+        warnings: Vec::new(),
+    }
+}
+
+fn files(s: &Synthetic, w: Written) -> (PoseStream, PoseStream) {
+    let times = s.frames.times.clone().unwrap_or_default();
     let hand = s
         .frames
         .base_from_gripper
         .iter()
         .map(|p| {
-            let mut p = if invert_hand { p.inverse() } else { *p };
-            p.translation.vector *= hand_scale;
+            let mut p = if w.invert_hand { p.inverse() } else { *p };
+            p.translation.vector *= w.hand_scale;
             p
         })
         .collect();
@@ -27,121 +76,362 @@ fn files(seed: u64, invert_hand: bool, invert_eye: bool, hand_scale: f64) -> Fra
         .frames
         .camera_from_target
         .iter()
-        .map(|p| if invert_eye { p.inverse() } else { *p })
+        .map(|p| {
+            let mut p = if w.invert_eye { p.inverse() } else { *p };
+            p.translation.vector *= w.eye_scale;
+            p
+        })
         .collect();
-    Frames::new(hand, eye)
+    (stream(hand, &times, "hand"), stream(eye, &times, "eye"))
 }
 
-fn reading(hand_poses: HandConvention, eye_poses: EyeConvention) -> Conventions {
-    Conventions {
-        hand_poses,
-        eye_poses,
-        setup: Setup::EyeInHand,
+fn raw_frames(s: &Synthetic, w: Written) -> Frames {
+    let (hand, eye) = files(s, w);
+    Frames::new(
+        hand.poses.iter().map(|p| p.pose).collect(),
+        eye.poses.iter().map(|p| p.pose).collect(),
+    )
+}
+
+fn quick() -> Config {
+    Config {
+        eval: EvalConfig {
+            movements: 10,
+            repetitions: 1,
+            ..EvalConfig::default()
+        },
+        ..Config::default()
     }
 }
 
+/// Reads the written files with `auto` (and `declared`), calibrates, and returns the
+/// recording's warnings, the conventions it chose and X's errors against the truth (degrees, mm).
+fn auto(s: &Synthetic, w: Written, declared: Declared) -> (Vec<String>, Conventions, f64, f64) {
+    let (hand, eye) = files(s, w);
+    let how = Interpretation {
+        declared,
+        mode: Mode::Auto,
+        fix_units: true,
+        every: 1,
+        ..Interpretation::default()
+    };
+    let mut config = quick();
+    let recording = prepare(hand, eye, &config, &how).unwrap();
+    config.conventions = recording.conventions;
+    let result =
+        pipeline::calibrate(&recording.pairing.frames, &config, Method::Vq, Some(&s.x)).unwrap();
+    let truth = result.truth.unwrap();
+    (
+        recording.warnings,
+        recording.conventions,
+        truth.rotation_angle_deg,
+        truth.translation_abs,
+    )
+}
+
+/// Every way of writing a recording wrong, and the flags that state it.
+fn wrong_ways(setup: Setup) -> Vec<(Written, Vec<&'static str>)> {
+    let setup_flag = match setup {
+        Setup::EyeInHand => vec![],
+        Setup::EyeToHand => vec!["--setup eye-to-hand"],
+    };
+    let with = |flags: &[&'static str]| {
+        let mut all = flags.to_vec();
+        all.extend(&setup_flag);
+        all
+    };
+    vec![
+        (AS_IS, with(&[])),
+        (
+            Written {
+                invert_hand: true,
+                ..AS_IS
+            },
+            with(&["--hand-poses gripper_from_base"]),
+        ),
+        (
+            Written {
+                invert_eye: true,
+                ..AS_IS
+            },
+            with(&["--eye-poses target_from_camera"]),
+        ),
+        (
+            Written {
+                invert_hand: true,
+                invert_eye: true,
+                ..AS_IS
+            },
+            with(&[
+                "--hand-poses gripper_from_base",
+                "--eye-poses target_from_camera",
+            ]),
+        ),
+        (
+            Written {
+                hand_scale: 1e-3,
+                ..AS_IS
+            },
+            with(&["--hand-units m --eye-units mm"]),
+        ),
+        (
+            Written {
+                eye_scale: 1e-3,
+                invert_eye: true,
+                ..AS_IS
+            },
+            with(&[
+                "--hand-units mm --eye-units m",
+                "--eye-poses target_from_camera",
+            ]),
+        ),
+    ]
+}
+
 #[test]
-fn each_wrong_reading_is_detected_and_named() {
-    use EyeConvention::*;
-    use HandConvention::*;
-    for seed in 1..=3 {
-        for (invert_hand, invert_eye) in [(true, false), (false, true), (true, true)] {
-            let raw = files(seed, invert_hand, invert_eye, 1.0);
-            let d = detect(&raw, &Conventions::default()).unwrap();
-            let want = reading(
-                if invert_hand {
-                    GripperFromBase
-                } else {
-                    BaseFromGripper
-                },
-                if invert_eye {
-                    TargetFromCamera
-                } else {
-                    CameraFromTarget
-                },
-            );
-            let label = format!("seed {seed}, hand inverted {invert_hand}, eye {invert_eye}");
-            assert_eq!(d.suggestion, Some(want), "{label}: {d:?}");
-            let best = d.candidates[0];
-            assert_eq!(best.conventions, want);
-            // 0.1° of eye noise: the right reading fits to a fraction of a degree, the given
-            // wrong one to several degrees.
-            assert!(best.rotation_residual_deg < 0.5, "{label}: {best:?}");
-            assert!(
-                d.given.rotation_residual_deg > 3.0,
-                "{label}: {:?}",
-                d.given
-            );
-            let warning = &d.warnings[0];
-            if invert_hand {
+fn auto_recovers_x_from_every_wrong_way_of_writing_a_recording() {
+    for setup in [Setup::EyeInHand, Setup::EyeToHand] {
+        for (written, flags) in wrong_ways(setup) {
+            for seed in 1..=5 {
+                let s = recording(seed, setup);
+                // Nothing declared: for eye-to-hand that is the mounting swapped too.
+                let (warnings, conventions, rotation, translation) =
+                    auto(&s, written, Declared::default());
+                let label = format!("{setup:?}, {written:?}, seed {seed}: {warnings:?}");
+                assert_eq!(conventions.setup, setup, "{label}");
+                // 0.1° and 0.5 mm of eye noise: X within a fraction of a degree and a few mm.
                 assert!(
-                    warning.contains("pass --hand-poses gripper_from_base"),
-                    "{warning}"
+                    rotation < 0.3 && translation < 3.0,
+                    "{label}: {rotation}° {translation} mm"
                 );
+                let all = warnings.join("\n");
+                for flag in &flags {
+                    assert!(all.contains(flag), "{label}: no {flag}");
+                }
+                if flags.is_empty() {
+                    assert!(warnings.is_empty(), "{label}");
+                }
             }
-            if invert_eye {
-                assert!(
-                    warning.contains("pass --eye-poses target_from_camera"),
-                    "{warning}"
-                );
-            }
-            assert!(warning.contains("--conventions auto"));
-            // The other way round: files in the inverted conventions, given as such, are fine.
-            assert_eq!(detect(&raw, &want).unwrap().suggestion, None);
         }
     }
 }
 
 #[test]
-fn right_readings_raise_nothing() {
+fn declared_conventions_are_kept_and_the_rest_detected() {
+    use EyeConvention::*;
+    use HandConvention::*;
     for seed in 1..=3 {
-        let d = detect(&files(seed, false, false, 1.0), &Conventions::default()).unwrap();
-        assert_eq!(d.suggestion, None);
-        assert!(d.warnings.is_empty(), "{:?}", d.warnings);
-        let ratio = d.unit_ratio.unwrap();
-        assert!((ratio - 1.0).abs() < 0.01, "{ratio}");
-    }
-}
-
-#[test]
-fn metres_against_millimetres_are_named_with_the_flags_to_pass() {
-    for seed in 1..=3 {
-        let d = detect(&files(seed, false, false, 0.001), &Conventions::default()).unwrap();
-        let ratio = d.unit_ratio.unwrap();
-        assert!((ratio / 0.001 - 1.0).abs() < 0.01, "{ratio}");
+        let s = recording(seed, Setup::EyeToHand);
+        let written = Written {
+            invert_eye: true,
+            ..AS_IS
+        };
+        let declared = Declared {
+            setup: Some(Setup::EyeToHand),
+            ..Declared::default()
+        };
+        let (_, conventions, rotation, translation) = auto(&s, written, declared);
         assert_eq!(
-            d.unit_flags.as_deref(),
-            Some("--hand-units m --eye-units mm")
+            conventions,
+            Conventions {
+                hand_poses: BaseFromGripper,
+                eye_poses: TargetFromCamera,
+                setup: Setup::EyeToHand
+            }
         );
         assert!(
-            d.warnings
-                .iter()
-                .any(|w| w.contains("pass --hand-units m --eye-units mm"))
-        );
-        // The other way round.
-        let d = detect(&files(seed, false, false, 1000.0), &Conventions::default()).unwrap();
-        assert_eq!(
-            d.unit_flags.as_deref(),
-            Some("--hand-units mm --eye-units m")
-        );
-        let d = detect(&files(seed, false, false, 0.1), &Conventions::default()).unwrap();
-        assert_eq!(
-            d.unit_flags.as_deref(),
-            Some("--hand-units cm --eye-units mm")
+            rotation < 0.3 && translation < 3.0,
+            "{rotation}° {translation} mm"
         );
     }
 }
 
 #[test]
-fn a_unit_mix_does_not_hide_a_wrong_reading() {
-    let raw = files(2, true, false, 0.001);
-    let d = detect(&raw, &Conventions::default()).unwrap();
-    assert_eq!(
-        d.suggestion,
-        Some(reading(
-            HandConvention::GripperFromBase,
-            EyeConvention::CameraFromTarget
-        ))
+fn tied_readings_fit_equally_well_and_the_priors_choose() {
+    for seed in 1..=5 {
+        let s = recording(seed, Setup::EyeInHand);
+        // The eye file inverted: hand inverted instead fits exactly as well.
+        let raw = raw_frames(
+            &s,
+            Written {
+                invert_eye: true,
+                ..AS_IS
+            },
+        );
+        let d = detect(&raw, &Declared::default(), Mode::Auto, "mm").unwrap();
+        let chosen = *d.chosen_candidate().unwrap();
+        let tied = *d.candidate(&d.tied.unwrap()).unwrap();
+        assert_eq!(
+            chosen.conventions.eye_poses,
+            EyeConvention::TargetFromCamera
+        );
+        assert_eq!(tied.conventions.hand_poses, HandConvention::GripperFromBase);
+        assert!(d.clear && d.separation > 10.0, "{d:?}");
+        // Within the noise of each other: the residual cannot break the tie ...
+        let ratio = tied.rotation_residual_deg / chosen.rotation_residual_deg;
+        assert!((ratio - 1.0).abs() < 0.15, "{ratio}");
+        // ... and the tied X is the pattern's pose in the base frame (X and C swapped).
+        assert!((tied.x_length() - chosen.constant.translation.vector.norm()).abs() < 5.0);
+        assert!((tied.x_length() - s.constant.translation.vector.norm()).abs() < 5.0);
+        assert!(chosen.mounted_length < 0.5 * chosen.fixed_length);
+        // The reasons name the prior and the tied reading's X.
+        let reasons = d.reasons.join("\n");
+        assert!(reasons.contains("what sits on the gripper"), "{reasons}");
+        assert!(
+            reasons.contains("the pattern's pose in the base frame"),
+            "{reasons}"
+        );
+    }
+}
+
+#[test]
+fn given_conventions_that_do_not_fit_are_named_with_the_fix() {
+    for seed in 1..=3 {
+        let s = recording(seed, Setup::EyeInHand);
+        let raw = raw_frames(
+            &s,
+            Written {
+                invert_hand: true,
+                ..AS_IS
+            },
+        );
+        let d = detect(&raw, &Declared::default(), Mode::Given, "mm").unwrap();
+        assert_eq!(d.chosen, Conventions::default());
+        assert!(d.contradicted);
+        let warning = d.warnings.join("\n");
+        assert!(warning.contains("do not fit"), "{warning}");
+        assert!(
+            warning.contains("--hand-poses gripper_from_base"),
+            "{warning}"
+        );
+        assert_eq!(
+            d.fix().map(|c| c.hand_poses),
+            Some(HandConvention::GripperFromBase)
+        );
+        // Right as given: nothing to say.
+        let right = detect(
+            &raw_frames(&s, AS_IS),
+            &Declared::default(),
+            Mode::Given,
+            "mm",
+        )
+        .unwrap();
+        assert!(
+            right.warnings.is_empty() && !right.contradicted,
+            "{:?}",
+            right.warnings
+        );
+        assert_eq!(right.fix(), None);
+    }
+}
+
+#[test]
+fn a_unit_mix_is_named_with_the_flags_to_pass() {
+    for (scale, flags) in [
+        (0.001, "--hand-units m --eye-units mm"),
+        (1000.0, "--hand-units mm --eye-units m"),
+        (0.1, "--hand-units cm --eye-units mm"),
+    ] {
+        let s = recording(2, Setup::EyeInHand);
+        let raw = raw_frames(
+            &s,
+            Written {
+                hand_scale: scale,
+                ..AS_IS
+            },
+        );
+        let d = detect(&raw, &Declared::default(), Mode::Given, "mm").unwrap();
+        let ratio = d.unit_ratio.unwrap();
+        assert!((ratio / scale - 1.0).abs() < 0.01, "{ratio}");
+        assert_eq!(d.unit_flags.as_deref(), Some(flags));
+        assert!(
+            d.warnings.iter().any(|w| w.contains(flags)),
+            "{:?}",
+            d.warnings
+        );
+    }
+}
+
+/// The shared ETH recordings, or `None` (with the reason printed) when they are not there; with
+/// `HANDEYE_REQUIRE_REAL_DATA=1` their absence fails the test instead.
+fn eth() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/real/eth");
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    let why = format!(
+        "{} is not there (a clone without the shared data)",
+        dir.display()
     );
-    assert_eq!(d.warnings.len(), 2, "{:?}", d.warnings);
+    assert!(
+        std::env::var("HANDEYE_REQUIRE_REAL_DATA").as_deref() != Ok("1"),
+        "HANDEYE_REQUIRE_REAL_DATA=1 but {why}"
+    );
+    eprintln!("skipped: {why}");
+    None
+}
+
+fn read(path: &std::path::Path, role: Role) -> PoseStream {
+    handeye::pose::read_poses_with(
+        path,
+        &ReadOptions {
+            role: Some(role),
+            ..ReadOptions::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn both_directions_of_one_real_hand_stream_give_one_x() {
+    let Some(dir) = eth() else {
+        return;
+    };
+    let folder = dir.join("5_falcon");
+    let name = "5_falcon_merged";
+    let hand_a = folder.join(format!("{name}-2017-04-07-12-36-38_falcon_vicon.csv"));
+    let hand_b = folder.join(format!("{name}_vicon_falcon-2017-04-07-12-36-38.csv"));
+    let eye = read(
+        &folder.join(format!("{name}-2017-04-07-12-36-38_W_d.csv")),
+        Role::Eye,
+    );
+    let config = Config {
+        time_offset: handeye::config::TimeOffset::Auto,
+        ..quick()
+    };
+    let how = Interpretation {
+        fix_units: true,
+        every: 1,
+        ..Interpretation::default()
+    };
+    let results: Vec<_> = [hand_a, hand_b]
+        .iter()
+        .map(|path| {
+            let recording = prepare(read(path, Role::Hand), eye.clone(), &config, &how).unwrap();
+            let config = Config {
+                conventions: recording.conventions,
+                ..config.clone()
+            };
+            let x = pipeline::calibrate(&recording.pairing.frames, &config, Method::Vq, None)
+                .unwrap()
+                .x;
+            (recording, x)
+        })
+        .collect();
+    let [(a, xa), (b, xb)] = results.as_slice() else {
+        panic!("two recordings");
+    };
+    // The two files are inverses of each other: the readings differ in the hand direction only.
+    assert_ne!(a.conventions.hand_poses, b.conventions.hand_poses);
+    assert_eq!(a.conventions.eye_poses, EyeConvention::TargetFromCamera);
+    assert_eq!(b.conventions.eye_poses, EyeConvention::TargetFromCamera);
+    assert_eq!(a.conventions.setup, Setup::EyeInHand);
+    // ETH's W_E is target_from_camera; the camera is centimetres from the body.
+    assert!(xa.translation.vector.norm() < 0.15, "{xa:?}");
+    // Interpolating the hand poses one way round or the other pairs slightly different poses,
+    // and 91 % of the rotations are about one axis, which leaves X's translation along it loose.
+    assert!(xa.rotation.angle_to(&xb.rotation).to_degrees() < 1.0);
+    assert!((xa.translation.vector - xb.translation.vector).norm() < 0.02);
+    let offsets = [a, b].map(|r| r.alignment.unwrap().offset_s);
+    assert!((offsets[0] - offsets[1]).abs() < 2e-3, "{offsets:?}");
 }

@@ -299,7 +299,7 @@ fn a_moveit_samples_file_calibrates_end_to_end() {
         &pairing.frames,
         &config,
         handeye::select::Method::Vq,
-        Some(&synthetic.gripper_from_camera),
+        Some(&synthetic.x),
     )
     .unwrap();
     let error = result.truth.unwrap();

@@ -53,13 +53,7 @@ fn recording(seed: u64, outlier_fraction: f64) -> Synthetic {
 }
 
 fn run(synthetic: &Synthetic, config: &Config) -> Calibration {
-    pipeline::calibrate(
-        &synthetic.frames,
-        config,
-        Method::Vq,
-        Some(&synthetic.gripper_from_camera),
-    )
-    .unwrap()
+    pipeline::calibrate(&synthetic.frames, config, Method::Vq, Some(&synthetic.x)).unwrap()
 }
 
 #[test]
@@ -95,7 +89,8 @@ fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses()
             "{label}"
         );
         assert!(
-            plain_error.translation_abs > 5.0 * clean_error.translation_abs,
+            plain_error.translation_abs > 2.0 * clean_error.translation_abs
+                && plain_error.rotation_angle_deg > 2.0 * clean_error.rotation_angle_deg,
             "{label}, plain {plain_error:?}"
         );
         eprintln!(
@@ -129,8 +124,8 @@ fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses()
             "seed {seed}: {rejected_good} good motions rejected"
         );
     }
-    // Measured (means over seeds 1-5): RANSAC 1.0× the clean rotation error and 0.9× its
-    // translation error; the plain solver 17× and 25×.
+    // Measured (means over seeds 1-5): RANSAC 0.92× the clean rotation error and 0.84× its
+    // translation error; the plain solver 6.8× and 4.1×.
     assert!(
         robust_sum[0] < 2.0 * clean_sum[0],
         "{robust_sum:?} vs {clean_sum:?}"
@@ -144,7 +139,7 @@ fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses()
         "{plain_sum:?} vs {clean_sum:?}"
     );
     assert!(
-        plain_sum[1] > 10.0 * clean_sum[1],
+        plain_sum[1] > 3.0 * clean_sum[1],
         "{plain_sum:?} vs {clean_sum:?}"
     );
 }
@@ -238,7 +233,7 @@ fn selected(seed: u64) -> (Vec<MotionPair>, nalgebra::Isometry3<f64>) {
         .iter()
         .filter_map(|&(i, j)| MotionPair::between(&synthetic.frames, i as usize, j as usize))
         .collect();
-    (motions, synthetic.gripper_from_camera)
+    (motions, synthetic.x)
 }
 
 #[test]
@@ -266,16 +261,14 @@ fn refinement_never_raises_the_cost_and_reaches_the_same_optimum_from_every_solv
         }
         means.push((solver, before.map(|s| s / 20.0), after.map(|s| s / 20.0)));
     }
-    // Measured over these seeds (mean rotation and translation errors): Daniilidis
-    // 0.116° → 0.064°, 0.67 → 0.57 mm; Tsai, Park, Horaud 0.063–0.064° → 0.064°,
-    // 0.570–0.574 → 0.567 mm; Andreff 0.061° → 0.064°, 0.544 → 0.567 mm. The four that start
-    // near the optimum may end a little better or worse against the truth (a lower cost need
-    // not mean a smaller error); all five end at the same optimum.
-    let Some(&(_, first, last)) = means.iter().find(|(s, ..)| *s == Solver::Daniilidis) else {
+    // Measured over these seeds (mean rotation and translation errors): every solver starts
+    // at 0.061–0.065° and 0.54–0.57 mm (Daniilidis among them since its system is built in
+    // the motions' own length unit) and ends at 0.058° and 0.52 mm: the same optimum, a little
+    // better or worse against the truth than the start (a lower cost need not mean a smaller
+    // error).
+    let Some(&(_, _, last)) = means.iter().find(|(s, ..)| *s == Solver::Daniilidis) else {
         panic!("Daniilidis is one of the solvers");
     };
-    assert!(last[0] < 0.7 * first[0], "Daniilidis: {first:?} → {last:?}");
-    assert!(last[1] < 0.9 * first[1], "Daniilidis: {first:?} → {last:?}");
     for (solver, before, after) in &means {
         for k in 0..2 {
             assert!(

@@ -40,7 +40,7 @@ fn every_solver_recovers_x_from_noise_free_motions() {
         assert!(motions.len() > 20);
         for solver in Solver::ALL {
             let x = solve(solver, &motions).unwrap();
-            let truth = &synthetic.gripper_from_camera;
+            let truth = &synthetic.x;
             let rotation = rotation_error(&x, truth);
             let translation = (x.translation.vector - truth.translation.vector).norm();
             assert!(
@@ -129,7 +129,7 @@ fn parallel_axes_are_refused_with_a_reason() {
 #[test]
 fn every_method_recovers_x_through_the_pipeline() {
     let synthetic = noise_free(108, 3);
-    let truth = synthetic.gripper_from_camera;
+    let truth = synthetic.x;
     for method in Method::ALL {
         for solver in Solver::ALL {
             let config = Config {
@@ -161,7 +161,7 @@ fn eye_to_hand_recovers_base_from_camera() {
         Translation3::new(800.0, -150.0, 600.0),
         UnitQuaternion::from_euler_angles(2.5, 0.3, -0.8),
     );
-    let gripper_from_target = synthetic.gripper_from_camera;
+    let gripper_from_target = synthetic.x;
     // Reuse the synthetic gripper trajectory; the pattern rides on the gripper.
     let base_from_gripper: Vec<Isometry3<f64>> = synthetic.frames.base_from_gripper.clone();
     let camera_from_target: Vec<Isometry3<f64>> = base_from_gripper

@@ -1,11 +1,15 @@
 //! Time alignment: a tracker at 100 Hz and a camera at 30 Hz on clocks 40 ms apart are aligned
-//! to within 2 ms, and calibrating with `auto` gives the calibration of the true offset.
+//! to within 2 ms, camera jitter that drowns the angular speeds does not stop it, streams of
+//! different motions are refused, and calibrating with `auto` gives the calibration of the
+//! true offset.
 
 use handeye::config::TimeOffset;
+use handeye::pose::{Conventions, PoseStream};
 use handeye::select::Method;
-use handeye::synth::{Streams, SynthConfig, synthesize_streams};
+use handeye::synth::{StreamConfig, Streams, SynthConfig, synthesize_streams};
 use handeye::timing::{estimate_offset, pair};
 use handeye::{Config, Error, pipeline};
+use nalgebra::Isometry3;
 
 fn streams(seed: u64, offset_s: f64) -> Streams {
     synthesize_streams(
@@ -13,12 +17,18 @@ fn streams(seed: u64, offset_s: f64) -> Streams {
             seed,
             ..SynthConfig::default()
         },
-        20.0,
-        100.0,
-        30.0,
-        offset_s,
+        &StreamConfig {
+            offset_s,
+            ..StreamConfig::default()
+        },
     )
 }
+
+const GIVEN: [Conventions; 1] = [Conventions {
+    hand_poses: handeye::pose::HandConvention::BaseFromGripper,
+    eye_poses: handeye::pose::EyeConvention::CameraFromTarget,
+    setup: handeye::pose::Setup::EyeInHand,
+}];
 
 #[test]
 fn a_40_ms_offset_between_100_hz_and_30_hz_streams_is_found_within_2_ms() {
@@ -26,12 +36,15 @@ fn a_40_ms_offset_between_100_hz_and_30_hz_streams_is_found_within_2_ms() {
         for truth in [0.040, -0.120, 0.0] {
             let s = streams(seed, truth);
             assert!(s.hand.poses.len() > 1900 && s.eye.poses.len() > 550);
-            let found = estimate_offset(&s.hand, &s.eye, &Default::default(), 1.0).unwrap();
-            // Measured on these seeds: within 1.2 ms.
+            let found = estimate_offset(&s.hand, &s.eye, &GIVEN, 1.0).unwrap();
             assert!(
                 (found.offset_s - truth).abs() < 2e-3,
                 "seed {seed}, true {truth}: {found:?}"
             );
+            let [low, high] = found.interval_s;
+            assert!(low <= found.offset_s && found.offset_s <= high, "{found:?}");
+            assert!(high - low < 0.02, "{found:?}");
+            assert!(found.curvature_deg_per_s2 > 0.0, "{found:?}");
             assert!(found.correlation > 0.8, "{found:?}");
             if truth != 0.0 {
                 assert!(
@@ -41,6 +54,106 @@ fn a_40_ms_offset_between_100_hz_and_30_hz_streams_is_found_within_2_ms() {
             }
         }
     }
+}
+
+/// The normalised correlation of the two streams' angular speeds, each from consecutive poses
+/// (no smoothing), at the true lag: what a plain cross-correlation has to work with.
+fn raw_correlation(hand: &PoseStream, eye: &PoseStream, lag: f64) -> f64 {
+    let speeds = |s: &PoseStream| -> Vec<(f64, f64)> {
+        s.poses
+            .windows(2)
+            .filter_map(|w| {
+                let (t0, t1) = (w[0].time?, w[1].time?);
+                let angle = w[0].pose.rotation.angle_to(&w[1].pose.rotation);
+                Some((0.5 * (t0 + t1), angle / (t1 - t0)))
+            })
+            .collect()
+    };
+    let (hand, eye) = (speeds(hand), speeds(eye));
+    let at = |samples: &[(f64, f64)], t: f64| {
+        let k = samples.partition_point(|s| s.0 < t);
+        let ((t0, v0), (t1, v1)) = (*samples.get(k.checked_sub(1)?)?, *samples.get(k)?);
+        Some(v0 + (t - t0) / (t1 - t0) * (v1 - v0))
+    };
+    let pairs: Vec<(f64, f64)> = eye
+        .iter()
+        .filter_map(|&(t, v)| Some((v, at(&hand, t + lag)?)))
+        .collect();
+    let n = pairs.len() as f64;
+    let (ma, mb) = pairs
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x / n, b + y / n));
+    let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
+    for (x, y) in &pairs {
+        ab += (x - ma) * (y - mb);
+        aa += (x - ma).powi(2);
+        bb += (y - mb).powi(2);
+    }
+    ab / (aa * bb).sqrt()
+}
+
+#[test]
+fn camera_jitter_that_drowns_the_angular_speeds_still_gives_the_offset_within_5_ms() {
+    // A minute of sweeping under a camera with 1.5° of jitter at 30 Hz: differentiated, the
+    // jitter is many times the speeds' own variation, yet over a second the poses turn far more
+    // than they jitter. Measured on these seeds: raw correlations -0.03 to 0.09, the offset
+    // within 2.9 ms (1.7 ms RMS).
+    for seed in 1..=8 {
+        let truth = 0.075;
+        let s = synthesize_streams(
+            &SynthConfig {
+                seed,
+                eye_rotation_noise_deg: 1.5,
+                eye_translation_noise: 3.0,
+                ..SynthConfig::default()
+            },
+            &StreamConfig {
+                duration_s: 60.0,
+                offset_s: truth,
+                gaps: 4,
+                ..StreamConfig::default()
+            },
+        );
+        let raw = raw_correlation(&s.hand, &s.eye, truth);
+        assert!(
+            raw.abs() < 0.1,
+            "seed {seed}: the raw speeds still correlate {raw}"
+        );
+        let found = estimate_offset(&s.hand, &s.eye, &GIVEN, 1.0).unwrap();
+        assert!(
+            (found.offset_s - truth).abs() < 5e-3,
+            "seed {seed}: {found:?}, raw correlation {raw}"
+        );
+        let [low, high] = found.interval_s;
+        assert!(low < truth && truth < high, "seed {seed}: {found:?}");
+    }
+}
+
+#[test]
+fn streams_of_different_motions_are_refused_for_want_of_a_minimum() {
+    let (a, b) = (streams(1, 0.0), streams(2, 0.0));
+    let error = estimate_offset(&a.hand, &b.eye, &GIVEN, 1.0).unwrap_err();
+    assert!(matches!(error, Error::TimeOffset(_)));
+    let message = error.to_string();
+    assert!(message.contains("no clear minimum"), "{message}");
+    assert!(message.contains("--time-offset SECONDS"), "{message}");
+}
+
+#[test]
+fn the_reading_that_fits_is_the_one_aligned() {
+    // The hand file inverted: only readings of the other class fit at any offset.
+    let s = streams(4, 0.05);
+    let mut inverted = s.hand.clone();
+    for p in &mut inverted.poses {
+        p.pose = p.pose.inverse();
+    }
+    let flipped = Conventions {
+        hand_poses: handeye::pose::HandConvention::GripperFromBase,
+        ..GIVEN[0]
+    };
+    let found = estimate_offset(&inverted, &s.eye, &[GIVEN[0], flipped], 1.0).unwrap();
+    assert_eq!(found.conventions, flipped);
+    assert!((found.offset_s - 0.05).abs() < 2e-3, "{found:?}");
 }
 
 #[test]
@@ -53,13 +166,7 @@ fn calibrating_with_auto_matches_calibrating_with_the_true_offset() {
             ..Config::default()
         };
         let (pairing, alignment) = pair(&s.hand, &s.eye, &config).unwrap();
-        let result = pipeline::calibrate(
-            &pairing.frames,
-            &config,
-            Method::Vq,
-            Some(&s.gripper_from_camera),
-        )
-        .unwrap();
+        let result = pipeline::calibrate(&pairing.frames, &config, Method::Vq, Some(&s.x)).unwrap();
         (result, pairing, alignment)
     };
     let (auto, auto_pairing, alignment) = calibrate(TimeOffset::Auto);
@@ -69,8 +176,13 @@ fn calibrating_with_auto_matches_calibrating_with_the_true_offset() {
     let estimated = alignment.unwrap().offset_s;
     assert_eq!(auto_pairing.time_offset_s, Some(estimated));
     assert_eq!(known_pairing.time_offset_s, Some(0.040));
-    let rotation = auto.x.rotation.angle_to(&known.x.rotation).to_degrees();
-    let translation = (auto.x.translation.vector - known.x.translation.vector).norm();
+    let distance = |a: &Isometry3<f64>, b: &Isometry3<f64>| {
+        (
+            a.rotation.angle_to(&b.rotation).to_degrees(),
+            (a.translation.vector - b.translation.vector).norm(),
+        )
+    };
+    let (rotation, translation) = distance(&auto.x, &known.x);
     assert!(
         rotation < 0.02 && translation < 0.2,
         "{rotation}° {translation} mm"
@@ -98,7 +210,7 @@ fn auto_needs_timestamps_and_says_what_to_do() {
     for p in &mut untimed.poses {
         p.time = None;
     }
-    let error = estimate_offset(&s.hand, &untimed, &Default::default(), 1.0).unwrap_err();
+    let error = estimate_offset(&s.hand, &untimed, &GIVEN, 1.0).unwrap_err();
     assert!(matches!(error, Error::TimeOffset(_)));
     assert!(
         error.to_string().contains("--time-offset SECONDS"),

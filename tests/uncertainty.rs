@@ -46,7 +46,7 @@ fn ninety_five_percent_intervals_contain_the_truth_about_95_percent_of_the_time(
         .unwrap()
         .unwrap();
         assert_eq!(uncertainty.samples + uncertainty.failed, 100);
-        let hits = uncertainty.contains(&estimate, &synthetic.gripper_from_camera);
+        let hits = uncertainty.contains(&estimate, &synthetic.x);
         for (count, hit) in inside.iter_mut().zip(hits) {
             *count += usize::from(hit);
         }
@@ -81,7 +81,7 @@ fn noise_free_data_give_intervals_of_zero_width_at_the_truth() {
     )
     .unwrap()
     .unwrap();
-    let truth = synthetic.gripper_from_camera.translation.vector;
+    let truth = synthetic.x.translation.vector;
     for (k, interval) in u.translation.iter().enumerate() {
         assert!(interval.std < 1e-7, "{interval:?}");
         assert!((interval.low - truth[k]).abs() < 1e-7 && (interval.high - truth[k]).abs() < 1e-7);

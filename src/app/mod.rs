@@ -19,7 +19,6 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 use handeye::Config;
-use handeye::config::TimeOffset;
 use handeye::pipeline::{Calibration, Prepared};
 use handeye::pose::{self, Conventions, Pairing, PoseStream, ReadOptions};
 use handeye::report::{self, InputFile};
@@ -167,6 +166,11 @@ pub struct HandeyeApp {
     /// Whether the files look like other conventions or units than the settings say.
     pub detection: Option<handeye::detect::Detection>,
     pub data: Option<DataSet>,
+    /// The recording the data set was made from.
+    pub recording: Option<handeye::recording::Recording>,
+    /// What the user declared about this data set's conventions, and whether the rest is
+    /// detected (new files) or taken as declared (a convention chosen in the window, a session).
+    pub declared: (handeye::detect::Declared, handeye::detect::Mode),
     pub results: Results,
     pub error: Option<String>,
     pub status: Option<String>,
@@ -212,6 +216,8 @@ impl HandeyeApp {
             alignment: None,
             detection: None,
             data: None,
+            recording: None,
+            declared: Default::default(),
             results: Results::default(),
             error: None,
             status: None,
@@ -334,6 +340,8 @@ impl HandeyeApp {
                     Role::Hand => self.hand = input,
                     _ => self.eye = input,
                 }
+                // New data: its conventions are detected afresh.
+                self.declared = Default::default();
                 if let Some(other) = other {
                     match role {
                         Role::Hand => self.eye = other,
@@ -355,14 +363,18 @@ impl HandeyeApp {
             (Role::Eye, self.eye.path.clone()),
         ];
         let both = self.hand.path.is_some() && self.hand.path == self.eye.path;
+        // The same data read another way: what was declared about it stands.
+        let declared = self.declared;
         for (role, path) in paths {
             if let Some(path) = path {
                 self.open(role, &path);
+                self.declared = declared;
                 if both {
                     break;
                 }
             }
         }
+        self.repair();
     }
 
     fn remember(&mut self, path: &Path) {
@@ -375,25 +387,32 @@ impl HandeyeApp {
     /// Pairs the two streams again (new files or new conventions) and starts a new data set.
     pub fn repair(&mut self) {
         let config = &self.settings.config;
-        let paired = handeye::timing::pair(&self.hand.stream, &self.eye.stream, config);
-        // Even when pairing fails (wrong conventions can make `auto` fail), the raw check runs.
-        let offset = match (&paired, config.time_offset) {
-            (Ok((p, _)), _) => p.time_offset_s,
-            (Err(_), TimeOffset::Seconds(s)) => Some(s),
-            (Err(_), _) => None,
+        let reading = &self.settings.reading;
+        let how = handeye::recording::Interpretation {
+            declared: self.declared.0,
+            mode: self.declared.1,
+            declared_unit: None,
+            fix_units: reading.hand_scale == 1.0 && reading.eye_scale == 1.0,
+            every: 1,
         };
-        self.detection =
-            handeye::detect::check_streams(&self.hand.stream, &self.eye.stream, config, offset);
-        match paired {
-            Ok((pairing, alignment)) => {
-                self.alignment = alignment;
+        match handeye::recording::prepare(
+            self.hand.stream.clone(),
+            self.eye.stream.clone(),
+            config,
+            &how,
+        ) {
+            Ok(recording) => {
+                self.settings.config.conventions = recording.conventions;
+                self.alignment = recording.alignment;
+                self.detection = recording.detection.clone();
                 let id = self.id();
                 self.data = Some(DataSet {
                     id,
-                    frames: Arc::new(pairing.frames.clone()),
+                    frames: Arc::new(recording.pairing.frames.clone()),
                     truth: self.truth.as_ref().map(|(x, _)| *x),
                 });
-                self.pairing = Some(pairing);
+                self.pairing = Some(recording.pairing.clone());
+                self.recording = Some(recording);
             }
             Err(e) => {
                 self.error = Some(format!(
@@ -408,6 +427,10 @@ impl HandeyeApp {
     pub fn set_conventions(&mut self, conventions: Conventions) {
         if self.settings.config.conventions != conventions {
             self.settings.config.conventions = conventions;
+            self.declared = (
+                handeye::detect::Declared::all(conventions),
+                handeye::detect::Mode::Given,
+            );
             self.repair();
         }
     }
@@ -520,8 +543,12 @@ impl HandeyeApp {
         if let Some((_, record)) = &self.truth {
             inputs.push(record.clone());
         }
-        let offset = self.pairing.as_ref().and_then(|p| p.time_offset_s);
-        let json = report::result_json(calibration, &self.settings.config, &inputs, offset);
+        let json = report::result_json(
+            calibration,
+            &self.settings.config,
+            &inputs,
+            self.recording.as_ref(),
+        );
         if let Err(e) =
             handeye::session::refuse_inputs(path, inputs.iter().map(|i| i.path.as_path()))
         {

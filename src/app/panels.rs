@@ -485,12 +485,12 @@ fn detection_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     for warning in &d.warnings {
         ui.label(RichText::new(format!("⚠ {warning}")).color(warn));
     }
-    if let Some(better) = d.suggestion
+    if let Some(better) = d.fix()
         && ui
             .button(format!(
                 "Use {} and {}",
-                handeye::report::hand_name(better.hand_poses),
-                handeye::report::eye_name(better.eye_poses)
+                better.hand_poses.name(),
+                better.eye_poses.name()
             ))
             .clicked()
     {

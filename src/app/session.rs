@@ -118,15 +118,29 @@ impl HandeyeApp {
         if let Some((_, record)) = &self.truth {
             inputs.push(record.clone());
         }
+        // A unit fix of the recording is part of how the files were read.
+        let (hand_scale, eye_scale) = self
+            .recording
+            .as_ref()
+            .map_or((1.0, 1.0), |r| (r.hand_scale, r.eye_scale));
+        let scaled = |mut options: handeye::pose::ReadOptions, factor: f64| {
+            options.scale *= factor;
+            options
+        };
         let reading = SessionReading {
-            hand: self.settings.reading.for_role(handeye::pose::Role::Hand),
-            eye: self.settings.reading.for_role(handeye::pose::Role::Eye),
+            hand: scaled(
+                self.settings.reading.for_role(handeye::pose::Role::Hand),
+                hand_scale,
+            ),
+            eye: scaled(
+                self.settings.reading.for_role(handeye::pose::Role::Eye),
+                eye_scale,
+            ),
             every: 1,
         };
-        let offset = self.pairing.as_ref().and_then(|p| p.time_offset_s);
-        let result = self
-            .current()
-            .map(|c| report::result_json(c, &self.settings.config, &inputs, offset));
+        let result = self.current().map(|c| {
+            report::result_json(c, &self.settings.config, &inputs, self.recording.as_ref())
+        });
         Session::new(&inputs, reading, &self.settings.config, result)
     }
 
@@ -192,6 +206,11 @@ impl HandeyeApp {
         }
         self.notes = notes;
         self.error = (!errors.is_empty()).then(|| errors.join("\n"));
+        // The session's reading is the one it calibrated with.
+        self.declared = (
+            handeye::detect::Declared::all(session.config.conventions),
+            handeye::detect::Mode::Given,
+        );
         self.repair();
     }
 

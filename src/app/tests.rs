@@ -495,7 +495,14 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
 
 #[test]
 fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
-    let s = handeye::synth::synthesize_streams(&Default::default(), 8.0, 100.0, 30.0, 0.04);
+    let s = handeye::synth::synthesize_streams(
+        &Default::default(),
+        &handeye::synth::StreamConfig {
+            duration_s: 8.0,
+            offset_s: 0.04,
+            ..Default::default()
+        },
+    );
     let dir = tempfile::tempdir().unwrap();
     let write = |name: &str, stream: &handeye::pose::PoseStream| {
         let times: Vec<f64> = stream.poses.iter().map(|p| p.time.unwrap()).collect();
@@ -563,15 +570,38 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
     std::fs::write(&hand_path, handeye::report::tum_text(&times, &hand, "m")).unwrap();
     std::fs::write(&eye_path, handeye::report::tum_text(&times, &eye, "mm")).unwrap();
     let mut harness = harness();
-    harness.state_mut().truth = None;
+    harness.state_mut().truth = Some((
+        synthetic.x,
+        handeye::report::InputFile::from_bytes("truth", std::path::Path::new("truth"), b""),
+    ));
     harness.state_mut().open(Role::Hand, &hand_path);
     harness.state_mut().open(Role::Eye, &eye_path);
     harness.run_steps(2);
-    let d = harness.state().detection.clone().unwrap();
-    assert_eq!(d.warnings.len(), 2, "{:?}", d.warnings);
-    for warning in &d.warnings {
+    // New files: the reading and the units are detected, applied and said.
+    let state = harness.state();
+    assert_eq!(
+        state.settings.config.conventions.eye_poses,
+        handeye::pose::EyeConvention::TargetFromCamera
+    );
+    let recording = state.recording.as_ref().unwrap();
+    assert_eq!(recording.hand_scale, 1000.0);
+    assert_eq!(recording.warnings.len(), 2, "{:?}", recording.warnings);
+    for warning in recording.detection.iter().flat_map(|d| &d.warnings) {
         harness.get_by_label(&format!("⚠ {warning}"));
     }
+    settle(&mut harness);
+    let truth = harness.state().current().unwrap().truth.unwrap();
+    assert!(
+        truth.rotation_angle_deg < 0.3 && truth.translation_abs < 3.0,
+        "{truth:?}"
+    );
+    // A wrong reading chosen by hand is named, with the button that puts it right.
+    harness
+        .state_mut()
+        .set_conventions(handeye::pose::Conventions::default());
+    harness.run_steps(2);
+    let d = harness.state().detection.clone().unwrap();
+    assert!(d.contradicted, "{d:?}");
     harness
         .get_by_label("Use base_from_gripper and target_from_camera")
         .click();
@@ -580,14 +610,7 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
         harness.state().settings.config.conventions.eye_poses,
         handeye::pose::EyeConvention::TargetFromCamera
     );
-    assert_eq!(harness.state().detection.as_ref().unwrap().suggestion, None);
-    harness
-        .get_by_label("Scale the hand translations by 1000")
-        .click();
-    harness.run_steps(2);
-    assert_eq!(harness.state().settings.reading.hand_scale, 1000.0);
-    let d = harness.state().detection.clone().unwrap();
-    assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+    assert_eq!(harness.state().detection.as_ref().unwrap().fix(), None);
     settle(&mut harness);
 }
 

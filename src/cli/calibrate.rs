@@ -44,7 +44,7 @@ pub fn run(args: Args) -> Result<()> {
     for out in args.out.iter().chain(&args.input.session) {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;
     }
-    let frames = &loaded.pairing.frames;
+    let frames = loaded.frames();
     let mut calibration =
         pipeline::calibrate(frames, &config, config.select, loaded.truth.as_ref())
             .context("calibrating")?;
@@ -70,13 +70,11 @@ pub fn run(args: Args) -> Result<()> {
         }
         print!("{}", report::summary(&calibration, &config));
     }
-    // Printed by `load` already; the JSON carries them with the calibration's own.
-    calibration.warnings.extend(loaded.warnings.iter().cloned());
     let json = report::result_json(
         &calibration,
         &config,
         &loaded.inputs,
-        loaded.pairing.time_offset_s,
+        Some(&loaded.recording),
     );
     if let Some(out) = &args.out {
         let text = serde_json::to_string_pretty(&json)?;
@@ -92,8 +90,12 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
         (None, Some(path)) => {
-            let session =
-                handeye::session::Session::new(&loaded.inputs, loaded.reading, &config, Some(json));
+            let session = handeye::session::Session::new(
+                &loaded.inputs,
+                loaded.reading.clone(),
+                &config,
+                Some(json),
+            );
             session.save(path)?;
             if !args.input.quiet {
                 println!("saved the session to {}", path.display());

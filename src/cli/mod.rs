@@ -15,12 +15,13 @@ use clap::{Parser, Subcommand, ValueEnum};
 use handeye::Config;
 use handeye::config::TimeOffset;
 use handeye::consistency::ConsistencyConfig;
+use handeye::detect::{Declared, Mode};
 use handeye::evaluate::EvalConfig;
 use handeye::motion::Side;
 use handeye::pose::{
-    self, AngleUnit, Conventions, EyeConvention, Format, HandConvention, Pairing, QuatOrder,
-    ReadOptions, Role, Setup,
+    self, AngleUnit, EyeConvention, Format, HandConvention, QuatOrder, ReadOptions, Role, Setup,
 };
+use handeye::recording::{Interpretation, Recording};
 use handeye::report::InputFile;
 use handeye::select::{LbgConfig, Method, Metric};
 use handeye::solve::Solver;
@@ -268,29 +269,31 @@ struct InputArgs {
     /// Multiply the eye translations by this factor (after --eye-units).
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
     eye_scale: f64,
-    /// Direction of the hand poses in the file.
-    #[arg(long, value_enum, default_value = "base_from_gripper")]
-    hand_poses: HandArg,
-    /// Direction of the eye poses in the file.
-    #[arg(long, value_enum, default_value = "camera_from_target")]
-    eye_poses: EyeArg,
-    /// Camera on the gripper (result gripper_from_camera) or fixed (result base_from_camera).
-    #[arg(long, value_enum, default_value = "eye-in-hand")]
-    setup: SetupArg,
+    /// Direction of the hand poses in the file [default: detected, else base_from_gripper].
+    #[arg(long, value_enum)]
+    hand_poses: Option<HandArg>,
+    /// Direction of the eye poses in the file [default: detected, else camera_from_target].
+    #[arg(long, value_enum)]
+    eye_poses: Option<EyeArg>,
+    /// Camera on the gripper (result gripper_from_camera) or fixed (result base_from_camera)
+    /// [default: detected when the data can tell, else eye-in-hand].
+    #[arg(long, value_enum)]
+    setup: Option<SetupArg>,
     /// Drop eye poses further than this from a hand sample when pairing by time, seconds.
     #[arg(long, value_name = "SECONDS")]
     max_gap: Option<f64>,
     /// Keep every K-th paired frame (recordings too long for all N(N-1)/2 motions).
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
-    /// `auto`: read the poses the way that fits best (hand and eye pose directions), judged by
-    /// the calibration residual; `given` (default): as the flags say, with a warning when
-    /// another reading fits clearly better.
-    #[arg(long, value_enum, default_value = "given")]
+    /// `auto` (default): detect what --hand-poses, --eye-poses and --setup do not say: the
+    /// pose directions by the calibration residual, and between readings that fit equally
+    /// well by plausibility (see the README); `given`: read the poses as the flags (and their
+    /// defaults) say, with a warning when another reading fits better.
+    #[arg(long, value_enum, default_value = "auto")]
     conventions: ConventionsArg,
-    /// Seconds to add to the eye timestamps to put them on the hand clock, or `auto` to
-    /// estimate them (cross-correlation of angular speeds, refined by the calibration residual).
-    #[arg(long, value_name = "auto|SECONDS", value_parser = parse_time_offset)]
+    /// Seconds to add to the eye timestamps to put them on the hand clock (negative numbers
+    /// too), or `auto` to estimate them from the calibration residual.
+    #[arg(long, value_name = "auto|SECONDS", value_parser = parse_time_offset, allow_negative_numbers = true)]
     time_offset: Option<TimeOffset>,
     /// A ground-truth X (JSON with "gripper_from_camera": {"matrix": ...}) for the gt errors.
     #[arg(long, value_name = "FILE")]
@@ -370,7 +373,7 @@ impl MethodArgs {
         select: Method,
     ) -> Config {
         Config {
-            conventions: input.conventions(),
+            conventions: input.declared().with_defaults(),
             theta_t_deg: self.theta_t,
             select,
             codebook,
@@ -434,20 +437,36 @@ fn select_method(arg: SelectArg) -> Method {
 }
 
 impl InputArgs {
-    fn conventions(&self) -> Conventions {
-        Conventions {
-            hand_poses: match self.hand_poses {
+    /// What the flags declare about the conventions.
+    fn declared(&self) -> Declared {
+        Declared {
+            hand_poses: self.hand_poses.map(|h| match h {
                 HandArg::BaseFromGripper => HandConvention::BaseFromGripper,
                 HandArg::GripperFromBase => HandConvention::GripperFromBase,
-            },
-            eye_poses: match self.eye_poses {
+            }),
+            eye_poses: self.eye_poses.map(|e| match e {
                 EyeArg::CameraFromTarget => EyeConvention::CameraFromTarget,
                 EyeArg::TargetFromCamera => EyeConvention::TargetFromCamera,
-            },
-            setup: match self.setup {
+            }),
+            setup: self.setup.map(|s| match s {
                 SetupArg::EyeInHand => Setup::EyeInHand,
                 SetupArg::EyeToHand => Setup::EyeToHand,
+            }),
+        }
+    }
+
+    /// How the recording is interpreted beyond reading it.
+    fn interpretation(&self, every: usize) -> Interpretation {
+        let units_given = self.hand_units.is_some() || self.eye_units.is_some();
+        Interpretation {
+            declared: self.declared(),
+            mode: match self.conventions {
+                ConventionsArg::Auto => Mode::Auto,
+                ConventionsArg::Given => Mode::Given,
             },
+            declared_unit: (self.hand_units.is_some() && self.eye_units.is_some()).then_some("mm"),
+            fix_units: !units_given && self.hand_scale == 1.0 && self.eye_scale == 1.0,
+            every,
         }
     }
 
@@ -517,13 +536,13 @@ fn parse_euler_order(text: &str) -> std::result::Result<[u8; 3], String> {
 struct Loaded {
     /// The session the inputs came from, when one was opened.
     opened: Option<handeye::session::Session>,
-    /// How the inputs were read, for a session to save.
+    /// How the inputs were read (with any unit fix folded into the scales), for a session to
+    /// save.
     reading: handeye::session::SessionReading,
-    pairing: Pairing,
+    /// The recording: streams, alignment, detection, pairing, units, warnings.
+    recording: Recording,
     truth: Option<Isometry3<f64>>,
     inputs: Vec<InputFile>,
-    /// What the conventions and units check found, for the result's warnings.
-    warnings: Vec<String>,
 }
 
 /// Where the inputs are and how to read them: from the flags, or from an opened session.
@@ -532,6 +551,7 @@ struct Sources {
     eye: PathBuf,
     truth: Option<PathBuf>,
     reading: handeye::session::SessionReading,
+    interpretation: Interpretation,
     opened: Option<handeye::session::Session>,
 }
 
@@ -542,6 +562,7 @@ impl Sources {
             (Some(path), false) => Sources::from_session(path, input.quiet, config),
             _ => {
                 let (hand, eye) = input.paths()?;
+                let every = input.every as usize;
                 Ok(Sources {
                     hand: hand.to_path_buf(),
                     eye: eye.to_path_buf(),
@@ -549,8 +570,9 @@ impl Sources {
                     reading: handeye::session::SessionReading {
                         hand: input.read_options(Role::Hand),
                         eye: input.read_options(Role::Eye),
-                        every: input.every as usize,
+                        every,
                     },
+                    interpretation: input.interpretation(every),
                     opened: None,
                 })
             }
@@ -590,11 +612,20 @@ impl Sources {
                 path.display()
             );
         }
+        // The session saved the reading it calibrated with: read it that way again.
+        let interpretation = Interpretation {
+            declared: Declared::all(config.conventions),
+            mode: Mode::Given,
+            declared_unit: None,
+            fix_units: false,
+            every: session.reading.every,
+        };
         Ok(Sources {
             hand,
             eye,
             truth: find("truth"),
             reading: session.reading.clone(),
+            interpretation,
             opened: Some(session),
         })
     }
@@ -605,11 +636,16 @@ impl Loaded {
     fn input_paths(&self) -> impl Iterator<Item = &Path> {
         self.inputs.iter().map(|i| i.path.as_path())
     }
+
+    /// The paired frames.
+    fn frames(&self) -> &handeye::pose::Frames {
+        &self.recording.pairing.frames
+    }
 }
 
-/// Reads, checks the conventions and units, pairs and reports the inputs. With
-/// `--conventions auto` the conventions in `config` are replaced by the best reading; with a
-/// session opened, `config` becomes the session's.
+/// Reads the inputs and makes them ready for calibration ([`handeye::recording::prepare`]):
+/// units, time offset, conventions, pairing. `config`'s conventions become the ones the
+/// recording was read in; with a session opened, `config` becomes the session's.
 fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let sources = Sources::new(input, config)?;
     let (hand_path, eye_path) = (sources.hand.as_path(), sources.eye.as_path());
@@ -617,41 +653,13 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         .context("reading the hand poses")?;
     let eye =
         pose::read_poses_with(eye_path, &sources.reading.eye).context("reading the eye poses")?;
-    let (mut pairing, mut alignment) =
-        handeye::timing::pair(&hand, &eye, config).context("pairing hand and eye poses")?;
-    let detection = handeye::detect::check_streams(&hand, &eye, config, pairing.time_offset_s);
-    let mut detection_warnings = Vec::new();
-    if let Some(d) = &detection {
-        match (input.conventions, d.suggestion) {
-            (ConventionsArg::Auto, Some(better)) => {
-                detection_warnings.push(format!(
-                    "--conventions auto: reading the poses as {} and {} (median rotation \
-                     residual {:.3}° against {:.3}° as given)",
-                    handeye::report::hand_name(better.hand_poses),
-                    handeye::report::eye_name(better.eye_poses),
-                    d.candidates
-                        .first()
-                        .map_or(f64::NAN, |c| c.rotation_residual_deg),
-                    d.given.rotation_residual_deg
-                ));
-                config.conventions = better;
-                // Paired again in the better reading (and an `auto` offset estimated in it).
-                (pairing, alignment) = handeye::timing::pair(&hand, &eye, config)
-                    .context("pairing hand and eye poses")?;
-            }
-            _ => detection_warnings.extend(d.warnings.iter().take(1).cloned()),
-        }
-        detection_warnings.extend(d.warnings.iter().skip(1).cloned());
-    }
-    let every = sources.reading.every;
-    if every > 1 {
-        let before = pairing.frames.len();
-        pairing.frames = pairing.frames.every(every);
-        pairing.warnings.push(format!(
-            "--every {every}: kept {} of {before} frames",
-            pairing.frames.len()
-        ));
-    }
+    let (hand_count, eye_count) = (hand.poses.len(), eye.poses.len());
+    let recording = handeye::recording::prepare(hand, eye, config, &sources.interpretation)
+        .context("pairing hand and eye poses")?;
+    config.conventions = recording.conventions;
+    let mut reading = sources.reading;
+    reading.hand.scale *= recording.hand_scale;
+    reading.eye.scale *= recording.eye_scale;
     let truth = sources
         .truth
         .as_deref()
@@ -666,9 +674,10 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         inputs.push(InputFile::new("truth", path)?);
     }
     if !input.quiet {
-        for warning in pairing.warnings.iter().chain(&detection_warnings) {
+        for warning in &recording.warnings {
             eprintln!("warning: {warning}");
         }
+        let pairing = &recording.pairing;
         let how = match pairing.method {
             pose::PairingMethod::ByIndex => "by index".to_string(),
             pose::PairingMethod::Interpolated => format!(
@@ -677,26 +686,27 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
             ),
         };
         eprintln!(
-            "read {} hand poses ({}) and {} eye poses ({}); paired {} frames {how}",
-            hand.poses.len(),
+            "read {hand_count} hand poses ({}) and {eye_count} eye poses ({}); paired {} frames \
+             {how}",
             display(hand_path),
-            eye.poses.len(),
             display(eye_path),
             pairing.paired
         );
-        if let Some(a) = &alignment {
+        if let Some(a) = &recording.alignment {
             eprintln!("{}", handeye::report::alignment_line(a));
         } else if let Some(s) = pairing.time_offset_s {
             eprintln!("time offset: {s:+.4} s added to the eye timestamps");
         }
+        if let Some(d) = &recording.detection {
+            eprintln!("{}", handeye::report::conventions_line(d, &recording.units));
+        }
     }
     Ok(Loaded {
         opened: sources.opened,
-        reading: sources.reading,
-        pairing,
+        reading,
+        recording,
         truth,
         inputs,
-        warnings: detection_warnings,
     })
 }
 

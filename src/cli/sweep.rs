@@ -89,7 +89,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let bar = progress(sizes.len() * metrics.len(), args.input.quiet, "sweep");
     let points = pipeline::sweep(
-        &loaded.pairing.frames,
+        loaded.frames(),
         &config,
         &sizes,
         &metrics,

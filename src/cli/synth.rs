@@ -65,6 +65,7 @@ pub fn run(args: Args) -> Result<()> {
         outlier_fraction: args.outliers,
         outlier_rotation_deg: args.outlier_rotation,
         outlier_translation: args.outlier_translation,
+        ..SynthConfig::default()
     };
     let synthetic = synthesize(&config);
     std::fs::create_dir_all(&args.out)
@@ -108,7 +109,7 @@ pub fn run(args: Args) -> Result<()> {
             "camera_from_target (eye), mm, made by: {command}\ntimestamp tx ty tz qx qy qz qw"
         ),
     );
-    let truth = report::truth_json(&synthetic.gripper_from_camera, &Config::default());
+    let truth = report::truth_json(&synthetic.x, &Config::default());
     report::write_atomic(&args.out.join("hand.tum"), hand.as_bytes())?;
     report::write_atomic(&args.out.join("eye.tum"), eye.as_bytes())?;
     report::write_atomic(

@@ -32,7 +32,7 @@ pub fn run(args: Args) -> Result<()> {
         .config(&args.input, args.codebook, Some(args.metric), Method::Vq);
     config.validate()?;
     let loaded = load(&args.input, &mut config)?;
-    let frames = &loaded.pairing.frames;
+    let frames = loaded.frames();
     let bar = progress(Method::ALL.len(), args.input.quiet || args.json, "Table 1");
     let rows: Vec<(Method, handeye::Result<Calibration>)> = Method::ALL
         .iter()

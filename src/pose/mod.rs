@@ -30,6 +30,24 @@ pub enum HandConvention {
     GripperFromBase,
 }
 
+impl HandConvention {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            HandConvention::BaseFromGripper => "base_from_gripper",
+            HandConvention::GripperFromBase => "gripper_from_base",
+        }
+    }
+
+    /// The other direction.
+    pub fn inverted(self) -> HandConvention {
+        match self {
+            HandConvention::BaseFromGripper => HandConvention::GripperFromBase,
+            HandConvention::GripperFromBase => HandConvention::BaseFromGripper,
+        }
+    }
+}
+
 /// Which way the eye poses in a file point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -39,6 +57,24 @@ pub enum EyeConvention {
     CameraFromTarget,
     /// The inverse: pattern ← camera.
     TargetFromCamera,
+}
+
+impl EyeConvention {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            EyeConvention::CameraFromTarget => "camera_from_target",
+            EyeConvention::TargetFromCamera => "target_from_camera",
+        }
+    }
+
+    /// The other direction.
+    pub fn inverted(self) -> EyeConvention {
+        match self {
+            EyeConvention::CameraFromTarget => EyeConvention::TargetFromCamera,
+            EyeConvention::TargetFromCamera => EyeConvention::CameraFromTarget,
+        }
+    }
 }
 
 /// Where the camera is mounted.
@@ -53,6 +89,14 @@ pub enum Setup {
 }
 
 impl Setup {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Setup::EyeInHand => "eye-in-hand",
+            Setup::EyeToHand => "eye-to-hand",
+        }
+    }
+
     /// The name of the transform this setup solves for.
     pub fn result_name(self) -> &'static str {
         match self {

@@ -3,6 +3,13 @@
 //! Each motion gives six linear equations in the eight coefficients of X's unit dual
 //! quaternion; X lies in the two-dimensional null space of the stacked 6n×8 matrix, where the
 //! two unit-norm constraints pick it out by a quadratic.
+//!
+//! The rows of a motion weigh its rotation (unit quaternions) against its translation (dual
+//! parts, in length units), so the system is not invariant to the length unit: in millimetres
+//! the translations swamp the rotations, and a reading whose motions translate far (inverted
+//! hand poses, a base far from the gripper) gets a rotation bent by translation noise. The
+//! translations are therefore divided by their median length before the system is built, and
+//! X's translation multiplied back: the same X in any unit, and exact data still solved exactly.
 
 use nalgebra::{
     DMatrix, Isometry3, Quaternion, SVector, Translation3, UnitDualQuaternion, UnitQuaternion,
@@ -33,12 +40,37 @@ const BLOCK: usize = 1000;
 /// block), so that a million motions need 8×8 numbers rather than 48 million and no accuracy
 /// is lost to forming normal equations.
 pub(crate) fn system(motions: &[MotionPair]) -> DMatrix<f64> {
+    system_scaled(motions, 1.0 / length_scale(motions))
+}
+
+/// The median translation length of the motions' hand and eye sides: the unit the system is
+/// built in (1 when every motion is a pure rotation).
+fn length_scale(motions: &[MotionPair]) -> f64 {
+    let mut lengths: Vec<f64> = motions
+        .iter()
+        .flat_map(|m| {
+            [
+                m.gripper_j_from_gripper_i.translation.vector.norm(),
+                m.camera_j_from_camera_i.translation.vector.norm(),
+            ]
+        })
+        .filter(|l| l.is_finite() && *l > 0.0)
+        .collect();
+    if lengths.is_empty() {
+        return 1.0;
+    }
+    let middle = lengths.len() / 2;
+    *lengths.select_nth_unstable_by(middle, f64::total_cmp).1
+}
+
+/// [`system`] with translations multiplied by `scale`.
+fn system_scaled(motions: &[MotionPair], scale: f64) -> DMatrix<f64> {
     if motions.len() <= BLOCK {
-        return stacked(motions);
+        return stacked(motions, scale);
     }
     let mut r = DMatrix::<f64>::zeros(0, 8);
     for block in motions.chunks(BLOCK) {
-        let rows = stacked(block);
+        let rows = stacked(block, scale);
         let mut both = DMatrix::<f64>::zeros(r.nrows() + rows.nrows(), 8);
         both.rows_mut(0, r.nrows()).copy_from(&r);
         both.rows_mut(r.nrows(), rows.nrows()).copy_from(&rows);
@@ -47,13 +79,19 @@ pub(crate) fn system(motions: &[MotionPair]) -> DMatrix<f64> {
     r
 }
 
-/// The stacked 6n×8 system of the motions.
-fn stacked(motions: &[MotionPair]) -> DMatrix<f64> {
+/// The stacked 6n×8 system of the motions, translations multiplied by `scale` (a dual part is
+/// linear in the translation).
+fn stacked(motions: &[MotionPair], scale: f64) -> DMatrix<f64> {
     let mut system = DMatrix::<f64>::zeros(6 * motions.len(), 8);
     for (k, m) in motions.iter().enumerate() {
         let (a, a_dual) = aligned(&m.gripper_j_from_gripper_i);
         let (b, b_dual) = aligned(&m.camera_j_from_camera_i);
-        let (a, a_dual, b, b_dual) = (a.imag(), a_dual.imag(), b.imag(), b_dual.imag());
+        let (a, a_dual, b, b_dual) = (
+            a.imag(),
+            a_dual.imag() * scale,
+            b.imag(),
+            b_dual.imag() * scale,
+        );
         let row = 6 * k;
         system.fixed_view_mut::<3, 1>(row, 0).copy_from(&(a - b));
         system
@@ -77,7 +115,8 @@ fn stacked(motions: &[MotionPair]) -> DMatrix<f64> {
 
 pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     let n = motions.len();
-    let system = system(motions);
+    let length = length_scale(motions);
+    let system = system_scaled(motions, 1.0 / length);
     let svd = system.svd(false, true);
     let Some(v_t) = svd.v_t else {
         return Err(Error::Degenerate(
@@ -126,8 +165,8 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     // ±(real, dual) are the same transform; w ≥ 0 makes the printed quaternion canonical.
     let sign = if real.w < 0.0 { -1.0 } else { 1.0 };
     let (real, dual) = (real * (sign / scale), dual * (sign / scale));
-    // t = 2 q_dual q_real*, the inverse of nalgebra's dual = ½ t q_real.
-    let translation = (dual * real.conjugate() * 2.0).imag();
+    // t = 2 q_dual q_real*, the inverse of nalgebra's dual = ½ t q_real; back in the input's unit.
+    let translation = (dual * real.conjugate() * 2.0).imag() * length;
     Ok(Isometry3::from_parts(
         Translation3::from(translation),
         UnitQuaternion::from_quaternion(real),
@@ -173,7 +212,7 @@ mod tests {
             .filter_map(|(i, j)| MotionPair::between(&synthetic.frames, i, j))
             .collect();
         assert!(motions.len() > 3 * BLOCK);
-        let (full, reduced) = (stacked(&motions), system(&motions));
+        let (full, reduced) = (stacked(&motions, 1.0), system_scaled(&motions, 1.0));
         assert_eq!((reduced.nrows(), reduced.ncols()), (8, 8));
         let values = |m: &DMatrix<f64>| {
             let mut v: Vec<f64> = m.singular_values().iter().copied().collect();
@@ -186,7 +225,76 @@ mod tests {
         }
         // The same X as from the full system, solved the way it was before the reduction.
         let x = solve(&motions).unwrap();
-        let truth = synthetic.gripper_from_camera;
+        let truth = synthetic.x;
         assert!(x.rotation.angle_to(&truth.rotation) < 1e-3);
+    }
+
+    #[test]
+    fn the_solution_is_the_same_in_any_length_unit() {
+        let synthetic = synthesize(&SynthConfig {
+            frames: 40,
+            ..SynthConfig::default()
+        });
+        let motions: Vec<MotionPair> = (0..40)
+            .flat_map(|i| (i + 1..40).map(move |j| (i, j)))
+            .filter_map(|(i, j)| MotionPair::between(&synthetic.frames, i, j))
+            .collect();
+        let in_metres: Vec<MotionPair> = motions
+            .iter()
+            .map(|m| {
+                let mut m = *m;
+                m.gripper_j_from_gripper_i.translation.vector *= 1e-3;
+                m.camera_j_from_camera_i.translation.vector *= 1e-3;
+                m
+            })
+            .collect();
+        let (mm, m) = (solve(&motions).unwrap(), solve(&in_metres).unwrap());
+        assert!(mm.rotation.angle_to(&m.rotation) < 1e-12);
+        let t = mm.translation.vector;
+        assert!((m.translation.vector * 1e3 - t).norm() < 1e-9 * t.norm());
+    }
+
+    #[test]
+    fn inverted_readings_fit_as_well_as_the_right_one() {
+        // Inverting both hand and eye poses turns H X E = C into H⁻¹ C E⁻¹ = X: the same
+        // equations with X and C swapped. Unnormalised, the millimetre translations of the
+        // inverted hand poses bent its rotation by degrees.
+        let synthetic = synthesize(&SynthConfig {
+            frames: 60,
+            ..SynthConfig::default()
+        });
+        let residual = |frames: &crate::pose::Frames| {
+            let motions: Vec<MotionPair> = (0..60)
+                .flat_map(|i| (i + 1..60).map(move |j| (i, j)))
+                .filter_map(|(i, j)| MotionPair::between(frames, i, j))
+                .filter(|m| m.camera_j_from_camera_i.rotation.angle() > 0.2)
+                .collect();
+            let x = solve(&motions).unwrap();
+            let mut r: Vec<f64> = motions
+                .iter()
+                .map(|m| crate::solve::refine::residuals(m, &x).0.norm())
+                .collect();
+            r.sort_by(f64::total_cmp);
+            r[r.len() / 2].to_degrees()
+        };
+        let inverted = crate::pose::Frames::new(
+            synthetic
+                .frames
+                .base_from_gripper
+                .iter()
+                .map(|p| p.inverse())
+                .collect(),
+            synthetic
+                .frames
+                .camera_from_target
+                .iter()
+                .map(|p| p.inverse())
+                .collect(),
+        );
+        let (right, swapped) = (residual(&synthetic.frames), residual(&inverted));
+        assert!(
+            right < 0.3 && (swapped / right - 1.0).abs() < 0.1,
+            "{right}° {swapped}°"
+        );
     }
 }

@@ -202,3 +202,18 @@ pub(crate) fn nearest_rotation(m: &Matrix3<f64>) -> Result<UnitQuaternion<f64>> 
     let r = u * correction * v_t;
     Ok(UnitQuaternion::from_matrix(&r))
 }
+
+/// The mean of rotations: the sign-aligned sum of their quaternions, normalised (the chordal
+/// mean, accurate for rotations within tens of degrees of each other).
+pub(crate) fn mean_rotation(
+    rotations: impl Iterator<Item = UnitQuaternion<f64>>,
+) -> Option<UnitQuaternion<f64>> {
+    let mut sum = nalgebra::Vector4::zeros();
+    let mut reference = None;
+    for q in rotations {
+        let q = q.into_inner().coords;
+        let r = *reference.get_or_insert(q);
+        sum += if q.dot(&r) < 0.0 { -q } else { q };
+    }
+    UnitQuaternion::try_new(nalgebra::Quaternion::from(sum), 1e-12)
+}

@@ -1,0 +1,280 @@
+//! A recording made ready for calibration: the hand and eye streams as read, brought into one
+//! length unit, onto one clock and into the pipeline's conventions, and paired into frames.
+//! The one way in for the command line, the app and sessions, so that the three read a
+//! recording alike.
+//!
+//! Order matters: the unit ratio first (screw pitches need no conventions and no X), then the
+//! time offset (the calibration residual, tried in both classes of readings since the wrong
+//! class fits at no offset), then the reading of the pose directions and the mounting at that
+//! offset ([`crate::detect`]), then the pairing in the chosen reading.
+
+use serde::Serialize;
+
+use crate::config::{Config, TimeOffset};
+use crate::detect::{self, Declared, Detection, Mode};
+use crate::error::Result;
+use crate::pose::{Conventions, EyeConvention, Frames, HandConvention, Pairing, PoseStream, Setup};
+use crate::timing::{self, TimeAlignment};
+
+/// How to interpret the streams beyond reading them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Interpretation {
+    /// What the user declared about the conventions.
+    pub declared: Declared,
+    /// Detect what is not declared, or take the declarations (and defaults) as they are.
+    pub mode: Mode,
+    /// The length unit both streams are in when the user said so ("mm" after `--hand-units`
+    /// and `--eye-units`); a unit mismatch is then only warned about, never fixed.
+    pub declared_unit: Option<&'static str>,
+    /// Whether a mismatch of the two streams' units by a power of ten may be fixed by scaling
+    /// one of them (off when the user gave units or scales).
+    pub fix_units: bool,
+    /// Keep every k-th paired frame (1: all).
+    pub every: usize,
+}
+
+/// Where a length unit came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UnitSource {
+    /// Given by the user (`--hand-units`/`--eye-units`, which convert to millimetres).
+    Given,
+    /// Guessed from the camera-to-pattern distance: a camera sees a pattern from 1 cm to 5 m.
+    Detected,
+    /// Neither: lengths are "units" of the input.
+    Unknown,
+}
+
+/// The length unit of the calibration's lengths.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Units {
+    /// "mm", "m", or `None` when unknown.
+    pub length: Option<&'static str>,
+    /// Where it came from.
+    pub source: UnitSource,
+    /// Median camera-to-pattern distance in that unit, the figure a detected unit rests on.
+    pub camera_distance: f64,
+}
+
+impl Units {
+    /// The unit's name for a length in a message: "mm", "m", or "units" when unknown.
+    pub fn name(&self) -> &'static str {
+        self.length.unwrap_or("units")
+    }
+
+    /// The unit with its source, for summaries: "m (detected from a camera-to-pattern
+    /// distance of 0.93)".
+    pub fn describe(&self) -> String {
+        match (self.length, self.source) {
+            (Some(unit), UnitSource::Given) => format!("{unit} (given)"),
+            (Some(unit), _) => format!(
+                "{unit} (detected: the camera sees the pattern from {:.3} {unit})",
+                self.camera_distance
+            ),
+            (None, _) => format!(
+                "the input's unit (not detected: the camera-to-pattern distance is {:.3})",
+                self.camera_distance
+            ),
+        }
+    }
+
+    /// The unit of frames from their camera-to-pattern distance, unless one was declared.
+    pub fn of(frames: &Frames, declared: Option<&'static str>) -> Units {
+        let mut distances: Vec<f64> = frames
+            .camera_from_target
+            .iter()
+            .map(|p| p.translation.vector.norm())
+            .filter(|d| d.is_finite())
+            .collect();
+        let camera_distance = if distances.is_empty() {
+            f64::NAN
+        } else {
+            let middle = distances.len() / 2;
+            *distances.select_nth_unstable_by(middle, f64::total_cmp).1
+        };
+        if let Some(unit) = declared {
+            return Units {
+                length: Some(unit),
+                source: UnitSource::Given,
+                camera_distance,
+            };
+        }
+        // An endoscope sees its pattern from a centimetre, a room camera from metres: 0.01 to
+        // 5 is metres, 10 to 5,000 millimetres, and between them the tool does not guess.
+        let length = if (0.01..=5.0).contains(&camera_distance) {
+            Some("m")
+        } else if (10.0..=5000.0).contains(&camera_distance) {
+            Some("mm")
+        } else {
+            None
+        };
+        Units {
+            length,
+            source: if length.is_some() {
+                UnitSource::Detected
+            } else {
+                UnitSource::Unknown
+            },
+            camera_distance,
+        }
+    }
+}
+
+/// A recording ready for calibration.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    /// The hand stream as read, scaled by `hand_scale`.
+    pub hand: PoseStream,
+    /// The eye stream as read, scaled by `eye_scale`.
+    pub eye: PoseStream,
+    /// Factor the unit check applied to the hand translations (1: none).
+    pub hand_scale: f64,
+    /// Factor the unit check applied to the eye translations (1: none).
+    pub eye_scale: f64,
+    /// The paired frames in the pipeline's conventions, and how they were paired.
+    pub pairing: Pairing,
+    /// What `--time-offset auto` found.
+    pub alignment: Option<TimeAlignment>,
+    /// What detection found and chose.
+    pub detection: Option<Detection>,
+    /// The conventions the frames are in.
+    pub conventions: Conventions,
+    /// The length unit.
+    pub units: Units,
+    /// Everything the user should know about reading and pairing, in order.
+    pub warnings: Vec<String>,
+}
+
+/// One reading of each class of [`crate::detect`]: the time offset depends only on the class.
+fn class_representatives(how: &Interpretation) -> Vec<Conventions> {
+    match how.mode {
+        Mode::Given => vec![how.declared.with_defaults()],
+        Mode::Auto => [
+            HandConvention::BaseFromGripper,
+            HandConvention::GripperFromBase,
+        ]
+        .into_iter()
+        .map(|hand_poses| Conventions {
+            hand_poses,
+            eye_poses: EyeConvention::CameraFromTarget,
+            setup: Setup::EyeInHand,
+        })
+        .collect(),
+    }
+}
+
+/// The stream with its translations multiplied by `factor`.
+fn scaled(stream: &PoseStream, factor: f64) -> PoseStream {
+    let mut scaled = stream.clone();
+    for pose in &mut scaled.poses {
+        pose.pose.translation.vector *= factor;
+    }
+    scaled
+}
+
+/// Detection of the raw streams at an offset (the poses paired as they are).
+fn detect_at(
+    hand: &PoseStream,
+    eye: &PoseStream,
+    config: &Config,
+    how: &Interpretation,
+    offset: Option<f64>,
+    unit: &str,
+) -> Option<Detection> {
+    detect::check_streams(hand, eye, config, &how.declared, how.mode, offset, unit)
+}
+
+/// Units, clock, conventions and pairing of two streams as read. `config` gives the time
+/// offset and the largest gap to interpolate across; its conventions are ignored (they come
+/// from `how`), and the caller takes [`Recording::conventions`] into its config.
+pub fn prepare(
+    hand: PoseStream,
+    eye: PoseStream,
+    config: &Config,
+    how: &Interpretation,
+) -> Result<Recording> {
+    let mut warnings = Vec::new();
+    let (mut hand, mut eye) = (hand, eye);
+    let (mut hand_scale, mut eye_scale) = (1.0, 1.0);
+    // The unit ratio needs no conventions and survives a small misalignment of the clocks.
+    let given_offset = match config.time_offset {
+        TimeOffset::Seconds(s) => Some(s),
+        _ => None,
+    };
+    // The camera-to-pattern distance does not depend on which way the eye poses point.
+    let unit = Units::of(
+        &Frames::new(Vec::new(), eye.poses.iter().map(|p| p.pose).collect()),
+        how.declared_unit,
+    )
+    .name();
+    if how.fix_units
+        && how.declared_unit.is_none()
+        && let Some(power) = detect_at(&hand, &eye, config, how, given_offset, unit)
+            .and_then(|d| d.unit_ratio)
+            .and_then(detect::unit_power)
+    {
+        // Both into the smaller unit: the numbers of the stream in the larger unit grow.
+        let factor = 10f64.powi(power.abs());
+        let flags = detect::unit_flags_for(power);
+        if power < 0 {
+            hand_scale = factor;
+            hand = scaled(&hand, factor);
+        } else {
+            eye_scale = factor;
+            eye = scaled(&eye, factor);
+        }
+        warnings.push(format!(
+            "the {} translations are {factor} times smaller than the {} ones along the same \
+             rotation axes, where they must be equal: they were multiplied by {factor} (the \
+             units differ; {flags} says so, or give --hand-scale/--eye-scale)",
+            if power < 0 { "hand" } else { "eye" },
+            if power < 0 { "eye" } else { "hand" },
+        ));
+    }
+    let alignment = match config.time_offset {
+        TimeOffset::Auto => Some(timing::estimate_offset(
+            &hand,
+            &eye,
+            &class_representatives(how),
+            timing::MAX_OFFSET_S,
+        )?),
+        _ => None,
+    };
+    let offset = alignment.map(|a| a.offset_s).or(given_offset);
+    let detection = detect_at(&hand, &eye, config, how, offset, unit);
+    let conventions = detection
+        .as_ref()
+        .map_or(how.declared.with_defaults(), |d| d.chosen);
+    let paired = Config {
+        conventions,
+        time_offset: offset.map_or(TimeOffset::None, TimeOffset::Seconds),
+        ..config.clone()
+    };
+    let (mut pairing, _) = timing::pair(&hand, &eye, &paired)?;
+    warnings.extend(pairing.warnings.iter().cloned());
+    if let Some(d) = &detection {
+        warnings.extend(d.warnings.iter().cloned());
+    }
+    let every = how.every.max(1);
+    if every > 1 {
+        let before = pairing.frames.len();
+        pairing.frames = pairing.frames.every(every);
+        warnings.push(format!(
+            "--every {every}: kept {} of {before} frames",
+            pairing.frames.len()
+        ));
+    }
+    let units = Units::of(&pairing.frames, how.declared_unit);
+    Ok(Recording {
+        hand,
+        eye,
+        hand_scale,
+        eye_scale,
+        pairing,
+        alignment,
+        detection,
+        conventions,
+        units,
+        warnings,
+    })
+}

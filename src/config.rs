@@ -61,6 +61,10 @@ pub struct Config {
     pub robust: RobustConfig,
     /// Levenberg-Marquardt refinement of X after the linear solve.
     pub refine: bool,
+    /// The final fit of X over every frame ([`crate::solve::frames`]) after selection and
+    /// solving. Sessions saved before it existed read as off, so they recompute as they were.
+    #[serde(default)]
+    pub frame_fit: bool,
     /// Bootstrap resamples for the uncertainty of X (0: none). Run by
     /// [`crate::pipeline::bootstrap`] for the one method the user chose, never per Table 1 row.
     pub bootstrap: usize,
@@ -86,6 +90,7 @@ impl Default for Config {
             consistency: ConsistencyConfig::default(),
             robust: RobustConfig::default(),
             refine: false,
+            frame_fit: true,
             bootstrap: 0,
         }
     }

@@ -232,36 +232,44 @@ pub fn describe(c: &Conventions) -> String {
     )
 }
 
+/// A length with its unit, to a tenth of a millimetre.
+fn length(value: f64, unit: &str) -> String {
+    match unit {
+        "mm" => format!("{value:.1} mm"),
+        "m" => format!("{value:.4} m"),
+        _ => format!("{value:.4} {unit}"),
+    }
+}
+
 /// What a candidate's X would be, in words, with its length in `unit`.
 pub fn meaning(candidate: &Candidate, unit: &str) -> String {
-    let (x, c) = (
-        candidate.x_length(),
-        candidate.constant.translation.vector.norm(),
-    );
+    let x = length(candidate.x_length(), unit);
+    let c = length(candidate.constant.translation.vector.norm(), unit);
     match candidate.conventions.setup {
         Setup::EyeInHand if candidate.mounted_length <= candidate.fixed_length => format!(
-            "gripper_from_camera of {x:.4} {unit}: the camera {x:.4} {unit} from the gripper, the \
-             pattern {c:.4} {unit} from the base"
+            "gripper_from_camera of {x}: the camera {x} from the gripper, the pattern {c} from \
+             the base"
         ),
         Setup::EyeInHand => format!(
-            "gripper_from_camera of {x:.4} {unit}, longer than the {c:.4} {unit} it leaves between \
-             the base and the pattern: what it holds is more likely the pattern's pose in the \
-             base frame than the camera's on the gripper"
+            "gripper_from_camera of {x}, longer than the {c} it leaves between the base and the \
+             pattern: what it holds is more likely the pattern's pose in the base frame than the \
+             camera's on the gripper"
         ),
         Setup::EyeToHand if candidate.mounted_length <= candidate.fixed_length => format!(
-            "base_from_camera of {x:.4} {unit}: the camera {x:.4} {unit} from the base, the \
-             pattern {c:.4} {unit} from the gripper"
+            "base_from_camera of {x}: the camera {x} from the base, the pattern {c} from the \
+             gripper"
         ),
         Setup::EyeToHand => format!(
-            "base_from_camera of {x:.4} {unit}, shorter than the {c:.4} {unit} it leaves between \
-             the gripper and the pattern: what it holds is more likely the pattern's pose on the \
-             gripper than the camera's in the world"
+            "base_from_camera of {x}, shorter than the {c} it leaves between the gripper and the \
+             pattern: what it holds is more likely the pattern's pose on the gripper than the \
+             camera's in the world"
         ),
     }
 }
 
-/// Frame pairs spread over the recording with sizeable eye rotations.
-fn motion_pairs(frames: &Frames) -> Vec<(usize, usize)> {
+/// Frame pairs spread over the recording with sizeable eye rotations (at most 600, whatever the
+/// parameters of a calibration: the verdict judges X on them too).
+pub(crate) fn motion_pairs(frames: &Frames) -> Vec<(usize, usize)> {
     let n = frames.len();
     let mut pairs = Vec::new();
     for span in [n / 10, n / 4, n / 2, 1 + n / 3] {

@@ -42,6 +42,7 @@ pub mod solve;
 pub mod synth;
 pub mod timing;
 pub mod uncertainty;
+pub mod verdict;
 
 pub use config::Config;
 pub use error::{Error, Result};

@@ -14,6 +14,7 @@ use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, truth_errors};
 use crate::motion::{MotionPair, Motions};
 use crate::pose::Frames;
 use crate::select::{self, Method, Selection};
+use crate::solve::frames::FrameFit;
 use crate::solve::refine::{self, Refinement};
 use crate::solve::robust::{self, Robust};
 use crate::solve::solve;
@@ -40,13 +41,31 @@ pub struct Counts {
     pub distinct: usize,
 }
 
+/// One X with its errors.
+#[derive(Debug, Clone, Serialize)]
+pub struct Solution {
+    /// The transform.
+    #[serde(skip)]
+    pub x: Isometry3<f64>,
+    /// Table 1 errors of the predicted eye motions.
+    pub errors: MotionErrors,
+    /// Errors against the ground truth, when one was given.
+    #[serde(rename = "truth_errors", skip_serializing_if = "Option::is_none")]
+    pub truth: Option<TruthErrors>,
+}
+
 /// The outcome of one calibration.
 #[derive(Debug, Clone)]
 pub struct Calibration {
     /// The method that chose the motions.
     pub method: Method,
-    /// X: `gripper_from_camera` (eye-in-hand) or `base_from_camera` (eye-to-hand).
+    /// X: `gripper_from_camera` (eye-in-hand) or `base_from_camera` (eye-to-hand), after the
+    /// final fit over every frame when it ran.
     pub x: Isometry3<f64>,
+    /// The X the selected motions give before the final fit, with its errors: what Table 1 and
+    /// the codebook sweep compare (the paper's comparison of selections; the final fit brings
+    /// every selection to nearly the same X). The same as `x` without the final fit.
+    pub selected: Solution,
     /// Motion counts per stage.
     pub counts: Counts,
     /// What selection chose.
@@ -63,8 +82,13 @@ pub struct Calibration {
     pub robust: Option<Robust>,
     /// What refinement did, with `--refine`.
     pub refinement: Option<Refinement>,
+    /// What the final fit over every frame did, when it ran.
+    pub frame_fit: Option<FrameFit>,
     /// Standard deviations and 95% intervals of X, when the bootstrap ran.
     pub uncertainty: Option<Uncertainty>,
+    /// How far X can be trusted, once judged against its recording
+    /// ([`crate::verdict::judge`]).
+    pub verdict: Option<crate::verdict::Verdict>,
     /// Wall time of motions, pre-selection, selection and solving (not the evaluation).
     pub seconds: f64,
     /// Things the user should know.
@@ -172,6 +196,9 @@ struct Fit {
     consistency: Option<Consistency>,
     robust: Option<Robust>,
     refinement: Option<Refinement>,
+    frame_fit: Option<FrameFit>,
+    /// The selection's X (after RANSAC and refinement, before the final fit over all frames).
+    selected_x: Isometry3<f64>,
 }
 
 /// The motions selection chooses from, which depend on θt, the axes and the consistency
@@ -339,8 +366,13 @@ fn fit_candidates(
     } else {
         (x, None)
     };
+    let frame_fit = config
+        .frame_fit
+        .then(|| crate::solve::frames::fit_frames(frames, &x))
+        .flatten();
     Ok(Fit {
-        x,
+        x: frame_fit.as_ref().map_or(x, |f| f.x),
+        selected_x: x,
         counts,
         selection,
         candidates,
@@ -348,6 +380,7 @@ fn fit_candidates(
         consistency: report,
         robust,
         refinement,
+        frame_fit,
     })
 }
 
@@ -368,8 +401,13 @@ fn calibrate_timed(
     let seconds = start.elapsed().as_secs_f64();
     let all = prepared.map_or(&fit.candidates, |p| &p.motions);
     // Independent of each other, and each a millisecond or two: one per core.
-    let (errors, coverage) = rayon::join(
-        || motion_errors(frames, &x, &config.eval),
+    let ((errors, selected_errors), coverage) = rayon::join(
+        || {
+            let errors = motion_errors(frames, &x, &config.eval);
+            let selected = (fit.frame_fit.is_some())
+                .then(|| motion_errors(frames, &fit.selected_x, &config.eval));
+            (errors, selected)
+        },
         || coverage(&fit.candidates, all, &fit.motions, config.axes),
     );
     let mut warnings = fit.selection.warnings.clone();
@@ -392,9 +430,15 @@ fn calibrate_timed(
             r.inliers, r.motions
         ));
     }
+    let selected = Solution {
+        x: fit.selected_x,
+        errors: selected_errors.unwrap_or(errors),
+        truth: truth.map(|t| truth_errors(&fit.selected_x, t)),
+    };
     Ok(Calibration {
         method,
         x,
+        selected,
         counts: fit.counts,
         selection: fit.selection,
         errors,
@@ -403,7 +447,9 @@ fn calibrate_timed(
         consistency: fit.consistency,
         robust: fit.robust,
         refinement: fit.refinement,
+        frame_fit: fit.frame_fit,
         uncertainty: None,
+        verdict: None,
         seconds,
         warnings,
     })
@@ -412,10 +458,13 @@ fn calibrate_timed(
 /// Resamples per parallel batch of the bootstrap: progress is reported between batches.
 const BOOTSTRAP_BATCH: usize = 8;
 
-/// The bootstrap (`--bootstrap N`): N resamples of the frames with replacement, each run
-/// through selection and solver with `config` (the Table 1 evaluation is skipped), around the
-/// `estimate` from the full data. `progress` gets the resamples done and returns whether to go
-/// on; stopping early returns `None`. Fails when more than half of the resamples fail.
+/// The bootstrap (`--bootstrap N`): N moving-block resamples of the frames
+/// ([`uncertainty::resample_blocks`], blocks as long as the frames' errors stay correlated),
+/// each fitted again around the `estimate` from the full data: with the final fit over all
+/// frames by that fit alone, started from the estimate (the selection only supplies a start);
+/// without it, by selection and solver as `calibrate` runs them (the Table 1 evaluation is
+/// skipped). `progress` gets the resamples done and returns whether to go on; stopping early
+/// returns `None`. Fails when more than half of the resamples fail.
 pub fn bootstrap(
     frames: &Frames,
     config: &Config,
@@ -427,6 +476,12 @@ pub fn bootstrap(
     use rand::SeedableRng;
     use rayon::prelude::*;
     config.validate()?;
+    let block = uncertainty::block_length(frames, estimate);
+    // With the final fit, each resample is fitted again from it.
+    let full_fit = config
+        .frame_fit
+        .then(|| crate::solve::frames::fit_frames(frames, estimate))
+        .flatten();
     let mut solutions = Vec::with_capacity(samples);
     let mut failed = 0;
     let mut first_error = None;
@@ -437,7 +492,12 @@ pub fn bootstrap(
                 // One stream per resample: the same resamples whatever the thread count.
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed);
                 rng.set_stream(k as u64);
-                let resampled = uncertainty::resample(frames, &mut rng);
+                let resampled = uncertainty::resample_blocks(frames, block, &mut rng);
+                if let Some(full) = &full_fit {
+                    return crate::solve::frames::refit(&resampled, full).ok_or_else(|| {
+                        Error::Degenerate("the fit over the resampled frames failed".into())
+                    });
+                }
                 let prepared = (method != Method::Temporal)
                     .then(|| Prepared::new(&resampled, config.axes))
                     .transpose()?;
@@ -463,7 +523,9 @@ pub fn bootstrap(
             first_error.map_or(String::new(), |e| format!(" (first: {e})"))
         )));
     }
-    Ok(Some(uncertainty::summarize(estimate, &solutions, failed)))
+    Ok(Some(uncertainty::summarize(
+        estimate, &solutions, failed, block,
+    )))
 }
 
 /// One row of Table 1 per method, each timed on its own; a method that fails keeps its error.
@@ -553,9 +615,12 @@ pub fn sweep_prepared(
     let shared = candidates(frames, Some(prepared), config, Method::Vq)?;
     for &metric in metrics {
         for &codebook in sizes {
+            // The figure compares selections, so the final fit (which brings every codebook
+            // size to nearly the same X) is left out.
             let config = Config {
                 codebook,
                 metric,
+                frame_fit: false,
                 ..config.clone()
             };
             config.validate()?;

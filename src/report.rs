@@ -115,12 +115,16 @@ pub fn result_json(
     config: &Config,
     inputs: &[InputFile],
     recording: Option<&Recording>,
+    verdict: Option<&crate::verdict::Verdict>,
 ) -> Value {
     let setup = config.conventions.setup;
     let units = recording.map(|r| r.units);
     let mut root = Map::new();
     root.insert("tool".into(), json!("handeye"));
     root.insert("version".into(), json!(VERSION));
+    if let Some(v) = verdict {
+        root.insert("verdict".into(), json!(v));
+    }
     root.insert(setup.result_name().into(), transform_json(&calibration.x));
     root.insert(
         setup.inverse_name().into(),
@@ -185,6 +189,18 @@ pub fn result_json(
     }
     if let Some(r) = &calibration.refinement {
         root.insert("refinement".into(), json!(r));
+    }
+    if let Some(f) = &calibration.frame_fit {
+        root.insert("frame_fit".into(), json!(f));
+        // The selection's own X, before the final fit: what Table 1 compares.
+        let mut selected = transform_json(&calibration.selected.x);
+        if let Some(object) = selected.as_object_mut() {
+            object.insert("errors".into(), json!(calibration.selected.errors));
+            if let Some(t) = &calibration.selected.truth {
+                object.insert("truth_errors".into(), json!(t));
+            }
+        }
+        root.insert("before_frame_fit".into(), selected);
     }
     if let Some(u) = &calibration.uncertainty {
         root.insert("uncertainty".into(), json!(u));
@@ -417,21 +433,37 @@ pub fn stream_tum_text(stream: &crate::pose::PoseStream, header: &str) -> String
     tum_text(&times, &poses, header)
 }
 
-/// A short human-readable summary of a calibration.
-pub fn summary(calibration: &Calibration, config: &Config) -> String {
+/// A short human-readable summary of a calibration: the verdict first, then X, the counts, the
+/// checks, the errors, the uncertainty and the coverage, lengths in the recording's unit.
+pub fn summary(
+    calibration: &Calibration,
+    config: &Config,
+    recording: Option<&Recording>,
+    verdict: Option<&crate::verdict::Verdict>,
+) -> String {
     let setup = config.conventions.setup;
+    let unit = recording.map_or("units", |r| r.units.name());
     let x = &calibration.x;
     let m = x.to_homogeneous();
     let q = x.rotation.quaternion();
     let c = &calibration.counts;
     let e = &calibration.errors;
     let mut s = String::new();
+    if let Some(v) = verdict {
+        s.push_str(&v.text());
+    }
     let _ = writeln!(
         s,
-        "{} ({}, solver {}):",
+        "{} ({}, solver {}{}), translation in {}:",
         setup.result_name(),
         calibration.method.name(),
-        config.solver.name()
+        config.solver.name(),
+        if calibration.frame_fit.is_some() {
+            ", then fitted over every frame"
+        } else {
+            ""
+        },
+        recording.map_or("the input's unit".to_string(), |r| r.units.describe())
     );
     for r in 0..4 {
         let _ = writeln!(
@@ -445,7 +477,7 @@ pub fn summary(calibration: &Calibration, config: &Config) -> String {
     }
     let _ = writeln!(
         s,
-        "  translation [{:.6}, {:.6}, {:.6}]  quaternion xyzw [{:.8}, {:.8}, {:.8}, {:.8}]",
+        "  translation [{:.6}, {:.6}, {:.6}] {unit}  quaternion xyzw [{:.8}, {:.8}, {:.8}, {:.8}]",
         x.translation.x, x.translation.y, x.translation.z, q.i, q.j, q.k, q.w
     );
     let _ = writeln!(
@@ -454,13 +486,16 @@ pub fn summary(calibration: &Calibration, config: &Config) -> String {
         c.frames, c.relative, c.preselected, config.theta_t_deg, c.used, c.distinct
     );
     if let Some(k) = &calibration.consistency {
-        let _ = writeln!(s, "{}", consistency_line(k));
+        let _ = writeln!(s, "{}", consistency_line(k, unit));
     }
     if let Some(r) = &calibration.robust {
-        let _ = writeln!(s, "{}", robust_line(r));
+        let _ = writeln!(s, "{}", robust_line(r, unit));
     }
     if let Some(r) = &calibration.refinement {
-        let _ = writeln!(s, "{}", refinement_line(r));
+        let _ = writeln!(s, "{}", refinement_line(r, unit));
+    }
+    if let Some(f) = &calibration.frame_fit {
+        let _ = writeln!(s, "{}", frame_fit_line(f, unit));
     }
     let _ = writeln!(
         s,
@@ -477,23 +512,38 @@ pub fn summary(calibration: &Calibration, config: &Config) -> String {
     if let Some(t) = &calibration.truth {
         let _ = writeln!(
             s,
-            "against the truth: translation {:.3}% ({:.4} units), rotation {:.5} (quaternion, {:.4}°)",
+            "against the truth: translation {:.3}% ({:.4} {unit}), rotation {:.5} (quaternion, \
+             {:.4}°)",
             t.translation_percent, t.translation_abs, t.rotation.quaternion, t.rotation_angle_deg
         );
     }
     if let Some(u) = &calibration.uncertainty {
-        s.push_str(&uncertainty_summary(u, x));
+        s.push_str(&uncertainty_summary(u, x, unit));
     }
     let _ = writeln!(s, "time: {:.1} ms", calibration.seconds * 1e3);
     s.push_str(&coverage_summary(&calibration.coverage));
     s
 }
 
-/// The consistency filter's result in one line.
-pub fn consistency_line(c: &crate::consistency::Consistency) -> String {
+/// The final fit over every frame in one line.
+pub fn frame_fit_line(f: &crate::solve::frames::FrameFit, unit: &str) -> String {
+    format!(
+        "fitted over every frame: {} of {} frames within their noise (per axis {:.3}° and {:.4} \
+         {unit}); X moved by {:.4}° and {:.4} {unit} from the selection's solution",
+        f.inliers,
+        f.frames,
+        f.rotation_noise_deg,
+        f.translation_noise,
+        f.rotation_change_deg,
+        f.translation_change
+    )
+}
+
+/// The consistency filter's result in one line, lengths in `unit`.
+pub fn consistency_line(c: &crate::consistency::Consistency, unit: &str) -> String {
     format!(
         "consistency: {} of {} motions rejected ({} by rotation angle, {} by screw pitch); \
-         tolerances {:.3}° and {:.3} units{}",
+         tolerances {:.3}° and {:.4} {unit}{}",
         c.rejected(),
         c.examined,
         c.rejected_angle,
@@ -502,7 +552,7 @@ pub fn consistency_line(c: &crate::consistency::Consistency) -> String {
         c.pitch_tolerance,
         if c.automatic {
             format!(
-                " (5σ of the median gaps {:.3}° / {:.3})",
+                " (5σ of the median gaps {:.3}° / {:.4} {unit})",
                 c.median_angle_gap_deg, c.median_pitch_gap
             )
         } else {
@@ -512,11 +562,23 @@ pub fn consistency_line(c: &crate::consistency::Consistency) -> String {
 }
 
 /// The bootstrap's intervals: one line for the translation, one for the rotation.
-pub fn uncertainty_summary(u: &crate::uncertainty::Uncertainty, x: &Isometry3<f64>) -> String {
+pub fn uncertainty_summary(
+    u: &crate::uncertainty::Uncertainty,
+    x: &Isometry3<f64>,
+    unit: &str,
+) -> String {
     let t = x.translation.vector;
     let mut s = format!(
-        "uncertainty ({} bootstrap resamples{}): 1σ and 95% intervals\n",
+        "uncertainty ({} bootstrap resamples{}{}): 1σ and 95% intervals\n",
         u.samples,
+        if u.block_frames > 1 {
+            format!(
+                " in blocks of {} consecutive frames, as long as their errors stay correlated",
+                u.block_frames
+            )
+        } else {
+            String::new()
+        },
         if u.failed > 0 {
             format!(", {} failed", u.failed)
         } else {
@@ -530,7 +592,7 @@ pub fn uncertainty_summary(u: &crate::uncertainty::Uncertainty, x: &Isometry3<f6
         .zip([t.x, t.y, t.z])
         .map(|((a, i), v)| format!("{a} {v:.3} ± {:.3} [{:.3}, {:.3}]", i.std, i.low, i.high))
         .collect();
-    let _ = writeln!(s, "  translation: {}", translation.join(", "));
+    let _ = writeln!(s, "  translation ({unit}): {}", translation.join(", "));
     let rotation: Vec<String> = axes
         .iter()
         .zip(&u.rotation_deg)
@@ -567,20 +629,20 @@ pub fn alignment_line(a: &crate::timing::TimeAlignment) -> String {
     )
 }
 
-/// RANSAC's result in one line.
-pub fn robust_line(r: &crate::solve::robust::Robust) -> String {
+/// RANSAC's result in one line, lengths in `unit`.
+pub fn robust_line(r: &crate::solve::robust::Robust, unit: &str) -> String {
     format!(
-        "robust: {} of {} motions are inliers after {} hypotheses (thresholds {:.3}° and {:.3} \
-         units)",
+        "robust: {} of {} motions are inliers after {} hypotheses (thresholds {:.3}° and {:.4} \
+         {unit})",
         r.inliers, r.motions, r.hypotheses, r.rotation_threshold_deg, r.translation_threshold
     )
 }
 
-/// Refinement's result in one line.
-pub fn refinement_line(r: &crate::solve::refine::Refinement) -> String {
+/// Refinement's result in one line, lengths in `unit`.
+pub fn refinement_line(r: &crate::solve::refine::Refinement, unit: &str) -> String {
     format!(
-        "refined: cost {:.4} → {:.4} (residual scales {:.4}° and {:.4} units), X moved by \
-         {:.4}° and {:.4} units",
+        "refined: cost {:.4} → {:.4} (residual scales {:.4}° and {:.4} {unit}), X moved by \
+         {:.4}° and {:.4} {unit}",
         r.cost_before,
         r.cost_after,
         r.rotation_scale.to_degrees(),

@@ -1,5 +1,6 @@
-//! On noisy hand-held sequences the paper's ordering holds: vq far below temporal order,
-//! exhaustive search close to vq; and errors stay within bounds set by the noise.
+//! On noisy hand-held sequences the paper's ordering holds for the X each selection gives
+//! (before the final fit over every frame): vq far below temporal order, exhaustive search
+//! close to vq; and errors stay within bounds set by the noise.
 
 use handeye::Config;
 use handeye::evaluate::{EvalConfig, motion_errors, rotation_errors, truth_errors};
@@ -40,16 +41,19 @@ fn vq_beats_temporal_order_by_far_on_noisy_sequences() {
         );
         let label = format!("{frames} frames");
         assert!(
-            vq.errors.translation_percent * 5.0 < temporal.errors.translation_percent,
+            vq.selected.errors.translation_percent * 5.0
+                < temporal.selected.errors.translation_percent,
             "{label}: {} vs {}",
-            vq.errors.translation_percent,
-            temporal.errors.translation_percent
+            vq.selected.errors.translation_percent,
+            temporal.selected.errors.translation_percent
         );
         assert!(
-            vq.errors.rotation.quaternion * 5.0 < temporal.errors.rotation.quaternion,
+            vq.selected.errors.rotation.quaternion * 5.0
+                < temporal.selected.errors.rotation.quaternion,
             "{label}"
         );
-        let (vq_truth, temporal_truth) = (vq.truth.unwrap(), temporal.truth.unwrap());
+        let (vq_truth, temporal_truth) =
+            (vq.selected.truth.unwrap(), temporal.selected.truth.unwrap());
         assert!(
             vq_truth.rotation_angle_deg * 5.0 < temporal_truth.rotation_angle_deg,
             "{label}"
@@ -58,12 +62,19 @@ fn vq_beats_temporal_order_by_far_on_noisy_sequences() {
         assert!(vq_truth.rotation_angle_deg < 0.25, "{label}: {vq_truth:?}");
         assert!(vq_truth.translation_abs < 2.0, "{label}: {vq_truth:?}");
         assert!(
-            vq.errors.translation_percent < 2.0,
+            vq.selected.errors.translation_percent < 2.0,
             "{label}: {:?}",
-            vq.errors
+            vq.selected.errors
+        );
+        // The final fit over every frame from vq's X is no worse than vq's own.
+        let last = vq.truth.unwrap();
+        assert!(
+            last.rotation_angle_deg < 0.25 && last.translation_abs < 2.0,
+            "{label}: {last:?}"
         );
         // Exhaustive search lands close to vq.
-        let ratio = exhaustive.errors.rotation.quaternion / vq.errors.rotation.quaternion;
+        let ratio =
+            exhaustive.selected.errors.rotation.quaternion / vq.selected.errors.rotation.quaternion;
         assert!(
             (0.5..2.0).contains(&ratio),
             "{label}: exhaustive / vq = {ratio}"

@@ -65,11 +65,22 @@ fn calibrate_writes_the_result_json() {
         out.to_str().unwrap(),
     ]);
     assert!(
-        summary.contains("gripper_from_camera (vq, solver daniilidis)"),
+        summary
+            .contains("gripper_from_camera (vq, solver daniilidis, then fitted over every frame)"),
         "{summary}"
     );
     assert!(summary.contains("against the truth"), "{summary}");
+    // The verdict comes first.
+    assert!(
+        summary.lines().next().unwrap().starts_with("verdict: good"),
+        "{summary}"
+    );
     let json: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(json["verdict"]["level"], "good");
+    assert!(json["verdict"]["checks"].as_array().unwrap().len() >= 4);
+    // The final fit over every frame, and the selection's X before it.
+    assert_eq!(json["frame_fit"]["frames"], 60);
+    assert!(json["before_frame_fit"]["errors"]["translation_percent"].is_f64());
     for key in [
         "gripper_from_camera",
         "camera_from_gripper",
@@ -138,6 +149,8 @@ fn table_prints_every_method_and_the_truth_rows() {
         "all",
         "gt, temporal",
         "gt, vq",
+        "vq + frames",
+        "gt, vq + frames",
     ] {
         assert!(
             table.lines().any(|l| l.starts_with(row)),
@@ -160,6 +173,7 @@ fn table_prints_every_method_and_the_truth_rows() {
     let rows = json["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 4);
     assert_eq!(rows[2]["method"], "vq");
+    assert!(rows[2]["after_frame_fit"]["errors"]["translation_percent"].is_f64());
     assert!(
         rows[2]["errors"]["translation_percent"].as_f64().unwrap()
             < rows[0]["errors"]["translation_percent"].as_f64().unwrap()
@@ -489,7 +503,10 @@ fn bootstrap_prints_and_writes_intervals() {
     ];
     let summary = ok(&args);
     assert!(
-        summary.contains("uncertainty (20 bootstrap resamples): 1σ and 95% intervals"),
+        summary.contains("uncertainty (20 bootstrap resamples in blocks of")
+            && summary.contains(
+                "consecutive frames, as long as their errors stay correlated): 1σ and 95% intervals"
+            ),
         "{summary}"
     );
     let result: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();

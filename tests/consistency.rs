@@ -173,8 +173,11 @@ fn the_filter_rescues_recordings_with_five_percent_bad_eye_poses() {
         let (good, bad) = (synthetic(seed, 0.0), synthetic(seed, 0.05));
         let truth = good.x;
         let error = |frames, config: &Config| {
+            // The selection's X: the final fit over every frame is robust by itself and would
+            // hide what the filter does.
             let e = pipeline::calibrate(frames, config, Method::Vq, Some(&truth))
                 .unwrap()
+                .selected
                 .truth
                 .unwrap();
             [e.translation_abs, e.rotation_angle_deg]

@@ -2,18 +2,16 @@
 //! with a warning that names the flags; readings that tie are resolved by the stated priors and
 //! never by the residual alone; the shared ETH recordings read the same from either hand file.
 
-use std::path::PathBuf;
+mod common;
 
+use common::{eth, quick, read, stream};
+use handeye::Config;
 use handeye::detect::{Declared, Mode, detect};
 use handeye::pipeline;
-use handeye::pose::{
-    Conventions, EyeConvention, Format, Frames, HandConvention, PoseStream, ReadOptions, Role,
-    Setup, StampedPose,
-};
+use handeye::pose::{Conventions, EyeConvention, Frames, HandConvention, PoseStream, Role, Setup};
 use handeye::recording::{Interpretation, prepare};
 use handeye::select::Method;
 use handeye::synth::{SynthConfig, Synthetic, synthesize};
-use handeye::{Config, evaluate::EvalConfig};
 
 fn recording(seed: u64, setup: Setup) -> Synthetic {
     synthesize(&SynthConfig {
@@ -41,24 +39,6 @@ const AS_IS: Written = Written {
     hand_scale: 1.0,
     eye_scale: 1.0,
 };
-
-fn stream(poses: Vec<nalgebra::Isometry3<f64>>, times: &[f64], name: &str) -> PoseStream {
-    PoseStream {
-        path: PathBuf::from(name),
-        format: Format::Tum,
-        poses: poses
-            .into_iter()
-            .zip(times)
-            .enumerate()
-            .map(|(k, (pose, &time))| StampedPose {
-                time: Some(time),
-                pose,
-                line: k + 1,
-            })
-            .collect(),
-        warnings: Vec::new(),
-    }
-}
 
 fn files(s: &Synthetic, w: Written) -> (PoseStream, PoseStream) {
     let times = s.frames.times.clone().unwrap_or_default();
@@ -91,17 +71,6 @@ fn raw_frames(s: &Synthetic, w: Written) -> Frames {
         hand.poses.iter().map(|p| p.pose).collect(),
         eye.poses.iter().map(|p| p.pose).collect(),
     )
-}
-
-fn quick() -> Config {
-    Config {
-        eval: EvalConfig {
-            movements: 10,
-            repetitions: 1,
-            ..EvalConfig::default()
-        },
-        ..Config::default()
-    }
 }
 
 /// Reads the written files with `auto` (and `declared`), calibrates, and returns the
@@ -352,36 +321,6 @@ fn a_unit_mix_is_named_with_the_flags_to_pass() {
     }
 }
 
-/// The shared ETH recordings, or `None` (with the reason printed) when they are not there; with
-/// `HANDEYE_REQUIRE_REAL_DATA=1` their absence fails the test instead.
-fn eth() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/real/eth");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    let why = format!(
-        "{} is not there (a clone without the shared data)",
-        dir.display()
-    );
-    assert!(
-        std::env::var("HANDEYE_REQUIRE_REAL_DATA").as_deref() != Ok("1"),
-        "HANDEYE_REQUIRE_REAL_DATA=1 but {why}"
-    );
-    eprintln!("skipped: {why}");
-    None
-}
-
-fn read(path: &std::path::Path, role: Role) -> PoseStream {
-    handeye::pose::read_poses_with(
-        path,
-        &ReadOptions {
-            role: Some(role),
-            ..ReadOptions::default()
-        },
-    )
-    .unwrap()
-}
-
 #[test]
 fn both_directions_of_one_real_hand_stream_give_one_x() {
     let Some(dir) = eth() else {
@@ -428,10 +367,10 @@ fn both_directions_of_one_real_hand_stream_give_one_x() {
     assert_eq!(a.conventions.setup, Setup::EyeInHand);
     // ETH's W_E is target_from_camera; the camera is centimetres from the body.
     assert!(xa.translation.vector.norm() < 0.15, "{xa:?}");
-    // Interpolating the hand poses one way round or the other pairs slightly different poses,
-    // and 91 % of the rotations are about one axis, which leaves X's translation along it loose.
-    assert!(xa.rotation.angle_to(&xb.rotation).to_degrees() < 1.0);
-    assert!((xa.translation.vector - xb.translation.vector).norm() < 0.02);
+    // Interpolating the hand poses one way round or the other pairs slightly different poses;
+    // the final fit over all frames makes that immaterial (measured: 0.0002° and 0.01 mm).
+    assert!(xa.rotation.angle_to(&xb.rotation).to_degrees() < 0.01);
+    assert!((xa.translation.vector - xb.translation.vector).norm() < 1e-3);
     let offsets = [a, b].map(|r| r.alignment.unwrap().offset_s);
     assert!((offsets[0] - offsets[1]).abs() < 2e-3, "{offsets:?}");
 }

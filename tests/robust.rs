@@ -66,10 +66,12 @@ fn ransac_keeps_x_within_twice_the_clean_error_with_five_percent_bad_eye_poses()
         // The consistency filter would catch these poses too; switched off, RANSAC alone has
         // to.
         let plain = without_filter(quick());
-        let clean_error = run(&clean, &plain).truth.unwrap();
-        let plain_error = run(&dirty, &plain).truth.unwrap();
+        // The selections' X: the final fit over every frame is robust by itself and would hide
+        // what RANSAC does.
+        let clean_error = run(&clean, &plain).selected.truth.unwrap();
+        let plain_error = run(&dirty, &plain).selected.truth.unwrap();
         let result = run(&dirty, &robust(plain));
-        let robust_error = result.truth.unwrap();
+        let robust_error = result.selected.truth.unwrap();
         let label = format!("seed {seed}: clean {clean_error:?}, robust {robust_error:?}");
         for (sum, e) in [
             (&mut clean_sum, clean_error),

@@ -1,18 +1,21 @@
-//! The bootstrap: its 95% intervals contain the true X about 95% of the time, it is exact on
-//! noise-free data, deterministic, and stoppable.
+//! The bootstrap: its 95% intervals contain the true X about 95% of the time, also when
+//! neighbouring frames share their errors (blocks of frames are resampled), it is exact on
+//! noise-free data, deterministic and stoppable; the final fit makes X a matter of the data, not
+//! of the selection's seed.
 
 use handeye::evaluate::EvalConfig;
 use handeye::pipeline;
+use handeye::pose::Frames;
 use handeye::select::Method;
-use handeye::synth::{SynthConfig, synthesize};
-use handeye::uncertainty::resample;
+use handeye::synth::{StreamConfig, SynthConfig, synthesize, synthesize_streams};
+use handeye::uncertainty::{Uncertainty, block_length, resample, resample_blocks};
 use handeye::{Config, Error};
+use nalgebra::Isometry3;
 use rand::SeedableRng;
 
 fn config() -> Config {
     Config {
         codebook: 100,
-        refine: true,
         eval: EvalConfig {
             movements: 10,
             repetitions: 1,
@@ -22,40 +25,238 @@ fn config() -> Config {
     }
 }
 
+fn estimate_and_intervals(
+    frames: &Frames,
+    config: &Config,
+    resamples: usize,
+) -> (Isometry3<f64>, Uncertainty) {
+    let x = pipeline::calibrate(frames, config, Method::Vq, None)
+        .unwrap()
+        .x;
+    let u = pipeline::bootstrap(frames, config, Method::Vq, &x, resamples, |_| true)
+        .unwrap()
+        .unwrap();
+    (x, u)
+}
+
+/// Fractions of the six components of X whose 95% interval holds the truth, over recordings.
+fn coverage(
+    recordings: impl Iterator<Item = (Frames, Isometry3<f64>)>,
+    config: &Config,
+) -> (usize, usize) {
+    let (mut inside, mut total) = (0, 0);
+    for (frames, truth) in recordings {
+        let (x, u) = estimate_and_intervals(&frames, config, 100);
+        assert_eq!(u.samples + u.failed, 100);
+        inside += u.contains(&x, &truth).iter().filter(|&&hit| hit).count();
+        total += 6;
+    }
+    (inside, total)
+}
+
 #[test]
 fn ninety_five_percent_intervals_contain_the_truth_about_95_percent_of_the_time() {
-    let config = config();
-    let (mut inside, mut total) = ([0usize; 6], 0usize);
-    for seed in 1..=40 {
-        let synthetic = synthesize(&SynthConfig {
+    let recordings = (1..=40).map(|seed| {
+        let s = synthesize(&SynthConfig {
             frames: 40,
             seed,
             ..SynthConfig::default()
         });
-        let estimate = pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None)
-            .unwrap()
-            .x;
-        let uncertainty = pipeline::bootstrap(
-            &synthetic.frames,
-            &config,
-            Method::Vq,
-            &estimate,
-            100,
-            |_| true,
-        )
+        (s.frames, s.x)
+    });
+    let (inside, total) = coverage(recordings, &config());
+    // Measured: 231 of 240 (96%).
+    assert!(
+        (90 * total..=99 * total).contains(&(100 * inside)),
+        "{inside} of {total}"
+    );
+}
+
+/// A recording of 40 s at 30 Hz whose eye errors wander with a correlation time of 0.2 s on top
+/// of the jitter, as a detector's do while the view changes slowly.
+fn correlated(seed: u64) -> handeye::synth::Synthetic {
+    synthesize(&SynthConfig {
+        frames: 1200,
+        seed,
+        rate_hz: 30.0,
+        eye_rotation_noise_deg: 0.05,
+        eye_translation_noise: 0.3,
+        eye_wander_rotation_deg: 0.15,
+        eye_wander_translation: 1.0,
+        wander_time_s: 0.2,
+        ..SynthConfig::default()
+    })
+}
+
+/// X by the final fit from a quick start (Daniilidis on motions across the recording), without
+/// the selection: what the bootstrap is about is the fit.
+fn quick_estimate(frames: &Frames) -> Isometry3<f64> {
+    let n = frames.len();
+    let motions: Vec<handeye::motion::MotionPair> = (0..n)
+        .step_by(5)
+        .flat_map(|i| [n / 10, n / 4, n / 2].map(|span| (i, i + span)))
+        .filter_map(|(i, j)| handeye::motion::MotionPair::between(frames, i, j))
+        .collect();
+    let start = handeye::solve::solve(handeye::solve::Solver::Daniilidis, &motions).unwrap();
+    handeye::solve::frames::fit_frames(frames, &start)
         .unwrap()
-        .unwrap();
-        assert_eq!(uncertainty.samples + uncertainty.failed, 100);
-        let hits = uncertainty.contains(&estimate, &synthetic.x);
-        for (count, hit) in inside.iter_mut().zip(hits) {
-            *count += usize::from(hit);
-        }
-        total += 1;
+        .x
+}
+
+#[test]
+fn intervals_hold_the_truth_when_neighbouring_frames_share_their_errors() {
+    use rayon::prelude::*;
+    let config = config();
+    let hits: Vec<usize> = (1..=100u64)
+        .into_par_iter()
+        .map(|seed| {
+            let s = correlated(seed);
+            let x = quick_estimate(&s.frames);
+            let u = pipeline::bootstrap(&s.frames, &config, Method::Vq, &x, 200, |_| true)
+                .unwrap()
+                .unwrap();
+            u.contains(&x, &s.x).iter().filter(|&&hit| hit).count()
+        })
+        .collect();
+    let (inside, total) = (hits.iter().sum::<usize>(), 6 * hits.len());
+    // 200 resamples, as the app and the README suggest (percentiles of 100 are a little
+    // narrow). Measured: 547 of 600 (91%). One frame at a time, see below.
+    assert!(
+        (90 * total..=99 * total).contains(&(100 * inside)),
+        "{inside} of {total}"
+    );
+}
+
+#[test]
+fn resampling_single_frames_of_correlated_errors_would_be_overconfident() {
+    // The same fit, resampled frame by frame: the intervals are far too narrow.
+    let (mut inside, mut total) = (0, 0);
+    for seed in 1..=20 {
+        let s = correlated(seed);
+        let x = quick_estimate(&s.frames);
+        let fit = handeye::solve::frames::fit_frames(&s.frames, &x).unwrap();
+        let solutions: Vec<Isometry3<f64>> = (0..100)
+            .map(|k| {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(k);
+                let drawn = resample(&s.frames, &mut rng);
+                handeye::solve::frames::refit(&drawn, &fit).unwrap()
+            })
+            .collect();
+        let u = handeye::uncertainty::summarize(&fit.x, &solutions, 0, 1);
+        inside += u.contains(&fit.x, &s.x).iter().filter(|&&hit| hit).count();
+        total += 6;
     }
-    // Measured: 226 of 240 (94%), per component 34 to 39 of 40; without --refine 213 (89%).
-    let all: usize = inside.iter().sum();
-    assert!(all * 100 >= 85 * 6 * total, "{inside:?} of {total}");
-    assert!(inside.iter().all(|&k| k * 100 >= 80 * total), "{inside:?}");
+    // Measured: 45%.
+    assert!(100 * inside < 70 * total, "{inside} of {total}");
+}
+
+#[test]
+fn blocks_are_as_long_as_the_errors_stay_correlated() {
+    for seed in 1..=3 {
+        let white = synthesize(&SynthConfig {
+            frames: 300,
+            seed,
+            ..SynthConfig::default()
+        });
+        // Six times an integrated autocorrelation time of one frame.
+        assert!(block_length(&white.frames, &white.x) <= 9, "seed {seed}");
+        // An autoregressive error with a correlation of 0.846 from frame to frame has an
+        // integrated autocorrelation time of 12 frames.
+        let s = correlated(seed);
+        let block = block_length(&s.frames, &s.x);
+        assert!((45..=110).contains(&block), "seed {seed}: {block}");
+    }
+}
+
+#[test]
+fn the_halves_of_a_long_real_like_recording_agree_and_the_seed_hardly_matters() {
+    // 40 s of a tracker at 100 Hz and a camera at 30 Hz with 0.5° and 3 mm of jitter, a
+    // wandering error and 3% of failed detections.
+    let streams = synthesize_streams(
+        &SynthConfig {
+            seed: 1,
+            eye_rotation_noise_deg: 0.5,
+            eye_translation_noise: 3.0,
+            eye_wander_rotation_deg: 0.2,
+            eye_wander_translation: 1.0,
+            wander_time_s: 0.2,
+            hand_rotation_noise_deg: 0.05,
+            hand_translation_noise: 0.2,
+            outlier_fraction: 0.03,
+            ..SynthConfig::default()
+        },
+        &StreamConfig {
+            duration_s: 40.0,
+            gaps: 4,
+            ..StreamConfig::default()
+        },
+    );
+    let config = Config {
+        codebook: 300,
+        ..config()
+    };
+    let (pairing, _) = handeye::timing::pair(&streams.hand, &streams.eye, &config).unwrap();
+    let frames = &pairing.frames;
+    let n = frames.len();
+    assert!(n > 1000, "{n}");
+    let half = |range: std::ops::Range<usize>| Frames {
+        base_from_gripper: frames.base_from_gripper[range.clone()].to_vec(),
+        camera_from_target: frames.camera_from_target[range.clone()].to_vec(),
+        times: frames.times.as_ref().map(|t| t[range].to_vec()),
+    };
+    let (x1, u1) = estimate_and_intervals(&half(0..n / 2), &config, 100);
+    let (x2, u2) = estimate_and_intervals(&half(n / 2..n), &config, 100);
+    // Intervals that overlap on every component, translation and rotation (the rotation
+    // intervals are about each estimate, so the other's deviation is compared). Measured over
+    // seeds 1 to 20 of this recording: the halves agree on all six components in 18 (seeds 10
+    // and 11 each miss on one, by under a fifth of an interval), and the 95% intervals of the
+    // halves hold the truth in 217 of 240 components (90%).
+    let deviation = handeye::uncertainty::rotation_deviation_deg(&x1, &x2);
+    for k in 0..3 {
+        let (a, b) = (&u1.translation[k], &u2.translation[k]);
+        assert!(
+            a.low <= b.high && b.low <= a.high,
+            "translation {k}: {a:?} {b:?}"
+        );
+        let (a, b) = (&u1.rotation_deg[k], &u2.rotation_deg[k]);
+        let shifted = (b.low + deviation[k], b.high + deviation[k]);
+        assert!(
+            a.low <= shifted.1 && shifted.0 <= a.high,
+            "rotation {k}: {a:?} {b:?} {deviation}"
+        );
+    }
+    // Over ten seeds of the selection, X moves by far less than the intervals are wide.
+    let (x, u) = estimate_and_intervals(frames, &config, 100);
+    let seeds: Vec<Isometry3<f64>> = (1..=10)
+        .map(|seed| {
+            let c = Config {
+                seed,
+                ..config.clone()
+            };
+            pipeline::calibrate(frames, &c, Method::Vq, None).unwrap().x
+        })
+        .collect();
+    let std = |values: Vec<f64>| {
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (values.len() - 1) as f64).sqrt()
+    };
+    for k in 0..3 {
+        let spread = std(seeds.iter().map(|s| s.translation.vector[k]).collect());
+        let width = u.translation[k].high - u.translation[k].low;
+        assert!(
+            spread < 0.25 * width,
+            "translation {k}: {spread} against {width}"
+        );
+        let spread = std(seeds
+            .iter()
+            .map(|s| handeye::uncertainty::rotation_deviation_deg(&x, s)[k])
+            .collect());
+        let width = u.rotation_deg[k].high - u.rotation_deg[k].low;
+        assert!(
+            spread < 0.25 * width,
+            "rotation {k}: {spread} against {width}"
+        );
+    }
 }
 
 #[test]
@@ -67,20 +268,7 @@ fn noise_free_data_give_intervals_of_zero_width_at_the_truth() {
         eye_translation_noise: 0.0,
         ..SynthConfig::default()
     });
-    let config = config();
-    let estimate = pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None)
-        .unwrap()
-        .x;
-    let u = pipeline::bootstrap(
-        &synthetic.frames,
-        &config,
-        Method::Vq,
-        &estimate,
-        20,
-        |_| true,
-    )
-    .unwrap()
-    .unwrap();
+    let (_, u) = estimate_and_intervals(&synthetic.frames, &config(), 20);
     let truth = synthetic.x.translation.vector;
     for (k, interval) in u.translation.iter().enumerate() {
         assert!(interval.std < 1e-7, "{interval:?}");
@@ -150,6 +338,27 @@ fn resampling_draws_n_frames_with_replacement_in_order() {
             drawn.base_from_gripper[k],
             synthetic.frames.base_from_gripper[i]
         );
+    }
+}
+
+#[test]
+fn blocks_are_runs_of_consecutive_frames() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 95,
+        ..SynthConfig::default()
+    });
+    let original = synthetic.frames.times.clone().unwrap();
+    let index = |t: f64| original.iter().position(|o| *o == t).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let drawn = resample_blocks(&synthetic.frames, 10, &mut rng);
+    assert_eq!(drawn.len(), 95);
+    let indices: Vec<usize> = drawn.times.unwrap().into_iter().map(index).collect();
+    // Ten blocks of ten, cut to 95: within a block each frame follows the one before it,
+    // wrapping around at the end of the recording.
+    for block in indices.chunks(10) {
+        for pair in block.windows(2) {
+            assert_eq!(pair[1], (pair[0] + 1) % 95, "{block:?}");
+        }
     }
 }
 

@@ -167,7 +167,7 @@ pub struct HandeyeApp {
     pub detection: Option<handeye::detect::Detection>,
     pub data: Option<DataSet>,
     /// The recording the data set was made from.
-    pub recording: Option<handeye::recording::Recording>,
+    pub recording: Option<Arc<handeye::recording::Recording>>,
     /// What the user declared about this data set's conventions, and whether the rest is
     /// detected (new files) or taken as declared (a convention chosen in the window, a session).
     pub declared: (handeye::detect::Declared, handeye::detect::Mode),
@@ -406,10 +406,12 @@ impl HandeyeApp {
                 self.alignment = recording.alignment;
                 self.detection = recording.detection.clone();
                 let id = self.id();
+                let recording = Arc::new(recording);
                 self.data = Some(DataSet {
                     id,
                     frames: Arc::new(recording.pairing.frames.clone()),
                     truth: self.truth.as_ref().map(|(x, _)| *x),
+                    recording: Some(recording.clone()),
                 });
                 self.pairing = Some(recording.pairing.clone());
                 self.recording = Some(recording);
@@ -493,6 +495,11 @@ impl HandeyeApp {
                             Ok(u) => {
                                 if let Some(Ok(row)) = self.results.rows.get_mut(&method) {
                                     row.uncertainty = Some(u);
+                                    // The intervals are what the verdict judges determination
+                                    // by, once they are in.
+                                    if let Some(recording) = &self.recording {
+                                        row.verdict = Some(handeye::verdict::judge(recording, row));
+                                    }
                                 }
                             }
                             Err(e) => self.results.bootstrap_error = Some(e),
@@ -524,6 +531,11 @@ impl HandeyeApp {
         }
     }
 
+    /// The length unit of the current recording ("units" when unknown).
+    pub fn unit(&self) -> &'static str {
+        self.recording.as_ref().map_or("units", |r| r.units.name())
+    }
+
     /// The result of the selected method, when it is in.
     pub fn current(&self) -> Option<&Calibration> {
         self.results
@@ -547,7 +559,8 @@ impl HandeyeApp {
             calibration,
             &self.settings.config,
             &inputs,
-            self.recording.as_ref(),
+            self.recording.as_deref(),
+            calibration.verdict.as_ref(),
         );
         if let Err(e) =
             handeye::session::refuse_inputs(path, inputs.iter().map(|i| i.path.as_path()))

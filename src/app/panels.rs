@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use eframe::egui_wgpu;
 use egui::{Color32, RichText, Ui};
+use handeye::evaluate::TruthErrors;
 use handeye::motion::{Motions, Side};
 use handeye::pipeline::{Calibration, Prepared};
 use handeye::pose::{Conventions, EyeConvention, HandConvention, PairingMethod, Setup};
@@ -24,6 +25,7 @@ pub(crate) const INCONSISTENT: [f32; 4] = [0.80, 0.0, 0.65, 0.9];
 pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
     menu_ui(app, ui);
     notes_ui(app, ui);
+    verdict_ui(app, ui);
     egui::Panel::left("parameters")
         .resizable(true)
         .default_size(300.0)
@@ -60,6 +62,41 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
             Tab::Calibration => sphere_ui(app, ui),
             Tab::Sweep => super::sweep::sweep_ui(app, ui),
         }
+    });
+}
+
+/// The verdict on the current X, from every check, as a banner across the window.
+fn verdict_ui(app: &HandeyeApp, ui: &mut Ui) {
+    let Some(verdict) = app.current().and_then(|c| c.verdict.as_ref()) else {
+        return;
+    };
+    use handeye::verdict::Level;
+    let colour = |level: Level| match level {
+        Level::Good => Color32::from_rgb(20, 130, 50),
+        Level::Doubtful => Color32::from_rgb(180, 110, 0),
+        Level::Wrong => Color32::from_rgb(180, 30, 30),
+    };
+    egui::Panel::top("verdict").show(ui, |ui| {
+        ui.label(
+            RichText::new(verdict.line())
+                .strong()
+                .color(colour(verdict.level)),
+        );
+        egui::CollapsingHeader::new("every check")
+            .id_salt("verdict checks")
+            .show(ui, |ui| {
+                for check in &verdict.checks {
+                    ui.label(
+                        RichText::new(format!(
+                            "{} ({}): {}",
+                            check.level.word(),
+                            check.name,
+                            check.message
+                        ))
+                        .color(colour(check.level)),
+                    );
+                }
+            });
     });
 }
 
@@ -485,6 +522,27 @@ fn detection_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     for warning in &d.warnings {
         ui.label(RichText::new(format!("⚠ {warning}")).color(warn));
     }
+    // Readings that fit equally well: both offered, the plausible one first, each with the X
+    // it would give.
+    if let Some(tied) = d.tied {
+        ui.label("Two readings fit the poses equally well:");
+        let unit = app.unit();
+        let current = app.settings.config.conventions;
+        for (k, reading) in [d.chosen, tied].into_iter().enumerate() {
+            let Some(candidate) = d.candidate(&reading) else {
+                continue;
+            };
+            let head = if k == 0 { "plausible" } else { "other" };
+            let text = format!(
+                "{head}: {}: {}",
+                handeye::detect::describe(&reading),
+                handeye::detect::meaning(candidate, unit)
+            );
+            if ui.selectable_label(current == reading, text).clicked() && current != reading {
+                app.set_conventions(reading);
+            }
+        }
+    }
     if let Some(better) = d.fix()
         && ui
             .button(format!(
@@ -804,16 +862,20 @@ fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Respon
 /// The consistency filter, RANSAC, refinement and the bootstrap of the current result.
 fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
     let Some(c) = app.current() else { return };
+    let unit = app.unit();
     ui.heading("Checks");
     match &c.consistency {
-        Some(k) => ui.label(handeye::report::consistency_line(k)),
+        Some(k) => ui.label(handeye::report::consistency_line(k, unit)),
         None => ui.weak("consistency filter off"),
     };
     if let Some(r) = &c.robust {
-        ui.label(handeye::report::robust_line(r));
+        ui.label(handeye::report::robust_line(r, unit));
     }
     if let Some(r) = &c.refinement {
-        ui.label(handeye::report::refinement_line(r));
+        ui.label(handeye::report::refinement_line(r, unit));
+    }
+    if let Some(f) = &c.frame_fit {
+        ui.label(handeye::report::frame_fit_line(f, unit));
     }
     ui.add_space(6.0);
     if let Some(u) = &c.uncertainty {
@@ -873,10 +935,11 @@ fn coverage_ui(app: &HandeyeApp, ui: &mut Ui) {
         return;
     };
     let report = &c.coverage;
+    // Evidence, not praise: whether X is good is the verdict's to say, from every check.
     let (colour, words) = match report.verdict {
         handeye::coverage::Verdict::Good => (
-            Color32::from_rgb(20, 130, 50),
-            "good: the motions determine X well",
+            ui.visuals().text_color(),
+            "rotation axes spread over every direction",
         ),
         handeye::coverage::Verdict::Weak => (
             Color32::from_rgb(190, 120, 0),
@@ -973,13 +1036,16 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         })
         .collect();
     let columns: [Column; 6] = [
-        ("transl. %", |c| c.errors.translation_percent),
-        ("rot. (quat)", |c| c.errors.rotation.quaternion),
-        ("Cardan x °", |c| c.errors.rotation.cardan_deg[0]),
-        ("Cardan y °", |c| c.errors.rotation.cardan_deg[1]),
-        ("Cardan z °", |c| c.errors.rotation.cardan_deg[2]),
+        ("transl. %", |c| c.selected.errors.translation_percent),
+        ("rot. (quat)", |c| c.selected.errors.rotation.quaternion),
+        ("Cardan x °", |c| c.selected.errors.rotation.cardan_deg[0]),
+        ("Cardan y °", |c| c.selected.errors.rotation.cardan_deg[1]),
+        ("Cardan z °", |c| c.selected.errors.rotation.cardan_deg[2]),
         ("time ms", |c| c.seconds * 1e3),
     ];
+    // The rows compare selections by the X each gives; the final fit over every frame, which
+    // brings them all to nearly one X, gets a row of its own.
+    let last = app.current().filter(|c| c.frame_fit.is_some());
     let best: Vec<f64> = columns
         .iter()
         .map(|(_, f)| {
@@ -1036,10 +1102,38 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 }
                 ui.end_row();
             }
-            let truth_rows: Vec<_> = rows
+            if let Some(c) = last {
+                ui.label(RichText::new(format!("{} + all frames", c.method.name())).strong())
+                    .on_hover_text(
+                        "The final X: fitted over every frame from the selection's solution",
+                    );
+                let e = &c.errors;
+                let values = [
+                    e.translation_percent,
+                    e.rotation.quaternion,
+                    e.rotation.cardan_deg[0],
+                    e.rotation.cardan_deg[1],
+                    e.rotation.cardan_deg[2],
+                ];
+                for (k, value) in values.iter().enumerate() {
+                    let decimals = if k == 0 { 2 } else { 4 };
+                    ui.label(RichText::new(format!("{value:.decimals$}")).monospace());
+                }
+                ui.label("");
+                let frames = c.frame_fit.as_ref().map_or(0, |f| f.frames);
+                ui.label(RichText::new(format!("{frames} fr.")).monospace());
+                ui.end_row();
+            }
+            let mut truth_rows: Vec<(String, TruthErrors)> = rows
                 .iter()
-                .filter_map(|(m, c, _)| c.and_then(|c| c.truth.map(|t| (m, t))))
+                .filter_map(|(m, c, _)| {
+                    c.and_then(|c| c.selected.truth.map(|t| (format!("gt, {}", m.name()), t)))
+                })
                 .collect();
+            let final_truth = last.and_then(|c| {
+                c.truth
+                    .map(|t| (format!("gt, {} + all frames", c.method.name()), t))
+            });
             if !truth_rows.is_empty() {
                 let best_gt = [
                     truth_rows
@@ -1051,8 +1145,9 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                         .map(|r| r.1.rotation.quaternion)
                         .fold(f64::INFINITY, f64::min),
                 ];
-                for (method, t) in truth_rows {
-                    ui.label(format!("gt, {}", method.name()));
+                truth_rows.extend(final_truth);
+                for (name, t) in truth_rows {
+                    ui.label(name);
                     cell(ui, t.translation_percent, best_gt[0], 2);
                     cell(ui, t.rotation.quaternion, best_gt[1], 5);
                     for angle in t.rotation.cardan_deg {

@@ -80,7 +80,7 @@ fn starts_with_the_sample_and_fills_every_row() {
     // The coverage panel gives its verdict in words.
     harness.get_by_label("Coverage");
     let verdict = match app.current().unwrap().coverage.verdict {
-        handeye::coverage::Verdict::Good => "good: the motions determine X well",
+        handeye::coverage::Verdict::Good => "rotation axes spread over every direction",
         handeye::coverage::Verdict::Weak => "weak: some direction is poorly excited",
         handeye::coverage::Verdict::Poor => "poor: X is barely determined",
     };
@@ -364,6 +364,7 @@ fn inconsistent_motions_are_drawn_red_and_counted() {
     assert_eq!(red(app), rejected);
     harness.get_by_label(&handeye::report::consistency_line(
         vq.consistency.as_ref().unwrap(),
+        app.unit(),
     ));
 
     harness.get_by_label("reject disagreeing motions").click();
@@ -393,8 +394,8 @@ fn robust_and_refine_recompute_and_report() {
     assert_eq!(robust.motions, 500);
     assert!(robust.inliers > 480, "{robust:?}");
     assert!(refinement.cost_after <= refinement.cost_before);
-    harness.get_by_label(&handeye::report::robust_line(robust));
-    harness.get_by_label(&handeye::report::refinement_line(refinement));
+    harness.get_by_label(&handeye::report::robust_line(robust, app.unit()));
+    harness.get_by_label(&handeye::report::refinement_line(refinement, app.unit()));
 }
 
 #[test]

@@ -19,6 +19,9 @@ pub struct DataSet {
     pub id: u64,
     pub frames: Arc<Frames>,
     pub truth: Option<Isometry3<f64>>,
+    /// The recording the frames came from, for the verdict (none in tests that make frames
+    /// directly).
+    pub recording: Option<Arc<handeye::recording::Recording>>,
 }
 
 /// What the UI asks for.
@@ -191,7 +194,12 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                         method,
                         data.truth.as_ref(),
                     )
-                    .map(Box::new)
+                    .map(|mut c| {
+                        if let Some(recording) = &data.recording {
+                            c.verdict = Some(handeye::verdict::judge(recording, &c));
+                        }
+                        Box::new(c)
+                    })
                     .map_err(|e| e.to_string());
                     if method == config.select {
                         chosen_x = result.as_ref().ok().map(|c| c.x);

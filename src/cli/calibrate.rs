@@ -64,17 +64,27 @@ pub fn run(args: Args) -> Result<()> {
         .context("estimating the uncertainty of X")?;
         bar.finish_and_clear();
     }
+    let verdict = handeye::verdict::judge(&loaded.recording, &calibration);
     if !args.input.quiet {
         for warning in &calibration.warnings {
             eprintln!("warning: {warning}");
         }
-        print!("{}", report::summary(&calibration, &config));
+        print!(
+            "{}",
+            report::summary(
+                &calibration,
+                &config,
+                Some(&loaded.recording),
+                Some(&verdict)
+            )
+        );
     }
     let json = report::result_json(
         &calibration,
         &config,
         &loaded.inputs,
         Some(&loaded.recording),
+        Some(&verdict),
     );
     if let Some(out) = &args.out {
         let text = serde_json::to_string_pretty(&json)?;

@@ -359,9 +359,14 @@ struct MethodArgs {
     /// [default: 4 σ of the data's noise].
     #[arg(long, value_name = "LENGTH")]
     inlier_translation: Option<f64>,
-    /// Refine X by Levenberg-Marquardt on the rotation and translation residuals.
+    /// Refine X by Levenberg-Marquardt on the rotation and translation residuals of the
+    /// selected motions (before the final fit over all frames).
     #[arg(long)]
     refine: bool,
+    /// Report X as the selection's solver gives it, as the paper does, without the final
+    /// robust fit of X over every frame.
+    #[arg(long)]
+    no_frame_fit: bool,
 }
 
 impl MethodArgs {
@@ -422,6 +427,7 @@ impl MethodArgs {
                 ..RobustConfig::default()
             },
             refine: self.refine,
+            frame_fit: !self.no_frame_fit,
             bootstrap: 0,
         }
     }

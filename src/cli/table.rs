@@ -50,10 +50,16 @@ pub fn run(args: Args) -> Result<()> {
             .map(|(method, row)| match row {
                 Ok(c) => json!({
                     "method": method.name(),
-                    "errors": c.errors,
-                    "truth_errors": c.truth,
+                    "errors": c.selected.errors,
+                    "truth_errors": c.selected.truth,
                     "seconds": c.seconds,
                     "counts": c.counts,
+                    "after_frame_fit": c.frame_fit.as_ref().map(|f| json!({
+                        "errors": c.errors,
+                        "truth_errors": c.truth,
+                        "frames": f.frames,
+                        "inliers": f.inliers,
+                    })),
                 }),
                 Err(e) => json!({"method": method.name(), "error": e.to_string()}),
             })
@@ -69,15 +75,17 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         print!(
             "{}",
-            format_table(&rows, config.theta_t_deg, config.codebook)
+            format_table(&rows, config.select, config.theta_t_deg, config.codebook)
         );
     }
     Ok(())
 }
 
-/// The table as text, in the paper's columns.
+/// The table as text, in the paper's columns: each selection's own X, then the final X of the
+/// `chosen` method after the fit over every frame (which brings all selections close together).
 pub fn format_table(
     rows: &[(Method, handeye::Result<Calibration>)],
+    chosen: Method,
     theta_t_deg: f64,
     codebook: usize,
 ) -> String {
@@ -102,19 +110,12 @@ pub fn format_table(
     for (method, row) in rows {
         match row {
             Ok(c) => {
-                let e = &c.errors;
-                let _ = writeln!(
-                    s,
-                    "{:<14} {:>8.2}% {:>7.3}° {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
+                error_row(
+                    &mut s,
                     method.name(),
-                    e.translation_percent,
-                    e.translation_direction_deg,
-                    e.rotation.quaternion,
-                    e.rotation.cardan_deg[0],
-                    e.rotation.cardan_deg[1],
-                    e.rotation.cardan_deg[2],
-                    format_seconds(c.seconds),
-                    c.counts.used
+                    &c.selected.errors,
+                    &format_seconds(c.seconds),
+                    c.counts.used,
                 );
             }
             Err(e) => {
@@ -122,17 +123,41 @@ pub fn format_table(
             }
         }
     }
-    let truth_rows: Vec<_> = rows
+    let last = rows
         .iter()
-        .filter_map(|(m, r)| r.as_ref().ok().and_then(|c| c.truth.map(|t| (m, c, t))))
+        .find(|(m, _)| *m == chosen)
+        .and_then(|(_, r)| r.as_ref().ok())
+        .filter(|c| c.frame_fit.is_some());
+    if let Some(c) = last {
+        error_row(
+            &mut s,
+            &format!("{} + frames", chosen.name()),
+            &c.errors,
+            "",
+            c.frame_fit.as_ref().map_or(0, |f| f.frames),
+        );
+    }
+    let mut truth_rows: Vec<(String, &Calibration, handeye::evaluate::TruthErrors)> = rows
+        .iter()
+        .filter_map(|(m, r)| {
+            r.as_ref().ok().and_then(|c| {
+                c.selected
+                    .truth
+                    .map(|t| (format!("gt, {}", m.name()), c, t))
+            })
+        })
         .collect();
+    truth_rows.extend(last.and_then(|c| {
+        c.truth
+            .map(|t| (format!("gt, {} + frames", chosen.name()), c, t))
+    }));
     if !truth_rows.is_empty() {
         let _ = writeln!(s, "errors of X against the ground truth:");
-        for (method, c, t) in truth_rows {
+        for (name, c, t) in truth_rows {
             let _ = writeln!(
                 s,
                 "{:<14} {:>8.2}% {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
-                format!("gt, {}", method.name()),
+                name,
                 t.translation_percent,
                 "",
                 t.rotation.quaternion,
@@ -145,6 +170,29 @@ pub fn format_table(
         }
     }
     s
+}
+
+/// One row of motion errors in the table's columns.
+fn error_row(
+    s: &mut String,
+    name: &str,
+    e: &handeye::evaluate::MotionErrors,
+    time: &str,
+    used: usize,
+) {
+    let _ = writeln!(
+        s,
+        "{:<14} {:>8.2}% {:>7.3}° {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
+        name,
+        e.translation_percent,
+        e.translation_direction_deg,
+        e.rotation.quaternion,
+        e.rotation.cardan_deg[0],
+        e.rotation.cardan_deg[1],
+        e.rotation.cardan_deg[2],
+        time,
+        used
+    );
 }
 
 fn format_seconds(seconds: f64) -> String {

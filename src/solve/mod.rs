@@ -5,6 +5,7 @@
 
 mod andreff;
 mod daniilidis;
+pub mod frames;
 mod horaud;
 mod park;
 pub mod refine;

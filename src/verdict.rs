@@ -1,0 +1,451 @@
+//! One verdict for X, `good`, `doubtful` or `wrong`, with its reasons in plain words, from
+//! every check the recording and the calibration went through.
+//!
+//! A calibration tool's worst failure is a wrong X with a reassuring report, so each check
+//! speaks only of what it measured and the verdict is the worst of them:
+//!
+//! - conventions: a reading that contradicts the data is wrong; a reading the data cannot tell
+//!   from another, or a tie the priors could not break, is doubtful;
+//! - residuals against the data's own noise: hand and eye rotation angles of one motion agree
+//!   whatever X is, so their gaps measure the noise without X; the rotation residual of X over
+//!   the same motions is about 2.3 times the median gap when X explains them (the residual has
+//!   three noisy components, the gap one), far more when conventions, units or clocks are wrong;
+//! - plausibility: what is mounted on the gripper sits closer to it than the fixed part to the
+//!   base, and closer than the pattern is to the camera;
+//! - determination: how well the motions pin X down, from the bootstrap's intervals when it ran,
+//!   else from the final fit's Jacobian with the frames' correlation accounted for; judged by how
+//!   far the uncertainty moves the pattern in the camera's view (0.5 % of its distance, 0.3°);
+//! - the recording: a clock offset that could not be pinned down, a small recording that θt
+//!   thinned, most motions rejected as inconsistent, most frames far off the fit.
+//!
+//! The checks use the final X and fixed sets of motions and frames, not the selection's, so a
+//! small change of θt or of the codebook does not flip the verdict.
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use crate::motion::{MotionPair, invariant_gaps};
+use crate::pipeline::Calibration;
+use crate::recording::Recording;
+
+/// How far X can be trusted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Level {
+    /// Every check passed.
+    Good,
+    /// X may be right, but a check could not confirm it or found it poorly determined.
+    Doubtful,
+    /// X does not fit the data, or the data were read wrongly.
+    Wrong,
+}
+
+impl Level {
+    /// The word for the summary and the banner.
+    pub fn word(self) -> &'static str {
+        match self {
+            Level::Good => "good",
+            Level::Doubtful => "doubtful",
+            Level::Wrong => "wrong",
+        }
+    }
+}
+
+/// One check and what it found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Check {
+    /// What was checked, in a word or two.
+    pub name: &'static str,
+    /// Its finding.
+    pub level: Level,
+    /// What it measured, and for a doubtful or wrong finding what to do.
+    pub message: String,
+}
+
+/// The verdict and every check behind it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    /// The worst of the checks.
+    pub level: Level,
+    /// Every check, worst first.
+    pub checks: Vec<Check>,
+}
+
+impl Verdict {
+    /// The checks that made the verdict what it is (all of them when it is good).
+    pub fn reasons(&self) -> impl Iterator<Item = &Check> {
+        self.checks
+            .iter()
+            .filter(move |c| c.level == self.level || self.level == Level::Good)
+    }
+
+    /// The verdict in one line: the word and the first reason.
+    pub fn line(&self) -> String {
+        if self.level == Level::Good {
+            return format!("verdict: good: all {} checks pass", self.checks.len());
+        }
+        let worst: Vec<&Check> = self
+            .checks
+            .iter()
+            .filter(|c| c.level == self.level)
+            .collect();
+        let more = match worst.len() {
+            0 | 1 => String::new(),
+            n => format!(" (and {} more)", n - 1),
+        };
+        let first = worst
+            .first()
+            .map_or(String::new(), |c| format!(": {}", c.message));
+        format!("verdict: {}{first}{more}", self.level.word())
+    }
+
+    /// The verdict and every check, one per line.
+    pub fn text(&self) -> String {
+        let mut s = self.line();
+        s.push('\n');
+        for check in &self.checks {
+            let _ = writeln!(
+                s,
+                "  {} ({}): {}",
+                check.level.word(),
+                check.name,
+                check.message
+            );
+        }
+        s
+    }
+}
+
+/// Residual over gap, above which X does not explain the motions, and above which that is
+/// doubtful (2.3 when it does, for isotropic noise).
+const RESIDUAL_WRONG: f64 = 8.0;
+const RESIDUAL_DOUBTFUL: f64 = 4.5;
+/// X is poorly determined when the standard deviation of a rotation about one of its axes
+/// exceeds this, degrees, ...
+const ROTATION_STD_DEG: f64 = 0.5;
+/// ... or when X's uncertainty moves the pattern, as the camera sees it, by more than this
+/// fraction of its distance (translation plus rotation times the distance; 0.5 % is 0.3° of
+/// view, about three pixels of a 640-pixel image over 60°).
+const VIEW_FRACTION: f64 = 0.005;
+/// A recording this small that θt thins by more than [`THINNED`] is doubtful.
+const SMALL_RECORDING: usize = 30;
+const THINNED: f64 = 0.3;
+/// A time offset known only to within this many seconds either way is doubtful.
+const OFFSET_INTERVAL_S: f64 = 0.03;
+
+fn median(mut values: Vec<f64>) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    let middle = values.len() / 2;
+    Some(*values.select_nth_unstable_by(middle, f64::total_cmp).1)
+}
+
+/// Judges the calibration of a recording.
+pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
+    let mut checks = Vec::new();
+    let unit = recording.units.name();
+    let frames = &recording.pairing.frames;
+    // Conventions.
+    match &recording.detection {
+        Some(d) if d.contradicted => checks.push(Check {
+            name: "conventions",
+            level: Level::Wrong,
+            message: d
+                .warnings
+                .first()
+                .cloned()
+                .unwrap_or_else(|| "the poses as read do not fit".into()),
+        }),
+        Some(d) if !d.doubts.is_empty() => {
+            for doubt in &d.doubts {
+                checks.push(Check {
+                    name: "conventions",
+                    level: Level::Doubtful,
+                    message: doubt.clone(),
+                });
+            }
+        }
+        Some(d) => checks.push(Check {
+            name: "conventions",
+            level: Level::Good,
+            message: format!(
+                "{} (the other readings fit {:.1}× worse)",
+                crate::detect::describe(&d.chosen),
+                d.separation
+            ),
+        }),
+        None => checks.push(Check {
+            name: "conventions",
+            level: Level::Doubtful,
+            message: "too few motions with rotations over 10° to check which way the poses \
+                      point"
+                .into(),
+        }),
+    }
+    // A mismatch still there after reading was not fixed (units or scales were given).
+    if let Some(flags) = recording
+        .detection
+        .as_ref()
+        .and_then(|d| d.unit_flags.as_ref())
+    {
+        checks.push(Check {
+            name: "units",
+            level: Level::Wrong,
+            message: format!("the hand and eye translations are in different units: pass {flags}"),
+        });
+    }
+    // Residuals against the data's own noise, on motions that do not depend on θt or the
+    // codebook.
+    let motions: Vec<MotionPair> = crate::detect::motion_pairs(frames)
+        .iter()
+        .filter_map(|&(i, j)| MotionPair::between(frames, i, j))
+        .collect();
+    let residual = median(
+        motions
+            .iter()
+            .map(|m| crate::solve::refine::residuals(m, &calibration.x).0.norm())
+            .collect(),
+    );
+    let gap = median(motions.iter().map(|m| invariant_gaps(m).0.abs()).collect());
+    if let (Some(residual), Some(gap)) = (residual, gap) {
+        // Noise-free data have gaps of zero: their residual is judged by itself.
+        let ratio = residual / gap.max(1e-4f64.to_radians());
+        let level = if ratio > RESIDUAL_WRONG {
+            Level::Wrong
+        } else if ratio > RESIDUAL_DOUBTFUL {
+            Level::Doubtful
+        } else {
+            Level::Good
+        };
+        let message = format!(
+            "the median rotation residual of X, {:.3}°, is {ratio:.1} times the median gap \
+             between hand and eye rotation angles, {:.3}° (the data's own noise, whatever X is; \
+             about 2.3 when X explains the motions){}",
+            residual.to_degrees(),
+            gap.to_degrees(),
+            match level {
+                Level::Good => "",
+                _ =>
+                    ": X does not explain the motions; check the conventions, the units and the \
+                     time offset",
+            }
+        );
+        checks.push(Check {
+            name: "residuals",
+            level,
+            message,
+        });
+    }
+    // Plausibility of X.
+    if let Some(c) = recording
+        .detection
+        .as_ref()
+        .and_then(|d| d.chosen_candidate())
+        && c.fits
+        && c.mounted_length > c.fixed_length * 1.5
+    {
+        checks.push(Check {
+            name: "plausibility",
+            level: Level::Doubtful,
+            message: format!(
+                "X is {}; a mount is usually closer to the gripper than the fixed part to the base",
+                crate::detect::meaning(c, unit)
+            ),
+        });
+    }
+    let camera_distance = recording.units.camera_distance;
+    let length = calibration.x.translation.vector.norm();
+    if recording.conventions.setup == crate::pose::Setup::EyeInHand
+        && camera_distance.is_finite()
+        && length > 2.0 * camera_distance
+    {
+        checks.push(Check {
+            name: "plausibility",
+            level: Level::Doubtful,
+            message: format!(
+                "the camera would sit {length:.4} {unit} from the gripper, more than twice its \
+                 distance from the pattern ({camera_distance:.4} {unit})"
+            ),
+        });
+    }
+    if !checks.iter().any(|c| c.name == "plausibility") {
+        let (mount, fixed) = match recording.conventions.setup {
+            crate::pose::Setup::EyeInHand => ("gripper", "base"),
+            crate::pose::Setup::EyeToHand => ("base", "gripper"),
+        };
+        let constant = calibration
+            .frame_fit
+            .as_ref()
+            .map(|f| f.constant)
+            .or_else(|| crate::solve::frames::fit_constant(frames, &calibration.x));
+        let mut message = format!("the camera sits {length:.4} {unit} from the {mount}");
+        if let Some(c) = constant {
+            let _ = write!(
+                message,
+                ", the pattern {:.4} {unit} from the {fixed}",
+                c.translation.vector.norm()
+            );
+        }
+        checks.push(Check {
+            name: "plausibility",
+            level: Level::Good,
+            message,
+        });
+    }
+    // Determination.
+    checks.push(determination(recording, calibration, unit));
+    // The recording.
+    if let Some(a) = &recording.alignment {
+        let [low, high] = a.interval_s;
+        let half = 0.5 * (high - low);
+        checks.push(Check {
+            name: "time offset",
+            level: if half > OFFSET_INTERVAL_S {
+                Level::Doubtful
+            } else {
+                Level::Good
+            },
+            message: format!(
+                "{:+.4} s, within ±{:.1} ms by the residual{}",
+                a.offset_s,
+                1e3 * half,
+                if half > OFFSET_INTERVAL_S {
+                    ": the offset is poorly pinned down, and with it X; record faster motions"
+                } else {
+                    ""
+                }
+            ),
+        });
+    }
+    let counts = &calibration.counts;
+    if counts.frames <= SMALL_RECORDING
+        && counts.relative > 0
+        && counts.preselected < calibration.counts.relative
+        && (counts.relative - counts.preselected) as f64 > THINNED * counts.relative as f64
+    {
+        checks.push(Check {
+            name: "pre-selection",
+            level: Level::Doubtful,
+            message: format!(
+                "θt dropped {} of the {} motions of this small recording: lower θt (0 keeps all), \
+                 or record more poses",
+                counts.relative - counts.preselected,
+                counts.relative
+            ),
+        });
+    }
+    if let Some(c) = calibration
+        .consistency
+        .filter(|c| c.examined > 0 && c.rejected() * 5 > c.examined)
+    {
+        checks.push(Check {
+            name: "consistency",
+            level: Level::Doubtful,
+            message: format!(
+                "{} of {} motions disagree between hand and eye: check the conventions, the \
+                 units and the time offset",
+                c.rejected(),
+                c.examined
+            ),
+        });
+    }
+    if let Some(f) = calibration
+        .frame_fit
+        .as_ref()
+        .filter(|f| f.inliers * 5 < 4 * f.frames)
+    {
+        checks.push(Check {
+            name: "frames",
+            level: Level::Doubtful,
+            message: format!(
+                "only {} of {} frames fit X within their noise: bad detections or a wrong time \
+                 offset",
+                f.inliers, f.frames
+            ),
+        });
+    }
+    checks.sort_by_key(|c| std::cmp::Reverse(c.level));
+    let level = checks.first().map_or(Level::Doubtful, |c| c.level);
+    Verdict { level, checks }
+}
+
+/// How well X is determined: the bootstrap's standard deviations when it ran, else the final
+/// fit's, scaled for the correlation of neighbouring frames' errors.
+fn determination(recording: &Recording, calibration: &Calibration, unit: &str) -> Check {
+    let x = &calibration.x;
+    let (translation, rotation, source) = if let Some(u) = &calibration.uncertainty {
+        (
+            u.translation.map(|i| i.std),
+            u.rotation_deg.map(|i| i.std),
+            format!("{} bootstrap resamples", u.samples),
+        )
+    } else if let Some(f) = &calibration.frame_fit {
+        let block = crate::uncertainty::block_length(&recording.pairing.frames, x);
+        // An error correlated over τ frames makes the frames count τ times less: the block is
+        // six times τ.
+        let inflation = (block as f64 / 6.0).max(1.0).sqrt();
+        (
+            f.predicted_translation_std.map(|s| s * inflation),
+            f.predicted_rotation_std_deg.map(|s| s * inflation),
+            "the final fit".to_string(),
+        )
+    } else {
+        return Check {
+            name: "determination",
+            level: Level::Good,
+            message: "not measured (no final fit, no bootstrap): see the coverage report".into(),
+        };
+    };
+    let length = x.translation.vector.norm();
+    let distance = recording.units.camera_distance;
+    // NaN (not measured) and infinity (not determined) both win.
+    let worst = |values: [f64; 3]| {
+        values.iter().copied().fold(0.0f64, |a, b| {
+            if a.is_nan() || b.is_nan() {
+                f64::NAN
+            } else {
+                a.max(b)
+            }
+        })
+    };
+    let (worst_rotation, worst_translation) = (worst(rotation), worst(translation));
+    if !(worst_rotation.is_finite() && worst_translation.is_finite()) {
+        return Check {
+            name: "determination",
+            level: Level::Doubtful,
+            message: format!(
+                "the motions leave part of X undetermined (from {source}): {}",
+                calibration.coverage.warnings.first().map_or(
+                    "rotate about more axes and by larger angles",
+                    String::as_str
+                )
+            ),
+        };
+    }
+    // How far X's uncertainty moves the pattern in the camera's view, over its distance.
+    let view = (worst_translation + worst_rotation.to_radians() * distance) / distance;
+    let loose = !(worst_rotation <= ROTATION_STD_DEG && view <= VIEW_FRACTION);
+    let mut message = format!(
+        "X is determined to ±{worst_rotation:.3}° and ±{worst_translation:.4} {unit} (1σ, worst \
+         axis, from {source}), which moves the pattern by {:.2} % of its distance as the camera \
+         sees it",
+        100.0 * view
+    );
+    if loose {
+        let _ = write!(
+            message,
+            ": too loose for X's {length:.4} {unit}; {}",
+            calibration.coverage.warnings.first().map_or(
+                "rotate about more axes and by larger angles",
+                String::as_str
+            )
+        );
+    }
+    Check {
+        name: "determination",
+        level: if loose { Level::Doubtful } else { Level::Good },
+        message,
+    }
+}

@@ -1,0 +1,237 @@
+//! The verdict on X: good on a clean recording and stable while θt and the codebook move, wrong
+//! with the fix when the conventions or units are wrong, doubtful when the motions leave X
+//! loose or θt thins a small recording; on the shared real recordings never `good` for the
+//! poorly conditioned one and never `wrong` for the tracker recordings.
+
+mod common;
+
+use common::{eth, quick, read, stream};
+use handeye::Config;
+use handeye::detect::{Declared, Mode};
+use handeye::pipeline;
+use handeye::pose::{Role, Setup};
+use handeye::recording::{Interpretation, Recording, prepare};
+use handeye::select::Method;
+use handeye::synth::{SynthConfig, Synthetic, synthesize};
+use handeye::verdict::{Level, Verdict, judge};
+
+/// The synthetic recording's files, the hand poses inverted and its translations scaled as
+/// asked.
+fn recording_of(
+    s: &Synthetic,
+    invert_hand: bool,
+    hand_scale: f64,
+    how: &Interpretation,
+) -> Recording {
+    let times = s.frames.times.clone().unwrap_or_default();
+    let hand = s
+        .frames
+        .base_from_gripper
+        .iter()
+        .map(|p| {
+            let mut p = if invert_hand { p.inverse() } else { *p };
+            p.translation.vector *= hand_scale;
+            p
+        })
+        .collect();
+    prepare(
+        stream(hand, &times, "hand"),
+        stream(s.frames.camera_from_target.clone(), &times, "eye"),
+        &quick(),
+        how,
+    )
+    .unwrap()
+}
+
+fn verdict(recording: &Recording, config: &Config) -> Verdict {
+    let config = Config {
+        conventions: recording.conventions,
+        ..config.clone()
+    };
+    let c = pipeline::calibrate(&recording.pairing.frames, &config, Method::Vq, None).unwrap();
+    judge(recording, &c)
+}
+
+fn auto() -> Interpretation {
+    Interpretation {
+        mode: Mode::Auto,
+        fix_units: true,
+        every: 1,
+        ..Interpretation::default()
+    }
+}
+
+#[test]
+fn a_clean_recording_is_good_whatever_theta_t_and_the_codebook() {
+    for seed in 1..=3 {
+        let s = synthesize(&SynthConfig {
+            frames: 120,
+            seed,
+            ..SynthConfig::default()
+        });
+        let recording = recording_of(&s, false, 1.0, &auto());
+        for theta_t_deg in [10.0, 15.0, 20.0] {
+            for codebook in [200, 350, 500] {
+                let config = Config {
+                    theta_t_deg,
+                    codebook,
+                    ..quick()
+                };
+                let v = verdict(&recording, &config);
+                assert_eq!(
+                    v.level,
+                    Level::Good,
+                    "seed {seed}, θt {theta_t_deg}, {codebook}: {}",
+                    v.text()
+                );
+                assert!(v.line().starts_with("verdict: good"), "{}", v.line());
+                for name in ["conventions", "residuals", "determination"] {
+                    assert!(
+                        v.checks.iter().any(|c| c.name == name),
+                        "no {name} check: {}",
+                        v.text()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn conventions_given_wrong_are_wrong_and_the_verdict_names_the_fix() {
+    let s = synthesize(&SynthConfig {
+        frames: 80,
+        seed: 4,
+        ..SynthConfig::default()
+    });
+    let given = Interpretation {
+        mode: Mode::Given,
+        declared: Declared::default(),
+        ..auto()
+    };
+    let v = verdict(&recording_of(&s, true, 1.0, &given), &quick());
+    assert_eq!(v.level, Level::Wrong, "{}", v.text());
+    assert!(
+        v.line().contains("--hand-poses gripper_from_base"),
+        "{}",
+        v.line()
+    );
+    // The same files read with auto: good.
+    let v = verdict(&recording_of(&s, true, 1.0, &auto()), &quick());
+    assert_eq!(v.level, Level::Good, "{}", v.text());
+}
+
+#[test]
+fn units_left_mixed_are_wrong_with_the_flags() {
+    let s = synthesize(&SynthConfig {
+        frames: 80,
+        seed: 5,
+        ..SynthConfig::default()
+    });
+    let kept = Interpretation {
+        fix_units: false,
+        ..auto()
+    };
+    let v = verdict(&recording_of(&s, false, 0.001, &kept), &quick());
+    assert_eq!(v.level, Level::Wrong, "{}", v.text());
+    let units = v.checks.iter().find(|c| c.name == "units").unwrap();
+    assert!(
+        units.message.contains("--hand-units m --eye-units mm"),
+        "{}",
+        units.message
+    );
+}
+
+#[test]
+fn rotations_about_one_axis_leave_x_loose_and_say_so() {
+    let s = synthesize(&SynthConfig {
+        frames: 120,
+        seed: 6,
+        single_axis: true,
+        ..SynthConfig::default()
+    });
+    let v = verdict(&recording_of(&s, false, 1.0, &auto()), &quick());
+    assert_eq!(v.level, Level::Doubtful, "{}", v.text());
+    let check = v.checks.iter().find(|c| c.name == "determination").unwrap();
+    assert_eq!(check.level, Level::Doubtful, "{}", v.text());
+    assert!(check.message.contains("undetermined"), "{}", check.message);
+}
+
+#[test]
+fn a_small_recording_thinned_by_theta_t_is_doubtful() {
+    let s = synthesize(&SynthConfig {
+        frames: 10,
+        seed: 7,
+        ..SynthConfig::default()
+    });
+    let recording = recording_of(&s, false, 1.0, &auto());
+    let config = Config {
+        theta_t_deg: 60.0,
+        codebook: 5,
+        ..quick()
+    };
+    let v = verdict(&recording, &config);
+    let check = v.checks.iter().find(|c| c.name == "pre-selection");
+    assert!(
+        check.is_some_and(|c| c.level == Level::Doubtful),
+        "{}",
+        v.text()
+    );
+    assert!(v.level >= Level::Doubtful);
+    let config = Config {
+        theta_t_deg: 0.0,
+        codebook: 5,
+        ..quick()
+    };
+    let v = verdict(&recording, &config);
+    assert!(
+        v.checks.iter().all(|c| c.name != "pre-selection"),
+        "{}",
+        v.text()
+    );
+}
+
+#[test]
+fn the_real_recordings_get_an_honest_verdict() {
+    let Some(dir) = eth() else {
+        return;
+    };
+    let config = Config {
+        time_offset: handeye::config::TimeOffset::Auto,
+        ..quick()
+    };
+    let judge_files = |hand: &str, eye: &str| {
+        let recording = prepare(
+            read(&dir.join(hand), Role::Hand),
+            read(&dir.join(eye), Role::Eye),
+            &config,
+            &auto(),
+        )
+        .unwrap();
+        (verdict(&recording, &config), recording)
+    };
+    // Rotations about one axis: X is not determined, and the verdict says so.
+    let (v, _) = judge_files(
+        "robot_arm_sim/robot_arm_sim_hand.csv",
+        "robot_arm_sim/robot_arm_sim_camera.csv",
+    );
+    assert_ne!(v.level, Level::Good, "{}", v.text());
+    // The depth camera of the tracker recordings: read right, so never wrong.
+    for (hand, eye) in [
+        (
+            "5_falcon/5_falcon_merged-2017-04-07-12-36-38_falcon_vicon.csv",
+            "5_falcon/5_falcon_merged-2017-04-07-12-36-38_W_d.csv",
+        ),
+        (
+            "5_falcon/5_falcon_merged_vicon_falcon-2017-04-07-12-36-38.csv",
+            "5_falcon/5_falcon_merged-2017-04-07-12-36-38_W_d.csv",
+        ),
+    ] {
+        let (v, recording) = judge_files(hand, eye);
+        assert_ne!(v.level, Level::Wrong, "{hand}: {}", v.text());
+        assert_eq!(recording.conventions.setup, Setup::EyeInHand);
+        let conventions = v.checks.iter().find(|c| c.name == "conventions").unwrap();
+        assert_ne!(conventions.level, Level::Wrong, "{}", v.text());
+        eprintln!("{hand}: {}", v.text());
+    }
+}

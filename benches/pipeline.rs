@@ -111,10 +111,49 @@ fn stages(c: &mut Criterion) {
     group.finish();
 }
 
+/// The final fit over every frame (on by default after selection): at the paper's largest size
+/// and at a minute of a 30 Hz camera, from the X that vq gives, with the jitter and wandering
+/// error of a real detector.
+fn final_fit(c: &mut Criterion) {
+    let mut group = c.benchmark_group("final fit");
+    group.sample_size(20);
+    for n in [270, 1_500] {
+        let s = synthesize(&SynthConfig {
+            frames: n,
+            seed: 3,
+            rate_hz: 30.0,
+            eye_rotation_noise_deg: 0.5,
+            eye_translation_noise: 3.0,
+            eye_wander_rotation_deg: 0.2,
+            eye_wander_translation: 1.0,
+            wander_time_s: 0.2,
+            outlier_fraction: 0.03,
+            ..SynthConfig::default()
+        });
+        let config = Config {
+            codebook: 500,
+            frame_fit: false,
+            ..Config::default()
+        };
+        let Ok(start) = calibrate(&s.frames, &config, Method::Vq, None) else {
+            continue;
+        };
+        group.bench_function(format!("fit {n} frames"), |b| {
+            b.iter(|| handeye::solve::frames::fit_frames(black_box(&s.frames), &start.x))
+        });
+        if let Some(fit) = handeye::solve::frames::fit_frames(&s.frames, &start.x) {
+            group.bench_function(format!("bootstrap refit {n} frames"), |b| {
+                b.iter(|| handeye::solve::frames::refit(black_box(&s.frames), &fit))
+            });
+        }
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     // Plots would need fonts that a bare machine lacks; the numbers are what matter.
     config = Criterion::default().without_plots();
-    targets = end_to_end, stages, scale
+    targets = end_to_end, stages, scale, final_fit
 }
 criterion_main!(benches);

@@ -41,6 +41,29 @@ pub struct Counts {
     pub distinct: usize,
 }
 
+/// A recording this small is thinned too much when θt drops more than [`THINNED`] of its
+/// motions: too few remain to average the noise (on 10 poses, θt = 15° dropped 20 of 45 and X
+/// fell outside OpenCV's test bound; with θt = 0 it passed).
+const SMALL_RECORDING: usize = 30;
+const THINNED: f64 = 0.3;
+
+impl Counts {
+    /// What to say when θt thinned a small recording much, naming θt.
+    pub fn thinned_small(&self) -> Option<String> {
+        let dropped = self.relative.checked_sub(self.preselected)?;
+        (self.frames <= SMALL_RECORDING
+            && self.relative > 0
+            && dropped as f64 > THINNED * self.relative as f64)
+            .then(|| {
+                format!(
+                    "θt dropped {dropped} of the {} motions of this small recording: lower θt \
+                     (0 keeps all), or record more poses",
+                    self.relative
+                )
+            })
+    }
+}
+
 /// One X with its errors.
 #[derive(Debug, Clone, Serialize)]
 pub struct Solution {
@@ -411,6 +434,7 @@ fn calibrate_timed(
         || coverage(&fit.candidates, all, &fit.motions, config.axes),
     );
     let mut warnings = fit.selection.warnings.clone();
+    warnings.extend(fit.counts.thinned_small());
     if let Some(c) = fit
         .consistency
         .filter(|c| c.examined > 0 && c.rejected() * 5 > c.examined)

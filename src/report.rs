@@ -590,7 +590,14 @@ pub fn uncertainty_summary(
         .iter()
         .zip(&u.translation)
         .zip([t.x, t.y, t.z])
-        .map(|((a, i), v)| format!("{a} {v:.3} ± {:.3} [{:.3}, {:.3}]", i.std, i.low, i.high))
+        .map(|((a, i), v)| {
+            // To a micrometre in metres, as in millimetres.
+            let d = if unit == "m" { 6 } else { 3 };
+            format!(
+                "{a} {v:.d$} ± {:.d$} [{:.d$}, {:.d$}]",
+                i.std, i.low, i.high
+            )
+        })
         .collect();
     let _ = writeln!(s, "  translation ({unit}): {}", translation.join(", "));
     let rotation: Vec<String> = axes

@@ -128,11 +128,36 @@ const ROTATION_STD_DEG: f64 = 0.5;
 /// fraction of its distance (translation plus rotation times the distance; 0.5 % is 0.3° of
 /// view, about three pixels of a 640-pixel image over 60°).
 const VIEW_FRACTION: f64 = 0.005;
-/// A recording this small that θt thins by more than [`THINNED`] is doubtful.
-const SMALL_RECORDING: usize = 30;
-const THINNED: f64 = 0.3;
-/// A time offset known only to within this many seconds either way is doubtful.
+/// Without the final fit's noise, a time offset known only to within this many seconds either
+/// way is doubtful.
 const OFFSET_INTERVAL_S: f64 = 0.03;
+
+/// Frames this far apart measure the camera's angular speed (consecutive frames would measure
+/// its jitter).
+const SPEED_SPAN_S: f64 = 0.5;
+
+/// The median angular speed of the camera over half a second, degrees per second (none without
+/// timestamps).
+fn median_angular_speed_deg(frames: &crate::pose::Frames) -> Option<f64> {
+    let times = frames.times.as_ref()?;
+    let poses = &frames.camera_from_target;
+    let mut speeds = Vec::new();
+    let mut j = 0;
+    for (i, (e0, t0)) in poses.iter().zip(times).enumerate() {
+        j = j.max(i + 1);
+        while times.get(j).is_some_and(|t| t - t0 < SPEED_SPAN_S) {
+            j += 1;
+        }
+        let (Some(e1), Some(t1)) = (poses.get(j), times.get(j)) else {
+            break;
+        };
+        let dt = t1 - t0;
+        if dt > 0.0 && dt < 2.0 * SPEED_SPAN_S {
+            speeds.push((e0.rotation.inverse() * e1.rotation).angle().to_degrees() / dt);
+        }
+    }
+    median(speeds)
+}
 
 fn median(mut values: Vec<f64>) -> Option<f64> {
     if values.is_empty() {
@@ -300,40 +325,46 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
     if let Some(a) = &recording.alignment {
         let [low, high] = a.interval_s;
         let half = 0.5 * (high - low);
+        // What the offset's uncertainty does to a frame: the camera turns by the angular speed
+        // times it. Below the frames' own rotation noise it cannot move X beyond its noise.
+        let speed = median_angular_speed_deg(frames);
+        let smear = speed.map(|w| w * half);
+        let noise = calibration.frame_fit.as_ref().map(|f| f.rotation_noise_deg);
+        let loose = match (smear, noise) {
+            (Some(smear), Some(noise)) => smear > noise,
+            _ => half > OFFSET_INTERVAL_S,
+        };
+        let mut message = format!(
+            "{:+.4} s, within ±{:.1} ms by the residual",
+            a.offset_s,
+            1e3 * half
+        );
+        if let (Some(smear), Some(speed)) = (smear, speed) {
+            let _ = write!(
+                message,
+                "; at the median angular speed of {speed:.1}°/s that turns a frame by up to \
+                 {smear:.2}°"
+            );
+            if let Some(noise) = noise {
+                let _ = write!(message, ", against {noise:.2}° of noise per frame");
+            }
+        }
+        if loose {
+            message.push_str(
+                ": the offset is poorly pinned down, and with it X; record faster motions",
+            );
+        }
         checks.push(Check {
             name: "time offset",
-            level: if half > OFFSET_INTERVAL_S {
-                Level::Doubtful
-            } else {
-                Level::Good
-            },
-            message: format!(
-                "{:+.4} s, within ±{:.1} ms by the residual{}",
-                a.offset_s,
-                1e3 * half,
-                if half > OFFSET_INTERVAL_S {
-                    ": the offset is poorly pinned down, and with it X; record faster motions"
-                } else {
-                    ""
-                }
-            ),
+            level: if loose { Level::Doubtful } else { Level::Good },
+            message,
         });
     }
-    let counts = &calibration.counts;
-    if counts.frames <= SMALL_RECORDING
-        && counts.relative > 0
-        && counts.preselected < calibration.counts.relative
-        && (counts.relative - counts.preselected) as f64 > THINNED * counts.relative as f64
-    {
+    if let Some(message) = calibration.counts.thinned_small() {
         checks.push(Check {
             name: "pre-selection",
             level: Level::Doubtful,
-            message: format!(
-                "θt dropped {} of the {} motions of this small recording: lower θt (0 keeps all), \
-                 or record more poses",
-                counts.relative - counts.preselected,
-                counts.relative
-            ),
+            message,
         });
     }
     if let Some(c) = calibration

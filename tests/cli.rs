@@ -352,6 +352,24 @@ fn inverted_conventions_give_the_same_result() {
 }
 
 #[test]
+fn errors_exit_with_1_and_usage_errors_with_2() {
+    let usage = handeye(&["calibrate", "--hand", "h.tum"]);
+    assert_eq!(usage.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&usage.stderr).contains("--eye"));
+    let missing = handeye(&[
+        "calibrate",
+        "--hand",
+        "/nonexistent/h.tum",
+        "--eye",
+        "e.tum",
+    ]);
+    assert_eq!(missing.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&missing.stderr);
+    assert_eq!(text.lines().count(), 1, "{text}");
+    assert_eq!(text.matches("No such file").count(), 1, "{text}");
+}
+
+#[test]
 fn a_bad_file_is_one_line_naming_file_and_line() {
     let dir = tempfile::tempdir().unwrap();
     let (hand, _, _) = synth(dir.path(), 20);
@@ -767,4 +785,72 @@ fn format_is_forced_by_name_and_unknown_names_list_the_formats() {
         ),
         "{stderr}"
     );
+}
+
+#[test]
+fn a_real_like_recording_needs_no_flags_but_the_time_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    ok(&[
+        "synth",
+        "--real-like",
+        "--out",
+        out,
+        "--duration",
+        "20",
+        "--seed",
+        "4",
+    ]);
+    let bundled = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample_data/tracker_camera");
+    for folder in [dir.path(), bundled.as_path()] {
+        let file = |name: &str| folder.join(name).to_str().unwrap().to_string();
+        let result = dir.path().join("result.json");
+        ok(&[
+            "calibrate",
+            "--hand",
+            &file("hand.csv"),
+            "--eye",
+            &file("eye.csv"),
+            "--time-offset",
+            "auto",
+            "--truth",
+            &file("truth.json"),
+            "--codebook",
+            "200",
+            "--out",
+            result.to_str().unwrap(),
+        ]);
+        let json: Value = serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
+        assert_eq!(
+            json["conventions"]["eye_poses"], "target_from_camera",
+            "{folder:?}"
+        );
+        assert_eq!(json["conventions"]["hand_poses"], "base_from_gripper");
+        assert_eq!(json["units"]["translation"], "m");
+        let offset = json["time_offset_s"].as_f64().unwrap();
+        assert!((offset - 0.12).abs() < 0.01, "{folder:?}: {offset}");
+        let truth = &json["truth_errors"];
+        assert!(
+            truth["translation_abs"].as_f64().unwrap() < 0.002,
+            "{folder:?}: {truth}"
+        );
+        assert!(
+            truth["rotation_angle_deg"].as_f64().unwrap() < 0.2,
+            "{folder:?}: {truth}"
+        );
+        assert_ne!(json["verdict"]["level"], "wrong");
+    }
+    // Limits named before anything is made.
+    for (flag, value) in [
+        ("--duration", "1e9"),
+        ("--clock-offset", "5"),
+        ("--gaps", "100000"),
+    ] {
+        let out = handeye(&["synth", "--real-like", "--out", out, flag, value]);
+        assert_eq!(out.status.code(), Some(1));
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(flag),
+            "{flag}"
+        );
+    }
 }

@@ -310,6 +310,16 @@ fn a_moveit_samples_file_calibrates_end_to_end() {
 }
 
 #[test]
+fn a_directory_of_current_visp_names_reads_rpe_as_hand_and_cpo_as_eye() {
+    assert_poses(
+        &read("visp_current", Role::Hand),
+        &hand_poses(),
+        Format::Visp,
+    );
+    assert_poses(&read("visp_current", Role::Eye), &eye_poses(), Format::Visp);
+}
+
+#[test]
 fn a_visp_directory_with_hand_and_eye_files_gives_each_role_its_own() {
     assert_poses(&read("visp_mixed", Role::Hand), &hand_poses(), Format::Visp);
     assert_poses(&read("visp_mixed", Role::Eye), &eye_poses(), Format::Visp);

@@ -171,6 +171,15 @@ fn a_small_recording_thinned_by_theta_t_is_doubtful() {
         ..quick()
     };
     let v = verdict(&recording, &config);
+    // The summary's warnings say so too.
+    let c = pipeline::calibrate(&recording.pairing.frames, &config, Method::Vq, None).unwrap();
+    assert!(
+        c.warnings
+            .iter()
+            .any(|w| w.contains("θt dropped") && w.contains("of the 45 motions")),
+        "{:?}",
+        c.warnings
+    );
     let check = v.checks.iter().find(|c| c.name == "pre-selection");
     assert!(
         check.is_some_and(|c| c.level == Level::Doubtful),

@@ -273,6 +273,12 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             ui.end_row();
         }
     });
+    // What reading and pairing noticed (repeated timestamps, gaps, dropped poses).
+    if let Some(pairing) = &app.pairing {
+        for warning in &pairing.warnings {
+            ui.label(RichText::new(format!("⚠ {warning}")).color(Color32::from_rgb(170, 110, 0)));
+        }
+    }
     ui.horizontal_wrapped(|ui| {
         if ui.button("Open hand…").clicked() {
             app.dialog(Some(Role::Hand));
@@ -428,8 +434,8 @@ fn time_offset_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         ui.selectable_value(&mut offset, TimeOffset::None, "none");
         ui.selectable_value(&mut offset, TimeOffset::Auto, "auto")
             .on_hover_text(
-                "Estimate the seconds to add to the eye timestamps: cross-correlation of the \
-                 angular speeds, refined by the calibration residual",
+                "Estimate the seconds to add to the eye timestamps: where the residual of \
+                 H X E = C over every frame is smallest, within ±1 s",
             );
         let mut seconds = match offset {
             TimeOffset::Seconds(s) => s,
@@ -894,11 +900,13 @@ fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
             .num_columns(3)
             .striped(true)
             .show(ui, |ui| {
+                // To a micrometre in metres, as in millimetres.
+                let d = if app.unit() == "m" { 6 } else { 3 };
                 for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
                     let i = &u.translation[k];
-                    ui.label(format!("t{axis}"));
-                    ui.label(RichText::new(format!("{:.3} ± {:.3}", t[k], i.std)).monospace());
-                    ui.label(RichText::new(format!("[{:.3}, {:.3}]", i.low, i.high)).monospace());
+                    ui.label(format!("t{axis} ({})", app.unit()));
+                    ui.label(RichText::new(format!("{:.d$} ± {:.d$}", t[k], i.std)).monospace());
+                    ui.label(RichText::new(format!("[{:.d$}, {:.d$}]", i.low, i.high)).monospace());
                     ui.end_row();
                 }
                 for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {

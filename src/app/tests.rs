@@ -824,3 +824,29 @@ fn a_panic_in_a_calculation_is_reported_and_the_worker_keeps_working() {
     assert!(app.error.is_none(), "{:?}", app.error);
     assert_eq!(app.current().unwrap().counts.used, 123);
 }
+
+#[test]
+fn warnings_from_reading_the_files_are_shown_beside_the_data() {
+    let mut harness = harness();
+    settle(&mut harness);
+    let dir = tempfile::tempdir().unwrap();
+    let synthetic = handeye::synth::synthesize(&handeye::synth::SynthConfig::default());
+    let mut times = synthetic.frames.times.clone().unwrap();
+    // One timestamp written twice in the hand file.
+    times[10] = times[9];
+    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
+    let text = |times: &[f64], poses| handeye::report::tum_text(times, poses, "test");
+    std::fs::write(&hand, text(&times, &synthetic.frames.base_from_gripper)).unwrap();
+    let eye_times = synthetic.frames.times.clone().unwrap();
+    std::fs::write(&eye, text(&eye_times, &synthetic.frames.camera_from_target)).unwrap();
+    harness.state_mut().truth = None;
+    harness.state_mut().open(Role::Hand, &hand);
+    harness.state_mut().open(Role::Eye, &eye);
+    settle(&mut harness);
+    let warnings = harness.state().pairing.as_ref().unwrap().warnings.clone();
+    let repeated = warnings
+        .iter()
+        .find(|w| w.contains("repeated") || w.contains("same timestamp") || w.contains("duplicate"))
+        .unwrap_or_else(|| panic!("{warnings:?}"));
+    harness.get_by_label(&format!("⚠ {repeated}"));
+}

@@ -102,7 +102,8 @@ fn gui(args: GuiArgs) -> Result<()> {
     })
 }
 
-/// Runs the command line and turns an error into one line on stderr and exit code 1.
+/// Runs the command line and turns an error into one line on stderr and exit code 1 (usage
+/// errors are the argument parser's: exit code 2, with the usage).
 pub fn run() -> ExitCode {
     let result = match Cli::try_parse() {
         Ok(cli) => dispatch(cli),
@@ -111,8 +112,17 @@ pub fn run() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            let chain: Vec<String> = error.chain().map(ToString::to_string).collect();
-            eprintln!("error: {}", chain.join(": "));
+            // A typed error often carries its source's words already: say them once.
+            let mut line = String::new();
+            for cause in error.chain().map(|c| c.to_string()) {
+                if !line.contains(&cause) {
+                    if !line.is_empty() {
+                        line.push_str(": ");
+                    }
+                    line.push_str(&cause);
+                }
+            }
+            eprintln!("error: {line}");
             ExitCode::FAILURE
         }
     }

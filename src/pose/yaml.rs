@@ -8,7 +8,8 @@
 //! - easy_handeye2's samples: a list (or `samples:`) of `robot` (hand) and `tracking` (eye), each
 //!   `translation {x y z}` and `rotation {x y z w}`.
 //! - ViSP's vpPoseVector: `rows: 6`, `cols: 1`, `data:` tx ty tz θux θuy θuz; one pose per YAML
-//!   document, or a directory of such files (ViSP's `pose_fPe_1.yaml`, `pose_fPe_2.yaml`, …).
+//!   document, or a directory of such files (ViSP's `pose_fPe_1.yaml` or `pose_rPe_1.yaml`,
+//!   `pose_cPo_1.yaml`, …).
 
 use std::path::Path;
 
@@ -376,8 +377,9 @@ fn prefix(stem: &str) -> &str {
 }
 
 /// A directory of ViSP pose files, ordered by the number in their names. ViSP keeps hand
-/// (`pose_fPe_k`) and eye (`pose_cPo_k`) files side by side: with several name prefixes, the
-/// role picks `fPe` or `cPo`, or `only_prefix` the one given.
+/// (`pose_fPe_k`, in current ViSP `pose_rPe_k`) and eye (`pose_cPo_k`) files side by side:
+/// with several name prefixes, the role picks `fPe`/`rPe` or `cPo`, or `only_prefix` the one
+/// given.
 pub(crate) fn read_visp_directory(dir: &Path, options: &ReadOptions) -> Result<PoseStream> {
     read_visp_files(dir, options, None)
 }
@@ -422,11 +424,15 @@ fn read_visp_files(
         (Some(p), _) => p.to_string(),
         (None, [one]) => (*one).to_string(),
         (None, many) => {
-            let key = match options.role {
-                Some(Role::Eye) => "cPo",
-                _ => "fPe",
+            // Older ViSP names the robot poses fPe (flange), current ViSP rPe (reference).
+            let keys: &[&str] = match options.role {
+                Some(Role::Eye) => &["cPo"],
+                _ => &["fPe", "rPe"],
             };
-            let matching: Vec<&&str> = many.iter().filter(|p| p.contains(key)).collect();
+            let matching: Vec<&&str> = many
+                .iter()
+                .filter(|p| keys.iter().any(|key| p.contains(key)))
+                .collect();
             match matching.as_slice() {
                 [one] => (**one).to_string(),
                 _ => {

@@ -306,16 +306,28 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
             .map(|f| f.constant)
             .or_else(|| crate::solve::frames::fit_constant(frames, &calibration.x));
         let mut message = format!("the camera sits {length:.4} {unit} from the {mount}");
+        let mut level = Level::Good;
         if let Some(c) = constant {
-            let _ = write!(
-                message,
-                ", the pattern {:.4} {unit} from the {fixed}",
-                c.translation.vector.norm()
-            );
+            let other = c.translation.vector.norm();
+            let _ = write!(message, ", the pattern {other:.4} {unit} from the {fixed}");
+            // The size prior of the detection, on the final X: what rides on the gripper (the
+            // camera eye-in-hand, the pattern eye-to-hand) sits closer to it than the fixed
+            // part to the base.
+            let (on_gripper, fixed_part) = match recording.conventions.setup {
+                crate::pose::Setup::EyeInHand => (length, other),
+                crate::pose::Setup::EyeToHand => (other, length),
+            };
+            if on_gripper > 1.5 * fixed_part {
+                level = Level::Doubtful;
+                message.push_str(
+                    ": what rides on the gripper is usually closer to it than the fixed part is \
+                     to the base",
+                );
+            }
         }
         checks.push(Check {
             name: "plausibility",
-            level: Level::Good,
+            level,
             message,
         });
     }

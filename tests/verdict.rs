@@ -244,3 +244,25 @@ fn the_real_recordings_get_an_honest_verdict() {
         eprintln!("{hand}: {}", v.text());
     }
 }
+
+#[test]
+fn a_clean_eye_to_hand_recording_is_good_and_plausible() {
+    for seed in 1..=3 {
+        let s = synthesize(&SynthConfig {
+            frames: 120,
+            seed,
+            setup: Setup::EyeToHand,
+            ..SynthConfig::default()
+        });
+        let recording = recording_of(&s, false, 1.0, &auto());
+        assert_eq!(recording.conventions.setup, Setup::EyeToHand);
+        let v = verdict(&recording, &quick());
+        assert_eq!(v.level, Level::Good, "seed {seed}: {}", v.text());
+        let plausibility = v.checks.iter().find(|c| c.name == "plausibility").unwrap();
+        assert!(
+            plausibility.message.contains("from the base"),
+            "{}",
+            plausibility.message
+        );
+    }
+}

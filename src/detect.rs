@@ -44,6 +44,7 @@ use crate::config::{Config, TimeOffset};
 use crate::motion::{MotionPair, axis_angle};
 use crate::pose::{Conventions, EyeConvention, Frames, HandConvention, PoseStream, Setup};
 use crate::solve::{Solver, solve};
+use crate::stats::median;
 
 /// Motions used for scoring, at most.
 const MAX_MOTIONS: usize = 600;
@@ -54,7 +55,7 @@ const MIN_ANGLE_DEG: f64 = 10.0;
 /// One class of readings fits clearly better when its residual is this many times smaller.
 pub const CLEAR_SEPARATION: f64 = 2.0;
 /// The size prior abstains when the mounted and the fixed transform are within this factor.
-const SIZE_UNDECIDED: f64 = 1.5;
+pub(crate) const SIZE_UNDECIDED: f64 = 1.5;
 /// The field-of-view prior speaks when one reading keeps the pattern within
 /// [`FOV_NARROW_DEG`] of the camera's optical axis (median; [`FOV_EDGE_DEG`] for nine frames in
 /// ten) and the other reading puts it at least twice as far off, beyond [`FOV_NARROW_DEG`].
@@ -288,18 +289,6 @@ pub(crate) fn motion_pairs(frames: &Frames) -> Vec<(usize, usize)> {
     });
     let stride = pairs.len().div_ceil(MAX_MOTIONS).max(1);
     pairs.into_iter().step_by(stride).collect()
-}
-
-fn median(mut values: Vec<f64>) -> Option<f64> {
-    if values.is_empty() {
-        return None;
-    }
-    let middle = values.len() / 2;
-    Some(
-        *values
-            .select_nth_unstable_by(middle, |a, b| a.total_cmp(b))
-            .1,
-    )
 }
 
 /// The hand/eye unit ratio from the pitches of motions with the larger eye pitches.

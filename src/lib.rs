@@ -39,6 +39,7 @@ pub mod report;
 pub mod select;
 pub mod session;
 pub mod solve;
+mod stats;
 pub mod synth;
 pub mod timing;
 pub mod uncertainty;

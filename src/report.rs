@@ -115,8 +115,8 @@ pub fn result_json(
     config: &Config,
     inputs: &[InputFile],
     recording: Option<&Recording>,
-    verdict: Option<&crate::verdict::Verdict>,
 ) -> Value {
+    let verdict = calibration.verdict.as_ref();
     let setup = config.conventions.setup;
     let units = recording.map(|r| r.units);
     let mut root = Map::new();
@@ -439,8 +439,8 @@ pub fn summary(
     calibration: &Calibration,
     config: &Config,
     recording: Option<&Recording>,
-    verdict: Option<&crate::verdict::Verdict>,
 ) -> String {
+    let verdict = calibration.verdict.as_ref();
     let setup = config.conventions.setup;
     let unit = recording.map_or("units", |r| r.units.name());
     let x = &calibration.x;
@@ -591,8 +591,7 @@ pub fn uncertainty_summary(
         .zip(&u.translation)
         .zip([t.x, t.y, t.z])
         .map(|((a, i), v)| {
-            // To a micrometre in metres, as in millimetres.
-            let d = if unit == "m" { 6 } else { 3 };
+            let d = micrometre_decimals(unit);
             format!(
                 "{a} {v:.d$} ± {:.d$} [{:.d$}, {:.d$}]",
                 i.std, i.low, i.high
@@ -612,6 +611,11 @@ pub fn uncertainty_summary(
         .collect();
     let _ = writeln!(s, "  rotation: {}", rotation.join(", "));
     s
+}
+
+/// Decimals that show a length in `unit` to a micrometre (in metres as in millimetres).
+pub fn micrometre_decimals(unit: &str) -> usize {
+    if unit == "m" { 6 } else { 3 }
 }
 
 /// The time alignment in one line.

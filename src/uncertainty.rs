@@ -23,6 +23,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::pose::Frames;
+use crate::stats::median;
 
 /// A standard deviation and a 95% interval of one component.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -153,14 +154,8 @@ pub fn block_length(frames: &Frames, x: &Isometry3<f64>) -> usize {
     let Some(constant) = crate::solve::frames::fit_constant(frames, x) else {
         return 1;
     };
-    let residuals: Vec<[f64; 6]> = frames
-        .base_from_gripper
-        .iter()
-        .zip(&frames.camera_from_target)
-        .map(|(h, e)| {
-            let (r, t) = crate::solve::frames::frame_residual(h, e, x, &constant);
-            [r.x, r.y, r.z, t.x, t.y, t.z]
-        })
+    let residuals: Vec<[f64; 6]> = crate::solve::frames::frame_residuals(frames, x, &constant)
+        .map(|(r, t)| [r.x, r.y, r.z, t.x, t.y, t.z])
         .collect();
     if residuals.len() < 4 {
         return 1;
@@ -171,8 +166,9 @@ pub fn block_length(frames: &Frames, x: &Isometry3<f64>) -> usize {
     let columns: Vec<Vec<f64>> = (0..6)
         .map(|c| {
             let values: Vec<f64> = residuals.iter().map(|r| r[c]).collect();
-            let centre = median(values.clone());
-            let spread = 1.4826 * median(values.iter().map(|v| (v - centre).abs()).collect());
+            let centre = median(values.clone()).unwrap_or(0.0);
+            let spread =
+                1.4826 * median(values.iter().map(|v| (v - centre).abs()).collect()).unwrap_or(0.0);
             let clip = 3.0 * spread.max(1e-300);
             let values: Vec<f64> = values
                 .iter()
@@ -225,16 +221,6 @@ pub fn block_length(frames: &Frames, x: &Isometry3<f64>) -> usize {
     };
     let block = (BLOCK_TIMES_TAU * tau.max(1.0)).max(BLOCK_TIMES_MEMORY * memory);
     (block.round() as usize).clamp(1, limit)
-}
-
-/// The median of the values.
-fn median(mut values: Vec<f64>) -> f64 {
-    if values.is_empty() {
-        return 0.0;
-    }
-    let middle = values.len() / 2;
-    let (_, value, _) = values.select_nth_unstable_by(middle, f64::total_cmp);
-    *value
 }
 
 /// Standard deviation and percentile interval of the values (sorted in place).

@@ -28,6 +28,7 @@ use serde::Serialize;
 use crate::motion::{MotionPair, invariant_gaps};
 use crate::pipeline::Calibration;
 use crate::recording::Recording;
+use crate::stats::median;
 
 /// How far X can be trusted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -159,14 +160,6 @@ fn median_angular_speed_deg(frames: &crate::pose::Frames) -> Option<f64> {
     median(speeds)
 }
 
-fn median(mut values: Vec<f64>) -> Option<f64> {
-    if values.is_empty() {
-        return None;
-    }
-    let middle = values.len() / 2;
-    Some(*values.select_nth_unstable_by(middle, f64::total_cmp).1)
-}
-
 /// Judges the calibration of a recording.
 pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
     let mut checks = Vec::new();
@@ -264,24 +257,9 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
         });
     }
     // Plausibility of X.
-    if let Some(c) = recording
-        .detection
-        .as_ref()
-        .and_then(|d| d.chosen_candidate())
-        && c.fits
-        && c.mounted_length > c.fixed_length * 1.5
-    {
-        checks.push(Check {
-            name: "plausibility",
-            level: Level::Doubtful,
-            message: format!(
-                "X is {}; a mount is usually closer to the gripper than the fixed part to the base",
-                crate::detect::meaning(c, unit)
-            ),
-        });
-    }
-    let camera_distance = recording.units.camera_distance;
     let length = calibration.x.translation.vector.norm();
+    checks.push(size_plausibility(recording, calibration, unit));
+    let camera_distance = recording.units.camera_distance;
     if recording.conventions.setup == crate::pose::Setup::EyeInHand
         && camera_distance.is_finite()
         && length > 2.0 * camera_distance
@@ -293,42 +271,6 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
                 "the camera would sit {length:.4} {unit} from the gripper, more than twice its \
                  distance from the pattern ({camera_distance:.4} {unit})"
             ),
-        });
-    }
-    if !checks.iter().any(|c| c.name == "plausibility") {
-        let (mount, fixed) = match recording.conventions.setup {
-            crate::pose::Setup::EyeInHand => ("gripper", "base"),
-            crate::pose::Setup::EyeToHand => ("base", "gripper"),
-        };
-        let constant = calibration
-            .frame_fit
-            .as_ref()
-            .map(|f| f.constant)
-            .or_else(|| crate::solve::frames::fit_constant(frames, &calibration.x));
-        let mut message = format!("the camera sits {length:.4} {unit} from the {mount}");
-        let mut level = Level::Good;
-        if let Some(c) = constant {
-            let other = c.translation.vector.norm();
-            let _ = write!(message, ", the pattern {other:.4} {unit} from the {fixed}");
-            // The size prior of the detection, on the final X: what rides on the gripper (the
-            // camera eye-in-hand, the pattern eye-to-hand) sits closer to it than the fixed
-            // part to the base.
-            let (on_gripper, fixed_part) = match recording.conventions.setup {
-                crate::pose::Setup::EyeInHand => (length, other),
-                crate::pose::Setup::EyeToHand => (other, length),
-            };
-            if on_gripper > 1.5 * fixed_part {
-                level = Level::Doubtful;
-                message.push_str(
-                    ": what rides on the gripper is usually closer to it than the fixed part is \
-                     to the base",
-                );
-            }
-        }
-        checks.push(Check {
-            name: "plausibility",
-            level,
-            message,
         });
     }
     // Determination.
@@ -416,6 +358,44 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
 
 /// How well X is determined: the bootstrap's standard deviations when it ran, else the final
 /// fit's, scaled for the correlation of neighbouring frames' errors.
+/// The size prior of the detection, on the final X: what rides on the gripper (the camera
+/// eye-in-hand, the pattern eye-to-hand) sits closer to it than the fixed part to the base.
+fn size_plausibility(recording: &Recording, calibration: &Calibration, unit: &str) -> Check {
+    let frames = &recording.pairing.frames;
+    let length = calibration.x.translation.vector.norm();
+    let (mount, fixed) = match recording.conventions.setup {
+        crate::pose::Setup::EyeInHand => ("gripper", "base"),
+        crate::pose::Setup::EyeToHand => ("base", "gripper"),
+    };
+    let constant = calibration
+        .frame_fit
+        .as_ref()
+        .map(|f| f.constant)
+        .or_else(|| crate::solve::frames::fit_constant(frames, &calibration.x));
+    let mut message = format!("the camera sits {length:.4} {unit} from the {mount}");
+    let mut level = Level::Good;
+    if let Some(c) = constant {
+        let other = c.translation.vector.norm();
+        let _ = write!(message, ", the pattern {other:.4} {unit} from the {fixed}");
+        let (on_gripper, fixed_part) = match recording.conventions.setup {
+            crate::pose::Setup::EyeInHand => (length, other),
+            crate::pose::Setup::EyeToHand => (other, length),
+        };
+        if on_gripper > crate::detect::SIZE_UNDECIDED * fixed_part {
+            level = Level::Doubtful;
+            message.push_str(
+                ": what rides on the gripper is usually closer to it than the fixed part is \
+                 to the base",
+            );
+        }
+    }
+    Check {
+        name: "plausibility",
+        level,
+        message,
+    }
+}
+
 fn determination(recording: &Recording, calibration: &Calibration, unit: &str) -> Check {
     let x = &calibration.x;
     let (translation, rotation, source) = if let Some(u) = &calibration.uncertainty {

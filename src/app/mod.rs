@@ -492,13 +492,11 @@ impl HandeyeApp {
                     Some(result) => {
                         self.results.bootstrap_progress = None;
                         match result {
-                            Ok(u) => {
+                            Ok(judged) => {
                                 if let Some(Ok(row)) = self.results.rows.get_mut(&method) {
-                                    row.uncertainty = Some(u);
-                                    // The intervals are what the verdict judges determination
-                                    // by, once they are in.
-                                    if let Some(recording) = &self.recording {
-                                        row.verdict = Some(handeye::verdict::judge(recording, row));
+                                    row.uncertainty = Some(judged.uncertainty);
+                                    if judged.verdict.is_some() {
+                                        row.verdict = judged.verdict;
                                     }
                                 }
                             }
@@ -560,7 +558,6 @@ impl HandeyeApp {
             &self.settings.config,
             &inputs,
             self.recording.as_deref(),
-            calibration.verdict.as_ref(),
         );
         if let Err(e) =
             handeye::session::refuse_inputs(path, inputs.iter().map(|i| i.path.as_path()))

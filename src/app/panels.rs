@@ -900,8 +900,7 @@ fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
             .num_columns(3)
             .striped(true)
             .show(ui, |ui| {
-                // To a micrometre in metres, as in millimetres.
-                let d = if app.unit() == "m" { 6 } else { 3 };
+                let d = handeye::report::micrometre_decimals(app.unit());
                 for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
                     let i = &u.translation[k];
                     ui.label(format!("t{axis} ({})", app.unit()));

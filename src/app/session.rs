@@ -139,13 +139,7 @@ impl HandeyeApp {
             every: 1,
         };
         let result = self.current().map(|c| {
-            report::result_json(
-                c,
-                &self.settings.config,
-                &inputs,
-                self.recording.as_deref(),
-                c.verdict.as_ref(),
-            )
+            report::result_json(c, &self.settings.config, &inputs, self.recording.as_deref())
         });
         Session::new(&inputs, reading, &self.settings.config, result)
     }

@@ -24,6 +24,13 @@ pub struct DataSet {
     pub recording: Option<Arc<handeye::recording::Recording>>,
 }
 
+/// The bootstrap's intervals with the verdict they make.
+#[derive(Debug)]
+pub struct Judged {
+    pub uncertainty: Uncertainty,
+    pub verdict: Option<handeye::verdict::Verdict>,
+}
+
 /// What the UI asks for.
 pub enum Request {
     /// Table 1 rows for the current parameters, `config.select` first.
@@ -69,7 +76,8 @@ pub enum Response {
         method: Method,
         done: usize,
         total: usize,
-        result: Option<Result<Uncertainty, String>>,
+        /// The intervals and the chosen row's verdict judged again with them.
+        result: Option<Result<Judged, String>>,
     },
     /// Sweep progress and, at the end, its points.
     Sweep {
@@ -175,7 +183,7 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 });
                 // The chosen method first, the slow exhaustive search last.
                 let mut order = vec![config.select];
-                let mut chosen_x = None;
+                let mut chosen = None;
                 for method in [
                     Method::Vq,
                     Method::Temporal,
@@ -201,8 +209,9 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                         Box::new(c)
                     })
                     .map_err(|e| e.to_string());
-                    if method == config.select {
-                        chosen_x = result.as_ref().ok().map(|c| c.x);
+                    // The bootstrap judges the chosen row again with its intervals.
+                    if method == config.select && config.bootstrap > 0 {
+                        chosen = result.as_ref().ok().cloned();
                     }
                     send(Response::Row { id, method, result });
                     if let Some(newer) = superseded(inbox) {
@@ -213,8 +222,9 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 if pending.is_none() {
                     send(Response::Done { id });
                 }
-                if let (None, Some(x), true) = (&pending, chosen_x, config.bootstrap > 0) {
+                if let (None, Some(mut chosen), true) = (&pending, chosen, config.bootstrap > 0) {
                     let (method, total) = (config.select, config.bootstrap);
+                    let x = chosen.x;
                     let result =
                         pipeline::bootstrap(&data.frames, &config, method, &x, total, |done| {
                             send(Response::Bootstrap {
@@ -228,7 +238,19 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                             pending.is_none()
                         });
                     let result = match result {
-                        Ok(Some(u)) => Some(Ok(u)),
+                        // The intervals are what the verdict judges determination by, once
+                        // they are in.
+                        Ok(Some(uncertainty)) => {
+                            chosen.uncertainty = Some(uncertainty.clone());
+                            let verdict = data
+                                .recording
+                                .as_ref()
+                                .map(|r| handeye::verdict::judge(r, &chosen));
+                            Some(Ok(Judged {
+                                uncertainty,
+                                verdict,
+                            }))
+                        }
                         Ok(None) => None,
                         Err(e) => Some(Err(e.to_string())),
                     };

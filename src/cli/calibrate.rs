@@ -64,19 +64,14 @@ pub fn run(args: Args) -> Result<()> {
         .context("estimating the uncertainty of X")?;
         bar.finish_and_clear();
     }
-    let verdict = handeye::verdict::judge(&loaded.recording, &calibration);
+    calibration.verdict = Some(handeye::verdict::judge(&loaded.recording, &calibration));
     if !args.input.quiet {
         for warning in &calibration.warnings {
             eprintln!("warning: {warning}");
         }
         print!(
             "{}",
-            report::summary(
-                &calibration,
-                &config,
-                Some(&loaded.recording),
-                Some(&verdict)
-            )
+            report::summary(&calibration, &config, Some(&loaded.recording))
         );
     }
     let json = report::result_json(
@@ -84,7 +79,6 @@ pub fn run(args: Args) -> Result<()> {
         &config,
         &loaded.inputs,
         Some(&loaded.recording),
-        Some(&verdict),
     );
     if let Some(out) = &args.out {
         let text = serde_json::to_string_pretty(&json)?;

@@ -77,6 +77,19 @@ pub fn frame_residual(
     (d.rotation.scaled_axis(), d.translation.vector)
 }
 
+/// Every frame's residual at X and C, in frame order.
+pub fn frame_residuals<'a>(
+    frames: &'a Frames,
+    x: &'a Isometry3<f64>,
+    constant: &'a Isometry3<f64>,
+) -> impl Iterator<Item = (Vector3<f64>, Vector3<f64>)> + 'a {
+    frames
+        .base_from_gripper
+        .iter()
+        .zip(&frames.camera_from_target)
+        .map(|(h, e)| frame_residual(h, e, x, constant))
+}
+
 /// C for a given X: the mean of `H X E` over the frames (`None` without frames).
 pub fn fit_constant(frames: &Frames, x: &Isometry3<f64>) -> Option<Isometry3<f64>> {
     let products: Vec<Isometry3<f64>> = frames
@@ -103,22 +116,10 @@ pub fn fit_constant(frames: &Frames, x: &Isometry3<f64>) -> Option<Isometry3<f64
 /// Robust per-axis scales of the two residual kinds at X and C, with floors so that noise-free
 /// data do not divide by zero.
 fn scales(frames: &Frames, x: &Isometry3<f64>, constant: &Isometry3<f64>) -> (f64, f64) {
-    let (mut rotations, mut translations): (Vec<f64>, Vec<f64>) = frames
-        .base_from_gripper
-        .iter()
-        .zip(&frames.camera_from_target)
-        .map(|(h, e)| {
-            let (r, t) = frame_residual(h, e, x, constant);
-            (r.norm(), t.norm())
-        })
+    let (rotations, translations): (Vec<f64>, Vec<f64>) = frame_residuals(frames, x, constant)
+        .map(|(r, t)| (r.norm(), t.norm()))
         .unzip();
-    let median = |v: &mut Vec<f64>| {
-        if v.is_empty() {
-            return 0.0;
-        }
-        let middle = v.len() / 2;
-        *v.select_nth_unstable_by(middle, f64::total_cmp).1
-    };
+    let median = |v: Vec<f64>| crate::stats::median(v).unwrap_or(0.0);
     let length = x
         .translation
         .vector
@@ -126,8 +127,8 @@ fn scales(frames: &Frames, x: &Isometry3<f64>, constant: &Isometry3<f64>) -> (f6
         .max(constant.translation.vector.norm())
         .max(1e-300);
     (
-        (median(&mut rotations) / MEDIAN_CHI3).max(1e-12),
-        (median(&mut translations) / MEDIAN_CHI3).max(1e-12 * length),
+        (median(rotations) / MEDIAN_CHI3).max(1e-12),
+        (median(translations) / MEDIAN_CHI3).max(1e-12 * length),
     )
 }
 
@@ -163,15 +164,10 @@ impl Problem<'_> {
         let (x, c) = self.transforms(p);
         let n = self.frames.len();
         let mut out = DVector::zeros(6 * n);
-        for (k, ((h, e), w)) in self
-            .frames
-            .base_from_gripper
-            .iter()
-            .zip(&self.frames.camera_from_target)
+        for (k, ((r, t), w)) in frame_residuals(self.frames, &x, &c)
             .zip(self.weights)
             .enumerate()
         {
-            let (r, t) = frame_residual(h, e, &x, &c);
             let w = w.sqrt();
             out.fixed_rows_mut::<3>(6 * k)
                 .copy_from(&(r * (w / self.rotation_scale)));
@@ -274,17 +270,31 @@ impl Problem<'_> {
     }
 }
 
+impl Problem<'_> {
+    /// The normal equations JᵀJ and Jᵀr at `p`, accumulated frame by frame (no 6n × 12 matrix
+    /// is built), with the sum of squared residuals.
+    fn normal_equations(
+        &self,
+        p: &SVector<f64, 12>,
+    ) -> (SMatrix<f64, 12, 12>, SVector<f64, 12>, f64) {
+        let mut normal = SMatrix::<f64, 12, 12>::zeros();
+        let mut gradient = SVector::<f64, 12>::zeros();
+        let mut squares = 0.0;
+        self.for_each_block(p, |_, block, residual| {
+            normal += block.transpose() * block;
+            gradient += block.transpose() * residual;
+            squares += residual.norm_squared();
+        });
+        (normal, gradient, squares)
+    }
+}
+
 /// The weighted sum of squared normalised residuals, without building them.
 fn cost(problem: &Problem<'_>, p: &SVector<f64, 12>) -> f64 {
     let (x, c) = problem.transforms(p);
-    problem
-        .frames
-        .base_from_gripper
-        .iter()
-        .zip(&problem.frames.camera_from_target)
+    frame_residuals(problem.frames, &x, &c)
         .zip(problem.weights)
-        .map(|((h, e), w)| {
-            let (r, t) = frame_residual(h, e, &x, &c);
+        .map(|((r, t), w)| {
             w * (r.norm_squared() / problem.rotation_scale.powi(2)
                 + t.norm_squared() / problem.translation_scale.powi(2))
         })
@@ -361,12 +371,8 @@ fn cauchy_weights(
     c: &Isometry3<f64>,
     (rotation_scale, translation_scale): (f64, f64),
 ) -> Vec<f64> {
-    frames
-        .base_from_gripper
-        .iter()
-        .zip(&frames.camera_from_target)
-        .map(|(h, e)| {
-            let (r, t) = frame_residual(h, e, x, c);
+    frame_residuals(frames, x, c)
+        .map(|(r, t)| {
             let d2 = r.norm_squared() / rotation_scale.powi(2)
                 + t.norm_squared() / translation_scale.powi(2);
             1.0 / (1.0 + d2 / (CAUCHY * CAUCHY))
@@ -446,13 +452,7 @@ fn weighted_fit(
 fn gauss_newton(mut problem: Problem<'_>, mut current: f64) -> (Problem<'_>, usize) {
     let mut evaluations = 0;
     for _ in 0..GAUSS_NEWTON_STEPS {
-        // The normal equations, accumulated frame by frame: no 6n×12 matrix is built.
-        let mut normal = SMatrix::<f64, 12, 12>::zeros();
-        let mut gradient = SVector::<f64, 12>::zeros();
-        problem.for_each_block(&problem.params, |_, block, residual| {
-            normal += block.transpose() * block;
-            gradient += block.transpose() * residual;
-        });
+        let (normal, gradient, _) = problem.normal_equations(&problem.params);
         evaluations += 1;
         if !(normal.iter().all(|v| v.is_finite()) && gradient.iter().all(|v| v.is_finite())) {
             break;
@@ -538,10 +538,10 @@ fn predicted_std(
         params: SVector::zeros(),
     };
     let nothing = ([f64::NAN; 3], [f64::NAN; 3]);
-    let Some(jacobian) = problem.jacobian() else {
+    let (information, _, squares) = problem.normal_equations(&SVector::zeros());
+    if !(information.iter().all(|v| v.is_finite()) && squares.is_finite()) {
         return nothing;
-    };
-    let information: SMatrix<f64, 12, 12> = jacobian.transpose() * &jacobian;
+    }
     // By eigenvalues rather than an inverse: motions about one axis leave directions of X that
     // no frame constrains (the translation along that axis), and their standard deviation is
     // infinite, not whatever an inverse of a nearly singular matrix gives.
@@ -556,8 +556,8 @@ fn predicted_std(
     }
     // The variance of a normalised residual, as the fit left them (1 for Gaussian noise at the
     // robust scales).
-    let dof = (jacobian.nrows() as f64 - 12.0).max(1.0);
-    let variance = problem.residual_vector(&SVector::zeros()).norm_squared() / dof;
+    let dof = (6.0 * frames.len() as f64 - 12.0).max(1.0);
+    let variance = squares / dof;
     // X's parameters: rotation (radians) and translation (in units of the translation scale).
     let std = |k: usize| {
         let mut sum = 0.0;

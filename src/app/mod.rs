@@ -3,7 +3,10 @@
 //! paper's Table 1 and Fig. 3/4, and exports the result JSON. It computes no calibration itself:
 //! every number comes from the library through [`worker`].
 
+mod help;
+mod history;
 mod panels;
+pub mod prompt;
 pub mod session;
 pub mod sphere;
 mod sweep;
@@ -12,7 +15,7 @@ pub mod worker;
 #[cfg(test)]
 mod tests;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
@@ -44,16 +47,22 @@ pub struct Initial {
     pub autosave: Option<(PathBuf, session::Slot)>,
 }
 
-/// What persists between runs.
+/// The window's settings. The parameters and the reading options belong to a data set: they
+/// are not carried to the next start (the sample opens with its own) but kept with each data set
+/// in `recent`, so reopening one restores how it was calibrated.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Settings {
+    #[serde(skip)]
     pub config: Config,
     /// Quaternion order, Euler angles, scale: how pose files are read.
+    #[serde(skip)]
     pub reading: Reading,
     pub show_rejected: bool,
     pub colour_by_cluster: bool,
-    pub recent: Vec<PathBuf>,
+    /// Data sets opened before, newest first, each with the settings it was last used with.
+    #[serde(rename = "recent_sets")]
+    pub recent: Vec<RecentSet>,
     pub camera: OrbitCamera,
 }
 
@@ -68,6 +77,64 @@ impl Default for Settings {
             camera: OrbitCamera::default(),
         }
     }
+}
+
+/// A data set opened before: its files and how it was read and calibrated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecentSet {
+    pub hand: PathBuf,
+    /// The same as `hand` for a file holding both streams.
+    pub eye: PathBuf,
+    pub truth: Option<PathBuf>,
+    pub reading: Reading,
+    pub config: Config,
+}
+
+impl RecentSet {
+    /// "hand.csv + eye.csv in /data/run3", for menus.
+    pub fn label(&self) -> String {
+        let name = |p: &Path| {
+            p.file_name()
+                .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into())
+        };
+        let folder = self
+            .hand
+            .parent()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        let files = if self.hand == self.eye {
+            name(&self.hand)
+        } else {
+            format!("{} + {}", name(&self.hand), name(&self.eye))
+        };
+        if folder.is_empty() {
+            files
+        } else {
+            format!("{files} in {folder}")
+        }
+    }
+}
+
+/// What an error is about: it stays until that changes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum About {
+    /// Reading a file for this role.
+    Input(Role),
+    /// Pairing the hand and eye streams.
+    Pairing,
+    /// Writing the result.
+    Export,
+    /// Opening or saving a session.
+    Session,
+    /// A calculation that failed or panicked.
+    Calculation,
+}
+
+/// An error shown in the window until what it is about changes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    pub about: About,
+    pub text: String,
 }
 
 /// How pose files are read: the options of every reader, with a scale per stream.
@@ -123,10 +190,10 @@ pub enum Role {
 
 /// Answers of file dialogs, which run on their own threads so the UI never waits.
 enum Dialog {
-    Open(Role, PathBuf),
-    Export(PathBuf),
-    OpenSession(PathBuf),
-    SaveSession(PathBuf),
+    Chosen(prompt::Purpose, PathBuf),
+    /// The dialog could not open: the path field is offered instead.
+    Failed(prompt::Purpose),
+    Cancelled,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -139,7 +206,13 @@ pub enum Tab {
 #[derive(Default)]
 pub struct Results {
     pub id: u64,
+    /// The data set and parameters of the newest request: what an export of its rows records.
+    pub request: Option<(DataSet, Config)>,
+    /// Rows of the current data set; a row of an older request stays on screen (marked as
+    /// recomputing) until the newest one replaces it.
     pub rows: BTreeMap<Method, Result<Box<Calibration>, String>>,
+    /// The methods whose row came from the newest request.
+    pub fresh: BTreeSet<Method>,
     pub candidates: Option<(Arc<Prepared>, f64)>,
     /// Requests the candidates and the vq row came from: old rows stay on screen until new
     /// ones replace them.
@@ -172,8 +245,20 @@ pub struct HandeyeApp {
     /// detected (new files) or taken as declared (a convention chosen in the window, a session).
     pub declared: (handeye::detect::Declared, handeye::detect::Mode),
     pub results: Results,
-    pub error: Option<String>,
+    /// Errors, each kept until what it is about changes.
+    pub problems: Vec<Problem>,
     pub status: Option<String>,
+    /// What was applied to the data set on screen (detected conventions, units, a recent
+    /// data set's settings), in words.
+    pub applied: Option<String>,
+    /// Which stream still has to be opened before the data can be paired.
+    pub awaiting: Option<Role>,
+    /// The path field, when a path is being typed (or no file dialog could open).
+    pub prompt: Option<prompt::PathPrompt>,
+    /// Undo and redo of parameter, reading and convention changes.
+    pub history: history::History,
+    /// The Help window on screen.
+    pub help: Option<help::Page>,
     /// Things to know about an opened or restored session (changed inputs, for example).
     pub notes: Vec<String>,
     pub autosave: Option<session::Autosave>,
@@ -190,6 +275,8 @@ pub struct HandeyeApp {
     sweep_worker: Worker,
     dialogs: (Sender<Dialog>, Receiver<Dialog>),
     gpu: bool,
+    /// The wgpu adapter, for About.
+    pub renderer: Option<String>,
 }
 
 impl HandeyeApp {
@@ -199,6 +286,10 @@ impl HandeyeApp {
         // Light, like the paper's Fig. 2: dark codebook dots on a pale sphere.
         cc.egui_ctx.set_theme(egui::Theme::Light);
         let gpu = cc.wgpu_render_state.as_ref().map(sphere::install).is_some();
+        let renderer = cc.wgpu_render_state.as_ref().map(|state| {
+            let info = state.adapter.get_info();
+            format!("wgpu {:?} on {}", info.backend, info.name)
+        });
         let settings: Settings = cc
             .storage
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
@@ -219,8 +310,13 @@ impl HandeyeApp {
             recording: None,
             declared: Default::default(),
             results: Results::default(),
-            error: None,
+            problems: Vec::new(),
             status: None,
+            applied: None,
+            awaiting: None,
+            prompt: None,
+            history: history::History::default(),
+            help: None,
             notes: Vec::new(),
             autosave: None,
             tab: Tab::Calibration,
@@ -235,16 +331,22 @@ impl HandeyeApp {
             sweep_worker: Worker::start(wake(&cc.egui_ctx)),
             dialogs: channel(),
             gpu,
+            renderer,
         };
         let files_given = initial.hand.is_some() || initial.eye.is_some();
-        let given = [
-            (Role::Hand, initial.hand),
-            (Role::Eye, initial.eye),
-            (Role::Truth, initial.truth),
-        ];
-        for (role, path) in given {
-            if let Some(path) = path {
-                app.open(role, &path);
+        match (&initial.hand, &initial.eye) {
+            (Some(hand), Some(eye)) => app.open_set(hand, eye, initial.truth.as_deref()),
+            _ => {
+                let given = [
+                    (Role::Hand, initial.hand),
+                    (Role::Eye, initial.eye),
+                    (Role::Truth, initial.truth),
+                ];
+                for (role, path) in given {
+                    if let Some(path) = path {
+                        app.open(role, &path);
+                    }
+                }
             }
         }
         if let Some((path, slot)) = initial.autosave {
@@ -273,8 +375,17 @@ impl HandeyeApp {
         self.next_id
     }
 
-    /// Loads a file for a role; on failure the current data stay and the error is shown.
+    /// Loads a file for a role and pairs the streams again; on failure the current data stay
+    /// and the error is shown until that input changes.
     pub fn open(&mut self, role: Role, path: &Path) {
+        if self.load(role, path, true) {
+            self.repair();
+        }
+    }
+
+    /// Reads a file into a role without pairing; true when it was read. A `fresh` file is new
+    /// data: its conventions are detected afresh and its history starts.
+    fn load(&mut self, role: Role, path: &Path, fresh: bool) -> bool {
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -315,77 +426,201 @@ impl HandeyeApp {
                 })
             }
             Role::Truth => {
-                match report::read_truth(path, self.settings.config.conventions.setup)
+                return match report::read_truth(path, self.settings.config.conventions.setup)
                     .and_then(|x| Ok((x, InputFile::new("truth", path)?)))
                 {
                     Ok(truth) => {
                         self.truth = Some(truth);
-                        self.remember(path);
-                        self.error = None;
-                        self.repair();
+                        self.clear_problems(About::Input(Role::Truth));
+                        true
                     }
-                    Err(e) => self.error = Some(e.to_string()),
-                }
-                return;
+                    Err(e) => {
+                        self.fail(About::Input(Role::Truth), e.to_string());
+                        false
+                    }
+                };
             }
         };
         match loaded {
             Ok((input, other)) => {
                 // The bundled sample's truth says nothing about other recordings.
-                let from_sample = |r: &InputFile| r.path.to_string_lossy().starts_with("sample ");
-                if self.truth.as_ref().is_some_and(|(_, r)| from_sample(r)) {
+                if self.truth.as_ref().is_some_and(|(_, r)| is_sample(&r.path)) {
                     self.truth = None;
                 }
+                let both = other.is_some();
                 match role {
                     Role::Hand => self.hand = input,
                     _ => self.eye = input,
                 }
-                // New data: its conventions are detected afresh.
-                self.declared = Default::default();
                 if let Some(other) = other {
                     match role {
                         Role::Hand => self.eye = other,
                         _ => self.hand = other,
                     }
                 }
-                self.remember(path);
-                self.error = None;
-                self.repair();
+                if fresh {
+                    self.declared = Default::default();
+                    self.history.clear();
+                }
+                self.clear_problems(About::Input(role));
+                if both {
+                    self.clear_problems(About::Input(Role::Hand));
+                    self.clear_problems(About::Input(Role::Eye));
+                }
+                true
             }
-            Err(e) => self.error = Some(e.to_string()),
+            Err(e) => {
+                self.fail(About::Input(role), e.to_string());
+                false
+            }
+        }
+    }
+
+    /// Opens a hand and an eye file (one file with both streams: the same path twice) and an
+    /// optional truth, then pairs once.
+    pub fn open_set(&mut self, hand: &Path, eye: &Path, truth: Option<&Path>) {
+        if self.load_set(hand, eye, truth) {
+            self.repair();
+        }
+    }
+
+    fn load_set(&mut self, hand: &Path, eye: &Path, truth: Option<&Path>) -> bool {
+        let mut read = self.load(Role::Hand, hand, true);
+        if eye != hand {
+            read &= self.load(Role::Eye, eye, true);
+        }
+        if let Some(truth) = truth {
+            self.load(Role::Truth, truth, true);
+        }
+        read
+    }
+
+    /// Reopens a data set with the reading options and parameters it was last used with.
+    pub fn open_recent(&mut self, set: &RecentSet) {
+        let before = (self.settings.reading, self.settings.config.clone());
+        self.settings.reading = set.reading;
+        self.settings.config = set.config.clone();
+        if !self.load_set(&set.hand, &set.eye, set.truth.as_deref()) {
+            (self.settings.reading, self.settings.config) = before;
+            return;
+        }
+        // It was calibrated with these conventions: they stand, as in a session.
+        self.declared = (
+            handeye::detect::Declared::all(set.config.conventions),
+            handeye::detect::Mode::Given,
+        );
+        self.repair();
+        if self.data.is_some() {
+            let c = &self.settings.config;
+            self.applied = Some(format!(
+                "reopened with the settings of last time: {}; θt {:.1}°, codebook {}, {} \
+                 selection, {} solver",
+                handeye::detect::describe(&c.conventions),
+                c.theta_t_deg,
+                c.codebook,
+                c.select.name(),
+                c.solver.name()
+            ));
         }
     }
 
     /// Reads the opened files again with the current reading options (the sample stays).
     pub fn reread(&mut self) {
-        let paths = [
-            (Role::Hand, self.hand.path.clone()),
-            (Role::Eye, self.eye.path.clone()),
-        ];
         let both = self.hand.path.is_some() && self.hand.path == self.eye.path;
         // The same data read another way: what was declared about it stands.
         let declared = self.declared;
+        let paths = [
+            (Role::Hand, self.hand.path.clone()),
+            (Role::Eye, self.eye.path.clone().filter(|_| !both)),
+        ];
         for (role, path) in paths {
             if let Some(path) = path {
-                self.open(role, &path);
-                self.declared = declared;
-                if both {
-                    break;
-                }
+                self.load(role, &path, false);
             }
         }
+        self.declared = declared;
         self.repair();
     }
 
-    fn remember(&mut self, path: &Path) {
+    /// Adds an error; the same text about the same thing is shown once.
+    pub fn fail(&mut self, about: About, text: String) {
+        let problem = Problem { about, text };
+        if !self.problems.contains(&problem) {
+            self.problems.push(problem);
+        }
+    }
+
+    /// Removes the errors about one thing, now that it changed.
+    pub fn clear_problems(&mut self, about: About) {
+        self.problems.retain(|p| p.about != about);
+    }
+
+    /// Every error on screen, one per line (`None` when there is none).
+    #[cfg(test)]
+    pub fn error(&self) -> Option<String> {
+        (!self.problems.is_empty()).then(|| {
+            self.problems
+                .iter()
+                .map(|p| p.text.as_str())
+                .collect::<Vec<_>>()
+                .join("\n")
+        })
+    }
+
+    /// Forgets the result: the inputs changed, or their pairing failed.
+    fn clear_result(&mut self) {
+        self.data = None;
+        self.recording = None;
+        self.pairing = None;
+        self.alignment = None;
+        self.detection = None;
+        self.results = Results::default();
+        self.requested = None;
+        self.points = Arc::new(Vec::new());
+        self.points_key = None;
+        self.points_generation += 1;
+        self.sweep = sweep::SweepState::default();
+    }
+
+    /// Keeps the current data set at the front of the recent ones, with its settings.
+    fn remember_set(&mut self) {
+        let (Some(hand), Some(eye)) = (self.hand.path.clone(), self.eye.path.clone()) else {
+            return;
+        };
+        let truth = self
+            .truth
+            .as_ref()
+            .map(|(_, r)| r.path.clone())
+            .filter(|p| !is_sample(p));
+        let set = RecentSet {
+            hand,
+            eye,
+            truth,
+            reading: self.settings.reading,
+            config: self.settings.config.clone(),
+        };
         let recent = &mut self.settings.recent;
-        recent.retain(|p| p != path);
-        recent.insert(0, path.to_path_buf());
+        recent.retain(|r| !(r.hand == set.hand && r.eye == set.eye));
+        recent.insert(0, set);
         recent.truncate(8);
     }
 
     /// Pairs the two streams again (new files or new conventions) and starts a new data set.
+    /// Until both streams are files of one recording (not one file and the sample) there is no
+    /// data set and no result.
     pub fn repair(&mut self) {
+        let sample = |input: &Input| input.path.is_none();
+        self.awaiting = match (sample(&self.hand), sample(&self.eye)) {
+            (false, true) => Some(Role::Eye),
+            (true, false) => Some(Role::Hand),
+            _ => None,
+        };
+        if self.awaiting.is_some() {
+            self.clear_result();
+            self.clear_problems(About::Pairing);
+            self.applied = None;
+            return;
+        }
         let config = &self.settings.config;
         let reading = &self.settings.reading;
         let how = handeye::recording::Interpretation {
@@ -402,25 +637,37 @@ impl HandeyeApp {
             &how,
         ) {
             Ok(recording) => {
+                self.clear_problems(About::Pairing);
                 self.settings.config.conventions = recording.conventions;
                 self.alignment = recording.alignment;
                 self.detection = recording.detection.clone();
+                if self.declared.1 == handeye::detect::Mode::Auto && self.hand.path.is_some() {
+                    self.applied = Some(applied_words(&recording, &self.settings.reading));
+                }
                 let id = self.id();
                 let recording = Arc::new(recording);
+                let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
+                if let Some((_, record)) = &self.truth {
+                    inputs.push(record.clone());
+                }
                 self.data = Some(DataSet {
                     id,
                     frames: Arc::new(recording.pairing.frames.clone()),
                     truth: self.truth.as_ref().map(|(x, _)| *x),
                     recording: Some(recording.clone()),
+                    inputs: Arc::new(inputs),
                 });
                 self.pairing = Some(recording.pairing.clone());
                 self.recording = Some(recording);
+                self.remember_set();
             }
             Err(e) => {
-                self.error = Some(format!(
-                    "pairing {} with {}: {e}",
-                    self.hand.name, self.eye.name
-                ));
+                self.clear_result();
+                self.applied = None;
+                self.fail(
+                    About::Pairing,
+                    format!("pairing {} with {}: {e}", self.hand.name, self.eye.name),
+                );
             }
         }
     }
@@ -452,7 +699,18 @@ impl HandeyeApp {
         }
         let id = self.id();
         self.requested = Some((data.id, config.clone()));
+        if self
+            .results
+            .request
+            .as_ref()
+            .is_none_or(|(d, _)| d.id != data.id)
+        {
+            // Rows of other data never stay on screen beside these.
+            self.results = Results::default();
+        }
         self.results.id = id;
+        self.results.request = Some((data.clone(), config.clone()));
+        self.results.fresh.clear();
         self.results.done = false;
         self.results.bootstrap_progress = None;
         self.results.bootstrap_error = None;
@@ -479,6 +737,7 @@ impl HandeyeApp {
                         self.results.vq_id = id;
                     }
                     self.results.rows.insert(method, result);
+                    self.results.fresh.insert(method);
                 }
                 Response::Done { id, .. } if id == self.results.id => self.results.done = true,
                 Response::Bootstrap {
@@ -506,7 +765,7 @@ impl HandeyeApp {
                 },
                 Response::Crashed { message } => {
                     self.results.done = true;
-                    self.error = Some(crashed(&message));
+                    self.fail(About::Calculation, crashed(&message));
                 }
                 _ => {}
             }
@@ -514,17 +773,24 @@ impl HandeyeApp {
         while let Ok(response) = self.sweep_worker.responses.try_recv() {
             if let Response::Crashed { message } = &response {
                 self.sweep.points = Some(Vec::new());
-                self.error = Some(crashed(message));
+                self.fail(About::Calculation, crashed(message));
                 continue;
             }
             self.sweep.receive(response);
         }
         while let Ok(dialog) = self.dialogs.1.try_recv() {
             match dialog {
-                Dialog::Open(role, path) => self.open(role, &path),
-                Dialog::Export(path) => self.export(&path),
-                Dialog::OpenSession(path) => self.open_session(&path),
-                Dialog::SaveSession(path) => self.save_session(&path),
+                Dialog::Chosen(purpose, path) => {
+                    self.status = None;
+                    self.carry_out(purpose, &path);
+                }
+                Dialog::Cancelled => self.status = None,
+                Dialog::Failed(purpose) => {
+                    self.prompt = Some(prompt::PathPrompt::new(purpose, self).because(
+                        "no file dialog could open here (no desktop portal or zenity): type or \
+                         paste the path",
+                    ));
+                }
             }
         }
     }
@@ -534,8 +800,24 @@ impl HandeyeApp {
         self.recording.as_ref().map_or("units", |r| r.units.name())
     }
 
-    /// The result of the selected method, when it is in.
+    /// The result of the selected method for the data and parameters on screen, once it is in:
+    /// what Export writes.
     pub fn current(&self) -> Option<&Calibration> {
+        let (data, config) = self.results.request.as_ref()?;
+        let method = self.settings.config.select;
+        let current = self.data.as_ref().is_some_and(|d| d.id == data.id)
+            && *config == self.settings.config
+            && self.results.fresh.contains(&method);
+        current.then(|| self.shown()).flatten()
+    }
+
+    /// The selected method's row on screen: the current one, or while it is recomputed after a
+    /// parameter change the previous one of the same data.
+    pub fn shown(&self) -> Option<&Calibration> {
+        let (data, _) = self.results.request.as_ref()?;
+        if self.data.as_ref().is_none_or(|d| d.id != data.id) {
+            return None;
+        }
         self.results
             .rows
             .get(&self.settings.config.select)
@@ -543,26 +825,43 @@ impl HandeyeApp {
             .map(|b| b.as_ref())
     }
 
-    /// Writes the result JSON, the same as `handeye calibrate --out`, atomically.
+    /// Whether the row on screen is being recomputed (it belongs to older parameters).
+    pub fn recomputing(&self) -> bool {
+        self.shown().is_some() && self.current().is_none()
+    }
+
+    /// Does what a chosen or typed path was for.
+    pub fn carry_out(&mut self, purpose: prompt::Purpose, path: &Path) {
+        use prompt::Purpose;
+        match purpose {
+            Purpose::Open(role) => self.open(role, path),
+            Purpose::Export => self.export(path),
+            Purpose::OpenSession => self.open_session(path),
+            Purpose::SaveSession => self.save_session(path),
+        }
+    }
+
+    /// Writes the result JSON, the same as `handeye calibrate --out`, atomically: the X, the
+    /// inputs and the parameters of one computation.
     pub fn export(&mut self, path: &Path) {
         let Some(calibration) = self.current() else {
-            self.error = Some("nothing to export yet: the calibration has not finished".into());
+            let why = if self.data.is_none() {
+                "nothing to export: there is no result for these files (open both files of a \
+                 recording, or fix the error shown)"
+            } else {
+                "nothing to export yet: the calibration for these settings has not finished"
+            };
+            self.fail(About::Export, why.into());
             return;
         };
-        let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
-        if let Some((_, record)) = &self.truth {
-            inputs.push(record.clone());
-        }
-        let json = report::result_json(
-            calibration,
-            &self.settings.config,
-            &inputs,
-            self.recording.as_deref(),
-        );
-        if let Err(e) =
-            handeye::session::refuse_inputs(path, inputs.iter().map(|i| i.path.as_path()))
-        {
-            self.error = Some(e.to_string());
+        let Some((data, config)) = &self.results.request else {
+            return;
+        };
+        let json =
+            report::result_json(calibration, config, &data.inputs, data.recording.as_deref());
+        let inputs: Vec<PathBuf> = data.inputs.iter().map(|i| i.path.clone()).collect();
+        if let Err(e) = handeye::session::refuse_inputs(path, inputs.iter().map(|p| p.as_path())) {
+            self.fail(About::Export, e.to_string());
             return;
         }
         let written = serde_json::to_string_pretty(&json)
@@ -571,56 +870,46 @@ impl HandeyeApp {
                 report::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())
             });
         match written {
-            Ok(()) => self.status = Some(format!("exported {}", path.display())),
-            Err(e) => self.error = Some(e),
+            Ok(()) => {
+                self.clear_problems(About::Export);
+                self.status = Some(format!("exported {}", path.display()));
+            }
+            Err(e) => self.fail(About::Export, e),
         }
     }
 
-    /// Opens a file dialog on its own thread.
-    pub fn dialog(&self, role: Option<Role>) {
+    /// Opens a file dialog on its own thread; when none can open, the path field comes up.
+    pub fn dialog(&mut self, purpose: prompt::Purpose) {
+        use prompt::Purpose;
+        if !prompt::dialogs_possible() {
+            self.prompt = Some(prompt::PathPrompt::new(purpose, self).because(
+                "no file dialog can open here (no desktop session bus): type or paste the path",
+            ));
+            return;
+        }
         let tx = self.dialogs.0.clone();
-        let title = match role {
-            Some(Role::Hand) => "Open hand poses",
-            Some(Role::Eye) => "Open eye poses",
-            Some(Role::Truth) => "Open ground truth",
-            None => "Export result",
-        };
+        self.status = Some("file dialog open…".into());
         std::thread::spawn(move || {
-            let dialog = rfd::FileDialog::new().set_title(title);
-            let answer = match role {
-                Some(role) => dialog.pick_file().map(|p| Dialog::Open(role, p)),
-                None => dialog
+            let started = Instant::now();
+            let dialog = rfd::FileDialog::new().set_title(purpose.title());
+            let answer = match purpose {
+                Purpose::Open(_) => dialog.pick_file(),
+                Purpose::OpenSession => dialog.add_filter("handeye session", &["json"]).pick_file(),
+                Purpose::Export => dialog
                     .set_file_name("handeye-result.json")
                     .add_filter("JSON", &["json"])
-                    .save_file()
-                    .map(Dialog::Export),
-            };
-            if let Some(answer) = answer {
-                let _ = tx.send(answer);
-            }
-        });
-    }
-
-    /// Opens a session dialog (open, or save) on its own thread.
-    pub fn session_dialog(&self, save: bool) {
-        let tx = self.dialogs.0.clone();
-        std::thread::spawn(move || {
-            let dialog = rfd::FileDialog::new().add_filter("handeye session", &["json"]);
-            let answer = if save {
-                dialog
-                    .set_title("Save session")
+                    .save_file(),
+                Purpose::SaveSession => dialog
                     .set_file_name("handeye.session.json")
-                    .save_file()
-                    .map(Dialog::SaveSession)
-            } else {
-                dialog
-                    .set_title("Open session")
-                    .pick_file()
-                    .map(Dialog::OpenSession)
+                    .add_filter("handeye session", &["json"])
+                    .save_file(),
             };
-            if let Some(answer) = answer {
-                let _ = tx.send(answer);
-            }
+            let _ = tx.send(match answer {
+                Some(path) => Dialog::Chosen(purpose, path),
+                // Nobody cancels a dialog within a second: it never opened.
+                None if started.elapsed() < prompt::NO_DIALOG_WITHIN => Dialog::Failed(purpose),
+                None => Dialog::Cancelled,
+            });
         });
     }
 
@@ -675,23 +964,68 @@ impl HandeyeApp {
     }
 
     fn shortcuts(&mut self, ctx: &egui::Context) {
-        use egui::{Key, KeyboardShortcut, Modifiers};
-        let pressed = |key| {
-            ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, key)))
-        };
-        if pressed(Key::H) {
-            self.dialog(Some(Role::Hand));
-        }
-        if pressed(Key::E) {
-            self.dialog(Some(Role::Eye));
-        }
-        if pressed(Key::T) {
-            self.dialog(Some(Role::Truth));
-        }
-        if pressed(Key::S) {
-            self.dialog(None);
+        use help::Command;
+        // Typing in a text field keeps its own Ctrl+Z and friends.
+        let typing = ctx.egui_wants_keyboard_input();
+        for command in Command::ALL {
+            if typing && command.is_edit() {
+                continue;
+            }
+            let shortcut = command.shortcut();
+            if ctx.input_mut(|i| i.consume_shortcut(&shortcut)) {
+                self.command(ctx, command);
+            }
         }
     }
+
+    /// Carries out a menu command or its shortcut.
+    pub fn command(&mut self, ctx: &egui::Context, command: help::Command) {
+        use help::Command;
+        use prompt::Purpose;
+        match command {
+            Command::OpenHand => self.dialog(Purpose::Open(Role::Hand)),
+            Command::OpenEye => self.dialog(Purpose::Open(Role::Eye)),
+            Command::OpenTruth => self.dialog(Purpose::Open(Role::Truth)),
+            Command::OpenByPath => {
+                let role = self.awaiting.unwrap_or(Role::Hand);
+                self.prompt = Some(prompt::PathPrompt::new(Purpose::Open(role), self));
+            }
+            Command::Export => self.dialog(Purpose::Export),
+            Command::ExportToPath => {
+                self.prompt = Some(prompt::PathPrompt::new(Purpose::Export, self));
+            }
+            Command::Undo => self.undo(),
+            Command::Redo => self.redo(),
+            Command::Help => self.help = Some(help::Page::Shortcuts),
+            Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+        }
+    }
+}
+
+/// The data set as it was read, in words: what detection and the unit check applied.
+fn applied_words(recording: &handeye::recording::Recording, reading: &Reading) -> String {
+    let mut words = vec![format!(
+        "detected: {}",
+        handeye::detect::describe(&recording.conventions)
+    )];
+    words.push(format!("lengths in {}", recording.units.name()));
+    for (name, factor) in [
+        ("hand", recording.hand_scale * reading.hand_scale),
+        ("eye", recording.eye_scale * reading.eye_scale),
+    ] {
+        if factor != 1.0 {
+            words.push(format!("{name} translations × {factor}"));
+        }
+    }
+    if let Some(a) = &recording.alignment {
+        words.push(format!("time offset {:+.4} s estimated", a.offset_s));
+    }
+    words.join("; ")
+}
+
+/// The bundled sample's inputs are recorded as `sample …`, not as files.
+pub fn is_sample(path: &Path) -> bool {
+    path.to_string_lossy().starts_with("sample ")
 }
 
 /// What the window says when a calculation panicked.
@@ -758,10 +1092,11 @@ impl eframe::App for HandeyeApp {
         self.request();
         self.update_points();
         panels::ui(self, ui);
-        self.autosave_tick();
-        if self.autosave.is_some() {
+        let pointer_down = ctx.input(|i| i.pointer.any_down());
+        self.history.observe(self.history_state(), pointer_down);
+        if let Some(again) = self.autosave_tick() {
             // A change made just after a write is written on a later frame.
-            ctx.request_repaint_after(std::time::Duration::from_secs(1));
+            ctx.request_repaint_after(again);
         }
         if !self.results.done || self.sweep.running() {
             // Keep the spinner and elapsed time moving while the worker runs.
@@ -770,6 +1105,10 @@ impl eframe::App for HandeyeApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        // The data set is remembered with the parameters it has now.
+        if self.data.is_some() {
+            self.remember_set();
+        }
         eframe::set_value(storage, eframe::APP_KEY, &self.settings);
     }
 

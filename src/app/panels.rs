@@ -21,23 +21,29 @@ const CODEBOOK: [f32; 4] = [0.05, 0.05, 0.10, 1.0];
 const RING: [f32; 4] = [0.90, 0.30, 0.10, 1.0];
 pub(crate) const INCONSISTENT: [f32; 4] = [0.80, 0.0, 0.65, 0.9];
 
-/// The whole window.
+/// The whole window. Every panel is resizable and scrolls, so nothing is cut off at
+/// 1280×720: the result and Export sit at the top of the right panel, Table 1 below the sphere.
 pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
     menu_ui(app, ui);
     notes_ui(app, ui);
     verdict_ui(app, ui);
+    let height = ui.available_height();
     egui::Panel::left("parameters")
         .resizable(true)
         .default_size(300.0)
+        .min_size(240.0)
         .show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| parameters_ui(app, ui));
         });
     if app.tab == Tab::Calibration {
-        egui::Panel::right("coverage")
+        egui::Panel::right("result")
             .resizable(true)
-            .default_size(260.0)
+            .default_size(340.0)
+            .min_size(280.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
+                    result_ui(app, ui);
+                    ui.add_space(10.0);
                     coverage_ui(app, ui);
                     ui.add_space(10.0);
                     checks_ui(app, ui);
@@ -45,11 +51,18 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
             });
         egui::Panel::bottom("table")
             .resizable(true)
-            .min_size(330.0)
+            .default_size((height * 0.36).clamp(200.0, 420.0))
+            .min_size(120.0)
             .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| table_ui(app, ui));
+                // Not shrunk to the rows in so far: the panel keeps its height while they come.
+                egui::ScrollArea::both()
+                    .auto_shrink(false)
+                    .show(ui, |ui| table_ui(app, ui));
             });
     }
+    let ctx = ui.ctx().clone();
+    super::prompt::prompt_ui(app, &ctx);
+    super::help::help_ui(app, &ctx);
     egui::CentralPanel::default().show(ui, |ui| {
         ui.horizontal(|ui| {
             ui.selectable_value(&mut app.tab, Tab::Calibration, "Sphere and Table 1");
@@ -67,9 +80,10 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
 
 /// The verdict on the current X, from every check, as a banner across the window.
 fn verdict_ui(app: &HandeyeApp, ui: &mut Ui) {
-    let Some(verdict) = app.current().and_then(|c| c.verdict.as_ref()) else {
+    let Some(verdict) = app.shown().and_then(|c| c.verdict.as_ref()) else {
         return;
     };
+    let recomputing = app.recomputing();
     use handeye::verdict::Level;
     let colour = |level: Level| match level {
         Level::Good => Color32::from_rgb(20, 130, 50),
@@ -77,11 +91,17 @@ fn verdict_ui(app: &HandeyeApp, ui: &mut Ui) {
         Level::Wrong => Color32::from_rgb(180, 30, 30),
     };
     egui::Panel::top("verdict").show(ui, |ui| {
-        ui.label(
-            RichText::new(verdict.line())
-                .strong()
-                .color(colour(verdict.level)),
-        );
+        ui.horizontal(|ui| {
+            ui.label(
+                RichText::new(window_terms(&verdict.line()))
+                    .strong()
+                    .color(colour(verdict.level)),
+            );
+            if recomputing {
+                ui.spinner();
+                ui.weak("(of the previous settings: recomputing)");
+            }
+        });
         egui::CollapsingHeader::new("every check")
             .id_salt("verdict checks")
             .show(ui, |ui| {
@@ -91,7 +111,7 @@ fn verdict_ui(app: &HandeyeApp, ui: &mut Ui) {
                             "{} ({}): {}",
                             check.level.word(),
                             check.name,
-                            check.message
+                            window_terms(&check.message)
                         ))
                         .color(colour(check.level)),
                     );
@@ -116,57 +136,69 @@ fn notes_ui(app: &mut HandeyeApp, ui: &mut Ui) {
 }
 
 fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    use super::help::{Command, Page};
+    use super::prompt::Purpose;
+    let ctx = ui.ctx().clone();
+    let item = |ui: &mut Ui, command: Command, enabled: bool| {
+        ui.add_enabled(
+            enabled,
+            egui::Button::new(command.name()).shortcut_text(command.keys(&ctx)),
+        )
+        .clicked()
+    };
+    let mut chosen = None;
     egui::Panel::top("menu").show(ui, |ui| {
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
-                let shortcut = |key: &str| format!("Ctrl+{key}");
-                if ui
-                    .add(egui::Button::new("Open hand…").shortcut_text(shortcut("H")))
-                    .clicked()
-                {
-                    app.dialog(Some(Role::Hand));
+                for command in [Command::OpenHand, Command::OpenEye, Command::OpenTruth] {
+                    if item(ui, command, true) {
+                        chosen = Some(command);
+                    }
                 }
-                if ui
-                    .add(egui::Button::new("Open eye…").shortcut_text(shortcut("E")))
-                    .clicked()
-                {
-                    app.dialog(Some(Role::Eye));
+                if item(ui, Command::OpenByPath, true) {
+                    chosen = Some(Command::OpenByPath);
                 }
-                if ui
-                    .add(egui::Button::new("Open ground truth…").shortcut_text(shortcut("T")))
-                    .clicked()
-                {
-                    app.dialog(Some(Role::Truth));
-                }
+                ui.menu_button("Recent", |ui| {
+                    if app.settings.recent.is_empty() {
+                        ui.weak("no data set opened yet");
+                    }
+                    for set in app.settings.recent.clone() {
+                        if ui
+                            .button(set.label())
+                            .on_hover_text("Reopen with the settings it was last used with")
+                            .clicked()
+                        {
+                            app.open_recent(&set);
+                            ui.close();
+                        }
+                    }
+                });
                 ui.separator();
-                if ui
-                    .add(egui::Button::new("Export result…").shortcut_text(shortcut("S")))
-                    .clicked()
-                {
-                    app.dialog(None);
+                let exportable = app.current().is_some();
+                for command in [Command::Export, Command::ExportToPath] {
+                    if item(ui, command, exportable) {
+                        chosen = Some(command);
+                    }
                 }
                 ui.separator();
                 if ui.button("Open session…").clicked() {
-                    app.session_dialog(false);
+                    app.dialog(Purpose::OpenSession);
                 }
                 if ui.button("Save session…").clicked() {
-                    app.session_dialog(true);
+                    app.dialog(Purpose::SaveSession);
                 }
-                if !app.settings.recent.is_empty() {
-                    ui.separator();
-                    ui.label(RichText::new("Recent files").weak());
-                    for path in app.settings.recent.clone() {
-                        let name = path.display().to_string();
-                        ui.horizontal(|ui| {
-                            if ui.small_button("hand").clicked() {
-                                app.open(Role::Hand, &path);
-                            }
-                            if ui.small_button("eye").clicked() {
-                                app.open(Role::Eye, &path);
-                            }
-                            ui.label(name);
-                        });
-                    }
+                ui.separator();
+                if item(ui, Command::Quit, true) {
+                    chosen = Some(Command::Quit);
+                }
+            });
+            ui.menu_button("Edit", |ui| {
+                let (undo, redo) = app.history.can();
+                if item(ui, Command::Undo, undo) {
+                    chosen = Some(Command::Undo);
+                }
+                if item(ui, Command::Redo, redo) {
+                    chosen = Some(Command::Redo);
                 }
             });
             ui.menu_button("View", |ui| {
@@ -179,8 +211,22 @@ fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                     app.settings.camera = Default::default();
                 }
             });
+            ui.menu_button("Help", |ui| {
+                if item(ui, Command::Help, true) {
+                    app.help = Some(Page::Shortcuts);
+                }
+                if ui.button("Recording a good calibration").clicked() {
+                    app.help = Some(Page::Recording);
+                }
+                if ui.button("About handeye").clicked() {
+                    app.help = Some(Page::About);
+                }
+            });
         });
     });
+    if let Some(command) = chosen {
+        app.command(&ctx, command);
+    }
 }
 
 fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
@@ -200,7 +246,7 @@ fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
             pending.join(", "),
             elapsed
         ));
-    } else if let Some(c) = app.current() {
+    } else if let Some(c) = app.shown() {
         ui.label(format!(
             "{} with {} motions in {:.1} ms",
             c.method.name(),
@@ -215,17 +261,27 @@ fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
 }
 
 fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
-    if let Some(error) = app.error.clone() {
+    use super::prompt::Purpose;
+    if !app.problems.is_empty() {
+        let mut dismissed = None;
         egui::Frame::new()
             .fill(Color32::from_rgb(255, 232, 230))
             .inner_margin(6.0)
             .corner_radius(4.0)
             .show(ui, |ui| {
-                ui.label(RichText::new(error).color(Color32::from_rgb(160, 20, 20)));
-                if ui.small_button("Dismiss").clicked() {
-                    app.error = None;
+                for (k, problem) in app.problems.iter().enumerate() {
+                    ui.label(
+                        RichText::new(window_terms(&problem.text))
+                            .color(Color32::from_rgb(160, 20, 20)),
+                    );
+                    if ui.small_button("Dismiss").clicked() {
+                        dismissed = Some(k);
+                    }
                 }
             });
+        if let Some(k) = dismissed {
+            app.problems.remove(k);
+        }
         ui.add_space(6.0);
     }
     ui.heading("Data");
@@ -236,7 +292,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             .on_hover_text("Open hand poses… (Ctrl+H)")
             .clicked()
         {
-            app.dialog(Some(Role::Hand));
+            app.dialog(Purpose::Open(Role::Hand));
         }
         ui.end_row();
         ui.label("Eye");
@@ -245,7 +301,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             .on_hover_text("Open eye poses… (Ctrl+E)")
             .clicked()
         {
-            app.dialog(Some(Role::Eye));
+            app.dialog(Purpose::Open(Role::Eye));
         }
         ui.end_row();
         ui.label("Truth");
@@ -258,7 +314,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             .on_hover_text("Open ground truth… (Ctrl+T)")
             .clicked()
         {
-            app.dialog(Some(Role::Truth));
+            app.dialog(Purpose::Open(Role::Truth));
         }
         ui.end_row();
         if let Some(pairing) = &app.pairing {
@@ -276,20 +332,58 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     // What reading and pairing noticed (repeated timestamps, gaps, dropped poses).
     if let Some(pairing) = &app.pairing {
         for warning in &pairing.warnings {
-            ui.label(RichText::new(format!("⚠ {warning}")).color(Color32::from_rgb(170, 110, 0)));
+            ui.label(
+                RichText::new(format!("⚠ {}", window_terms(warning)))
+                    .color(Color32::from_rgb(170, 110, 0)),
+            );
         }
+    }
+    if let Some(role) = app.awaiting {
+        let (opened, missing) = match role {
+            Role::Eye => (&app.hand.name, "eye"),
+            _ => (&app.eye.name, "hand"),
+        };
+        ui.label(
+            RichText::new(format!(
+                "{opened} is open: now open the {missing} poses of the same recording"
+            ))
+            .strong()
+            .color(Color32::from_rgb(30, 90, 170)),
+        );
+    }
+    if let Some(applied) = &app.applied {
+        ui.label(RichText::new(applied).weak());
     }
     ui.horizontal_wrapped(|ui| {
         if ui.button("Open hand…").clicked() {
-            app.dialog(Some(Role::Hand));
+            app.dialog(Purpose::Open(Role::Hand));
         }
         if ui.button("Open eye…").clicked() {
-            app.dialog(Some(Role::Eye));
+            app.dialog(Purpose::Open(Role::Eye));
         }
         if ui.button("Open ground truth…").clicked() {
-            app.dialog(Some(Role::Truth));
+            app.dialog(Purpose::Open(Role::Truth));
+        }
+        if ui
+            .button("Type a path…")
+            .on_hover_text("Open a file by its path, typed or pasted (Ctrl+L)")
+            .clicked()
+        {
+            let role = app.awaiting.unwrap_or(Role::Hand);
+            app.prompt = Some(super::prompt::PathPrompt::new(Purpose::Open(role), app));
         }
     });
+    // The sample is on screen: the last data set is one click away.
+    if app.hand.path.is_none()
+        && app.eye.path.is_none()
+        && let Some(last) = app.settings.recent.first().cloned()
+        && ui
+            .button(format!("Reopen {}", last.label()))
+            .on_hover_text("With the reading options and parameters it was last used with")
+            .clicked()
+    {
+        app.open_recent(&last);
+    }
     reading_ui(app, ui);
     time_offset_ui(app, ui);
     ui.add_space(8.0);
@@ -298,15 +392,30 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     ui.heading("Parameters");
     let max_codebook = app.results.preselected.unwrap_or(5000).max(1);
     let config = &mut app.settings.config;
-    egui::Grid::new("parameters").num_columns(2).show(ui, |ui| {
-        ui.label("θt");
+    // θt on a row of its own, the slider across the panel: about 0.15° a pixel at the default
+    // width, 0.1° steps, and the number beside it drags in hundredths or takes a typed value.
+    ui.horizontal(|ui| {
+        let label = ui.label("θt");
         ui.add(
-            egui::Slider::new(&mut config.theta_t_deg, 0.0..=45.0)
-                .suffix("°")
-                .fixed_decimals(1),
+            egui::DragValue::new(&mut config.theta_t_deg)
+                .range(0.0..=89.9)
+                .speed(0.02)
+                .fixed_decimals(2)
+                .suffix("°"),
         )
-        .on_hover_text("Pre-selection keeps rotation angles in (θt, 180°-θt)");
-        ui.end_row();
+        .labelled_by(label.id)
+        .on_hover_text("Drag for fine steps, or double-click and type");
+        ui.weak("keeps rotation angles in (θt, 180° − θt)");
+    });
+    ui.spacing_mut().slider_width = ui.available_width().clamp(120.0, 600.0);
+    ui.add(
+        egui::Slider::new(&mut config.theta_t_deg, 0.0..=45.0)
+            .show_value(false)
+            .step_by(0.1),
+    )
+    .on_hover_text("Pre-selection keeps rotation angles in (θt, 180°-θt)");
+    ui.spacing_mut().slider_width = 100.0;
+    egui::Grid::new("parameters").num_columns(2).show(ui, |ui| {
         let label = ui.label("Codebook");
         ui.horizontal(|ui| {
             ui.add(
@@ -411,16 +520,6 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         });
         ui.end_row();
     });
-    ui.add_space(8.0);
-    if ui
-        .add_enabled(
-            app.current().is_some(),
-            egui::Button::new("Export result…  (Ctrl+S)"),
-        )
-        .clicked()
-    {
-        app.dialog(None);
-    }
 }
 
 /// The offset between the eye and hand clocks: none, estimated, or given. Changing it pairs the
@@ -459,13 +558,63 @@ fn time_offset_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             offset = TimeOffset::Seconds(seconds);
         }
     });
-    if let Some(a) = &app.alignment {
-        ui.label(handeye::report::alignment_line(a));
-    }
+    time_offset_words(app, ui, offset);
     if offset != before {
         app.settings.config.time_offset = offset;
         app.repair();
     }
+}
+
+/// The offset in use, and where an estimate came from, each number with what it means.
+fn time_offset_words(app: &HandeyeApp, ui: &mut Ui, offset: handeye::config::TimeOffset) {
+    use handeye::config::TimeOffset;
+    let applied = app.pairing.as_ref().and_then(|p| p.time_offset_s);
+    egui::Grid::new("time offset")
+        .num_columns(2)
+        .show(ui, |ui| {
+            ui.weak("applied");
+            let seconds = applied.unwrap_or(0.0);
+            ui.label(match offset {
+                TimeOffset::None => "none: the timestamps as recorded".to_string(),
+                TimeOffset::Auto => {
+                    format!("{seconds:+.4} s added to every eye timestamp (the estimate)")
+                }
+                TimeOffset::Seconds(_) => {
+                    format!("{seconds:+.4} s added to every eye timestamp (fixed by you)")
+                }
+            });
+            ui.end_row();
+            if let Some(a) = &app.alignment {
+                let [low, high] = a.interval_s;
+                ui.weak("estimate");
+                ui.label(format!(
+                    "{:+.4} s, within 2σ from {low:+.4} to {high:+.4} s",
+                    a.offset_s
+                ))
+                .on_hover_text(
+                    "Where the rotation residual of H X E = C over every frame is lowest",
+                );
+                ui.end_row();
+                ui.weak("residual");
+                ui.label(format!(
+                    "{:.3}° at the estimate, {:.3}° with no offset",
+                    a.residual_deg, a.residual_at_zero_deg
+                ));
+                ui.end_row();
+                if let Some(peak) = a.correlation_offset_s {
+                    ui.weak("cross-check");
+                    ui.label(format!(
+                        "angular speeds correlate best ({:.2}) at {peak:+.4} s",
+                        a.correlation
+                    ))
+                    .on_hover_text(
+                        "A second, coarser estimate from the speeds alone: it may differ by a \
+                         frame or two; the estimate above is the one used",
+                    );
+                    ui.end_row();
+                }
+            }
+        });
 }
 
 /// How files are read: quaternion order, Euler angles, units. Changing them reads the opened
@@ -526,7 +675,7 @@ fn detection_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     };
     let warn = Color32::from_rgb(170, 110, 0);
     for warning in &d.warnings {
-        ui.label(RichText::new(format!("⚠ {warning}")).color(warn));
+        ui.label(RichText::new(format!("⚠ {}", window_terms(warning))).color(warn));
     }
     // Readings that fit equally well: both offered, the plausible one first, each with the X
     // it would give.
@@ -867,7 +1016,7 @@ fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Respon
 
 /// The consistency filter, RANSAC, refinement and the bootstrap of the current result.
 fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
-    let Some(c) = app.current() else { return };
+    let Some(c) = app.shown() else { return };
     let unit = app.unit();
     ui.heading("Checks");
     match &c.consistency {
@@ -937,8 +1086,12 @@ type Column = (&'static str, fn(&Calibration) -> f64);
 /// The coverage report beside the sphere: is the recording good enough, and if not, why.
 fn coverage_ui(app: &HandeyeApp, ui: &mut Ui) {
     ui.heading("Coverage");
-    let Some(c) = app.current() else {
-        ui.spinner();
+    let Some(c) = app.shown() else {
+        if app.data.is_some() {
+            ui.spinner();
+        } else {
+            ui.weak("no data set");
+        }
         return;
     };
     let report = &c.coverage;
@@ -959,7 +1112,7 @@ fn coverage_ui(app: &HandeyeApp, ui: &mut Ui) {
     };
     ui.label(RichText::new(words).strong().color(colour));
     for warning in &report.warnings {
-        ui.label(RichText::new(format!("⚠ {warning}")).color(colour));
+        ui.label(RichText::new(format!("⚠ {}", window_terms(warning))).color(colour));
     }
     ui.add_space(6.0);
     let [l1, l2, l3] = report.scatter_eigenvalues;
@@ -1052,7 +1205,11 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     ];
     // The rows compare selections by the X each gives; the final fit over every frame, which
     // brings them all to nearly one X, gets a row of its own.
-    let last = app.current().filter(|c| c.frame_fit.is_some());
+    let last = app.shown().filter(|c| c.frame_fit.is_some());
+    if app.data.is_none() {
+        ui.weak("no result: open both files of a recording");
+        return;
+    }
     let best: Vec<f64> = columns
         .iter()
         .map(|(_, f)| {
@@ -1061,13 +1218,21 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 .fold(f64::INFINITY, f64::min)
         })
         .collect();
-    let cell = |ui: &mut Ui, value: f64, best: f64, decimals: usize| {
+    // The best of a column is bold; green only when its row's X is also judged good.
+    let cell = |ui: &mut Ui, value: f64, best: f64, decimals: usize, good: bool| {
         let text = RichText::new(format!("{value:.decimals$}")).monospace();
-        if value <= best {
+        if value <= best && good {
             ui.label(text.strong().color(Color32::from_rgb(20, 130, 50)));
+        } else if value <= best {
+            ui.label(text.strong());
         } else {
             ui.label(text);
         }
+    };
+    let good = |c: &Calibration| {
+        c.verdict
+            .as_ref()
+            .is_some_and(|v| v.level == handeye::verdict::Level::Good)
     };
     egui::Grid::new("table1")
         .striped(true)
@@ -1080,16 +1245,24 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             ui.label(RichText::new("used").strong());
             ui.end_row();
             for (method, calibration, error) in &rows {
-                let label = if *method == app.settings.config.select {
+                let mut label = if *method == app.settings.config.select {
                     RichText::new(format!("▶ {}", method.name())).strong()
                 } else {
                     RichText::new(method.name())
                 };
-                ui.label(label);
+                let stale = !app.results.fresh.contains(method);
+                if stale {
+                    label = label.italics().weak();
+                }
+                let label = ui.label(label);
+                if stale && calibration.is_some() {
+                    label.on_hover_text("of the previous settings: being recomputed");
+                }
                 match (calibration, error) {
                     (Some(c), _) => {
                         for (k, (_, f)) in columns.iter().enumerate() {
-                            cell(ui, f(c), best[k], if k == 0 || k == 5 { 2 } else { 4 });
+                            let decimals = if k == 0 || k == 5 { 2 } else { 4 };
+                            cell(ui, f(c), best[k], decimals, good(c));
                         }
                         ui.label(RichText::new(c.counts.used.to_string()).monospace());
                     }
@@ -1131,15 +1304,19 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 ui.label(RichText::new(format!("{frames} fr.")).monospace());
                 ui.end_row();
             }
-            let mut truth_rows: Vec<(String, TruthErrors)> = rows
+            let mut truth_rows: Vec<(String, TruthErrors, bool)> = rows
                 .iter()
                 .filter_map(|(m, c, _)| {
-                    c.and_then(|c| c.selected.truth.map(|t| (format!("gt, {}", m.name()), t)))
+                    c.and_then(|c| {
+                        c.selected
+                            .truth
+                            .map(|t| (format!("gt, {}", m.name()), t, good(c)))
+                    })
                 })
                 .collect();
             let final_truth = last.and_then(|c| {
                 c.truth
-                    .map(|t| (format!("gt, {} + all frames", c.method.name()), t))
+                    .map(|t| (format!("gt, {} + all frames", c.method.name()), t, good(c)))
             });
             if !truth_rows.is_empty() {
                 let best_gt = [
@@ -1153,10 +1330,10 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                         .fold(f64::INFINITY, f64::min),
                 ];
                 truth_rows.extend(final_truth);
-                for (name, t) in truth_rows {
+                for (name, t, good) in truth_rows {
                     ui.label(name);
-                    cell(ui, t.translation_percent, best_gt[0], 2);
-                    cell(ui, t.rotation.quaternion, best_gt[1], 5);
+                    cell(ui, t.translation_percent, best_gt[0], 2, good);
+                    cell(ui, t.rotation.quaternion, best_gt[1], 5, good);
                     for angle in t.rotation.cardan_deg {
                         ui.label(RichText::new(format!("{angle:.4}")).monospace());
                     }
@@ -1166,63 +1343,217 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 }
             }
         });
-    ui.add_space(6.0);
-    result_ui(app, ui);
 }
 
-fn result_ui(app: &HandeyeApp, ui: &mut Ui) {
-    let Some(c) = app.current() else { return };
+/// The result X with its unit, and Export: at the top of the right panel so that it is never
+/// below the fold.
+fn result_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    use super::help::Command;
     let name = app.settings.config.conventions.setup.result_name();
-    ui.horizontal(|ui| {
-        ui.heading(format!(
-            "{name} ({}, {})",
-            c.method.name(),
-            app.settings.config.solver.name()
-        ));
-        if ui.button("Copy").on_hover_text("Copy X as JSON").clicked() {
-            let json = handeye::report::transform_json(&c.x);
-            ui.ctx()
-                .copy_text(serde_json::to_string_pretty(&json).unwrap_or_default());
+    ui.heading(format!("Result: {name}"));
+    let exportable = app.current().is_some();
+    let Some(c) = app.shown() else {
+        if app.data.is_none() {
+            ui.weak("no result for these files");
+        } else {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.weak("computing…");
+            });
+        }
+        return;
+    };
+    let unit = app.unit();
+    let d = handeye::report::micrometre_decimals(unit);
+    let t = c.x.translation.vector;
+    let q = c.x.rotation.quaternion();
+    let (axis, angle) =
+        c.x.rotation
+            .axis_angle()
+            .map_or(([0.0, 0.0, 1.0], 0.0), |(a, angle)| {
+                ([a.x, a.y, a.z], angle.to_degrees())
+            });
+    ui.label(format!(
+        "{}, {} solver{}",
+        c.method.name(),
+        app.settings.config.solver.name(),
+        if c.frame_fit.is_some() {
+            ", fitted over every frame"
+        } else {
+            ""
+        }
+    ));
+    egui::Grid::new("x in words").num_columns(2).show(ui, |ui| {
+        ui.label(format!("translation ({unit})"));
+        ui.label(RichText::new(format!("{:.d$}  {:.d$}  {:.d$}", t.x, t.y, t.z)).monospace());
+        ui.end_row();
+        ui.label("length");
+        ui.label(RichText::new(format!("{:.d$} {unit}", t.norm())).monospace());
+        ui.end_row();
+        ui.label("rotation");
+        ui.label(
+            RichText::new(format!(
+                "{angle:.3}° about ({:.3}, {:.3}, {:.3})",
+                axis[0], axis[1], axis[2]
+            ))
+            .monospace(),
+        );
+        ui.end_row();
+        ui.label("quaternion xyzw");
+        ui.label(RichText::new(format!("{:.6} {:.6} {:.6} {:.6}", q.i, q.j, q.k, q.w)).monospace());
+        ui.end_row();
+    });
+    egui::CollapsingHeader::new("4×4 matrix")
+        .id_salt("matrix")
+        .show(ui, |ui| {
+            let m = c.x.to_homogeneous();
+            egui::Grid::new("matrix").show(ui, |ui| {
+                for r in 0..4 {
+                    for col in 0..4 {
+                        ui.label(RichText::new(format!("{:>10.6}", m[(r, col)])).monospace());
+                    }
+                    ui.end_row();
+                }
+            });
+        });
+    ui.label(format!(
+        "{} frames · {} relative motions · {} after θt · {} inconsistent · {} used",
+        c.counts.frames,
+        c.counts.relative,
+        c.counts.preselected,
+        c.counts.inconsistent,
+        c.counts.used
+    ));
+    for warning in &c.warnings {
+        ui.label(
+            RichText::new(format!("⚠ {}", window_terms(warning)))
+                .color(Color32::from_rgb(170, 110, 0)),
+        );
+    }
+    let json = serde_json::to_string_pretty(&handeye::report::transform_json(&c.x));
+    let mut command = None;
+    ui.horizontal_wrapped(|ui| {
+        let why = "Export writes the result once it is computed for the settings on screen";
+        if ui
+            .add_enabled(exportable, egui::Button::new("Export…"))
+            .on_hover_text(format!(
+                "The result JSON, as `handeye calibrate --out` ({})",
+                Command::Export.keys(ui.ctx())
+            ))
+            .on_disabled_hover_text(why)
+            .clicked()
+        {
+            command = Some(Command::Export);
+        }
+        if ui
+            .add_enabled(exportable, egui::Button::new("Export to path…"))
+            .on_hover_text(format!(
+                "Type or paste where to write it ({})",
+                Command::ExportToPath.keys(ui.ctx())
+            ))
+            .on_disabled_hover_text(why)
+            .clicked()
+        {
+            command = Some(Command::ExportToPath);
+        }
+        if ui
+            .button("Copy X")
+            .on_hover_text("Copy X as JSON")
+            .clicked()
+            && let Ok(json) = json
+        {
+            ui.ctx().copy_text(json);
+        }
+        if !exportable {
+            ui.spinner();
         }
     });
-    let m = c.x.to_homogeneous();
-    ui.horizontal(|ui| {
-        egui::Grid::new("matrix").show(ui, |ui| {
-            for r in 0..4 {
-                for col in 0..4 {
-                    ui.label(RichText::new(format!("{:>11.6}", m[(r, col)])).monospace());
+    if let Some(command) = command {
+        let ctx = ui.ctx().clone();
+        app.command(&ctx, command);
+    }
+}
+
+/// A library message in the window's own terms: the command-line flags it names become the
+/// controls that do the same here ("--eye-poses target_from_camera" → "set Eye poses to
+/// target_from_camera").
+pub fn window_terms(message: &str) -> String {
+    let mut out = String::with_capacity(message.len() + 32);
+    let mut rest = message;
+    let mut after_flag = false;
+    while let Some(at) = rest.find("--") {
+        let (before, after) = rest.split_at(at);
+        // "pass --flag" reads "set …" once the flag is a control.
+        let before = ["pass ", "give it with ", "give ", "use "]
+            .iter()
+            .find_map(|verb| before.strip_suffix(verb))
+            .unwrap_or(before);
+        if after_flag && before == " " {
+            out.push_str(" and ");
+        } else {
+            out.push_str(before);
+        }
+        after_flag = true;
+        let after = &after[2..];
+        let name_len = after
+            .find(|c: char| !(c.is_ascii_lowercase() || c == '-'))
+            .unwrap_or(after.len());
+        let (name, after) = after.split_at(name_len);
+        // The flag's value: the next word, when there is one.
+        let value_of = |text: &str| -> Option<(String, usize)> {
+            let text_trimmed = text.strip_prefix(' ')?;
+            let end = text_trimmed
+                .find(|c: char| c.is_whitespace() || c == ',' || c == ')' || c == '/')
+                .unwrap_or(text_trimmed.len());
+            // A sentence's full stop is not part of the value.
+            let value = text_trimmed[..end].trim_end_matches(['.', ';', ':']);
+            (!value.is_empty() && !value.starts_with("--") && !value.starts_with('('))
+                .then(|| (value.to_string(), 1 + value.len()))
+        };
+        let value = value_of(after);
+        let consumed = value.as_ref().map_or(0, |(_, n)| *n);
+        let (words, consumed) = match (name, value) {
+            ("hand-poses", Some((v, _))) => (format!("set Hand poses to {v}"), consumed),
+            ("eye-poses", Some((v, _))) => (format!("set Eye poses to {v}"), consumed),
+            ("setup", Some((v, _))) => (format!("set Setup to {v}"), consumed),
+            ("hand-units", Some((hand, _))) => {
+                // Always followed by the eye's unit: the pair is one fix here.
+                let tail = &after[consumed..];
+                match tail
+                    .strip_prefix(" --eye-units")
+                    .and_then(|t| value_of(t).map(|v| (v, t)))
+                {
+                    Some(((eye, n), _)) => (
+                        format!("use the Scale button (hand lengths in {hand}, eye in {eye})"),
+                        consumed + " --eye-units".len() + n,
+                    ),
+                    None => (format!("hand lengths in {hand}"), consumed),
                 }
-                ui.end_row();
             }
-        });
-        ui.separator();
-        let q = c.x.rotation.quaternion();
-        let t = c.x.translation.vector;
-        ui.vertical(|ui| {
-            ui.label(
-                RichText::new(format!("translation  [{:.4}, {:.4}, {:.4}]", t.x, t.y, t.z))
-                    .monospace(),
-            );
-            ui.label(
-                RichText::new(format!(
-                    "quaternion xyzw [{:.6}, {:.6}, {:.6}, {:.6}]",
-                    q.i, q.j, q.k, q.w
-                ))
-                .monospace(),
-            );
-            ui.label(format!(
-                "{} frames · {} relative motions · {} after θt · {} inconsistent · {} used",
-                c.counts.frames,
-                c.counts.relative,
-                c.counts.preselected,
-                c.counts.inconsistent,
-                c.counts.used
-            ));
-            for warning in &c.warnings {
-                ui.label(
-                    RichText::new(format!("⚠ {warning}")).color(Color32::from_rgb(170, 110, 0)),
-                );
+            ("eye-units", Some((v, _))) => (format!("eye lengths in {v}"), consumed),
+            ("hand-scale", Some((v, _))) if v.parse::<f64>().is_ok() => {
+                (format!("set Reading options ▸ Hand scale to {v}"), consumed)
             }
-        });
-    });
+            ("eye-scale", Some((v, _))) if v.parse::<f64>().is_ok() => {
+                (format!("set Reading options ▸ Eye scale to {v}"), consumed)
+            }
+            ("hand-scale", _) => ("Reading options ▸ Hand scale".into(), 0),
+            ("eye-scale", _) => ("Reading options ▸ Eye scale".into(), 0),
+            ("time-offset", _) => (
+                "choose Time offset ▸ fixed and enter the seconds".into(),
+                if after.starts_with(" SECONDS") {
+                    " SECONDS".len()
+                } else {
+                    0
+                },
+            ),
+            ("max-gap", Some((v, _))) => (format!("the largest pairing gap, {v}"), consumed),
+            ("every", Some((v, _))) => (format!("every {v}th frame"), consumed),
+            (other, _) => (format!("the option {other}"), 0),
+        };
+        out.push_str(&words);
+        rest = &after[consumed..];
+    }
+    out.push_str(rest);
+    out
 }

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use handeye::report;
 use handeye::session::{InputState, Session, SessionReading};
 
-use super::{HandeyeApp, Role, sample_input, sample_truth};
+use super::{About, HandeyeApp, Role, is_sample, sample_input, sample_truth};
 
 /// How often the session is rebuilt into the slot the panic hook writes.
 const SNAPSHOT_EVERY: Duration = Duration::from_millis(500);
@@ -105,11 +105,6 @@ pub fn install_panic_hook(slot: Slot) {
     }));
 }
 
-/// The bundled sample's inputs are recorded as `sample …`, not as files.
-fn is_sample(path: &Path) -> bool {
-    path.to_string_lossy().starts_with("sample ")
-}
-
 impl HandeyeApp {
     /// The current session: the open files, how they are read, the parameters and the result
     /// of the chosen method (when it has finished).
@@ -138,9 +133,13 @@ impl HandeyeApp {
             ),
             every: 1,
         };
-        let result = self.current().map(|c| {
-            report::result_json(c, &self.settings.config, &inputs, self.recording.as_deref())
-        });
+        // The result with the inputs and parameters it was computed from.
+        let result =
+            self.current()
+                .zip(self.results.request.as_ref())
+                .map(|(c, (data, config))| {
+                    report::result_json(c, config, &data.inputs, data.recording.as_deref())
+                });
         Session::new(&inputs, reading, &self.settings.config, result)
     }
 
@@ -148,7 +147,7 @@ impl HandeyeApp {
     pub fn save_session(&mut self, path: &Path) {
         match self.session().save(path) {
             Ok(()) => self.status = Some(format!("saved session {}", path.display())),
-            Err(e) => self.error = Some(e.to_string()),
+            Err(e) => self.fail(About::Session, e.to_string()),
         }
     }
 
@@ -158,12 +157,13 @@ impl HandeyeApp {
         let session = match Session::open(path) {
             Ok(s) => s,
             Err(e) => {
-                self.error = Some(e.to_string());
+                self.fail(About::Session, e.to_string());
                 return;
             }
         };
+        self.clear_problems(About::Session);
         self.apply_session(&session, Some(path));
-        if self.error.is_none() {
+        if self.problems.is_empty() {
             self.status = Some(format!("opened session {}", path.display()));
         }
     }
@@ -179,14 +179,16 @@ impl HandeyeApp {
         self.settings.reading.eye_scale = reading.eye.scale;
         self.settings.config = session.config.clone();
         let mut notes = Vec::new();
-        let mut errors = Vec::new();
         self.truth = None;
+        // Every input is read before the pairing: pairing one new file with the other's old
+        // one would only make an error about a combination nobody asked for.
         for check in session.check_inputs(path) {
             let role = match check.input.role.as_str() {
                 "hand" => Role::Hand,
                 "eye" => Role::Eye,
                 _ => Role::Truth,
             };
+            self.clear_problems(About::Input(role));
             if is_sample(&check.input.path) {
                 match role {
                     Role::Hand => self.hand = sample_input(Role::Hand),
@@ -196,22 +198,22 @@ impl HandeyeApp {
                 continue;
             }
             if let InputState::Missing(_) = check.state {
-                errors.extend(check.message());
+                if let Some(message) = check.message() {
+                    self.fail(About::Input(role), message);
+                }
                 continue;
             }
             notes.extend(check.message());
-            self.error = None;
-            self.open(role, check.path());
-            errors.extend(self.error.take());
+            self.load(role, check.path(), true);
         }
         self.notes = notes;
-        self.error = (!errors.is_empty()).then(|| errors.join("\n"));
         // The session's reading is the one it calibrated with.
         self.declared = (
             handeye::detect::Declared::all(session.config.conventions),
             handeye::detect::Mode::Given,
         );
         self.repair();
+        self.history.clear();
     }
 
     /// Restores an autosave left by a run that did not end normally.
@@ -235,21 +237,22 @@ impl HandeyeApp {
         );
     }
 
-    /// Rebuilds the session twice a second; a change goes into the slot at once and to disk
-    /// at most every few seconds.
-    pub fn autosave_tick(&mut self) {
+    /// Rebuilds the session at most twice a second; a change goes into the slot at once and to
+    /// disk at most every few seconds. Returns when it wants to be called again: an idle window
+    /// with everything written is not woken.
+    pub fn autosave_tick(&mut self) -> Option<Duration> {
         let now = Instant::now();
-        let recent = |a: &Autosave| {
-            a.checked
-                .is_some_and(|t| now.duration_since(t) < SNAPSHOT_EVERY)
-        };
-        if self.autosave.as_ref().is_none_or(recent) {
-            return;
+        let since = self
+            .autosave
+            .as_ref()?
+            .checked
+            .map(|t| now.duration_since(t));
+        if let Some(since) = since.filter(|s| *s < SNAPSHOT_EVERY) {
+            // A change of this frame is looked at once the interval is over.
+            return Some(SNAPSHOT_EVERY - since);
         }
         let session = self.session();
-        let Some(autosave) = &mut self.autosave else {
-            return;
-        };
+        let autosave = self.autosave.as_mut()?;
         autosave.checked = Some(now);
         // The time stamp would make every snapshot differ.
         let unstamped = Session {
@@ -274,6 +277,7 @@ impl HandeyeApp {
         {
             autosave.written = Some(now);
         }
+        autosave.pending.as_ref().map(|_| WRITE_EVERY)
     }
 
     /// A clean exit: the autosave is not needed any more.

@@ -170,7 +170,7 @@ fn a_malformed_file_shows_its_error_and_keeps_the_data() {
     harness.state_mut().open(Role::Eye, &bad);
     harness.run_steps(3);
     let app = harness.state();
-    let error = app.error.clone().unwrap();
+    let error = app.error().unwrap();
     assert!(error.contains("broken.tum:3"), "{error}");
     assert_eq!(app.data.as_ref().map(|d| d.id), frames_before);
     assert_eq!(app.eye.name, "sample synth108/eye.tum");
@@ -402,7 +402,8 @@ fn robust_and_refine_recompute_and_report() {
 fn the_bootstrap_runs_after_the_rows_and_lands_in_the_result_and_the_export() {
     let mut harness = harness();
     settle(&mut harness);
-    harness.get_by_label("bootstrap").click();
+    // Below the fold of the parameters panel: clicked through AccessKit, as a screen reader would.
+    harness.get_by_label("bootstrap").click_accesskit();
     harness.run_steps(2);
     assert_eq!(harness.state().settings.config.bootstrap, 200);
     // Fewer resamples keep the test short.
@@ -465,7 +466,7 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
         harness.state_mut().open(Role::Hand, &dir.join(file));
         harness.state_mut().open(Role::Eye, &dir.join(file));
         let app = harness.state();
-        assert_eq!(app.error, None, "{file}");
+        assert_eq!(app.error(), None, "{file}");
         assert_eq!(app.hand.stream.format, format, "{file}");
         assert_eq!(app.pairing.as_ref().map(|p| p.paired), Some(3), "{file}");
         assert_eq!(app.hand.stream.poses.len(), 3, "{file}");
@@ -477,7 +478,7 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
     ] {
         harness.state_mut().open(Role::Eye, &dir.join(file));
         let app = harness.state();
-        assert_eq!(app.error, None, "{file}");
+        assert_eq!(app.error(), None, "{file}");
         assert_eq!(app.hand.stream.format, format, "{file}");
         assert_eq!(app.eye.stream.format, format, "{file}");
         // The eye stream of every fixture starts 0.5 from the pattern; the hand's does not.
@@ -539,7 +540,16 @@ fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
         app.pairing.as_ref().unwrap().time_offset_s,
         Some(alignment.offset_s)
     );
-    harness.get_by_label(&handeye::report::alignment_line(&alignment));
+    // Each number with what it is: the offset applied, the estimate and its interval.
+    let [low, high] = alignment.interval_s;
+    harness.get_by_label(&format!(
+        "{:+.4} s added to every eye timestamp (the estimate)",
+        alignment.offset_s
+    ));
+    harness.get_by_label(&format!(
+        "{:+.4} s, within 2σ from {low:+.4} to {high:+.4} s",
+        alignment.offset_s
+    ));
 }
 
 #[test]
@@ -587,8 +597,11 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
     let recording = state.recording.as_ref().unwrap();
     assert_eq!(recording.hand_scale, 1000.0);
     assert_eq!(recording.warnings.len(), 2, "{:?}", recording.warnings);
+    // In the window's terms: no command-line flag is shown.
     for warning in recording.detection.iter().flat_map(|d| &d.warnings) {
-        harness.get_by_label(&format!("⚠ {warning}"));
+        let shown = super::panels::window_terms(warning);
+        assert!(!shown.contains("--"), "{shown}");
+        harness.get_by_label(&format!("⚠ {shown}"));
     }
     settle(&mut harness);
     let truth = harness.state().current().unwrap().truth.unwrap();
@@ -603,6 +616,7 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
     harness.run_steps(2);
     let d = harness.state().detection.clone().unwrap();
     assert!(d.contradicted, "{d:?}");
+    harness.get_by_label_contains("set Eye poses to target_from_camera");
     harness
         .get_by_label("Use base_from_gripper and target_from_camera")
         .click();
@@ -671,14 +685,18 @@ fn a_saved_session_reopens_with_its_files_parameters_and_result() {
     open_sample_files(&mut first, dir.path());
     let path = dir.path().join("s.session.json");
     first.state_mut().save_session(&path);
-    assert!(first.state().error.is_none(), "{:?}", first.state().error);
+    assert!(
+        first.state().error().is_none(),
+        "{:?}",
+        first.state().error()
+    );
     let x = first.state().current().unwrap().x;
 
     let mut second = harness();
     second.state_mut().open_session(&path);
     settle(&mut second);
     let app = second.state();
-    assert!(app.error.is_none(), "{:?}", app.error);
+    assert!(app.error().is_none(), "{:?}", app.error());
     assert!(app.notes.is_empty(), "{:?}", app.notes);
     assert_eq!(app.settings.config.codebook, 180);
     assert_eq!(app.settings.config.theta_t_deg, 22.0);
@@ -715,8 +733,7 @@ fn a_saved_session_reopens_with_its_files_parameters_and_result() {
     assert!(
         third
             .state()
-            .error
-            .as_ref()
+            .error()
             .unwrap()
             .contains("never writes its inputs")
     );
@@ -805,8 +822,7 @@ fn a_panic_in_a_calculation_is_reported_and_the_worker_keeps_working() {
     let start = Instant::now();
     while !harness
         .state()
-        .error
-        .as_ref()
+        .error()
         .is_some_and(|e| e.contains("internal error while calculating (a bug on purpose)"))
     {
         harness.step();
@@ -817,11 +833,11 @@ fn a_panic_in_a_calculation_is_reported_and_the_worker_keeps_working() {
         std::thread::sleep(Duration::from_millis(5));
     }
     // The restarted worker calculates again.
-    harness.state_mut().error = None;
+    harness.state_mut().problems.clear();
     harness.state_mut().settings.config.codebook = 123;
     settle(&mut harness);
     let app = harness.state();
-    assert!(app.error.is_none(), "{:?}", app.error);
+    assert!(app.error().is_none(), "{:?}", app.error());
     assert_eq!(app.current().unwrap().counts.used, 123);
 }
 
@@ -849,4 +865,481 @@ fn warnings_from_reading_the_files_are_shown_beside_the_data() {
         .find(|w| w.contains("repeated") || w.contains("same timestamp") || w.contains("duplicate"))
         .unwrap_or_else(|| panic!("{warnings:?}"));
     harness.get_by_label(&format!("⚠ {repeated}"));
+}
+
+/// The sample's eye stream with every timestamp moved by `shift` seconds: it pairs with the
+/// sample's hand stream only when the shift is small.
+fn shifted_eye(shift: f64) -> String {
+    super::SAMPLE_EYE
+        .lines()
+        .map(|line| match line.split_once(' ') {
+            Some((t, rest)) if !line.starts_with('#') => match t.parse::<f64>() {
+                Ok(t) => format!("{:.6} {rest}", t + shift),
+                Err(_) => line.to_string(),
+            },
+            _ => line.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn read_json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = harness();
+    settle(&mut harness);
+    let sample_x = harness.state().current().unwrap().x;
+    // Hand poses of a new recording with eye poses that cannot be paired with them.
+    let hand = dir.path().join("hand.tum");
+    let far = dir.path().join("far_eye.tum");
+    let eye = dir.path().join("eye.tum");
+    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
+    std::fs::write(&far, shifted_eye(5000.0)).unwrap();
+    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    harness.state_mut().open(Role::Hand, &hand);
+    harness.run_steps(3);
+    {
+        let app = harness.state();
+        // One new file beside the sample's other: no pairing is tried, nothing is shown.
+        assert_eq!(app.awaiting, Some(Role::Eye));
+        assert!(app.error().is_none(), "{:?}", app.error());
+        assert!(app.current().is_none() && app.shown().is_none());
+    }
+    harness.get_by_label_contains("now open the eye poses of the same recording");
+    harness.state_mut().open(Role::Eye, &far);
+    harness.run_steps(3);
+    let out = dir.path().join("result.json");
+    {
+        let app = harness.state();
+        let error = app.error().unwrap();
+        assert!(
+            error.contains("pairing hand.tum with far_eye.tum"),
+            "{error}"
+        );
+        assert!(app.data.is_none() && app.results.rows.is_empty());
+        assert!(app.current().is_none() && app.shown().is_none());
+    }
+    // No old X beside the new names, and nothing to export.
+    assert!(
+        harness
+            .query_by_label_contains(&format!("{:.6}", sample_x.translation.vector.x))
+            .is_none()
+    );
+    harness.get_by_label("no result: open both files of a recording");
+    harness.state_mut().export(&out);
+    assert!(!out.exists());
+    assert!(
+        harness
+            .state()
+            .error()
+            .unwrap()
+            .contains("nothing to export")
+    );
+    // The right eye file: the pairing error goes, and the export is of this computation.
+    harness.state_mut().open(Role::Eye, &eye);
+    settle(&mut harness);
+    {
+        let app = harness.state();
+        assert!(
+            app.problems
+                .iter()
+                .all(|p| p.about != super::About::Pairing),
+            "{:?}",
+            app.problems
+        );
+    }
+    harness.state_mut().export(&out);
+    let json = read_json(&out);
+    let app = harness.state();
+    let x = app.current().unwrap().x;
+    let t = &json["gripper_from_camera"]["translation"];
+    assert_eq!(t[0].as_f64().unwrap(), x.translation.vector.x);
+    assert_eq!(
+        json["counts"]["frames"].as_u64().unwrap() as usize,
+        app.current().unwrap().counts.frames
+    );
+    let names: Vec<&str> = json["inputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["path"].as_str().unwrap())
+        .collect();
+    assert!(
+        names.iter().any(|n| n.ends_with("/eye.tum")) && !names.iter().any(|n| n.contains("far")),
+        "{names:?}"
+    );
+}
+
+#[test]
+fn while_parameters_recompute_the_old_row_is_shown_but_not_exported() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = harness();
+    settle(&mut harness);
+    harness.state_mut().settings.config.codebook = 77;
+    // The frame that sends the request: the old row is on screen, marked, not exportable.
+    harness.step();
+    let app = harness.state();
+    if !app.results.done {
+        assert!(app.recomputing());
+        assert!(app.current().is_none());
+        let out = dir.path().join("early.json");
+        harness.state_mut().export(&out);
+        assert!(!out.exists());
+    }
+    settle(&mut harness);
+    let out = dir.path().join("late.json");
+    harness.state_mut().export(&out);
+    let json = read_json(&out);
+    assert_eq!(json["parameters"]["codebook"].as_u64(), Some(77));
+    assert_eq!(json["counts"]["used"].as_u64(), Some(77));
+}
+
+#[test]
+fn parameters_and_readings_stay_with_their_data_set_and_the_last_one_reopens_in_one_click() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut first = harness();
+    open_sample_files(&mut first, dir.path());
+    first.state_mut().settings.config.theta_t_deg = 31.0;
+    first.state_mut().remember_set();
+    let stored = serde_json::to_value(&first.state().settings).unwrap();
+    // What persists: view settings and the recent data sets, not one data set's parameters.
+    assert!(stored.get("config").is_none() && stored.get("reading").is_none());
+    let recent: Vec<super::RecentSet> =
+        serde_json::from_value(stored["recent_sets"].clone()).unwrap();
+    assert_eq!(recent.len(), 1);
+    assert_eq!(recent[0].config.theta_t_deg, 31.0);
+
+    // The next start: the sample with its own settings, and the last data set one click away.
+    let settings: super::Settings = serde_json::from_value(stored).unwrap();
+    let mut second = harness();
+    second.state_mut().settings = settings;
+    settle(&mut second);
+    assert_eq!(
+        second.state().settings.config.theta_t_deg,
+        handeye::Config::default().theta_t_deg
+    );
+    assert!(second.state().hand.path.is_none());
+    second
+        .get_by_label(&format!(
+            "Reopen hand.tum + eye.tum in {}",
+            dir.path().display()
+        ))
+        .click();
+    settle(&mut second);
+    let app = second.state();
+    assert_hand_is(app, dir.path());
+    assert_eq!(app.settings.config.theta_t_deg, 31.0);
+    assert_eq!(app.settings.config.codebook, 180);
+    assert!(
+        app.applied
+            .as_ref()
+            .is_some_and(|a| a.contains("settings of last time") && a.contains("θt 31.0°")),
+        "{:?}",
+        app.applied
+    );
+}
+
+#[test]
+fn new_files_start_from_detection_and_say_what_was_applied() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = harness();
+    // A convention set for the sample does not carry over to new files.
+    let mut c = harness.state().settings.config.conventions;
+    c.eye_poses = handeye::pose::EyeConvention::TargetFromCamera;
+    harness.state_mut().set_conventions(c);
+    open_sample_files(&mut harness, dir.path());
+    let app = harness.state();
+    assert_eq!(
+        app.settings.config.conventions.eye_poses,
+        handeye::pose::EyeConvention::CameraFromTarget
+    );
+    let applied = app.applied.clone().unwrap();
+    assert!(applied.starts_with("detected: "), "{applied}");
+    harness.get_by_label(&applied);
+}
+
+#[test]
+fn an_error_goes_when_the_input_it_was_about_is_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.tum");
+    std::fs::write(&bad, "0 0 0 0 0 0 0 1\n1 0 0 oops 0 0 0 1\n").unwrap();
+    let mut harness = harness();
+    open_sample_files(&mut harness, dir.path());
+    harness.state_mut().open(Role::Hand, &bad);
+    assert!(harness.state().error().unwrap().contains("broken.tum:2"));
+    // A good hand file replaces the bad one: its error is gone; an export error stays apart.
+    harness
+        .state_mut()
+        .export(&dir.path().join("no_such_folder").join("x.json"));
+    harness
+        .state_mut()
+        .open(Role::Hand, &dir.path().join("hand.tum"));
+    let app = harness.state();
+    assert!(
+        app.problems
+            .iter()
+            .all(|p| p.about != super::About::Input(Role::Hand)),
+        "{:?}",
+        app.problems
+    );
+    assert!(
+        app.problems.iter().all(|p| p.about == super::About::Export),
+        "{:?}",
+        app.problems
+    );
+}
+
+#[test]
+fn without_a_file_dialog_a_typed_path_opens_and_exports() {
+    use super::prompt::Purpose;
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
+    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
+    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    let mut harness = harness();
+    settle(&mut harness);
+    // A dialog that came back at once never opened: the path field comes up, saying why.
+    harness
+        .state()
+        .dialogs
+        .0
+        .send(super::Dialog::Failed(Purpose::Open(Role::Hand)))
+        .unwrap();
+    harness.run_steps(2);
+    let reason = harness
+        .state()
+        .prompt
+        .as_ref()
+        .unwrap()
+        .reason
+        .clone()
+        .unwrap();
+    assert!(reason.contains("no file dialog could open"), "{reason}");
+    harness.get_by_label(&reason);
+    // Typed: the hand file, then the eye file is asked for in the same folder.
+    let type_path = |harness: &mut Harness<'_, HandeyeApp>, path: &std::path::Path| {
+        harness.state_mut().prompt.as_mut().unwrap().text.clear();
+        harness.run_steps(2);
+        let field = harness.get_by_role(egui::accesskit::Role::TextInput);
+        field.focus();
+        field.type_text(&format!("  \"{}\" ", path.display()));
+        harness.run_steps(2);
+        harness.key_press(egui::Key::Enter);
+        harness.run_steps(3);
+    };
+    type_path(&mut harness, &hand);
+    let prompt = harness.state().prompt.clone().unwrap();
+    assert_eq!(prompt.purpose, Purpose::Open(Role::Eye));
+    assert!(prompt.text.starts_with(&dir.path().display().to_string()));
+    type_path(&mut harness, &eye);
+    assert!(harness.state().prompt.is_none());
+    settle(&mut harness);
+    assert_hand_is(harness.state(), dir.path());
+    // Export to path… (Ctrl+Shift+S), typed.
+    harness.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::S,
+    );
+    harness.run_steps(2);
+    assert_eq!(
+        harness.state().prompt.as_ref().map(|p| p.purpose),
+        Some(Purpose::Export)
+    );
+    let out = dir.path().join("typed.json");
+    type_path(&mut harness, &out);
+    let json = read_json(&out);
+    assert_eq!(
+        json["gripper_from_camera"]["translation"][2].as_f64(),
+        Some(harness.state().current().unwrap().x.translation.vector.z)
+    );
+    // A path that is not there is named before anything is tried.
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::L);
+    harness.run_steps(2);
+    harness.state_mut().prompt.as_mut().unwrap().text = "/no/such/file.tum".into();
+    harness.run_steps(2);
+    harness.get_by_label("no such file");
+}
+
+#[test]
+fn typed_paths_lose_quotes_blanks_and_file_prefixes() {
+    use super::prompt::typed_path;
+    let p = |s: &str| typed_path(s).map(|p| p.display().to_string());
+    assert_eq!(p("  /a/b.csv \n"), Some("/a/b.csv".into()));
+    assert_eq!(p("\"/a b/c.csv\""), Some("/a b/c.csv".into()));
+    assert_eq!(p("'/a/c.csv'"), Some("/a/c.csv".into()));
+    assert_eq!(p("file:///a/c.csv"), Some("/a/c.csv".into()));
+    assert_eq!(p("   "), None);
+    if let Some(home) = std::env::var_os("HOME") {
+        let home = std::path::PathBuf::from(home).join("x.csv");
+        assert_eq!(p("~/x.csv"), Some(home.display().to_string()));
+    }
+}
+
+#[test]
+fn undo_and_redo_step_through_parameter_and_convention_changes() {
+    let mut harness = harness();
+    settle(&mut harness);
+    let theta = harness.state().settings.config.theta_t_deg;
+    let codebook = harness.state().settings.config.codebook;
+    harness.state_mut().settings.config.theta_t_deg = 30.0;
+    harness.run_steps(2);
+    harness.state_mut().settings.config.codebook = 40;
+    harness.run_steps(2);
+    let ctrl = egui::Modifiers::COMMAND;
+    harness.key_press_modifiers(ctrl, egui::Key::Z);
+    harness.run_steps(2);
+    assert_eq!(harness.state().settings.config.codebook, codebook);
+    assert_eq!(harness.state().settings.config.theta_t_deg, 30.0);
+    harness.key_press_modifiers(ctrl, egui::Key::Z);
+    harness.run_steps(2);
+    assert_eq!(harness.state().settings.config.theta_t_deg, theta);
+    harness.key_press_modifiers(ctrl | egui::Modifiers::SHIFT, egui::Key::Z);
+    harness.run_steps(2);
+    assert_eq!(harness.state().settings.config.theta_t_deg, 30.0);
+    assert_eq!(harness.state().settings.config.codebook, codebook);
+    // A convention is undone with its pairing: the data are paired again.
+    let before = harness.state().data.as_ref().unwrap().id;
+    let mut c = harness.state().settings.config.conventions;
+    c.setup = handeye::pose::Setup::EyeToHand;
+    harness.state_mut().set_conventions(c);
+    harness.run_steps(2);
+    harness.key_press_modifiers(ctrl, egui::Key::Z);
+    harness.run_steps(2);
+    let app = harness.state();
+    assert_eq!(
+        app.settings.config.conventions.setup,
+        handeye::pose::Setup::EyeInHand
+    );
+    assert!(app.data.as_ref().unwrap().id > before);
+    settle(&mut harness);
+    assert!(harness.state().current().is_some());
+}
+
+#[test]
+fn the_menus_offer_help_quit_and_undo() {
+    let mut harness = harness();
+    settle(&mut harness);
+    harness.get_by_label("File").click();
+    harness.run_steps(2);
+    for entry in ["Quit", "Open by path…", "Export to path…", "Recent"] {
+        assert!(
+            harness.query_all_by_label_contains(entry).count() >= 1,
+            "{entry}"
+        );
+    }
+    harness.key_press(egui::Key::Escape);
+    harness.run_steps(2);
+    harness.key_press(egui::Key::F1);
+    harness.run_steps(2);
+    assert_eq!(harness.state().help, Some(super::help::Page::Shortcuts));
+    harness.get_by_label("Undo a parameter or convention change");
+
+    harness.get_by_label("Recording a good calibration").click();
+    harness.run_steps(2);
+    harness.get_by_label_contains("Rotate, do not only slide");
+    harness.get_by_label("About").click();
+    harness.run_steps(2);
+    harness.get_by_label(&format!("handeye {}", env!("CARGO_PKG_VERSION")));
+    harness.get_by_label("nothing: this window has no wgpu renderer");
+}
+
+#[test]
+fn about_names_the_versions_in_cargo_lock() {
+    let lock = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.lock")).unwrap();
+    for (names, version) in super::help::VERSIONS {
+        for name in names.split(" / ") {
+            let entry = format!("name = \"{name}\"\nversion = \"{version}\"");
+            assert!(lock.contains(&entry), "{entry} is not in Cargo.lock");
+        }
+    }
+}
+
+#[test]
+fn library_messages_read_in_the_windows_terms() {
+    use super::panels::window_terms;
+    let cases = [
+        (
+            "the eye poses fit better inverted: pass --eye-poses target_from_camera",
+            "the eye poses fit better inverted: set Eye poses to target_from_camera",
+        ),
+        (
+            "use --hand-poses gripper_from_base --setup eye-to-hand.",
+            "set Hand poses to gripper_from_base and set Setup to eye-to-hand.",
+        ),
+        (
+            "the units differ, pass --hand-units m --eye-units mm",
+            "the units differ, use the Scale button (hand lengths in m, eye in mm)",
+        ),
+        (
+            "check the units (--hand-scale, --eye-scale)",
+            "check the units (Reading options ▸ Hand scale, Reading options ▸ Eye scale)",
+        ),
+        (
+            "or give --hand-scale/--eye-scale)",
+            "or Reading options ▸ Hand scale/Reading options ▸ Eye scale)",
+        ),
+        (
+            "could not be estimated: flat; give it with --time-offset SECONDS",
+            "could not be estimated: flat; choose Time offset ▸ fixed and enter the seconds",
+        ),
+        ("no flags here", "no flags here"),
+    ];
+    for (library, window) in cases {
+        let said = window_terms(library);
+        assert_eq!(said, window, "{library}");
+        assert!(!said.contains("--"), "{said}");
+    }
+}
+
+/// Lays the window out at a size and checks that what a technician needs is inside it and not
+/// under another panel: the verdict, X with its unit, Export, θt and Table 1's last column.
+fn check_layout(width: f32, height: f32, snapshot: &str) {
+    let gpu = gpu_available();
+    let builder = Harness::builder()
+        .with_size([width, height])
+        .with_theme(egui::Theme::Light);
+    let builder = if gpu { builder.wgpu() } else { builder };
+    let mut harness = builder.build_eframe(|cc| HandeyeApp::new(cc, Initial::default()));
+    settle(&mut harness);
+    let window = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(width, height));
+    let inside = |label: &str, rect: egui::Rect| {
+        assert!(
+            window.contains_rect(rect),
+            "{label} at {rect:?} is outside the {width}×{height} window"
+        );
+    };
+    let result = harness.get_by_label("Result: gripper_from_camera").rect();
+    inside("the result heading", result);
+    for label in ["Export…", "Export to path…", "translation (mm)", "θt"] {
+        let rect = harness.get_by_label(label).rect();
+        inside(label, rect);
+    }
+    let used = harness.get_by_label("used").rect();
+    inside("Table 1's last column", used);
+    assert!(
+        used.right() <= result.left(),
+        "Table 1's last column ends at {} under the result panel from {}",
+        used.right(),
+        result.left()
+    );
+    let verdict = harness.get_by_label_contains("verdict: ").rect();
+    inside("the verdict", verdict);
+    if gpu {
+        let options = egui_kittest::SnapshotOptions::new().max_failed_pixels(6000);
+        harness.snapshot_options(snapshot, &options);
+    }
+}
+
+#[test]
+fn the_window_fits_1280_by_720_without_clipping() {
+    check_layout(1280.0, 720.0, "app_1280x720");
+}
+
+#[test]
+fn the_window_fits_1920_by_1080() {
+    check_layout(1920.0, 1080.0, "app_1920x1080");
 }

@@ -22,6 +22,8 @@ pub struct DataSet {
     /// The recording the frames came from, for the verdict (none in tests that make frames
     /// directly).
     pub recording: Option<Arc<handeye::recording::Recording>>,
+    /// The files the frames were read from, as a result records them.
+    pub inputs: Arc<Vec<handeye::report::InputFile>>,
 }
 
 /// The bootstrap's intervals with the verdict they make.

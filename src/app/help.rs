@@ -24,14 +24,23 @@ pub enum Command {
     ExportToPath,
     Undo,
     Redo,
+    TypeThetaT,
+    TypeCodebook,
     Help,
     Quit,
+}
+
+/// A number field a shortcut puts the keyboard in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    ThetaT,
+    Codebook,
 }
 
 impl Command {
     /// Every command, the shifted shortcuts before their unshifted ones (egui matches Ctrl+S
     /// also when Shift is held).
-    pub const ALL: [Command; 10] = [
+    pub const ALL: [Command; 12] = [
         Command::ExportToPath,
         Command::Redo,
         Command::OpenHand,
@@ -40,6 +49,8 @@ impl Command {
         Command::OpenByPath,
         Command::Export,
         Command::Undo,
+        Command::TypeThetaT,
+        Command::TypeCodebook,
         Command::Help,
         Command::Quit,
     ];
@@ -56,6 +67,8 @@ impl Command {
             Command::ExportToPath => (shifted, Key::S),
             Command::Undo => (ctrl, Key::Z),
             Command::Redo => (shifted, Key::Z),
+            Command::TypeThetaT => (ctrl, Key::Num1),
+            Command::TypeCodebook => (ctrl, Key::Num2),
             Command::Help => (Modifiers::NONE, Key::F1),
             Command::Quit => (ctrl, Key::Q),
         };
@@ -77,6 +90,8 @@ impl Command {
             Command::ExportToPath => "Export to path…",
             Command::Undo => "Undo a parameter or convention change",
             Command::Redo => "Redo",
+            Command::TypeThetaT => "Type θt (Enter applies it)",
+            Command::TypeCodebook => "Type the codebook size (Enter applies it)",
             Command::Help => "Help",
             Command::Quit => "Quit",
         }

@@ -259,6 +259,10 @@ pub struct HandeyeApp {
     pub history: history::History,
     /// The Help window on screen.
     pub help: Option<help::Page>,
+    /// A number field to put the keyboard in on the next frame.
+    pub focus: Option<help::Field>,
+    /// New files were read: if their streams run on two clocks, the offset is estimated.
+    fresh_clocks: bool,
     /// Things to know about an opened or restored session (changed inputs, for example).
     pub notes: Vec<String>,
     pub autosave: Option<session::Autosave>,
@@ -317,6 +321,8 @@ impl HandeyeApp {
             prompt: None,
             history: history::History::default(),
             help: None,
+            focus: None,
+            fresh_clocks: false,
             notes: Vec::new(),
             autosave: None,
             tab: Tab::Calibration,
@@ -461,6 +467,7 @@ impl HandeyeApp {
                 if fresh {
                     self.declared = Default::default();
                     self.history.clear();
+                    self.fresh_clocks = true;
                 }
                 self.clear_problems(About::Input(role));
                 if both {
@@ -620,6 +627,14 @@ impl HandeyeApp {
             self.clear_problems(About::Pairing);
             self.applied = None;
             return;
+        }
+        // Streams of new files stamped on their own clocks (a tracker and a camera) are rarely
+        // in step: their offset is estimated unless the user says otherwise.
+        if std::mem::take(&mut self.fresh_clocks)
+            && self.settings.config.time_offset == handeye::config::TimeOffset::None
+            && two_clocks(&self.hand.stream, &self.eye.stream)
+        {
+            self.settings.config.time_offset = handeye::config::TimeOffset::Auto;
         }
         let config = &self.settings.config;
         let reading = &self.settings.reading;
@@ -994,6 +1009,8 @@ impl HandeyeApp {
             Command::ExportToPath => {
                 self.prompt = Some(prompt::PathPrompt::new(Purpose::Export, self));
             }
+            Command::TypeThetaT => self.focus = Some(help::Field::ThetaT),
+            Command::TypeCodebook => self.focus = Some(help::Field::Codebook),
             Command::Undo => self.undo(),
             Command::Redo => self.redo(),
             Command::Help => self.help = Some(help::Page::Shortcuts),
@@ -1021,6 +1038,20 @@ fn applied_words(recording: &handeye::recording::Recording, reading: &Reading) -
         words.push(format!("time offset {:+.4} s estimated", a.offset_s));
     }
     words.join("; ")
+}
+
+/// Whether two streams carry timestamps that are not one sample for one sample the same.
+fn two_clocks(hand: &PoseStream, eye: &PoseStream) -> bool {
+    let same = hand.poses.len() == eye.poses.len()
+        && hand
+            .poses
+            .iter()
+            .zip(&eye.poses)
+            .all(|(h, e)| match (h.time, e.time) {
+                (Some(a), Some(b)) => (a - b).abs() <= 1e-6,
+                _ => false,
+            });
+    hand.has_times() && eye.has_times() && !same
 }
 
 /// The bundled sample's inputs are recorded as `sample …`, not as files.

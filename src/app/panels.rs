@@ -55,9 +55,10 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
             .min_size(120.0)
             .show(ui, |ui| {
                 // Not shrunk to the rows in so far: the panel keeps its height while they come.
+                let width = ui.available_width();
                 egui::ScrollArea::both()
                     .auto_shrink(false)
-                    .show(ui, |ui| table_ui(app, ui));
+                    .show(ui, |ui| table_ui(app, ui, width));
             });
     }
     let ctx = ui.ctx().clone();
@@ -91,17 +92,21 @@ fn verdict_ui(app: &HandeyeApp, ui: &mut Ui) {
         Level::Wrong => Color32::from_rgb(180, 30, 30),
     };
     egui::Panel::top("verdict").show(ui, |ui| {
-        ui.horizontal(|ui| {
-            ui.label(
+        // Wrapped: a verdict's reason can be longer than the window is wide.
+        ui.add(
+            egui::Label::new(
                 RichText::new(window_terms(&verdict.line()))
                     .strong()
                     .color(colour(verdict.level)),
-            );
-            if recomputing {
+            )
+            .wrap(),
+        );
+        if recomputing {
+            ui.horizontal(|ui| {
                 ui.spinner();
-                ui.weak("(of the previous settings: recomputing)");
-            }
-        });
+                ui.weak("of the previous settings: recomputing");
+            });
+        }
         egui::CollapsingHeader::new("every check")
             .id_salt("verdict checks")
             .show(ui, |ui| {
@@ -230,7 +235,9 @@ fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
 }
 
 fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
-    if !app.results.done {
+    if app.data.is_none() {
+        ui.weak("no data set");
+    } else if !app.results.done {
         ui.spinner();
         let elapsed = app
             .results
@@ -256,7 +263,11 @@ fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
     }
     if let Some(status) = &app.status {
         ui.separator();
-        ui.label(RichText::new(status).color(Color32::from_rgb(40, 140, 60)));
+        // Truncated: a long path must not widen the panel under the sphere.
+        ui.add(
+            egui::Label::new(RichText::new(status).color(Color32::from_rgb(40, 140, 60)))
+                .truncate(),
+        );
     }
 }
 
@@ -308,7 +319,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         let truth = app
             .truth
             .as_ref()
-            .map_or("none".to_string(), |(_, r)| r.path.display().to_string());
+            .map_or("none (optional)".to_string(), |(_, r)| r.path.display().to_string());
         if ui
             .link(truth)
             .on_hover_text("Open ground truth… (Ctrl+T)")
@@ -391,23 +402,33 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     ui.add_space(8.0);
     ui.heading("Parameters");
     let max_codebook = app.results.preselected.unwrap_or(5000).max(1);
+    let focus = app.focus.take();
+    let focus_on = |response: &egui::Response, field| {
+        if focus == Some(field) {
+            response.request_focus();
+            response.scroll_to_me(Some(egui::Align::Center));
+        }
+    };
     let config = &mut app.settings.config;
     // θt on a row of its own, the slider across the panel: about 0.15° a pixel at the default
     // width, 0.1° steps, and the number beside it drags in hundredths or takes a typed value.
     ui.horizontal(|ui| {
         let label = ui.label("θt");
-        ui.add(
-            egui::DragValue::new(&mut config.theta_t_deg)
-                .range(0.0..=89.9)
-                .speed(0.02)
-                .fixed_decimals(2)
-                .suffix("°"),
-        )
-        .labelled_by(label.id)
-        .on_hover_text("Drag for fine steps, or double-click and type");
+        let field = ui
+            .add(
+                egui::DragValue::new(&mut config.theta_t_deg)
+                    .range(0.0..=89.9)
+                    .speed(0.02)
+                    .fixed_decimals(2)
+                    .suffix("°"),
+            )
+            .labelled_by(label.id)
+            .on_hover_text("Drag for fine steps, or double-click and type (Ctrl+1)");
+        focus_on(&field, super::help::Field::ThetaT);
         ui.weak("keeps rotation angles in (θt, 180° − θt)");
     });
-    ui.spacing_mut().slider_width = ui.available_width().clamp(120.0, 600.0);
+    // Less than the width left: a slider as wide as the panel would widen it every frame.
+    ui.spacing_mut().slider_width = (ui.available_width() - 24.0).clamp(120.0, 600.0);
     ui.add(
         egui::Slider::new(&mut config.theta_t_deg, 0.0..=45.0)
             .show_value(false)
@@ -426,8 +447,11 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             .on_hover_text(format!(
                 "Up to the {max_codebook} motions left after pre-selection"
             ));
-            ui.add(egui::DragValue::new(&mut config.codebook).range(1..=max_codebook.max(1)))
-                .labelled_by(label.id);
+            let field = ui
+                .add(egui::DragValue::new(&mut config.codebook).range(1..=max_codebook.max(1)))
+                .labelled_by(label.id)
+                .on_hover_text("Drag, or double-click and type (Ctrl+2)");
+            focus_on(&field, super::help::Field::Codebook);
         });
         ui.end_row();
         let label = ui.label("Selection");
@@ -569,52 +593,60 @@ fn time_offset_ui(app: &mut HandeyeApp, ui: &mut Ui) {
 fn time_offset_words(app: &HandeyeApp, ui: &mut Ui, offset: handeye::config::TimeOffset) {
     use handeye::config::TimeOffset;
     let applied = app.pairing.as_ref().and_then(|p| p.time_offset_s);
-    egui::Grid::new("time offset")
-        .num_columns(2)
-        .show(ui, |ui| {
-            ui.weak("applied");
-            let seconds = applied.unwrap_or(0.0);
-            ui.label(match offset {
-                TimeOffset::None => "none: the timestamps as recorded".to_string(),
-                TimeOffset::Auto => {
-                    format!("{seconds:+.4} s added to every eye timestamp (the estimate)")
-                }
-                TimeOffset::Seconds(_) => {
-                    format!("{seconds:+.4} s added to every eye timestamp (fixed by you)")
-                }
-            });
-            ui.end_row();
-            if let Some(a) = &app.alignment {
-                let [low, high] = a.interval_s;
-                ui.weak("estimate");
-                ui.label(format!(
-                    "{:+.4} s, within 2σ from {low:+.4} to {high:+.4} s",
-                    a.offset_s
-                ))
-                .on_hover_text(
-                    "Where the rotation residual of H X E = C over every frame is lowest",
-                );
-                ui.end_row();
-                ui.weak("residual");
-                ui.label(format!(
-                    "{:.3}° at the estimate, {:.3}° with no offset",
-                    a.residual_deg, a.residual_at_zero_deg
-                ));
-                ui.end_row();
-                if let Some(peak) = a.correlation_offset_s {
-                    ui.weak("cross-check");
-                    ui.label(format!(
-                        "angular speeds correlate best ({:.2}) at {peak:+.4} s",
-                        a.correlation
-                    ))
-                    .on_hover_text(
-                        "A second, coarser estimate from the speeds alone: it may differ by a \
-                         frame or two; the estimate above is the one used",
-                    );
-                    ui.end_row();
-                }
+    // Wrapped lines, not a grid: grid cells do not wrap and would widen the panel.
+    let line = |ui: &mut Ui, key: &str, text: String, hover: Option<&str>| {
+        ui.horizontal_wrapped(|ui| {
+            ui.weak(key);
+            let label = ui.label(text);
+            if let Some(hover) = hover {
+                label.on_hover_text(hover);
             }
         });
+    };
+    let seconds = applied.unwrap_or(0.0);
+    let how = match offset {
+        TimeOffset::None => "none: the timestamps as recorded".to_string(),
+        TimeOffset::Auto => format!("{seconds:+.4} s added to every eye timestamp (the estimate)"),
+        TimeOffset::Seconds(_) => {
+            format!("{seconds:+.4} s added to every eye timestamp (fixed by you)")
+        }
+    };
+    line(ui, "applied", how, None);
+    if let Some(a) = &app.alignment {
+        let [low, high] = a.interval_s;
+        line(
+            ui,
+            "estimate",
+            format!(
+                "{:+.4} s, within 2σ from {low:+.4} to {high:+.4} s",
+                a.offset_s
+            ),
+            Some("Where the rotation residual of H X E = C over every frame is lowest"),
+        );
+        line(
+            ui,
+            "residual",
+            format!(
+                "{:.3}° at the estimate, {:.3}° with no offset",
+                a.residual_deg, a.residual_at_zero_deg
+            ),
+            None,
+        );
+        if let Some(peak) = a.correlation_offset_s {
+            line(
+                ui,
+                "cross-check",
+                format!(
+                    "angular speeds correlate best ({:.2}) at {peak:+.4} s",
+                    a.correlation
+                ),
+                Some(
+                    "A second, coarser estimate from the speeds alone: it may differ by a frame \
+                     or two; the estimate above is the one used",
+                ),
+            );
+        }
+    }
 }
 
 /// How files are read: quaternion order, Euler angles, units. Changing them reads the opened
@@ -1185,7 +1217,8 @@ fn coverage_ui(app: &HandeyeApp, ui: &mut Ui) {
     }
 }
 
-fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+/// Table 1; `width` is the panel's, for the lines under the table to wrap at.
+fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
     ui.heading("Table 1: errors of eye motions predicted by X");
     let rows: Vec<(Method, Option<&Calibration>, Option<&String>)> = Method::ALL
         .iter()
@@ -1267,14 +1300,13 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                         ui.label(RichText::new(c.counts.used.to_string()).monospace());
                     }
                     (None, Some(e)) => {
-                        // The cell spans one grid column: a short head, the whole text on hover.
-                        let head: String = e.chars().take(40).collect();
-                        let more = if e.chars().count() > 40 { "…" } else { "" };
+                        // One short cell keeps the columns narrow; the reason is under the
+                        // table and on hover.
                         ui.label(
-                            RichText::new(format!("failed: {head}{more}"))
+                            RichText::new("failed, see below")
                                 .color(Color32::from_rgb(170, 40, 40)),
                         )
-                        .on_hover_text(e.as_str());
+                        .on_hover_text(window_terms(e));
                     }
                     (None, None) => {
                         ui.spinner();
@@ -1343,6 +1375,18 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 }
             }
         });
+    ui.set_max_width(width - 16.0);
+    for (method, _, error) in &rows {
+        if let Some(e) = error {
+            ui.add(
+                egui::Label::new(
+                    RichText::new(format!("{}: {}", method.name(), window_terms(e)))
+                        .color(Color32::from_rgb(170, 40, 40)),
+                )
+                .wrap(),
+            );
+        }
+    }
 }
 
 /// The result X with its unit, and Export: at the top of the right panel so that it is never
@@ -1383,26 +1427,34 @@ fn result_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             ""
         }
     ));
-    egui::Grid::new("x in words").num_columns(2).show(ui, |ui| {
-        ui.label(format!("translation ({unit})"));
-        ui.label(RichText::new(format!("{:.d$}  {:.d$}  {:.d$}", t.x, t.y, t.z)).monospace());
-        ui.end_row();
-        ui.label("length");
-        ui.label(RichText::new(format!("{:.d$} {unit}", t.norm())).monospace());
-        ui.end_row();
-        ui.label("rotation");
-        ui.label(
-            RichText::new(format!(
-                "{angle:.3}° about ({:.3}, {:.3}, {:.3})",
-                axis[0], axis[1], axis[2]
-            ))
-            .monospace(),
-        );
-        ui.end_row();
-        ui.label("quaternion xyzw");
-        ui.label(RichText::new(format!("{:.6} {:.6} {:.6} {:.6}", q.i, q.j, q.k, q.w)).monospace());
-        ui.end_row();
-    });
+    // Each value under its name: side by side they would widen the panel past 1280×720.
+    let value = |ui: &mut Ui, name: String, text: String, mono: bool| {
+        ui.weak(name);
+        let text = RichText::new(text);
+        ui.label(if mono { text.monospace() } else { text });
+        ui.add_space(2.0);
+    };
+    value(
+        ui,
+        format!("translation ({unit}), length {:.d$} {unit}", t.norm()),
+        format!("{:.d$}  {:.d$}  {:.d$}", t.x, t.y, t.z),
+        true,
+    );
+    value(
+        ui,
+        "rotation".into(),
+        format!(
+            "{angle:.3}° about ({:.3}, {:.3}, {:.3})",
+            axis[0], axis[1], axis[2]
+        ),
+        false,
+    );
+    value(
+        ui,
+        "quaternion x y z w".into(),
+        format!("{:.5}  {:.5}  {:.5}  {:.5}", q.i, q.j, q.k, q.w),
+        true,
+    );
     egui::CollapsingHeader::new("4×4 matrix")
         .id_salt("matrix")
         .show(ui, |ui| {
@@ -1548,6 +1600,10 @@ pub fn window_terms(message: &str) -> String {
                 },
             ),
             ("max-gap", Some((v, _))) => (format!("the largest pairing gap, {v}"), consumed),
+            ("select", Some((v, _))) => (format!("choose Selection ▸ {v}"), consumed),
+            ("solver", Some((v, _))) => (format!("choose Solver ▸ {v}"), consumed),
+            ("codebook", Some((v, _))) => (format!("set Codebook to {v}"), consumed),
+            ("theta-t", _) => ("the θt slider".into(), 0),
             ("every", Some((v, _))) => (format!("every {v}th frame"), consumed),
             (other, _) => (format!("the option {other}"), 0),
         };

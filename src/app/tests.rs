@@ -381,10 +381,11 @@ fn inconsistent_motions_are_drawn_red_and_counted() {
 fn robust_and_refine_recompute_and_report() {
     let mut harness = harness();
     settle(&mut harness);
+    // Below the fold of the parameters panel: clicked through AccessKit.
     harness
         .get_by_label("RANSAC over the selected motions")
-        .click();
-    harness.get_by_label("Levenberg-Marquardt").click();
+        .click_accesskit();
+    harness.get_by_label("Levenberg-Marquardt").click_accesskit();
     harness.run_steps(2);
     settle(&mut harness);
     let app = harness.state();
@@ -525,6 +526,13 @@ fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
     harness
         .state_mut()
         .open(Role::Eye, &write("eye.tum", &s.eye));
+    settle(&mut harness);
+    // New files on two clocks: the offset is estimated from the start, and said.
+    let applied = harness.state().applied.clone().unwrap();
+    assert!(applied.contains("s estimated"), "{applied}");
+    assert!(harness.state().alignment.is_some());
+    harness.get_by_label("none").click();
+    harness.run_steps(2);
     settle(&mut harness);
     assert_eq!(
         harness.state().pairing.as_ref().unwrap().time_offset_s,
@@ -1286,6 +1294,11 @@ fn library_messages_read_in_the_windows_terms() {
             "could not be estimated: flat; give it with --time-offset SECONDS",
             "could not be estimated: flat; choose Time offset ▸ fixed and enter the seconds",
         ),
+        (
+            "(a few seconds): use --select vq, raise θt (--theta-t), or use fewer frames",
+            "(a few seconds): choose Selection ▸ vq, raise θt (the θt slider), or use fewer \
+             frames",
+        ),
         ("no flags here", "no flags here"),
     ];
     for (library, window) in cases {
@@ -1314,7 +1327,7 @@ fn check_layout(width: f32, height: f32, snapshot: &str) {
     };
     let result = harness.get_by_label("Result: gripper_from_camera").rect();
     inside("the result heading", result);
-    for label in ["Export…", "Export to path…", "translation (mm)", "θt"] {
+    for label in ["Export…", "Export to path…", "θt"] {
         let rect = harness.get_by_label(label).rect();
         inside(label, rect);
     }
@@ -1325,6 +1338,10 @@ fn check_layout(width: f32, height: f32, snapshot: &str) {
         "Table 1's last column ends at {} under the result panel from {}",
         used.right(),
         result.left()
+    );
+    inside(
+        "X's translation",
+        harness.get_by_label_contains("translation (mm)").rect(),
     );
     let verdict = harness.get_by_label_contains("verdict: ").rect();
     inside("the verdict", verdict);
@@ -1342,4 +1359,25 @@ fn the_window_fits_1280_by_720_without_clipping() {
 #[test]
 fn the_window_fits_1920_by_1080() {
     check_layout(1920.0, 1080.0, "app_1920x1080");
+}
+
+#[test]
+fn ctrl_1_and_ctrl_2_type_theta_t_and_the_codebook_size() {
+    let mut harness = harness();
+    settle(&mut harness);
+    let ctrl = egui::Modifiers::COMMAND;
+    for (key, text) in [(egui::Key::Num1, "12.5"), (egui::Key::Num2, "64")] {
+        harness.key_press_modifiers(ctrl, key);
+        harness.run_steps(3);
+        harness.key_press_modifiers(ctrl, egui::Key::A);
+        harness.event(egui::Event::Text(text.into()));
+        harness.run_steps(1);
+        harness.key_press(egui::Key::Enter);
+        harness.run_steps(3);
+    }
+    let config = &harness.state().settings.config;
+    assert_eq!(config.theta_t_deg, 12.5);
+    assert_eq!(config.codebook, 64);
+    settle(&mut harness);
+    assert_eq!(harness.state().current().unwrap().counts.used, 64);
 }

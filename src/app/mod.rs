@@ -217,7 +217,8 @@ pub struct Results {
     /// Requests the candidates and the vq row came from: old rows stay on screen until new
     /// ones replace them.
     pub candidates_id: u64,
-    pub vq_id: u64,
+    /// The request each row came from, for redrawing the sphere when the chosen one changes.
+    pub row_ids: BTreeMap<Method, u64>,
     /// How many motions the candidates' θt keeps, counted once when they arrive.
     pub preselected: Option<usize>,
     /// Bootstrap resamples done of the total, while it runs.
@@ -272,7 +273,7 @@ pub struct HandeyeApp {
     pub sphere_rect: Option<egui::Rect>,
     points: Arc<Vec<PointInstance>>,
     points_generation: u64,
-    points_key: Option<(u64, u64, bool, bool)>,
+    points_key: Option<(u64, Method, u64, bool, bool)>,
     requested: Option<(u64, Config)>,
     next_id: u64,
     worker: Worker,
@@ -748,9 +749,7 @@ impl HandeyeApp {
                     self.results.candidates_id = id;
                 }
                 Response::Row { id, method, result } if id == self.results.id => {
-                    if method == Method::Vq {
-                        self.results.vq_id = id;
-                    }
+                    self.results.row_ids.insert(method, id);
                     self.results.rows.insert(method, result);
                     self.results.fresh.insert(method);
                 }
@@ -952,11 +951,14 @@ impl HandeyeApp {
         }
     }
 
-    /// Rebuilds the sphere's points when the motions, the selection or the toggles changed.
+    /// Rebuilds the sphere's points when the motions, the chosen method's selection or the
+    /// toggles changed.
     fn update_points(&mut self) {
+        let select = self.settings.config.select;
         let key = (
             self.results.candidates_id,
-            self.results.vq_id,
+            select,
+            self.results.row_ids.get(&select).copied().unwrap_or(0),
             self.settings.show_rejected,
             self.settings.colour_by_cluster,
         );
@@ -964,14 +966,10 @@ impl HandeyeApp {
             return;
         }
         self.points_key = Some(key);
-        let vq = self
-            .results
-            .rows
-            .get(&Method::Vq)
-            .and_then(|r| r.as_ref().ok());
+        let selected = self.results.rows.get(&select).and_then(|r| r.as_ref().ok());
         self.points = Arc::new(panels::sphere_points(
             self.results.candidates.as_ref(),
-            vq.map(|c| c.as_ref()),
+            selected.map(|c| c.as_ref()),
             self.settings.show_rejected,
             self.settings.colour_by_cluster,
         ));

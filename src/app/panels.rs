@@ -319,7 +319,9 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         let truth = app
             .truth
             .as_ref()
-            .map_or("none (optional)".to_string(), |(_, r)| r.path.display().to_string());
+            .map_or("none (optional)".to_string(), |(_, r)| {
+                r.path.display().to_string()
+            });
         if ui
             .link(truth)
             .on_hover_text("Open ground truth… (Ctrl+T)")
@@ -823,18 +825,19 @@ pub fn axis_stride(motions: usize) -> usize {
 }
 
 /// Motions the consistency filter rejected are drawn red whether or not `show_rejected` is on:
-/// they point at bad poses.
+/// they point at bad poses. The rings are the motions the chosen method selected; the codebook
+/// entries are drawn when that method is vq.
 pub fn sphere_points(
     candidates: Option<&(Arc<Prepared>, f64)>,
-    vq: Option<&Calibration>,
+    selected: Option<&Calibration>,
     show_rejected: bool,
     by_cluster: bool,
 ) -> Vec<PointInstance> {
     let Some((prepared, theta_t)) = candidates else {
         return Vec::new();
     };
-    let consistency = vq.and_then(|c| c.consistency.as_ref());
-    let vq = vq.map(|c| &c.selection);
+    let consistency = selected.and_then(|c| c.consistency.as_ref());
+    let vq = selected.map(|c| &c.selection);
     let motions = &prepared.motions;
     let flip = |a: &nalgebra::Vector3<f64>| {
         let a = if a.z < 0.0 { -a } else { *a };
@@ -889,10 +892,10 @@ pub fn sphere_points(
                 .filter(|&k| motions.frames.get(k).is_some_and(|f| chosen.contains(f)))
                 .collect()
         };
+        // Every motion the method used is ringed, θt or not: temporal order takes
+        // consecutive frames whatever their angle.
         for k in indices {
-            if let Some(axis) = motions.axes.get(k)
-                && motions.passes(k, *theta_t)
-            {
+            if let Some(axis) = motions.axes.get(k) {
                 points.push(PointInstance::ring(flip(axis), 8.0, RING));
             }
         }
@@ -955,19 +958,219 @@ fn sphere_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         .candidates
         .as_ref()
         .map_or(1, |(p, _)| axis_stride(p.motions.len()));
-    legend_ui(ui, rect, stride);
+    frame_axes_ui(app, ui, rect);
+    gap_ui(app, ui, rect);
+    hover_highlight_ui(app, ui, rect, &response);
+    legend_ui(app, ui, rect, stride);
 }
 
-fn legend_ui(ui: &Ui, rect: egui::Rect, stride: usize) {
+/// The x, y and z axes of the frame the rotation axes are expressed in, at the sphere's rim.
+fn frame_axes_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect) {
+    let camera = &app.settings.camera;
     let painter = ui.painter_at(rect);
-    let entries = [
-        (LIGHT, "pre-selected axis"),
-        (FAINT, "rejected by θt"),
-        (INCONSISTENT, "rejected: hand and eye disagree"),
-        (CODEBOOK, "codebook entry"),
-        (RING, "selected motion"),
-        ([0.90, 0.45, 0.10, 1.0], "z = 0 circle"),
+    let colours = [
+        Color32::from_rgb(200, 40, 40),
+        Color32::from_rgb(30, 150, 50),
+        Color32::from_rgb(40, 80, 210),
     ];
+    for (k, name) in ["x", "y", "z"].into_iter().enumerate() {
+        let mut unit = glam::Vec3::ZERO;
+        unit[k] = 1.0;
+        let (Some(from), Some(to), Some(at)) = (
+            camera.project(rect, unit),
+            camera.project(rect, unit * 1.12),
+            camera.project(rect, unit * 1.2),
+        ) else {
+            continue;
+        };
+        // Behind the sphere, an axis is drawn faint.
+        let behind = unit.dot(camera.eye_dir()) < -0.2;
+        let colour = if behind {
+            colours[k].gamma_multiply(0.35)
+        } else {
+            colours[k]
+        };
+        painter.line_segment([from, to], egui::Stroke::new(2.5, colour));
+        // Kept inside the view: z points at its top edge.
+        let inner = rect.shrink(10.0);
+        let at = egui::pos2(
+            at.x.clamp(inner.left(), inner.right()),
+            at.y.clamp(inner.top(), inner.bottom()),
+        );
+        let at = if at.distance(to) < 6.0 {
+            to + egui::vec2(10.0, 0.0)
+        } else {
+            at
+        };
+        painter.text(
+            at,
+            egui::Align2::CENTER_CENTER,
+            name,
+            egui::FontId::proportional(16.0),
+            colour,
+        );
+    }
+}
+
+/// The frame the axes are drawn in, in words.
+fn axes_frame(app: &HandeyeApp) -> &'static str {
+    match app.settings.config.axes {
+        Side::Eye => "camera",
+        Side::Hand => "gripper",
+    }
+}
+
+/// Where on the sphere the largest gap between rotation axes is (flipped onto z ≥ 0) and what
+/// to say there, when it is wide enough to point at.
+pub fn gap_marker(app: &HandeyeApp) -> Option<(glam::Vec3, String)> {
+    let report = &app.shown()?.coverage;
+    if report.largest_gap_deg < GAP_WORTH_DRAWING_DEG {
+        return None;
+    }
+    let [x, y, z] = report.gap_direction;
+    let d = glam::Vec3::new(x as f32, y as f32, z as f32).normalize_or_zero();
+    let d = if d.z < 0.0 { -d } else { d };
+    let text = format!(
+        "rotate about this axis next: no motion within {:.0}°",
+        report.largest_gap_deg
+    );
+    Some((d, text))
+}
+
+/// The direction furthest from every rotation axis: the axis to rotate about next.
+fn gap_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect) {
+    let Some((d, text)) = gap_marker(app) else {
+        return;
+    };
+    let camera = &app.settings.camera;
+    let Some(at) = camera.project(rect, d) else {
+        return;
+    };
+    let front = d.dot(camera.eye_dir()) > -0.02;
+    let colour = Color32::from_rgb(230, 120, 0);
+    let painter = ui.painter_at(rect);
+    let stroke = egui::Stroke::new(if front { 3.0 } else { 1.5 }, colour);
+    painter.circle_stroke(at, 14.0, stroke);
+    painter.circle_stroke(at, 5.0, stroke);
+    // On a pale plate: the words sit over the axes' dots.
+    let galley = painter.layout_no_wrap(
+        text,
+        egui::FontId::proportional(13.0),
+        if front {
+            colour
+        } else {
+            colour.gamma_multiply(0.6)
+        },
+    );
+    let mut place = egui::Rect::from_min_size(at + egui::vec2(18.0, -22.0), galley.size());
+    if place.right() > rect.right() - 4.0 {
+        place = place.translate(egui::vec2(-(place.width() + 36.0), 0.0));
+    }
+    painter.rect_filled(
+        place.expand(3.0),
+        3.0,
+        Color32::from_rgba_unmultiplied(255, 255, 255, 225),
+    );
+    painter.galley(place.min, galley, colour);
+}
+
+/// A gap this wide is worth pointing at on the sphere; below it the axes cover the sphere.
+const GAP_WORTH_DRAWING_DEG: f64 = 20.0;
+
+/// The codebook entry under the pointer, ringed, and the motion chosen for it.
+fn hover_highlight_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Response) {
+    let Some((cell, screen)) = hovered_cell(app, rect, response) else {
+        return;
+    };
+    let painter = ui.painter_at(rect);
+    painter.circle_stroke(
+        screen,
+        11.0,
+        egui::Stroke::new(2.5, Color32::from_rgb(250, 200, 0)),
+    );
+    if let Some((_, axis)) = chosen_axis(app, cell)
+        && let Some(at) = app.settings.camera.project(rect, axis)
+    {
+        painter.line_segment(
+            [screen, at],
+            egui::Stroke::new(1.5, Color32::from_rgb(250, 200, 0)),
+        );
+        painter.circle_stroke(
+            at,
+            7.0,
+            egui::Stroke::new(2.0, Color32::from_rgb(250, 200, 0)),
+        );
+    }
+}
+
+/// The codebook entry within 8 points of the pointer, with its place on screen.
+fn hovered_cell<'a>(
+    app: &'a HandeyeApp,
+    rect: egui::Rect,
+    response: &egui::Response,
+) -> Option<(&'a handeye::select::VqCell, egui::Pos2)> {
+    let pointer = response.hover_pos()?;
+    let Some(Ok(vq)) = app.results.rows.get(&Method::Vq) else {
+        return None;
+    };
+    if app.settings.config.select != Method::Vq {
+        return None;
+    }
+    let camera = &app.settings.camera;
+    vq.selection
+        .cells
+        .iter()
+        .filter_map(|cell| {
+            let c = cell.codevector.try_normalize(0.0)?;
+            let c = if c.z < 0.0 { -c } else { c };
+            let p = glam::Vec3::new(c.x as f32, c.y as f32, c.z as f32);
+            let front = p.dot(camera.eye_dir()) > -0.02;
+            let screen = camera.project(rect, p)?;
+            let distance = screen.distance(pointer);
+            (front && distance < 8.0).then_some((distance, cell, screen))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, cell, screen)| (cell, screen))
+}
+
+/// The rotation axis (flipped onto z ≥ 0) of the motion chosen for a cell.
+fn chosen_axis(
+    app: &HandeyeApp,
+    cell: &handeye::select::VqCell,
+) -> Option<((u32, u32), glam::Vec3)> {
+    let ((i, j), _) = cell.motion?;
+    let (prepared, _) = app.results.candidates.as_ref()?;
+    let motions = &prepared.motions;
+    let n = Motions::frames_of_all(motions.len())?;
+    let k = Motions::index_in_all(n, i as usize, j as usize)?;
+    let axis = motions.axes.get(k)?;
+    let a = if axis.z < 0.0 { -axis } else { *axis };
+    Some(((i, j), glam::Vec3::new(a.x as f32, a.y as f32, a.z as f32)))
+}
+
+/// The sphere's legend: what each colour is, for the chosen method and frame.
+pub fn legend_entries(app: &HandeyeApp) -> Vec<([f32; 4], String)> {
+    let select = app.settings.config.select;
+    let mut entries = vec![
+        (LIGHT, "pre-selected axis".to_string()),
+        (FAINT, "rejected by θt".into()),
+        (INCONSISTENT, "rejected: hand and eye disagree".into()),
+    ];
+    if select == Method::Vq {
+        entries.push((CODEBOOK, "codebook entry".into()));
+    }
+    entries.push((RING, format!("selected motion ({})", select.name())));
+    entries.push(([0.90, 0.45, 0.10, 1.0], "z = 0 circle".into()));
+    entries.push((
+        [0.85, 0.16, 0.16, 1.0],
+        format!("x y z: the {} frame's axes", axes_frame(app)),
+    ));
+    entries
+}
+
+fn legend_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, stride: usize) {
+    let painter = ui.painter_at(rect);
+    let entries = legend_entries(app);
     let mut y = rect.top() + 12.0;
     for (colour, label) in entries {
         let c = Color32::from_rgba_unmultiplied(
@@ -1006,44 +1209,26 @@ fn legend_ui(ui: &Ui, rect: egui::Rect, stride: usize) {
 
 /// Hovering a codebook entry shows its cell size and the chosen motion.
 fn hover_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, response: &egui::Response) {
-    let Some(pointer) = response.hover_pos() else {
+    let (Some(pointer), Some((cell, _))) =
+        (response.hover_pos(), hovered_cell(app, rect, response))
+    else {
         return;
     };
-    let Some(Ok(vq)) = app.results.rows.get(&Method::Vq) else {
-        return;
+    let text = match cell.motion {
+        Some(((i, j), angle)) => format!(
+            "cell of {} axes\nchosen motion: frames {i} → {j}\nrotation angle {:.1}°",
+            cell.size,
+            angle.to_degrees()
+        ),
+        None => format!("empty cell ({} axes)", cell.size),
     };
-    let camera = &app.settings.camera;
-    let nearest = vq
-        .selection
-        .cells
-        .iter()
-        .filter_map(|cell| {
-            let c = cell.codevector.try_normalize(0.0)?;
-            let c = if c.z < 0.0 { -c } else { c };
-            let p = glam::Vec3::new(c.x as f32, c.y as f32, c.z as f32);
-            let front = p.dot(camera.eye_dir()) > -0.02;
-            let screen = camera.project(rect, p)?;
-            (front && screen.distance(pointer) < 8.0).then_some((screen.distance(pointer), cell))
-        })
-        .min_by(|a, b| a.0.total_cmp(&b.0));
-    if let Some((_, cell)) = nearest {
-        let chosen = cell.motion;
-        let text = match chosen {
-            Some(((i, j), angle)) => format!(
-                "cell of {} axes\nchosen motion: frames {i} → {j}\nrotation angle {:.1}°",
-                cell.size,
-                angle.to_degrees()
-            ),
-            None => format!("empty cell ({} axes)", cell.size),
-        };
-        egui::Tooltip::always_open(
-            ui.ctx().clone(),
-            ui.layer_id(),
-            egui::Id::unique("codebook tooltip"),
-            pointer,
-        )
-        .show(|ui| ui.label(text));
-    }
+    egui::Tooltip::always_open(
+        ui.ctx().clone(),
+        ui.layer_id(),
+        egui::Id::unique("codebook tooltip"),
+        pointer,
+    )
+    .show(|ui| ui.label(text));
 }
 
 /// The consistency filter, RANSAC, refinement and the bootstrap of the current result.

@@ -385,7 +385,9 @@ fn robust_and_refine_recompute_and_report() {
     harness
         .get_by_label("RANSAC over the selected motions")
         .click_accesskit();
-    harness.get_by_label("Levenberg-Marquardt").click_accesskit();
+    harness
+        .get_by_label("Levenberg-Marquardt")
+        .click_accesskit();
     harness.run_steps(2);
     settle(&mut harness);
     let app = harness.state();
@@ -1380,4 +1382,81 @@ fn ctrl_1_and_ctrl_2_type_theta_t_and_the_codebook_size() {
     assert_eq!(config.codebook, 64);
     settle(&mut harness);
     assert_eq!(harness.state().current().unwrap().counts.used, 64);
+}
+
+/// Points of a colour on the sphere.
+fn points_coloured(app: &HandeyeApp, colour: [f32; 4]) -> usize {
+    let (points, _) = app.points();
+    points.iter().filter(|p| p.colour == colour).count()
+}
+
+#[test]
+fn the_sphere_rings_the_motions_of_the_chosen_method() {
+    let mut harness = harness();
+    harness.state_mut().settings.config.codebook = 40;
+    settle(&mut harness);
+    let ring = [0.90, 0.30, 0.10, 1.0];
+    let vq_used = harness.state().results.rows[&Method::Vq]
+        .as_ref()
+        .unwrap()
+        .selection
+        .frames
+        .len();
+    assert_eq!(points_coloured(harness.state(), ring), vq_used);
+    assert_eq!(codebook_entries(harness.state()), 40);
+    let legend = |app: &HandeyeApp| -> Vec<String> {
+        super::panels::legend_entries(app)
+            .into_iter()
+            .map(|e| e.1)
+            .collect()
+    };
+    let words = legend(harness.state());
+    assert!(
+        words.contains(&"selected motion (vq)".to_string()),
+        "{words:?}"
+    );
+    assert!(words.contains(&"codebook entry".to_string()), "{words:?}");
+    assert!(words.contains(&"x y z: the camera frame's axes".to_string()));
+    harness.state_mut().settings.config.select = Method::Temporal;
+    settle(&mut harness);
+    let app = harness.state();
+    let temporal = &app.results.rows[&Method::Temporal]
+        .as_ref()
+        .unwrap()
+        .selection;
+    // Every temporal pair is ringed, those θt rejects too, and no codebook is drawn for it.
+    assert!(temporal.frames.len() > 100 && temporal.frames.len() != vq_used);
+    assert_eq!(points_coloured(app, ring), temporal.frames.len());
+    assert_eq!(codebook_entries(app), 0);
+    let words = legend(app);
+    assert!(
+        words.contains(&"selected motion (temporal)".to_string()),
+        "{words:?}"
+    );
+    assert!(!words.contains(&"codebook entry".to_string()), "{words:?}");
+}
+
+#[test]
+fn the_coverage_gap_is_pointed_at_on_the_sphere() {
+    let mut harness = harness();
+    settle(&mut harness);
+    // The sample's axes leave a gap of about 60°: it is pointed at, in words, at the direction
+    // the coverage report names (on the z ≥ 0 half the sphere shows).
+    let app = harness.state();
+    let coverage = &app.current().unwrap().coverage;
+    let (at, text) = super::panels::gap_marker(app).unwrap();
+    assert!(coverage.largest_gap_deg > 20.0);
+    assert_eq!(
+        text,
+        format!(
+            "rotate about this axis next: no motion within {:.0}°",
+            coverage.largest_gap_deg
+        )
+    );
+    let [x, y, z] = coverage.gap_direction;
+    let named = glam::Vec3::new(x as f32, y as f32, z as f32).normalize();
+    assert!(
+        (at.dot(named).abs() - 1.0).abs() < 1e-5 && at.z >= 0.0,
+        "{at:?}"
+    );
 }

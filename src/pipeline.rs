@@ -627,7 +627,7 @@ pub fn sweep_prepared(
     sizes: &[usize],
     metrics: &[select::Metric],
     truth: Option<&Isometry3<f64>>,
-    mut progress: impl FnMut(usize) -> bool,
+    mut progress: impl FnMut(&[SweepPoint]) -> bool,
 ) -> Result<Vec<SweepPoint>> {
     let mut points = Vec::with_capacity(sizes.len() * metrics.len());
     config.validate()?;
@@ -660,7 +660,7 @@ pub fn sweep_prepared(
                 truth: truth.map(|t| truth_errors(&fit.x, t)),
                 seconds,
             });
-            if !progress(points.len()) {
+            if !progress(&points) {
                 return Ok(points);
             }
         }

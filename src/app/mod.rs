@@ -260,6 +260,8 @@ pub struct HandeyeApp {
     pub history: history::History,
     /// The Help window on screen.
     pub help: Option<help::Page>,
+    /// Frame intervals, when `HANDEYE_FRAME_LOG` names a file to write them to at exit.
+    pub frame_log: Option<FrameLog>,
     /// A number field to put the keyboard in on the next frame.
     pub focus: Option<help::Field>,
     /// New files were read: if their streams run on two clocks, the offset is estimated.
@@ -323,6 +325,7 @@ impl HandeyeApp {
             history: history::History::default(),
             help: None,
             focus: None,
+            frame_log: std::env::var_os("HANDEYE_FRAME_LOG").map(|p| FrameLog::new(p.into())),
             fresh_clocks: false,
             notes: Vec::new(),
             autosave: None,
@@ -1038,6 +1041,67 @@ fn applied_words(recording: &handeye::recording::Recording, reading: &Reading) -
     words.join("; ")
 }
 
+/// The time between frames and whether a calculation ran meanwhile, for measuring how live the
+/// window stays (docs/PERFORMANCE.md); written as CSV when the window closes.
+pub struct FrameLog {
+    path: PathBuf,
+    last: Option<Instant>,
+    /// Interval since the previous frame, time spent building this one (ms), calculating.
+    frames: Vec<(f64, f64, bool)>,
+    started: Option<Instant>,
+}
+
+impl FrameLog {
+    /// At most this many frames are kept (about an hour at 20 frames a second).
+    const MAX_FRAMES: usize = 72_000;
+
+    fn new(path: PathBuf) -> FrameLog {
+        FrameLog {
+            path,
+            last: None,
+            frames: Vec::new(),
+            started: None,
+        }
+    }
+
+    fn frame(&mut self) {
+        let now = Instant::now();
+        self.started = Some(now);
+        self.last = self.last.or(Some(now));
+    }
+
+    fn built(&mut self, computing: bool) {
+        let now = Instant::now();
+        if let (Some(last), Some(started)) = (self.last, self.started)
+            && self.frames.len() < Self::MAX_FRAMES
+        {
+            let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+            self.frames.push((
+                ms(started.duration_since(last)),
+                ms(now.duration_since(started)),
+                computing,
+            ));
+        }
+        self.last = self.started;
+    }
+
+    fn write(&self) {
+        let mut text = String::from("interval_ms,build_ms,computing\n");
+        for (interval, build, computing) in &self.frames {
+            text.push_str(&format!(
+                "{interval:.3},{build:.3},{}\n",
+                u8::from(*computing)
+            ));
+        }
+        if let Err(e) = std::fs::write(&self.path, text) {
+            eprintln!(
+                "handeye: the frame log {} was not written: {e}",
+                self.path.display()
+            );
+        }
+    }
+}
+
 /// Whether two streams carry timestamps that are not one sample for one sample the same.
 fn two_clocks(hand: &PoseStream, eye: &PoseStream) -> bool {
     let same = hand.poses.len() == eye.poses.len()
@@ -1115,6 +1179,9 @@ fn sample_truth() -> Option<(Isometry3<f64>, InputFile)> {
 impl eframe::App for HandeyeApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        if let Some(log) = &mut self.frame_log {
+            log.frame();
+        }
         self.receive();
         self.dropped(&ctx);
         self.shortcuts(&ctx);
@@ -1127,9 +1194,14 @@ impl eframe::App for HandeyeApp {
             // A change made just after a write is written on a later frame.
             ctx.request_repaint_after(again);
         }
-        if !self.results.done || self.sweep.running() {
+        let computing = !self.results.done || self.sweep.running();
+        if let Some(log) = &mut self.frame_log {
+            log.built(computing);
+        }
+        if computing {
             // Keep the spinner and elapsed time moving while the worker runs.
-            ctx.request_repaint_after(std::time::Duration::from_millis(100));
+            // Keep the spinner and the elapsed time moving at 20 frames a second.
+            ctx.request_repaint_after(std::time::Duration::from_millis(50));
         }
     }
 
@@ -1142,6 +1214,9 @@ impl eframe::App for HandeyeApp {
     }
 
     fn on_exit(&mut self) {
+        if let Some(log) = &self.frame_log {
+            log.write();
+        }
         self.end_autosave();
     }
 }

@@ -16,7 +16,11 @@ pub struct SweepState {
     pub data_id: u64,
     pub done: usize,
     pub total: usize,
+    /// Every point, once the sweep has finished.
     pub points: Option<Vec<SweepPoint>>,
+    /// The points so far, drawn while the sweep runs.
+    pub partial: Vec<SweepPoint>,
+    pub started: Option<std::time::Instant>,
 }
 
 impl SweepState {
@@ -27,7 +31,16 @@ impl SweepState {
             done: 0,
             total,
             points: None,
+            partial: Vec::new(),
+            started: Some(std::time::Instant::now()),
         };
+    }
+
+    /// Seconds left, from the time the points so far took.
+    pub fn seconds_left(&self) -> Option<f64> {
+        let elapsed = self.started?.elapsed().as_secs_f64();
+        (self.done > 0 && self.points.is_none())
+            .then(|| elapsed / self.done as f64 * self.total.saturating_sub(self.done) as f64)
     }
 
     pub fn running(&self) -> bool {
@@ -37,16 +50,19 @@ impl SweepState {
     pub fn receive(&mut self, response: Response) {
         if let Response::Sweep {
             id,
-            done,
             total,
             points,
+            finished,
         } = response
             && id == self.id
         {
-            self.done = done;
+            self.done = points.len();
             self.total = total;
-            if points.is_some() {
-                self.points = points;
+            if finished {
+                self.points = Some(points);
+                self.partial.clear();
+            } else {
+                self.partial = points;
             }
         }
     }
@@ -69,14 +85,21 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                     .desired_width(240.0)
                     .show_percentage(),
             );
+            match app.sweep.seconds_left() {
+                Some(left) => ui.label(format!("about {} left", duration_words(left))),
+                None => ui.weak("estimating the time left…"),
+            };
         }
         ui.label(format!(
             "vq at codebook sizes 50, 100, …; current size {}",
             app.settings.config.codebook
         ));
     });
-    let Some(points) = &app.sweep.points else {
-        return;
+    // Drawn as the points arrive.
+    let points = match &app.sweep.points {
+        Some(points) => points,
+        None if !app.sweep.partial.is_empty() => &app.sweep.partial,
+        None => return,
     };
     let with_truth = points.iter().any(|p| p.truth.is_some());
     let panels = if with_truth {
@@ -98,6 +121,8 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                         .height(height)
                         .legend(Legend::default())
                         .x_axis_label("codebook size")
+                        // From zero: a tight axis makes a 1 % wobble look like a trend.
+                        .include_y(0.0)
                         .show(ui, |plot| {
                             for (metric, name) in
                                 [(Metric::Hemisphere, "hemisphere"), (Metric::Axial, "axial")]
@@ -117,4 +142,14 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 }
             }
         });
+}
+
+/// "40 s", "3 min 10 s": a duration for a person.
+pub fn duration_words(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    match s {
+        0..=59 => format!("{s} s"),
+        60..=3599 => format!("{} min {} s", s / 60, s % 60),
+        _ => format!("{} h {} min", s / 3600, (s % 3600) / 60),
+    }
 }

@@ -248,7 +248,28 @@ fn the_sweep_tab_computes_both_metrics_in_the_background() {
     let mut harness = harness();
     settle(&mut harness);
     harness.state_mut().tab = super::Tab::Sweep;
-    settle_sweep(&mut harness);
+    // While it runs, the points so far are drawn and the time left is estimated.
+    let start = Instant::now();
+    let mut seen_partial = 0;
+    let mut seen_estimate = false;
+    while harness.state().sweep.points.is_none() {
+        harness.step();
+        let sweep = &harness.state().sweep;
+        if sweep.points.is_none() && !sweep.partial.is_empty() {
+            seen_partial = seen_partial.max(sweep.partial.len());
+            if let Some(left) = sweep.seconds_left() {
+                let words = format!("about {} left", super::sweep::duration_words(left));
+                seen_estimate |= harness.query_all_by_label_contains("about ").count() > 0;
+                assert!(words.ends_with(" left"));
+            }
+        }
+        assert!(start.elapsed() < Duration::from_secs(120));
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(
+        seen_partial > 0 && seen_estimate,
+        "{seen_partial} {seen_estimate}"
+    );
     harness.run_steps(2);
     let sweep = &harness.state().sweep;
     let points = sweep.points.as_ref().unwrap();
@@ -1459,4 +1480,14 @@ fn the_coverage_gap_is_pointed_at_on_the_sphere() {
         (at.dot(named).abs() - 1.0).abs() < 1e-5 && at.z >= 0.0,
         "{at:?}"
     );
+}
+
+#[test]
+fn durations_read_as_a_person_says_them() {
+    use super::sweep::duration_words;
+    assert_eq!(duration_words(0.4), "0 s");
+    assert_eq!(duration_words(42.0), "42 s");
+    assert_eq!(duration_words(190.0), "3 min 10 s");
+    assert_eq!(duration_words(7325.0), "2 h 2 min");
+    assert_eq!(duration_words(-5.0), "0 s");
 }

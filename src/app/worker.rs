@@ -81,15 +81,39 @@ pub enum Response {
         /// The intervals and the chosen row's verdict judged again with them.
         result: Option<Result<Judged, String>>,
     },
-    /// Sweep progress and, at the end, its points.
+    /// Sweep progress with the points so far, and at the end all of them.
     Sweep {
         id: u64,
-        done: usize,
         total: usize,
-        points: Option<Vec<SweepPoint>>,
+        points: Vec<SweepPoint>,
+        finished: bool,
     },
     /// The computation panicked (a bug); the worker has restarted with an empty cache.
     Crashed { message: String },
+}
+
+/// Sets up the threads every calculation of the window runs on (rayon's global pool): one core
+/// fewer than the machine has (at least one), at a lower priority, so that the window keeps
+/// drawing while they work. Called once, before the window opens; the command line keeps every
+/// core.
+pub fn configure_threads() {
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    // Already built (a second window in one process): the first set-up stands.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(cores.saturating_sub(1).max(1))
+        .thread_name(|k| format!("handeye-calc-{k}"))
+        .start_handler(|_| lower_priority())
+        .build_global();
+}
+
+/// Makes the calling thread yield to the window's threads.
+fn lower_priority() {
+    #[cfg(unix)]
+    // SAFETY: setpriority with PRIO_PROCESS and who = 0 changes only the calling thread's nice
+    // value on Linux; it touches no memory. Failure leaves the priority as it was.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, 10);
+    }
 }
 
 /// The handle the UI keeps.
@@ -108,6 +132,7 @@ impl Worker {
             .spawn(move || {
                 // A bug in a calculation must not leave the window waiting forever: the panic
                 // hook has written the autosave, the UI is told, and the worker starts afresh.
+                lower_priority();
                 loop {
                     let run = std::panic::AssertUnwindSafe(|| run(&inbox, &outbox, &wake));
                     match std::panic::catch_unwind(run) {
@@ -278,12 +303,11 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 let metrics = [Metric::Hemisphere, Metric::Axial];
                 let total = sizes.len() * metrics.len();
                 let Ok(prepared) = prepared(&mut cache, &data, config.axes) else {
-                    let points = Some(Vec::new());
                     send(Response::Sweep {
                         id,
-                        done: 0,
                         total,
-                        points,
+                        points: Vec::new(),
+                        finished: true,
                     });
                     continue;
                 };
@@ -294,12 +318,12 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                     &sizes,
                     &metrics,
                     data.truth.as_ref(),
-                    |done| {
+                    |so_far| {
                         send(Response::Sweep {
                             id,
-                            done,
                             total,
-                            points: None,
+                            points: so_far.to_vec(),
+                            finished: false,
                         });
                         pending = superseded(inbox);
                         pending.is_none()
@@ -307,13 +331,12 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 );
                 // A sweep that cannot run (too few motions) shows no points rather than none ever.
                 let points = swept.unwrap_or_default();
-                let done = points.len();
                 if pending.is_none() {
                     send(Response::Sweep {
                         id,
-                        done,
                         total,
-                        points: Some(points),
+                        points,
+                        finished: true,
                     });
                 }
             }

@@ -75,6 +75,7 @@ struct GuiArgs {
 fn gui(args: GuiArgs) -> Result<()> {
     let slot = crate::app::session::Slot::default();
     crate::app::session::install_panic_hook(slot.clone());
+    crate::app::worker::configure_threads();
     let initial = crate::app::Initial {
         hand: args.hand,
         eye: args.eye,
@@ -89,6 +90,7 @@ fn gui(args: GuiArgs) -> Result<()> {
             .with_drag_and_drop(true),
         ..Default::default()
     };
+
     eframe::run_native(
         "handeye",
         options,

@@ -3,6 +3,7 @@
 //! paper's Table 1 and Fig. 3/4, and exports the result JSON. It computes no calibration itself:
 //! every number comes from the library through [`worker`].
 
+pub mod follow;
 mod help;
 mod history;
 mod panels;
@@ -43,6 +44,8 @@ pub struct Initial {
     pub hand: Option<PathBuf>,
     pub eye: Option<PathBuf>,
     pub truth: Option<PathBuf>,
+    /// Follow the hand and eye files as they grow.
+    pub follow: bool,
     /// Where to autosave the session, and the slot the panic hook writes from.
     pub autosave: Option<(PathBuf, session::Slot)>,
 }
@@ -266,6 +269,10 @@ pub struct HandeyeApp {
     pub focus: Option<help::Field>,
     /// New files were read: if their streams run on two clocks, the offset is estimated.
     fresh_clocks: bool,
+    /// File ▸ Follow files: the files re-read as they grow.
+    pub follow: Option<follow::Follow>,
+    /// The next data set continues the current one (a followed recording grew).
+    keep_lineage: bool,
     /// Things to know about an opened or restored session (changed inputs, for example).
     pub notes: Vec<String>,
     pub autosave: Option<session::Autosave>,
@@ -327,6 +334,8 @@ impl HandeyeApp {
             focus: None,
             frame_log: std::env::var_os("HANDEYE_FRAME_LOG").map(|p| FrameLog::new(p.into())),
             fresh_clocks: false,
+            follow: None,
+            keep_lineage: false,
             notes: Vec::new(),
             autosave: None,
             tab: Tab::Calibration,
@@ -345,7 +354,12 @@ impl HandeyeApp {
         };
         let files_given = initial.hand.is_some() || initial.eye.is_some();
         match (&initial.hand, &initial.eye) {
-            (Some(hand), Some(eye)) => app.open_set(hand, eye, initial.truth.as_deref()),
+            (Some(hand), Some(eye)) => {
+                app.open_set(hand, eye, initial.truth.as_deref());
+                if initial.follow {
+                    app.start_follow();
+                }
+            }
             _ => {
                 let given = [
                     (Role::Hand, initial.hand),
@@ -472,6 +486,8 @@ impl HandeyeApp {
                     self.declared = Default::default();
                     self.history.clear();
                     self.fresh_clocks = true;
+                    // Other files: the followed ones are no longer on screen.
+                    self.follow = None;
                 }
                 self.clear_problems(About::Input(role));
                 if both {
@@ -664,6 +680,10 @@ impl HandeyeApp {
                     self.applied = Some(applied_words(&recording, &self.settings.reading));
                 }
                 let id = self.id();
+                let lineage = match (&self.data, std::mem::take(&mut self.keep_lineage)) {
+                    (Some(data), true) => data.lineage,
+                    _ => id,
+                };
                 let recording = Arc::new(recording);
                 let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
                 if let Some((_, record)) = &self.truth {
@@ -675,6 +695,7 @@ impl HandeyeApp {
                     truth: self.truth.as_ref().map(|(x, _)| *x),
                     recording: Some(recording.clone()),
                     inputs: Arc::new(inputs),
+                    lineage,
                 });
                 self.pairing = Some(recording.pairing.clone());
                 self.recording = Some(recording);
@@ -689,6 +710,14 @@ impl HandeyeApp {
                 );
             }
         }
+    }
+
+    /// Pairs again after the followed files grew: the rows of the shorter recording stay on
+    /// screen, marked as recomputing, until the new ones arrive.
+    pub fn repair_keeping_rows(&mut self) {
+        self.keep_lineage = true;
+        self.repair();
+        self.keep_lineage = false;
     }
 
     /// Sets new conventions: re-pairs, and the result is recomputed.
@@ -722,7 +751,7 @@ impl HandeyeApp {
             .results
             .request
             .as_ref()
-            .is_none_or(|(d, _)| d.id != data.id)
+            .is_none_or(|(d, _)| d.lineage != data.lineage)
         {
             // Rows of other data never stay on screen beside these.
             self.results = Results::default();
@@ -832,7 +861,7 @@ impl HandeyeApp {
     /// parameter change the previous one of the same data.
     pub fn shown(&self) -> Option<&Calibration> {
         let (data, _) = self.results.request.as_ref()?;
-        if self.data.as_ref().is_none_or(|d| d.id != data.id) {
+        if self.data.as_ref().is_none_or(|d| d.lineage != data.lineage) {
             return None;
         }
         self.results
@@ -1192,6 +1221,9 @@ impl eframe::App for HandeyeApp {
         self.history.observe(self.history_state(), pointer_down);
         if let Some(again) = self.autosave_tick() {
             // A change made just after a write is written on a later frame.
+            ctx.request_repaint_after(again);
+        }
+        if let Some(again) = self.follow_tick() {
             ctx.request_repaint_after(again);
         }
         let computing = !self.results.done || self.sweep.running();

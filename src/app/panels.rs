@@ -42,6 +42,7 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
             .min_size(280.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
+                    follow_ui(app, ui);
                     result_ui(app, ui);
                     ui.add_space(10.0);
                     coverage_ui(app, ui);
@@ -162,6 +163,26 @@ fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 }
                 if item(ui, Command::OpenByPath, true) {
                     chosen = Some(Command::OpenByPath);
+                }
+                let mut following = app.follow.is_some();
+                let can_follow = app.hand.path.is_some() && app.eye.path.is_some();
+                if ui
+                    .add_enabled(
+                        can_follow || following,
+                        egui::Checkbox::new(&mut following, "Follow files"),
+                    )
+                    .on_hover_text(
+                        "Read both files again as they grow (twice a second) while the recording \
+                         is being made, recompute, and say when it is enough",
+                    )
+                    .on_disabled_hover_text("Open a hand and an eye file first")
+                    .changed()
+                {
+                    if following {
+                        app.start_follow();
+                    } else {
+                        app.stop_follow();
+                    }
                 }
                 ui.menu_button("Recent", |ui| {
                     if app.settings.recent.is_empty() {
@@ -1572,6 +1593,80 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
             );
         }
     }
+}
+
+/// Following a recording being written: how far it has grown, the target, and whether it is
+/// enough or what to move next.
+fn follow_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    let Some(follow) = &app.follow else { return };
+    let frames = app.pairing.as_ref().map_or(0, |p| p.paired);
+    let added = match (follow.growth.first(), follow.growth.last()) {
+        (Some((_, first)), Some((_, last))) => last.saturating_sub(*first),
+        _ => 0,
+    };
+    let advice = app
+        .shown()
+        .map(|c| super::follow::advice(c, app.unit(), &follow.target));
+    let mut target = follow.target;
+    let mut stop = false;
+    egui::Frame::new()
+        .fill(Color32::from_rgb(232, 242, 255))
+        .inner_margin(6.0)
+        .corner_radius(4.0)
+        .show(ui, |ui| {
+            ui.horizontal_wrapped(|ui| {
+                ui.spinner();
+                ui.label(
+                    RichText::new(format!(
+                        "following {} and {}: {frames} frames, +{added} in the last 10 s",
+                        app.hand.name, app.eye.name
+                    ))
+                    .strong(),
+                );
+            });
+            ui.horizontal_wrapped(|ui| {
+                ui.label("enough when X is within ±");
+                ui.add(
+                    egui::DragValue::new(&mut target.translation_mm)
+                        .range(0.001..=1000.0)
+                        .speed(0.01)
+                        .suffix(" mm"),
+                );
+                ui.label("and ±");
+                ui.add(
+                    egui::DragValue::new(&mut target.rotation_deg)
+                        .range(0.0001..=10.0)
+                        .speed(0.001)
+                        .suffix("°"),
+                );
+                ui.weak("(1σ, worst axis)");
+            });
+            match &advice {
+                Some((true, words)) => {
+                    ui.label(
+                        RichText::new(words)
+                            .strong()
+                            .color(Color32::from_rgb(20, 130, 50)),
+                    );
+                }
+                Some((false, words)) => {
+                    ui.label(RichText::new(words).color(Color32::from_rgb(30, 90, 170)));
+                }
+                None => {
+                    ui.weak("waiting for enough poses to calibrate…");
+                }
+            }
+            if ui.small_button("Stop following").clicked() {
+                stop = true;
+            }
+        });
+    if let Some(f) = &mut app.follow {
+        f.target = target;
+    }
+    if stop {
+        app.stop_follow();
+    }
+    ui.add_space(8.0);
 }
 
 /// The result X with its unit, and Export: at the top of the right panel so that it is never

@@ -1491,3 +1491,135 @@ fn durations_read_as_a_person_says_them() {
     assert_eq!(duration_words(7325.0), "2 h 2 min");
     assert_eq!(duration_words(-5.0), "0 s");
 }
+
+#[test]
+fn following_growing_files_rereads_complete_lines_and_recomputes() {
+    use std::io::Write;
+    let dir = tempfile::tempdir().unwrap();
+    let sample = concat!(env!("CARGO_MANIFEST_DIR"), "/sample_data/tracker_camera/");
+    let full = |name: &str| std::fs::read_to_string(format!("{sample}{name}")).unwrap();
+    let (hand_text, eye_text) = (full("hand.csv"), full("eye.csv"));
+    let lines = |text: &str| text.lines().map(|l| format!("{l}\n")).collect::<Vec<_>>();
+    let (hand_lines, eye_lines) = (lines(&hand_text), lines(&eye_text));
+    // The first 40 % of the recording is on disk when following starts.
+    let split = |lines: &[String]| lines.len() * 2 / 5;
+    let (hand_at, eye_at) = (split(&hand_lines), split(&eye_lines));
+    let (hand, eye) = (dir.path().join("hand.csv"), dir.path().join("eye.csv"));
+    std::fs::write(&hand, hand_lines[..hand_at].concat()).unwrap();
+    std::fs::write(&eye, eye_lines[..eye_at].concat()).unwrap();
+    let mut harness = harness();
+    harness.state_mut().open_set(&hand, &eye, None);
+    harness.state_mut().start_follow();
+    settle(&mut harness);
+    let frames_before = harness.state().pairing.as_ref().unwrap().paired;
+    let eye_before = harness.state().eye.stream.poses.len();
+    assert_eq!(eye_before, eye_at);
+    // A line being written: half of it on disk, no newline yet. It waits.
+    let next = &eye_lines[eye_at];
+    let (head, tail) = next.split_at(next.len() / 2);
+    let append = |path: &std::path::Path, text: &str| {
+        let mut file = std::fs::OpenOptions::new().append(true).open(path).unwrap();
+        file.write_all(text.as_bytes()).unwrap();
+        file.flush().unwrap();
+    };
+    append(&eye, head);
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_millis(1300) {
+        harness.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(harness.state().eye.stream.poses.len(), eye_before);
+    assert!(
+        harness.state().error().is_none(),
+        "{:?}",
+        harness.state().error()
+    );
+    // A writer appends the rest in five pieces while the app follows.
+    let writer = {
+        let (hand, eye) = (hand.clone(), eye.clone());
+        let tail = tail.to_string();
+        let hand_rest = hand_lines[hand_at..].to_vec();
+        let eye_rest = eye_lines[eye_at + 1..].to_vec();
+        std::thread::spawn(move || {
+            let append = |path: &std::path::Path, text: &str| {
+                let mut file = std::fs::OpenOptions::new().append(true).open(path).unwrap();
+                file.write_all(text.as_bytes()).unwrap();
+            };
+            append(&eye, &tail);
+            for k in 0..5 {
+                let piece = |rest: &[String]| {
+                    let n = rest.len().div_ceil(5);
+                    rest[(k * n).min(rest.len())..((k + 1) * n).min(rest.len())].concat()
+                };
+                append(&hand, &piece(&hand_rest));
+                append(&eye, &piece(&eye_rest));
+                std::thread::sleep(Duration::from_millis(300));
+            }
+        })
+    };
+    let start = Instant::now();
+    while harness.state().eye.stream.poses.len() < eye_lines.len() {
+        harness.step();
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the app read {} of {} eye poses",
+            harness.state().eye.stream.poses.len(),
+            eye_lines.len()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    writer.join().unwrap();
+    assert_eq!(harness.state().hand.stream.poses.len(), hand_lines.len());
+    settle(&mut harness);
+    let app = harness.state();
+    let frames = app.pairing.as_ref().unwrap().paired;
+    assert!(frames > frames_before * 2, "{frames_before} → {frames}");
+    assert_eq!(app.current().unwrap().counts.frames, frames);
+    // The window says whether the recording is enough, against the target.
+    let (_, words) = super::follow::advice(
+        app.current().unwrap(),
+        app.unit(),
+        &app.follow.as_ref().unwrap().target,
+    );
+    assert!(
+        words.starts_with("keep recording") || words.starts_with("the recording is enough"),
+        "{words}"
+    );
+    harness.get_by_label(&words);
+    harness.get_by_label_contains(&format!("following hand.csv and eye.csv: {frames} frames"));
+    // An export records exactly the bytes the result came from.
+    let out = dir.path().join("followed.json");
+    harness.state_mut().export(&out);
+    let json = read_json(&out);
+    let sha = handeye::report::InputFile::from_bytes("eye", &eye, eye_text.as_bytes()).sha256;
+    assert_eq!(json["inputs"][1]["sha256"].as_str(), Some(sha.as_str()));
+}
+
+#[test]
+fn enough_needs_a_good_verdict_and_x_within_the_target() {
+    let mut harness = harness();
+    settle(&mut harness);
+    let app = harness.state();
+    let c = app.current().unwrap();
+    let (t, r) = super::follow::determination(c, app.unit()).unwrap();
+    assert!(t > 0.0 && r > 0.0);
+    let loose = super::follow::Target {
+        translation_mm: t * 2.0,
+        rotation_deg: r * 2.0,
+    };
+    let tight = super::follow::Target {
+        translation_mm: t / 2.0,
+        rotation_deg: r / 2.0,
+    };
+    let good = c.verdict.as_ref().unwrap().level == handeye::verdict::Level::Good;
+    assert!(good, "the sample's verdict is good");
+    let (enough, words) = super::follow::advice(c, app.unit(), &loose);
+    assert!(
+        enough && words.starts_with("the recording is enough"),
+        "{words}"
+    );
+    let (enough, words) = super::follow::advice(c, app.unit(), &tight);
+    assert!(!enough && words.starts_with("keep recording"), "{words}");
+    // The sample leaves a 59° gap: the advice names the axis to rotate about.
+    assert!(words.contains("rotate about ("), "{words}");
+}

@@ -24,6 +24,9 @@ pub struct DataSet {
     pub recording: Option<Arc<handeye::recording::Recording>>,
     /// The files the frames were read from, as a result records them.
     pub inputs: Arc<Vec<handeye::report::InputFile>>,
+    /// The same for the successive data sets of one followed recording: their rows stay on
+    /// screen (as recomputing) until the newer data's come in.
+    pub lineage: u64,
 }
 
 /// The bootstrap's intervals with the verdict they make.

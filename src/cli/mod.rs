@@ -69,6 +69,9 @@ struct GuiArgs {
     /// A ground truth to open.
     #[arg(long, value_name = "FILE")]
     truth: Option<PathBuf>,
+    /// Follow the hand and eye files as they are written (File ▸ Follow files).
+    #[arg(long, requires_all = ["hand", "eye"])]
+    follow: bool,
 }
 
 /// Opens the window; returns when it is closed.
@@ -80,6 +83,7 @@ fn gui(args: GuiArgs) -> Result<()> {
         hand: args.hand,
         eye: args.eye,
         truth: args.truth,
+        follow: args.follow,
         autosave: crate::app::session::default_autosave_path().map(|path| (path, slot)),
     };
     let options = eframe::NativeOptions {

@@ -49,14 +49,15 @@ chmod +x "$work/drive.sh"
 xvfb-run -a -s "-screen 0 1280x720x24" "$work/drive.sh"
 echo "recording: $frames eye frames"
 cat "$work/idle.txt"
-# Column 1: interval between frames; 2: time the app spent building the frame (the rest is
-# drawing and waiting); 3: whether a calculation ran.
+# Column 1: interval between frames; 2: time the app spent building the frame; 3: whether a
+# calculation ran; 4: eframe's CPU time of the previous frame (building, tessellating and
+# submitting; the rest of the interval is the GPU, here Mesa's software one).
 for busy in 1 0; do
-  for column in 1 2; do
+  for column in 1 2 4; do
     awk -F, -v c=$column -v b=$busy 'NR > 1 && $3 == b { print $c }' "$log" | sort -n >"$work/sel.txt"
     n=$(wc -l <"$work/sel.txt")
     pick() { sed -n "$(( ($1 * n + 99) / 100 ))p" "$work/sel.txt"; }
-    what=$([ $column = 1 ] && echo "frame interval" || echo "frame build time")
+    what=$(case $column in 1) echo "frame interval";; 2) echo "frame build time";; *) echo "eframe CPU per frame";; esac)
     when=$([ $busy = 1 ] && echo "while calculating" || echo "with nothing calculating")
     echo "$what $when ($n frames): median $(pick 50) ms, p95 $(pick 95) ms, max $(tail -1 "$work/sel.txt") ms"
   done

@@ -1075,9 +1075,11 @@ fn applied_words(recording: &handeye::recording::Recording, reading: &Reading) -
 pub struct FrameLog {
     path: PathBuf,
     last: Option<Instant>,
-    /// Interval since the previous frame, time spent building this one (ms), calculating.
-    frames: Vec<(f64, f64, bool)>,
+    /// Interval since the previous frame, time spent building this one (ms), calculating, and
+    /// eframe's CPU time of the previous frame (building, tessellating, rendering; ms).
+    frames: Vec<(f64, f64, bool, f64)>,
     started: Option<Instant>,
+    previous_cpu_ms: f64,
 }
 
 impl FrameLog {
@@ -1090,10 +1092,12 @@ impl FrameLog {
             last: None,
             frames: Vec::new(),
             started: None,
+            previous_cpu_ms: f64::NAN,
         }
     }
 
-    fn frame(&mut self) {
+    fn frame(&mut self, previous_cpu_s: Option<f32>) {
+        self.previous_cpu_ms = previous_cpu_s.map_or(f64::NAN, |s| f64::from(s) * 1e3);
         let now = Instant::now();
         self.started = Some(now);
         self.last = self.last.or(Some(now));
@@ -1109,16 +1113,17 @@ impl FrameLog {
                 ms(started.duration_since(last)),
                 ms(now.duration_since(started)),
                 computing,
+                self.previous_cpu_ms,
             ));
         }
         self.last = self.started;
     }
 
     fn write(&self) {
-        let mut text = String::from("interval_ms,build_ms,computing\n");
-        for (interval, build, computing) in &self.frames {
+        let mut text = String::from("interval_ms,build_ms,computing,previous_frame_cpu_ms\n");
+        for (interval, build, computing, cpu) in &self.frames {
             text.push_str(&format!(
-                "{interval:.3},{build:.3},{}\n",
+                "{interval:.3},{build:.3},{},{cpu:.3}\n",
                 u8::from(*computing)
             ));
         }
@@ -1206,10 +1211,10 @@ fn sample_truth() -> Option<(Isometry3<f64>, InputFile)> {
 }
 
 impl eframe::App for HandeyeApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         if let Some(log) = &mut self.frame_log {
-            log.frame();
+            log.frame(frame.info().cpu_usage);
         }
         self.receive();
         self.dropped(&ctx);

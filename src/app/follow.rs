@@ -257,11 +257,6 @@ impl HandeyeApp {
         }
         if let Some(f) = &mut self.follow {
             (f.hand, f.eye) = tails;
-            if let Some(p) = &self.pairing {
-                f.growth.push((Instant::now(), p.paired));
-                f.growth
-                    .retain(|(at, _)| at.elapsed() < Duration::from_secs(10));
-            }
         }
     }
 }

@@ -33,6 +33,13 @@ impl History {
         *self = History::default();
     }
 
+    /// Takes a state the program set (not the user) as the one on screen.
+    pub fn resync(&mut self, state: State) {
+        if self.seen.is_some() {
+            self.seen = Some(state);
+        }
+    }
+
     /// Whether there is a step to undo, and to redo.
     pub fn can(&self) -> (bool, bool) {
         (!self.undo.is_empty(), !self.redo.is_empty())

@@ -191,6 +191,22 @@ pub enum Role {
     Truth,
 }
 
+/// What a pairing job was started with: applied with its result, whatever changed meanwhile.
+struct PrepareJob {
+    job: u64,
+    /// The data set it continues (a followed recording), if any.
+    lineage: Option<u64>,
+    names: (String, String),
+    inputs: Vec<InputFile>,
+    truth: Option<Isometry3<f64>>,
+    /// New files: what detection applied is said.
+    detected: bool,
+    reading: Reading,
+}
+
+/// A prepared recording (or why not) with the job it answers.
+type PairingAnswer = (PrepareJob, Result<handeye::recording::Recording, String>);
+
 /// Answers of file dialogs, which run on their own threads so the UI never waits.
 enum Dialog {
     Chosen(prompt::Purpose, PathBuf),
@@ -273,6 +289,12 @@ pub struct HandeyeApp {
     pub follow: Option<follow::Follow>,
     /// The next data set continues the current one (a followed recording grew).
     keep_lineage: bool,
+    /// The pairing job whose answer is awaited: the newest one; older answers are dropped.
+    pub preparing: Option<u64>,
+    prepared: (Sender<PairingAnswer>, Receiver<PairingAnswer>),
+    /// What to say was applied once the job in flight succeeds (a reopened data set).
+    pending_applied: Option<String>,
+    ctx: egui::Context,
     /// Things to know about an opened or restored session (changed inputs, for example).
     pub notes: Vec<String>,
     pub autosave: Option<session::Autosave>,
@@ -336,6 +358,10 @@ impl HandeyeApp {
             fresh_clocks: false,
             follow: None,
             keep_lineage: false,
+            preparing: None,
+            prepared: channel(),
+            pending_applied: None,
+            ctx: cc.egui_ctx.clone(),
             notes: Vec::new(),
             autosave: None,
             tab: Tab::Calibration,
@@ -536,19 +562,17 @@ impl HandeyeApp {
             handeye::detect::Declared::all(set.config.conventions),
             handeye::detect::Mode::Given,
         );
+        let c = &self.settings.config;
+        self.pending_applied = Some(format!(
+            "reopened with the settings of last time: {}; θt {:.1}°, codebook {}, {} selection, \
+             {} solver",
+            handeye::detect::describe(&c.conventions),
+            c.theta_t_deg,
+            c.codebook,
+            c.select.name(),
+            c.solver.name()
+        ));
         self.repair();
-        if self.data.is_some() {
-            let c = &self.settings.config;
-            self.applied = Some(format!(
-                "reopened with the settings of last time: {}; θt {:.1}°, codebook {}, {} \
-                 selection, {} solver",
-                handeye::detect::describe(&c.conventions),
-                c.theta_t_deg,
-                c.codebook,
-                c.select.name(),
-                c.solver.name()
-            ));
-        }
     }
 
     /// Reads the opened files again with the current reading options (the sample stays).
@@ -646,6 +670,7 @@ impl HandeyeApp {
             self.clear_result();
             self.clear_problems(About::Pairing);
             self.applied = None;
+            self.preparing = None;
             return;
         }
         // Streams of new files stamped on their own clocks (a tracker and a camera) are rarely
@@ -656,7 +681,6 @@ impl HandeyeApp {
         {
             self.settings.config.time_offset = handeye::config::TimeOffset::Auto;
         }
-        let config = &self.settings.config;
         let reading = &self.settings.reading;
         let how = handeye::recording::Interpretation {
             declared: self.declared.0,
@@ -665,51 +689,100 @@ impl HandeyeApp {
             fix_units: reading.hand_scale == 1.0 && reading.eye_scale == 1.0,
             every: 1,
         };
-        match handeye::recording::prepare(
-            self.hand.stream.clone(),
-            self.eye.stream.clone(),
-            config,
-            &how,
-        ) {
+        let job = self.id();
+        let lineage = std::mem::take(&mut self.keep_lineage)
+            .then(|| self.data.as_ref().map(|d| d.lineage))
+            .flatten();
+        if lineage.is_none() {
+            // Other inputs or another reading of them: nothing of the old result stays on
+            // screen while the new one is prepared.
+            self.clear_result();
+        }
+        self.clear_problems(About::Pairing);
+        let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
+        if let Some((_, record)) = &self.truth {
+            inputs.push(record.clone());
+        }
+        let job = PrepareJob {
+            job,
+            lineage,
+            names: (self.hand.name.clone(), self.eye.name.clone()),
+            inputs,
+            truth: self.truth.as_ref().map(|(x, _)| *x),
+            detected: self.declared.1 == handeye::detect::Mode::Auto && self.hand.path.is_some(),
+            reading: self.settings.reading,
+        };
+        self.preparing = Some(job.job);
+        let (hand, eye) = (self.hand.stream.clone(), self.eye.stream.clone());
+        let config = self.settings.config.clone();
+        let tx = self.prepared.0.clone();
+        let ctx = self.ctx.clone();
+        // Reading the poses' conventions, the units and the time offset of a long recording
+        // takes seconds: off the UI thread, like every calculation.
+        let spawned = std::thread::Builder::new()
+            .name("handeye-prepare".into())
+            .spawn(move || {
+                worker::configure_priority();
+                let run = std::panic::AssertUnwindSafe(|| {
+                    handeye::recording::prepare(hand, eye, &config, &how).map_err(|e| e.to_string())
+                });
+                let result = std::panic::catch_unwind(run)
+                    .unwrap_or_else(|_| Err(crashed("a panic while pairing")));
+                let _ = tx.send((job, result));
+                ctx.request_repaint();
+            });
+        if let Err(e) = spawned {
+            self.preparing = None;
+            self.fail(About::Pairing, format!("pairing could not start: {e}"));
+        }
+    }
+
+    /// Takes in a prepared recording: the data set the worker computes on.
+    fn apply_prepared(
+        &mut self,
+        job: PrepareJob,
+        result: Result<handeye::recording::Recording, String>,
+    ) {
+        match result {
             Ok(recording) => {
                 self.clear_problems(About::Pairing);
                 self.settings.config.conventions = recording.conventions;
                 self.alignment = recording.alignment;
                 self.detection = recording.detection.clone();
-                if self.declared.1 == handeye::detect::Mode::Auto && self.hand.path.is_some() {
-                    self.applied = Some(applied_words(&recording, &self.settings.reading));
+                if let Some(words) = self.pending_applied.take() {
+                    self.applied = Some(words);
+                } else if job.detected {
+                    self.applied = Some(applied_words(&recording, &job.reading));
                 }
                 let id = self.id();
-                let lineage = match (&self.data, std::mem::take(&mut self.keep_lineage)) {
-                    (Some(data), true) => data.lineage,
-                    _ => id,
-                };
                 let recording = Arc::new(recording);
-                let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
-                if let Some((_, record)) = &self.truth {
-                    inputs.push(record.clone());
-                }
                 self.data = Some(DataSet {
                     id,
                     frames: Arc::new(recording.pairing.frames.clone()),
-                    truth: self.truth.as_ref().map(|(x, _)| *x),
+                    truth: job.truth,
                     recording: Some(recording.clone()),
-                    inputs: Arc::new(inputs),
-                    lineage,
+                    inputs: Arc::new(job.inputs),
+                    lineage: job.lineage.unwrap_or(id),
                 });
                 self.pairing = Some(recording.pairing.clone());
                 self.recording = Some(recording);
                 self.remember_set();
+                if let (Some(f), Some(p)) = (&mut self.follow, &self.pairing) {
+                    f.growth.push((Instant::now(), p.paired));
+                    f.growth
+                        .retain(|(at, _)| at.elapsed() < std::time::Duration::from_secs(10));
+                }
             }
             Err(e) => {
                 self.clear_result();
                 self.applied = None;
-                self.fail(
-                    About::Pairing,
-                    format!("pairing {} with {}: {e}", self.hand.name, self.eye.name),
-                );
+                self.pending_applied = None;
+                let (hand, eye) = &job.names;
+                self.fail(About::Pairing, format!("pairing {hand} with {eye}: {e}"));
             }
         }
+        // Detection's choice is not a step to undo.
+        self.history.resync(self.history_state());
     }
 
     /// Pairs again after the followed files grew: the rows of the shorter recording stay on
@@ -823,6 +896,12 @@ impl HandeyeApp {
                 continue;
             }
             self.sweep.receive(response);
+        }
+        while let Ok((job, result)) = self.prepared.1.try_recv() {
+            if self.preparing == Some(job.job) {
+                self.preparing = None;
+                self.apply_prepared(job, result);
+            }
         }
         while let Ok(dialog) = self.dialogs.1.try_recv() {
             match dialog {
@@ -1231,7 +1310,7 @@ impl eframe::App for HandeyeApp {
         if let Some(again) = self.follow_tick() {
             ctx.request_repaint_after(again);
         }
-        let computing = !self.results.done || self.sweep.running();
+        let computing = !self.results.done || self.sweep.running() || self.preparing.is_some();
         if let Some(log) = &mut self.frame_log {
             log.built(computing);
         }

@@ -256,7 +256,10 @@ fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
 }
 
 fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
-    if app.data.is_none() {
+    if app.preparing.is_some() {
+        ui.spinner();
+        ui.label("reading the conventions, units and time offset, pairing…");
+    } else if app.data.is_none() {
         ui.weak("no data set");
     } else if !app.results.done {
         ui.spinner();
@@ -1445,6 +1448,13 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
     // The rows compare selections by the X each gives; the final fit over every frame, which
     // brings them all to nearly one X, gets a row of its own.
     let last = app.shown().filter(|c| c.frame_fit.is_some());
+    if app.data.is_none() && app.preparing.is_some() {
+        ui.horizontal(|ui| {
+            ui.spinner();
+            ui.weak("pairing the streams…");
+        });
+        return;
+    }
     if app.data.is_none() {
         ui.weak("no result: open both files of a recording");
         return;

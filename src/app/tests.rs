@@ -34,6 +34,21 @@ fn settle(harness: &mut Harness<'_, HandeyeApp>) {
     harness.run_steps(2);
 }
 
+/// Steps the UI until the streams are paired (pairing runs off the UI thread).
+fn paired(harness: &mut Harness<'_, HandeyeApp>) {
+    let start = Instant::now();
+    harness.step();
+    while harness.state().preparing.is_some() {
+        harness.step();
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the pairing did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    harness.run_steps(2);
+}
+
 /// Steps the UI until the sweep tab has its points.
 fn settle_sweep(harness: &mut Harness<'_, HandeyeApp>) {
     let start = Instant::now();
@@ -489,6 +504,7 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
         // The same file for both: pairing needs equal counts when one side has no times.
         harness.state_mut().open(Role::Hand, &dir.join(file));
         harness.state_mut().open(Role::Eye, &dir.join(file));
+        paired(&mut harness);
         let app = harness.state();
         assert_eq!(app.error(), None, "{file}");
         assert_eq!(app.hand.stream.format, format, "{file}");
@@ -501,6 +517,7 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
         ("easy_handeye2_samples.yaml", Format::EasyHandeye),
     ] {
         harness.state_mut().open(Role::Eye, &dir.join(file));
+        paired(&mut harness);
         let app = harness.state();
         assert_eq!(app.error(), None, "{file}");
         assert_eq!(app.hand.stream.format, format, "{file}");
@@ -618,7 +635,7 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
     ));
     harness.state_mut().open(Role::Hand, &hand_path);
     harness.state_mut().open(Role::Eye, &eye_path);
-    harness.run_steps(2);
+    paired(&mut harness);
     // New files: the reading and the units are detected, applied and said.
     let state = harness.state();
     assert_eq!(
@@ -644,14 +661,14 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
     harness
         .state_mut()
         .set_conventions(handeye::pose::Conventions::default());
-    harness.run_steps(2);
+    paired(&mut harness);
     let d = harness.state().detection.clone().unwrap();
     assert!(d.contradicted, "{d:?}");
     harness.get_by_label_contains("set Eye poses to target_from_camera");
     harness
         .get_by_label("Use base_from_gripper and target_from_camera")
         .click();
-    harness.run_steps(2);
+    paired(&mut harness);
     assert_eq!(
         harness.state().settings.config.conventions.eye_poses,
         handeye::pose::EyeConvention::TargetFromCamera
@@ -942,7 +959,7 @@ fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations
     }
     harness.get_by_label_contains("now open the eye poses of the same recording");
     harness.state_mut().open(Role::Eye, &far);
-    harness.run_steps(3);
+    paired(&mut harness);
     let out = dir.path().join("result.json");
     {
         let app = harness.state();
@@ -1239,7 +1256,7 @@ fn undo_and_redo_step_through_parameter_and_convention_changes() {
     harness.state_mut().set_conventions(c);
     harness.run_steps(2);
     harness.key_press_modifiers(ctrl, egui::Key::Z);
-    harness.run_steps(2);
+    paired(&mut harness);
     let app = harness.state();
     assert_eq!(
         app.settings.config.conventions.setup,

@@ -109,6 +109,11 @@ pub fn configure_threads() {
         .build_global();
 }
 
+/// Makes a calculation thread of the window yield to the window's own.
+pub fn configure_priority() {
+    lower_priority();
+}
+
 /// Makes the calling thread yield to the window's threads.
 fn lower_priority() {
     #[cfg(unix)]

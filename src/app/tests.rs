@@ -21,8 +21,13 @@ fn settle(harness: &mut Harness<'_, HandeyeApp>) {
     let start = Instant::now();
     loop {
         harness.step();
-        let results = &harness.state().results;
-        if results.done && Method::ALL.iter().all(|m| results.rows.contains_key(m)) {
+        let app = harness.state();
+        let results = &app.results;
+        // A pairing in flight means newer data (and rows) are coming.
+        if app.preparing.is_none()
+            && results.done
+            && Method::ALL.iter().all(|m| results.rows.contains_key(m))
+        {
             break;
         }
         assert!(
@@ -1639,4 +1644,38 @@ fn enough_needs_a_good_verdict_and_x_within_the_target() {
     assert!(!enough && words.starts_with("keep recording"), "{words}");
     // The sample leaves a 59° gap: the advice names the axis to rotate about.
     assert!(words.contains("rotate about ("), "{words}");
+}
+
+#[test]
+fn a_session_of_other_files_restores_without_pairing_them_with_the_sample() {
+    // Files unlike the sample's: opened one by one, the hand file would first have been paired
+    // with the sample's eye poses and failed.
+    let dir = tempfile::tempdir().unwrap();
+    let sample = concat!(env!("CARGO_MANIFEST_DIR"), "/sample_data/tracker_camera/");
+    for name in ["hand.csv", "eye.csv"] {
+        std::fs::copy(format!("{sample}{name}"), dir.path().join(name)).unwrap();
+    }
+    let mut first = harness();
+    first.state_mut().open_set(
+        &dir.path().join("hand.csv"),
+        &dir.path().join("eye.csv"),
+        None,
+    );
+    settle(&mut first);
+    let session = dir.path().join("tracker.session.json");
+    first.state_mut().save_session(&session);
+    let x = first.state().current().unwrap().x;
+    let mut second = harness();
+    settle(&mut second);
+    second.state_mut().open_session(&session);
+    settle(&mut second);
+    let app = second.state();
+    assert!(app.error().is_none(), "{:?}", app.error());
+    // The session declares the reading detection chose, so the time offset is scanned in that
+    // reading rather than in its class's representative: the same minimum to a few
+    // microseconds (5 µs here), and X to a micrometre.
+    let restored = app.current().unwrap().x;
+    let moved = (restored.translation.vector - x.translation.vector).norm();
+    let turned = restored.rotation.angle_to(&x.rotation);
+    assert!(moved < 1e-5 && turned < 1e-5, "{moved} m, {turned} rad");
 }

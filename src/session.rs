@@ -266,6 +266,38 @@ fn input_state(input: &SessionInput, session_path: Option<&Path>) -> InputState 
     }
 }
 
+/// Refuses two outputs that name one file (`--out r.json --session r.json`): the second write
+/// would silently replace the first.
+pub fn refuse_same_outputs(outputs: &[(&str, &Path)]) -> Result<()> {
+    // A file that does not exist yet is named by its folder's real path and its name, so that
+    // `r.json` and `./r.json` are one file.
+    let resolve = |p: &Path| -> PathBuf {
+        if let Ok(real) = std::fs::canonicalize(p) {
+            return real;
+        }
+        let absolute = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        let folder = absolute
+            .parent()
+            .and_then(|d| std::fs::canonicalize(d).ok());
+        match (folder, absolute.file_name()) {
+            (Some(folder), Some(name)) => folder.join(name),
+            _ => absolute,
+        }
+    };
+    for (k, (flag, path)) in outputs.iter().enumerate() {
+        for (other_flag, other) in outputs.iter().skip(k + 1) {
+            if resolve(path) == resolve(other) {
+                return Err(Error::InvalidParameter(format!(
+                    "{flag} and {other_flag} both name {}: the second would overwrite the first; \
+                     give each its own file",
+                    path.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Refuses an output path that is one of the inputs: handeye never writes its inputs.
 pub fn refuse_inputs<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
     let canonical = |p: &Path| std::fs::canonicalize(p).ok();

@@ -854,3 +854,89 @@ fn a_real_like_recording_needs_no_flags_but_the_time_offset() {
         );
     }
 }
+
+#[test]
+fn a_table_in_which_every_method_failed_exits_with_an_error() {
+    // Pure translations: no rotation passes θt, and temporal order's motions are all parallel.
+    let dir = tempfile::tempdir().unwrap();
+    let text: String = (0..12)
+        .map(|i| {
+            format!(
+                "{i} {} {} {} 0 0 0 1\n",
+                i as f64,
+                (i * i) as f64 * 0.3,
+                i % 3
+            )
+        })
+        .collect();
+    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
+    std::fs::write(&hand, &text).unwrap();
+    std::fs::write(&eye, &text).unwrap();
+    let (hand, eye) = (hand.to_str().unwrap(), eye.to_str().unwrap());
+    for json in [false, true] {
+        let mut args = vec!["table", "--hand", hand, "--eye", eye, "--quiet"];
+        if json {
+            args.push("--json");
+        }
+        let out = handeye(&args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains("every method failed"), "{stderr}");
+        // The table (or its JSON) is still printed, naming each failure.
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let failures = if json {
+            stdout.matches("\"error\"").count()
+        } else {
+            stdout.matches("failed:").count()
+        };
+        assert_eq!(failures, 4, "{stdout}");
+    }
+}
+
+#[test]
+fn two_outputs_naming_one_file_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 30);
+    let result = dir.path().join("r.json");
+    let same = dir.path().join(".").join("r.json");
+    let calibrate = [
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--quiet",
+        "--out",
+        result.to_str().unwrap(),
+        "--session",
+        same.to_str().unwrap(),
+    ];
+    let csv = dir.path().join("x.csv");
+    let sweep = [
+        "sweep",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--quiet",
+        "--codebook",
+        "10:20:10",
+        "--out",
+        csv.to_str().unwrap(),
+        "--plot",
+        csv.to_str().unwrap(),
+    ];
+    for (args, flags) in [
+        (&calibrate[..], "--out and --session"),
+        (&sweep[..], "--out and --plot"),
+    ] {
+        let out = handeye(args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains(&format!("{flags} both name")) && stderr.contains("give each its own"),
+            "{stderr}"
+        );
+    }
+    assert!(!result.exists() && !csv.exists());
+}

@@ -473,6 +473,42 @@ fn cases() -> BTreeMap<&'static str, Case> {
         }),
     );
     add(
+        "output/same-file",
+        Box::new(|d| {
+            recording(d, 20);
+            cli(
+                &[
+                    "calibrate",
+                    "--hand",
+                    "hand.tum",
+                    "--eye",
+                    "eye.tum",
+                    "--out",
+                    "r.json",
+                    "--session",
+                    "./r.json",
+                ],
+                d,
+            )
+        }),
+    );
+    add(
+        "table/all-failed",
+        Box::new(|d| {
+            // Pure translations: nothing passes θt and temporal order's axes are all parallel.
+            let text: String = (0..12)
+                .map(|i| format!("{i} {i} {} {} 0 0 0 1\n", i * i, i % 3))
+                .collect();
+            for name in ["hand.tum", "eye.tum"] {
+                std::fs::write(d.join(name), &text).unwrap();
+            }
+            cli(
+                &["table", "--hand", "hand.tum", "--eye", "eye.tum", "--quiet"],
+                d,
+            )
+        }),
+    );
+    add(
         "cli/usage",
         Box::new(|d| cli(&["calibrate", "--hand", "h", "--eye", "e", "--bogus"], d)),
     );

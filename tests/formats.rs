@@ -330,3 +330,36 @@ fn a_visp_directory_with_hand_and_eye_files_gives_each_role_its_own() {
         Format::Visp,
     );
 }
+
+#[test]
+fn a_utf8_byte_order_mark_is_ignored_by_every_reader() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in [
+        "table_quaternion.csv",
+        "table_euler.csv",
+        "table_rotvec.txt",
+        "matrix4.txt",
+        "kitti.txt",
+        "camodocal.yml",
+        "moveit_samples.yaml",
+        "easy_handeye2_samples.yaml",
+        "visp_documents.yaml",
+    ] {
+        let text = std::fs::read(fixture(name)).unwrap();
+        let marked = dir.path().join(name);
+        std::fs::write(&marked, [&[0xEF, 0xBB, 0xBF][..], &text].concat()).unwrap();
+        let options = ReadOptions {
+            role: Some(Role::Hand),
+            ..Default::default()
+        };
+        let plain = read_poses_with(&fixture(name), &options).unwrap();
+        let read = read_poses_with(&marked, &options)
+            .unwrap_or_else(|e| panic!("{name} with a byte-order mark: {e}"));
+        assert_eq!(read.format, plain.format, "{name}");
+        assert_eq!(read.poses.len(), plain.poses.len(), "{name}");
+        for (a, b) in read.poses.iter().zip(&plain.poses) {
+            assert_eq!(a.pose, b.pose, "{name}");
+            assert_eq!(a.time, b.time, "{name}");
+        }
+    }
+}

@@ -40,6 +40,9 @@ pub fn run(args: Args) -> Result<()> {
     );
     config.bootstrap = args.bootstrap;
     config.validate()?;
+    if let (Some(out), Some(session)) = (&args.out, &args.input.session) {
+        handeye::session::refuse_same_outputs(&[("--out", out), ("--session", session)])?;
+    }
     let loaded = load(&args.input, &mut config)?;
     for out in args.out.iter().chain(&args.input.session) {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;

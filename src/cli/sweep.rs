@@ -83,6 +83,9 @@ pub fn run(args: Args) -> Result<()> {
     };
     let mut config = args.method.config(&args.input, sizes[0], None, Method::Vq);
     config.validate()?;
+    if let Some(plot) = &args.plot {
+        handeye::session::refuse_same_outputs(&[("--out", &args.out), ("--plot", plot)])?;
+    }
     let loaded = load(&args.input, &mut config)?;
     for out in std::iter::once(&args.out).chain(&args.plot) {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;

@@ -78,6 +78,19 @@ pub fn run(args: Args) -> Result<()> {
             format_table(&rows, config.select, config.theta_t_deg, config.codebook)
         );
     }
+    // The table is printed either way (it names each failure), but a table without one row is
+    // no result: scripts must see that in the exit code.
+    if let Some(first) = rows
+        .iter()
+        .all(|(_, row)| row.is_err())
+        .then(|| rows.iter().find_map(|(_, row)| row.as_ref().err()))
+        .flatten()
+    {
+        anyhow::bail!(
+            "every method failed, for example: {first}; change the parameters (θt, codebook \
+             size) or the data"
+        );
+    }
     Ok(())
 }
 

@@ -287,8 +287,12 @@ pub fn read_bounded(path: &Path) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// The bytes as text, or an error naming the line where they stop being UTF-8.
-pub fn text_from_bytes(bytes: Vec<u8>, path: &Path) -> Result<String> {
+/// The bytes as text without a leading UTF-8 byte-order mark (editors on Windows write one), or
+/// an error naming the line where they stop being UTF-8.
+pub fn text_from_bytes(mut bytes: Vec<u8>, path: &Path) -> Result<String> {
+    if bytes.starts_with(BOM) {
+        bytes.drain(..BOM.len());
+    }
     String::from_utf8(bytes).map_err(|e| {
         let valid = e
             .as_bytes()
@@ -302,6 +306,9 @@ pub fn text_from_bytes(bytes: Vec<u8>, path: &Path) -> Result<String> {
         }
     })
 }
+
+/// The UTF-8 encoding of U+FEFF, the byte-order mark.
+const BOM: &[u8] = "\u{feff}".as_bytes();
 
 /// Lines with content: one-based number and trimmed text, without blanks and `#` comments.
 pub(crate) fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> + Clone {
@@ -366,6 +373,8 @@ fn check_size(text: &str, path: &Path) -> Result<()> {
 
 /// Parses pose text with the given options.
 pub fn parse_poses_with(text: &str, path: &Path, options: &ReadOptions) -> Result<PoseStream> {
+    // Text that did not come through `text_from_bytes` may still start with a byte-order mark.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     check_size(text, path)?;
     let first = data_lines(text).next();
     let format = match (options.format, first) {

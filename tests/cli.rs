@@ -940,3 +940,14 @@ fn two_outputs_naming_one_file_are_refused_before_anything_is_written() {
     }
     assert!(!result.exists() && !csv.exists());
 }
+
+#[test]
+fn following_needs_both_files() {
+    let out = handeye(&["gui", "--follow"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--hand") && stderr.contains("--eye"),
+        "{stderr}"
+    );
+}

@@ -821,6 +821,10 @@ fn a_real_like_recording_needs_no_flags_but_the_time_offset() {
             result.to_str().unwrap(),
         ]);
         let json: Value = serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
+        // The truth says the unit its numbers are in: metres, like the recording.
+        let truth: Value =
+            serde_json::from_str(&std::fs::read_to_string(file("truth.json")).unwrap()).unwrap();
+        assert_eq!(truth["units"]["translation"], "m", "{folder:?}");
         assert_eq!(
             json["conventions"]["eye_poses"], "target_from_camera",
             "{folder:?}"

@@ -192,6 +192,11 @@ impl HandeyeApp {
         if since < EVERY {
             return Some(EVERY - since);
         }
+        // One pairing at a time: a newer read would supersede it before it ever finished on a
+        // long recording, and the window would show no growth until the writer stopped.
+        if self.preparing.is_some() {
+            return Some(EVERY);
+        }
         let changed = follow.hand.changed() || follow.eye.as_ref().is_some_and(Tail::changed);
         if let Some(follow) = &mut self.follow {
             follow.checked = Instant::now();

@@ -119,8 +119,10 @@ pub fn help_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
         .id(egui::Id::unique("help window"))
         .collapsible(false)
         .default_width(520.0)
+        .default_pos(egui::pos2(320.0, 90.0))
         .open(&mut open)
         .show(ctx, |ui| {
+            ui.weak("Escape or F1 closes this window");
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut page, Page::Shortcuts, "Shortcuts");
                 ui.selectable_value(&mut page, Page::Recording, "Recording a good calibration");
@@ -133,6 +135,10 @@ pub fn help_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
                 Page::About => about_page(ui, app.renderer.as_deref()),
             }
         });
+    // Escape closes it, as it closes the path field (F1 toggles it: see `HandeyeApp::command`).
+    if app.prompt.is_none() && ctx.input(|i| i.key_pressed(egui::Key::Escape)) {
+        open = false;
+    }
     app.help = open.then_some(page);
 }
 

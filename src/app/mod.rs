@@ -1122,7 +1122,12 @@ impl HandeyeApp {
             Command::TypeCodebook => self.focus = Some(help::Field::Codebook),
             Command::Undo => self.undo(),
             Command::Redo => self.redo(),
-            Command::Help => self.help = Some(help::Page::Shortcuts),
+            Command::Help => {
+                self.help = match self.help {
+                    Some(_) => None,
+                    None => Some(help::Page::Shortcuts),
+                }
+            }
             Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
         }
     }

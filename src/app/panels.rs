@@ -25,6 +25,7 @@ pub(crate) const INCONSISTENT: [f32; 4] = [0.80, 0.0, 0.65, 0.9];
 /// 1280×720: the result and Export sit at the top of the right panel, Table 1 below the sphere.
 pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
     menu_ui(app, ui);
+    problems_ui(app, ui);
     notes_ui(app, ui);
     verdict_ui(app, ui);
     let height = ui.available_height();
@@ -123,6 +124,35 @@ fn verdict_ui(app: &HandeyeApp, ui: &mut Ui) {
                     );
                 }
             });
+    });
+}
+
+/// Errors across the top of the window, where they are seen whatever panel is scrolled.
+fn problems_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    if app.problems.is_empty() {
+        return;
+    }
+    egui::Panel::top("problems").show(ui, |ui| {
+        let mut dismissed = None;
+        egui::Frame::new()
+            .fill(Color32::from_rgb(255, 232, 230))
+            .inner_margin(6.0)
+            .corner_radius(4.0)
+            .show(ui, |ui| {
+                for (k, problem) in app.problems.iter().enumerate() {
+                    ui.label(
+                        RichText::new(window_terms(&problem.text))
+                            .color(Color32::from_rgb(160, 20, 20)),
+                    );
+                    if ui.small_button("Dismiss").clicked() {
+                        dismissed = Some(k);
+                    }
+                }
+            });
+        if let Some(k) = dismissed {
+            app.problems.remove(k);
+        }
+        ui.add_space(6.0);
     });
 }
 
@@ -297,34 +327,18 @@ fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
 
 fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     use super::prompt::Purpose;
-    if !app.problems.is_empty() {
-        let mut dismissed = None;
-        egui::Frame::new()
-            .fill(Color32::from_rgb(255, 232, 230))
-            .inner_margin(6.0)
-            .corner_radius(4.0)
-            .show(ui, |ui| {
-                for (k, problem) in app.problems.iter().enumerate() {
-                    ui.label(
-                        RichText::new(window_terms(&problem.text))
-                            .color(Color32::from_rgb(160, 20, 20)),
-                    );
-                    if ui.small_button("Dismiss").clicked() {
-                        dismissed = Some(k);
-                    }
-                }
-            });
-        if let Some(k) = dismissed {
-            app.problems.remove(k);
-        }
-        ui.add_space(6.0);
-    }
     ui.heading("Data");
     egui::Grid::new("data").num_columns(2).show(ui, |ui| {
         ui.label("Hand");
+        let full = |input: &super::Input| {
+            input.path.as_ref().map_or_else(
+                || "the bundled sample".to_string(),
+                |p| p.display().to_string(),
+            )
+        };
         if ui
             .link(&app.hand.name)
-            .on_hover_text("Open hand poses… (Ctrl+H)")
+            .on_hover_text(format!("{}\nOpen hand poses… (Ctrl+H)", full(&app.hand)))
             .clicked()
         {
             app.dialog(Purpose::Open(Role::Hand));
@@ -333,7 +347,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         ui.label("Eye");
         if ui
             .link(&app.eye.name)
-            .on_hover_text("Open eye poses… (Ctrl+E)")
+            .on_hover_text(format!("{}\nOpen eye poses… (Ctrl+E)", full(&app.eye)))
             .clicked()
         {
             app.dialog(Purpose::Open(Role::Eye));
@@ -632,6 +646,7 @@ fn time_offset_words(app: &HandeyeApp, ui: &mut Ui, offset: handeye::config::Tim
     let seconds = applied.unwrap_or(0.0);
     let how = match offset {
         TimeOffset::None => "none: the timestamps as recorded".to_string(),
+        TimeOffset::Auto if app.pairing.is_none() => "not estimated yet".to_string(),
         TimeOffset::Auto => format!("{seconds:+.4} s added to every eye timestamp (the estimate)"),
         TimeOffset::Seconds(_) => {
             format!("{seconds:+.4} s added to every eye timestamp (fixed by you)")

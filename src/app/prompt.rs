@@ -216,13 +216,36 @@ pub fn prompt_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
         app.prompt = None;
         let purpose = prompt.purpose;
         app.carry_out(purpose, &path);
-        // The other stream of the recording is asked for next, in the same folder.
+        // The other stream of the recording is asked for next, in the same folder; also when
+        // the other file on screen is from another folder (another recording, most likely).
         if let (Purpose::Open(Role::Hand | Role::Eye), Some(role)) = (purpose, app.awaiting) {
             let what = match role {
                 Role::Eye => "now the eye poses of the same recording",
                 _ => "now the hand poses of the same recording",
             };
             app.prompt = Some(PathPrompt::new(Purpose::Open(role), app).because(what));
+        } else if let Purpose::Open(opened @ (Role::Hand | Role::Eye)) = purpose {
+            let (other, other_input) = match opened {
+                Role::Hand => (Role::Eye, &app.eye),
+                _ => (Role::Hand, &app.hand),
+            };
+            let elsewhere = other_input
+                .path
+                .as_ref()
+                .is_some_and(|p| p != &path && p.parent() != path.parent());
+            if elsewhere && let Some(kept) = other_input.path.clone() {
+                let words = format!(
+                    "the {} poses on screen are {}, from another folder: type those of the \
+                     same recording, or Escape to keep them",
+                    if other == Role::Eye { "eye" } else { "hand" },
+                    kept.display()
+                );
+                let mut next = PathPrompt::new(Purpose::Open(other), app).because(&words);
+                if let Some(folder) = path.parent() {
+                    next.text = format!("{}{}", folder.display(), std::path::MAIN_SEPARATOR);
+                }
+                app.prompt = Some(next);
+            }
         }
     } else if open {
         app.prompt = Some(prompt);

@@ -68,14 +68,29 @@ impl SweepState {
     }
 }
 
+/// Up to this many pre-selected motions the sweep starts when its tab is opened.
+pub const QUICK_SWEEP_MOTIONS: usize = 20_000;
+
 pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     let stale = app.data.as_ref().is_some_and(|d| d.id != app.sweep.data_id);
     ui.horizontal(|ui| {
+        // A sweep over a long recording takes minutes on a small machine: it starts by itself
+        // only when it is quick.
+        let quick = app
+            .results
+            .preselected
+            .is_some_and(|n| n <= QUICK_SWEEP_MOTIONS);
         if ui.button("Compute sweep").clicked()
-            || (app.sweep.id == 0 && app.data.is_some())
-            || stale && app.sweep.points.is_some()
+            || (quick && app.sweep.id == 0 && app.data.is_some())
+            || quick && stale && app.sweep.points.is_some()
         {
             app.start_sweep();
+        }
+        if !quick && !app.sweep.running() && app.sweep.points.is_none() {
+            ui.weak(format!(
+                "{} motions pass θt: the sweep takes a while, press Compute sweep",
+                app.results.preselected.unwrap_or(0)
+            ));
         }
         if app.sweep.running() {
             ui.spinner();

@@ -1209,6 +1209,24 @@ fn without_a_file_dialog_a_typed_path_opens_and_exports() {
         json["gripper_from_camera"]["translation"][2].as_f64(),
         Some(harness.state().current().unwrap().x.translation.vector.z)
     );
+    // A hand file from another folder: the eye file on screen belongs elsewhere, so the eye
+    // file of the same recording is asked for (Escape keeps the old one).
+    let other = tempfile::tempdir().unwrap();
+    let moved = other.path().join("hand.tum");
+    std::fs::write(&moved, super::SAMPLE_HAND).unwrap();
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::L);
+    harness.run_steps(2);
+    type_path(&mut harness, &moved);
+    let prompt = harness.state().prompt.clone().unwrap();
+    assert_eq!(prompt.purpose, Purpose::Open(Role::Eye));
+    assert!(
+        prompt.reason.as_ref().unwrap().contains("from another folder"),
+        "{prompt:?}"
+    );
+    assert!(prompt.text.starts_with(&other.path().display().to_string()));
+    harness.key_press(egui::Key::Escape);
+    harness.run_steps(2);
+    assert!(harness.state().prompt.is_none());
     // A path that is not there is named before anything is tried.
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::L);
     harness.run_steps(2);
@@ -1289,6 +1307,17 @@ fn the_menus_offer_help_quit_and_undo() {
     harness.key_press(egui::Key::F1);
     harness.run_steps(2);
     assert_eq!(harness.state().help, Some(super::help::Page::Shortcuts));
+    // Escape closes it, F1 toggles it.
+    harness.key_press(egui::Key::Escape);
+    harness.run_steps(2);
+    assert_eq!(harness.state().help, None);
+    harness.key_press(egui::Key::F1);
+    harness.run_steps(2);
+    harness.key_press(egui::Key::F1);
+    harness.run_steps(2);
+    assert_eq!(harness.state().help, None);
+    harness.key_press(egui::Key::F1);
+    harness.run_steps(2);
     harness.get_by_label("Undo a parameter or convention change");
 
     harness.get_by_label("Recording a good calibration").click();

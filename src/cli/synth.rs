@@ -257,7 +257,9 @@ fn real_like(args: &Args, config: SynthConfig) -> Result<()> {
             ..*p
         })
         .collect();
-    let truth = report::truth_json(&metres(&streams.x), &Config::default());
+    let mut truth = report::truth_json(&metres(&streams.x), &Config::default());
+    // This recording is in metres, and so is its X.
+    truth["units"]["translation"] = serde_json::json!("m");
     report::write_atomic(
         &args.out.join("hand.csv"),
         write_poses(Format::Csv, &hand)?.as_bytes(),

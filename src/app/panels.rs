@@ -1210,6 +1210,25 @@ pub fn legend_entries(app: &HandeyeApp) -> Vec<([f32; 4], String)> {
 fn legend_ui(app: &HandeyeApp, ui: &Ui, rect: egui::Rect, stride: usize) {
     let painter = ui.painter_at(rect);
     let entries = legend_entries(app);
+    // On a pale plate: the legend sits over the sphere's dots when the view is small.
+    let font = egui::FontId::proportional(13.0);
+    let widest = entries
+        .iter()
+        .map(|(_, label)| {
+            painter
+                .layout_no_wrap(label.clone(), font.clone(), Color32::BLACK)
+                .size()
+                .x
+        })
+        .fold(0.0, f32::max);
+    painter.rect_filled(
+        egui::Rect::from_min_size(
+            rect.left_top() + egui::vec2(6.0, 2.0),
+            egui::vec2(widest + 30.0, entries.len() as f32 * 18.0 + 6.0),
+        ),
+        4.0,
+        Color32::from_rgba_unmultiplied(250, 250, 252, 215),
+    );
     let mut y = rect.top() + 12.0;
     for (colour, label) in entries {
         let c = Color32::from_rgba_unmultiplied(

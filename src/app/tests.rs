@@ -1220,7 +1220,11 @@ fn without_a_file_dialog_a_typed_path_opens_and_exports() {
     let prompt = harness.state().prompt.clone().unwrap();
     assert_eq!(prompt.purpose, Purpose::Open(Role::Eye));
     assert!(
-        prompt.reason.as_ref().unwrap().contains("from another folder"),
+        prompt
+            .reason
+            .as_ref()
+            .unwrap()
+            .contains("from another folder"),
         "{prompt:?}"
     );
     assert!(prompt.text.starts_with(&other.path().display().to_string()));

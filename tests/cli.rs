@@ -955,3 +955,29 @@ fn following_needs_both_files() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_scale_that_is_not_a_positive_factor_is_refused_as_usage() {
+    for value in ["0", "-1", "inf", "nan", "1e308", "1e-320", "x"] {
+        for flag in ["--hand-scale", "--eye-scale"] {
+            let out = handeye(&["calibrate", "--hand", "h", "--eye", "e", flag, value]);
+            assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(
+                stderr.contains(flag) && stderr.contains("a scale is a positive factor"),
+                "{stderr}"
+            );
+        }
+    }
+    // The edges are accepted (the files are then missing: an error, not a usage error).
+    let out = handeye(&[
+        "calibrate",
+        "--hand",
+        "h",
+        "--eye",
+        "e",
+        "--hand-scale",
+        "1e9",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+}

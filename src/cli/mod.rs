@@ -280,10 +280,10 @@ struct InputArgs {
     #[arg(long, value_enum, value_name = "UNIT")]
     eye_units: Option<UnitArg>,
     /// Multiply the hand translations by this factor (after --hand-units).
-    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR", value_parser = parse_scale, allow_negative_numbers = true)]
     hand_scale: f64,
     /// Multiply the eye translations by this factor (after --eye-units).
-    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR", value_parser = parse_scale, allow_negative_numbers = true)]
     eye_scale: f64,
     /// Direction of the hand poses in the file [default: detected, else base_from_gripper].
     #[arg(long, value_enum)]
@@ -520,6 +520,21 @@ impl InputArgs {
             euler_order: self.euler_order,
             scale: units.map_or(1.0, UnitArg::to_mm) * scale,
         }
+    }
+}
+
+/// The smallest and largest factor `--hand-scale` and `--eye-scale` take: a change of unit is at
+/// most a few powers of ten, and beyond these the arithmetic on the poses means nothing.
+const SCALE_LIMITS: (f64, f64) = (1e-9, 1e9);
+
+fn parse_scale(text: &str) -> std::result::Result<f64, String> {
+    let (low, high) = SCALE_LIMITS;
+    match text.parse::<f64>() {
+        Ok(f) if f.is_finite() && (low..=high).contains(&f) => Ok(f),
+        _ => Err(format!(
+            "a scale is a positive factor from {low:e} to {high:e} (1000 turns metres into \
+             millimetres)"
+        )),
     }
 }
 

@@ -221,14 +221,16 @@ impl HandeyeApp {
         );
         let read = |path: &Path, role: pose::Role| -> Result<(PoseStream, InputFile), String> {
             let bytes = complete_lines(path).map_err(|e| e.to_string())?;
-            let text = pose::text_from_bytes(bytes.clone(), path).map_err(|e| e.to_string())?;
             let kind = match role {
                 pose::Role::Hand => "hand",
                 pose::Role::Eye => "eye",
             };
+            // The record of exactly these bytes, before they become the text (no copy).
+            let record = InputFile::from_bytes(kind, path, &bytes);
+            let text = pose::text_from_bytes(bytes, path).map_err(|e| e.to_string())?;
             let stream = pose::parse_poses_with(&text, path, &self.settings.reading.for_role(role))
                 .map_err(|e| e.to_string())?;
-            Ok((stream, InputFile::from_bytes(kind, path, &bytes)))
+            Ok((stream, record))
         };
         let eye_path = follow.eye.as_ref().map_or(&follow.hand.path, |t| &t.path);
         let hand = read(&follow.hand.path, pose::Role::Hand);

@@ -8,7 +8,7 @@
 set -euo pipefail
 seconds="${1:-300}"
 cd "$(dirname "$0")/../fuzz"
-targets=(tum csv table matrix opencv moveit easy_handeye visp detect truth session)
+targets=(tum csv table matrix opencv moveit easy_handeye visp detect truth session numbers)
 shift || true
 if (($# > 0)); then targets=("$@"); fi
 cargo +nightly fuzz build

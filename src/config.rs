@@ -24,6 +24,19 @@ pub enum TimeOffset {
     Seconds(f64),
 }
 
+/// The largest codebook (and `--pairs`): the paper's largest is 1100.
+pub const MAX_CODEBOOK: usize = 100_000;
+/// The most bootstrap resamples: each is a whole selection and solve.
+pub const MAX_BOOTSTRAP: usize = 10_000;
+/// The most random movements one evaluation draws (movements × repetitions).
+pub const MAX_EVALUATION_DRAWS: usize = 10_000_000;
+/// The most Lloyd iterations after a split.
+pub const MAX_LBG_ITERATIONS: usize = 10_000;
+/// The most RANSAC hypotheses.
+pub const MAX_HYPOTHESES: usize = 1_000_000;
+/// The largest time offset given in seconds: a day.
+pub const MAX_TIME_OFFSET_S: f64 = 86_400.0;
+
 /// The parameters of one calibration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Config {
@@ -107,13 +120,14 @@ impl Config {
         self.pairs.unwrap_or(self.codebook)
     }
 
-    /// Checks ranges a user can get wrong.
+    /// Checks ranges a user can get wrong, and the limits that keep a calculation to seconds
+    /// and its memory bounded.
     pub fn validate(&self) -> crate::Result<()> {
         use crate::Error::InvalidParameter;
         if !(0.0..90.0).contains(&self.theta_t_deg) {
             return Err(InvalidParameter(format!(
                 "θt = {}° is outside [0°, 90°): the kept interval (θt, 180°-θt) would be empty",
-                self.theta_t_deg
+                crate::numeric::short_number(self.theta_t_deg)
             )));
         }
         if self.codebook == 0 {
@@ -121,13 +135,60 @@ impl Config {
                 "the codebook size must be at least 1".into(),
             ));
         }
+        if self.codebook > MAX_CODEBOOK {
+            return Err(InvalidParameter(format!(
+                "the codebook size {} is larger than the {MAX_CODEBOOK} handeye allows (the \
+                 paper's largest is 1100; a codebook larger than the motions is clamped to them)",
+                self.codebook
+            )));
+        }
         if self.pairs == Some(0) {
             return Err(InvalidParameter("--pairs must be at least 1".into()));
+        }
+        if self.pairs.is_some_and(|p| p > MAX_CODEBOOK) {
+            return Err(InvalidParameter(format!(
+                "--pairs must be at most {MAX_CODEBOOK}"
+            )));
         }
         if self.eval.movements == 0 || self.eval.repetitions == 0 {
             return Err(InvalidParameter(
                 "the evaluation needs at least one movement and one repetition".into(),
             ));
+        }
+        let draws = self.eval.movements.saturating_mul(self.eval.repetitions);
+        if draws > MAX_EVALUATION_DRAWS {
+            return Err(InvalidParameter(format!(
+                "--movements {} × --repetitions {} = {draws} random movements, more than the \
+                 {MAX_EVALUATION_DRAWS} an evaluation may draw (the paper's 100 × 100 is 10000)",
+                self.eval.movements, self.eval.repetitions
+            )));
+        }
+        let lbg = &self.lbg;
+        let fraction = |v: f64| v.is_finite() && v > 0.0 && v < 1.0;
+        if !fraction(lbg.threshold) || lbg.coarse_threshold.is_some_and(|t| !fraction(t)) {
+            return Err(InvalidParameter(format!(
+                "--lbg-threshold {} is not a fraction above 0 and below 1 (the relative decrease \
+                 of distortion at which LBG stops; the paper uses 0.001)",
+                crate::numeric::short_number(lbg.threshold)
+            )));
+        }
+        if !(lbg.perturbation.is_finite() && lbg.perturbation > 0.0 && lbg.perturbation < 1.0)
+            || lbg.max_iterations > MAX_LBG_ITERATIONS
+            || lbg.coarse_points_per_cell == Some(0)
+        {
+            return Err(InvalidParameter(format!(
+                "the LBG settings are out of range: the perturbation is a fraction above 0 and \
+                 below 1, at most {MAX_LBG_ITERATIONS} iterations, at least 1 point per cell"
+            )));
+        }
+        if let TimeOffset::Seconds(s) = self.time_offset
+            && !(s.is_finite() && s.abs() <= MAX_TIME_OFFSET_S)
+        {
+            return Err(InvalidParameter(format!(
+                "--time-offset {} s is beyond ±{MAX_TIME_OFFSET_S} s: give the eye clock's \
+                 offset in seconds, or auto",
+                crate::numeric::short_number(s)
+            )));
         }
         if self.max_gap_s.is_some_and(|g| g.is_nan() || g < 0.0) {
             return Err(InvalidParameter(
@@ -162,10 +223,22 @@ impl Config {
                 "--bootstrap needs at least 2 resamples (100 or more for 95% intervals)".into(),
             ));
         }
+        if self.bootstrap > MAX_BOOTSTRAP {
+            return Err(InvalidParameter(format!(
+                "--bootstrap {} is more than the {MAX_BOOTSTRAP} resamples handeye draws (200 \
+                 give 95% intervals to a few percent)",
+                self.bootstrap
+            )));
+        }
         if self.robust.max_hypotheses == 0 {
             return Err(InvalidParameter(
                 "RANSAC needs at least one hypothesis".into(),
             ));
+        }
+        if self.robust.max_hypotheses > MAX_HYPOTHESES {
+            return Err(InvalidParameter(format!(
+                "RANSAC may draw at most {MAX_HYPOTHESES} hypotheses"
+            )));
         }
         Ok(())
     }

@@ -77,7 +77,11 @@ pub fn coverage(
         .collect();
     let n = axes.len().max(1) as f64;
     let scatter: Matrix3<f64> = axes.iter().map(|a| a * a.transpose()).sum::<Matrix3<f64>>() / n;
-    let eigen = SymmetricEigen::new(scatter);
+    // Unit axes give a bounded scatter; a decomposition that still fails reports no coverage.
+    let eigen = crate::numeric::eigen3(scatter, "axis scatter").unwrap_or(SymmetricEigen {
+        eigenvectors: Matrix3::identity(),
+        eigenvalues: Vector3::zeros(),
+    });
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
     let scatter_eigenvalues = order.map(|k| eigen.eigenvalues[k].max(0.0));

@@ -24,6 +24,14 @@ pub enum Error {
         /// What was expected and what to do.
         message: String,
     },
+    /// An output that cannot or must not be written.
+    #[error("{}: {message}", path.display())]
+    Output {
+        /// The output path given.
+        path: PathBuf,
+        /// Why, and what to do.
+        message: String,
+    },
     /// The format could not be recognised from the content.
     #[error(
         "{path}:{line}: unknown pose format: expected 8 numbers `timestamp tx ty tz qx qy qz qw` \
@@ -72,6 +80,54 @@ pub enum Error {
         /// The file without.
         without_times: PathBuf,
     },
+    /// The hand stream is far too sparse for the eye poses paired with it.
+    #[error(
+        "{eye_poses} eye poses of {eye} would be paired with hand poses interpolated between \
+         only {hand_samples} samples of {hand}: most hand poses would be made up; record the \
+         hand poses at a higher rate (at least a twentieth of the camera's)"
+    )]
+    SparseHand {
+        /// Hand file.
+        hand: PathBuf,
+        /// Eye file.
+        eye: PathBuf,
+        /// Hand samples among the paired eye poses.
+        hand_samples: usize,
+        /// Eye poses paired.
+        eye_poses: usize,
+    },
+    /// One stream turns far less than the other: no rigid motion does that.
+    #[error("{0}")]
+    RotationsDisagree(String),
+    /// The hand and eye files hold the same poses.
+    #[error(
+        "the hand file {hand} and the eye file {eye} hold the same poses: give the eye poses' \
+         file (the camera's poses against the pattern) as --eye"
+    )]
+    SameStreams {
+        /// Hand file.
+        hand: PathBuf,
+        /// Eye file.
+        eye: PathBuf,
+    },
+    /// The time spans of the streams differ by a factor of a time unit.
+    #[error(
+        "the timestamps of {longer} span {longer_span:.6} and those of {shorter} span \
+         {shorter_span:.6}, about {factor} times less: one file's timestamps are in other units \
+         (milliseconds against seconds?); convert them to seconds"
+    )]
+    TimeUnits {
+        /// The file with the longer span.
+        longer: PathBuf,
+        /// The file with the shorter span.
+        shorter: PathBuf,
+        /// Its span in its own units.
+        longer_span: f64,
+        /// The shorter span.
+        shorter_span: f64,
+        /// The factor in words.
+        factor: String,
+    },
     /// The hand and eye streams share no time.
     #[error(
         "no eye pose of {eye} ({eye_start:.3} s to {eye_end:.3} s) lies within the time range of \
@@ -106,6 +162,25 @@ pub enum Error {
         kept: usize,
         /// Motions before pre-selection.
         total: usize,
+    },
+    /// The consistency filter rejected nearly every motion that θt kept.
+    #[error(
+        "the consistency filter left {kept} of the {preselected} motions that θt kept (tolerances \
+         {angle} between hand and eye rotation angles, {pitch} between screw pitches); at least \
+         2 are needed: raise --max-angle-gap / --max-pitch-gap (or leave them to the data), or \
+         pass --no-consistency",
+        angle = crate::numeric::short_number(*angle_deg) + "°",
+        pitch = crate::numeric::short_number(*pitch)
+    )]
+    TooFewConsistent {
+        /// Motions that passed θt.
+        preselected: usize,
+        /// Motions left.
+        kept: usize,
+        /// The angle tolerance, degrees.
+        angle_deg: f64,
+        /// The pitch tolerance, in the input's unit.
+        pitch: f64,
     },
     /// The time offset between the streams could not be estimated.
     #[error("{0}")]

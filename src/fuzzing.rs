@@ -109,3 +109,70 @@ pub fn parse_session_any(data: &[u8]) {
         }
     }
 }
+
+/// Numbers of any finite magnitude as poses through the whole pipeline: `data` as
+/// little-endian f64s, six per pose (translation, rotation vector), poses alternately hand and
+/// eye, read as tables, made ready (units, detection, pairing) and calibrated by every method
+/// with a small configuration. Nothing may panic, and nothing may hang (the fuzzer's timeout).
+pub fn calibrate_numbers(data: &[u8]) {
+    let values: Vec<f64> = data
+        .chunks_exact(8)
+        .filter_map(|c| <[u8; 8]>::try_from(c).ok())
+        .map(f64::from_le_bytes)
+        .filter(|v| v.is_finite())
+        .collect();
+    let (mut hand, mut eye) = (
+        String::from("t,x,y,z,rx,ry,rz\n"),
+        String::from("t,x,y,z,rx,ry,rz\n"),
+    );
+    for (k, pose) in values.chunks_exact(6).enumerate() {
+        let line = format!(
+            "{},{}\n",
+            k / 2,
+            pose.iter()
+                .map(|v| format!("{v:e}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+        if k % 2 == 0 {
+            hand.push_str(&line);
+        } else {
+            eye.push_str(&line);
+        }
+    }
+    let read = |text: &str, role: Role| {
+        let options = ReadOptions {
+            role: Some(role),
+            ..ReadOptions::default()
+        };
+        parse_poses_with(text, Path::new("fuzz-numbers.csv"), &options)
+    };
+    let (Ok(hand), Ok(eye)) = (read(&hand, Role::Hand), read(&eye, Role::Eye)) else {
+        return;
+    };
+    let mut config = crate::Config {
+        codebook: 8,
+        ..crate::Config::default()
+    };
+    config.eval.movements = 10;
+    config.eval.repetitions = 2;
+    let how = crate::recording::Interpretation {
+        declared: Default::default(),
+        mode: crate::detect::Mode::Auto,
+        declared_unit: None,
+        fix_units: true,
+        every: 1,
+    };
+    let Ok(recording) = crate::recording::prepare(hand, eye, &config, &how) else {
+        return;
+    };
+    for method in crate::select::Method::ALL {
+        if let Ok(calibration) =
+            crate::pipeline::calibrate(&recording.pairing.frames, &config, method, None)
+        {
+            let t = calibration.x.translation.vector;
+            assert!(t.iter().all(|v| v.is_finite()), "non-finite X {t:?}");
+            let _ = crate::verdict::judge(&recording, &calibration);
+        }
+    }
+}

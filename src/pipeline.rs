@@ -286,6 +286,15 @@ fn candidates(
     } else {
         (motions, None)
     };
+    if counts.preselected >= 2 && motions.len() < 2 {
+        // θt kept enough; the consistency filter took them.
+        return Err(Error::TooFewConsistent {
+            preselected: counts.preselected,
+            kept: motions.len(),
+            angle_deg: noise.angle_tolerance_deg,
+            pitch: noise.pitch_tolerance,
+        });
+    }
     if motions.len() < 2 {
         return Err(Error::TooFewMotions {
             theta_t_deg: config.theta_t_deg,

@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use crate::config::{Config, TimeOffset};
 use crate::detect::{self, Declared, Detection, Mode};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::pose::{Conventions, EyeConvention, Frames, HandConvention, Pairing, PoseStream, Setup};
 use crate::timing::{self, TimeAlignment};
 
@@ -184,6 +184,63 @@ fn detect_at(
     detect::check_streams(hand, eye, config, &how.declared, how.mode, offset, unit)
 }
 
+/// Frames whose rotations are compared by [`check_rotations`] at most (evenly spaced).
+const ROTATION_CHECK_FRAMES: usize = 500;
+
+/// Refuses paired streams whose rotations cannot belong to one rigid motion: the rotation
+/// angle of every motion is the same for hand and eye (A X = X B), whatever the conventions,
+/// so a hand that hardly rotates while the eye does (or the reverse) is a wrong file, a wrong
+/// column, or Euler angles in the wrong unit, and no X fits it.
+fn check_rotations(frames: &Frames, hand: &PoseStream, eye: &PoseStream) -> Result<()> {
+    let n = frames.len();
+    let step = n.div_ceil(ROTATION_CHECK_FRAMES).max(1);
+    let median_angle = |poses: &[nalgebra::Isometry3<f64>]| {
+        let Some(first) = poses.first() else {
+            return 0.0;
+        };
+        let mut angles: Vec<f64> = poses
+            .iter()
+            .step_by(step)
+            .map(|p| first.rotation.angle_to(&p.rotation).to_degrees())
+            .collect();
+        let middle = angles.len() / 2;
+        *angles.select_nth_unstable_by(middle, f64::total_cmp).1
+    };
+    let h = median_angle(&frames.base_from_gripper);
+    let e = median_angle(&frames.camera_from_target);
+    let (large, small) = (h.max(e), h.min(e));
+    if large > MOVING_DEG && small < DISAGREEING_FRACTION * large {
+        let (still, moving, still_deg, moving_deg) = if h < e {
+            ("hand", "eye", h, e)
+        } else {
+            ("eye", "hand", e, h)
+        };
+        return Err(Error::RotationsDisagree(format!(
+            "the {still} poses ({}) turn by {still_deg:.3}° from the first frame (median) while \
+             the {moving} poses ({}) turn by {moving_deg:.1}°: the rotation of one motion is \
+             the same for hand and eye, so one file's rotations are not what they seem (a \
+             wrong file or column, positions without rotations, or Euler angles in the wrong \
+             unit: --angles)",
+            if h < e {
+                hand.path.display()
+            } else {
+                eye.path.display()
+            },
+            if h < e {
+                eye.path.display()
+            } else {
+                hand.path.display()
+            },
+        )));
+    }
+    Ok(())
+}
+
+/// The median rotation from the first frame above which a stream counts as rotating.
+const MOVING_DEG: f64 = 5.0;
+/// A stream that turns by less than this fraction of the other's cannot be its partner.
+const DISAGREEING_FRACTION: f64 = 0.25;
+
 /// Units, clock, conventions and pairing of two streams as read. `config` gives the time
 /// offset and the largest gap to interpolate across; its conventions are ignored (they come
 /// from `how`), and the caller takes [`Recording::conventions`] into its config.
@@ -251,6 +308,7 @@ pub fn prepare(
         ..config.clone()
     };
     let (mut pairing, _) = timing::pair(&hand, &eye, &paired)?;
+    check_rotations(&pairing.frames, &hand, &eye)?;
     warnings.extend(pairing.warnings.iter().cloned());
     if let Some(d) = &detection {
         warnings.extend(d.warnings.iter().cloned());
@@ -259,6 +317,14 @@ pub fn prepare(
     if every > 1 {
         let before = pairing.frames.len();
         pairing.frames = pairing.frames.every(every);
+        if pairing.frames.len() < 3 {
+            return Err(Error::InvalidParameter(format!(
+                "--every {every} keeps {} of the {before} paired frames, and a calibration needs \
+                 at least 3: use a K of at most {}",
+                pairing.frames.len(),
+                (before.saturating_sub(1) / 2).max(1)
+            )));
+        }
         warnings.push(format!(
             "--every {every}: kept {} of {before} frames",
             pairing.frames.len()

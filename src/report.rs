@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix3, Matrix4, Translation3, UnitQuaternion};
+use nalgebra::Isometry3;
 use serde_json::{Map, Value, json};
 use sha2::{Digest, Sha256};
 
@@ -72,6 +72,18 @@ impl InputFile {
             path,
             &crate::pose::read_bounded(path)?,
         ))
+    }
+
+    /// Reads an input once: the record of its bytes and their text (`None` for a directory of
+    /// ViSP pose files, which [`crate::pose::read_poses_with`] reads). Reading once matters for
+    /// a pipe, which gives its content only once, and for a file being written meanwhile.
+    pub fn read_once(role: &'static str, path: &Path) -> Result<(InputFile, Option<String>)> {
+        if path.is_dir() {
+            return Ok((InputFile::new(role, path)?, None));
+        }
+        let bytes = crate::pose::read_bounded(path)?;
+        let record = InputFile::from_bytes(role, path, &bytes);
+        Ok((record, Some(crate::pose::text_from_bytes(bytes, path)?)))
     }
 
     /// Records content that did not come from a file of its own (the bundled sample).
@@ -356,39 +368,115 @@ pub fn truth_from_json(value: &Value, path: &Path, setup: Setup) -> Result<Isome
             "\"{key}\".matrix must be 4 rows of 4 numbers"
         )));
     }
-    let m = Matrix4::from_row_slice(&numbers);
-    let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
-    let orthonormal =
-        (r.transpose() * r - Matrix3::identity()).norm() < 1e-6 && r.determinant() > 0.0;
-    if !orthonormal {
-        return Err(json_error(format!(
-            "\"{key}\".matrix: the upper-left 3×3 block is not a rotation"
-        )));
-    }
-    Ok(Isometry3::from_parts(
-        Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
-        // The nearest rotation: a matrix within the tolerance of orthonormal is not exactly one,
-        // and its quaternion would not be of unit norm (found by fuzzing).
-        UnitQuaternion::from_matrix(&r),
-    ))
+    // The pose reader's check: a rotation block, and a last row of 0 0 0 1.
+    crate::pose::isometry_from_rows(&numbers)
+        .map_err(|m| json_error(format!("\"{key}\".matrix: {m}")))
 }
 
 /// Writes a file by writing a temporary file beside it and renaming it over the target, so a
 /// crash never leaves a half-written file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io_error = |source| Error::Io {
+    let target = output_target(path)?;
+    let write_error =
+        |source: std::io::Error| output_error(path, format!("cannot write it: {source}"));
+    let mut temporary = output_temporary(&target, "")?;
+    temporary.write_all(bytes).map_err(write_error)?;
+    temporary.as_file().sync_all().map_err(write_error)?;
+    temporary
+        .persist(&target)
+        .map_err(|e| write_error(e.error))?;
+    Ok(())
+}
+
+fn output_error(path: &Path, message: String) -> Error {
+    Error::Output {
         path: path.to_path_buf(),
-        source,
-    };
+        message,
+    }
+}
+
+/// Checks an output path before anything is written: a regular file that is not read-only,
+/// or a new name in a folder that exists. Returns the file to replace: a symbolic link's
+/// target, so that the link stays.
+pub fn output_target(path: &Path) -> Result<PathBuf> {
+    if path.as_os_str().to_string_lossy().ends_with('/') || path.is_dir() {
+        return Err(output_error(
+            path,
+            "is a folder: give a file name inside it".into(),
+        ));
+    }
+    match std::fs::metadata(path) {
+        Ok(meta) if !meta.is_file() => {
+            return Err(output_error(
+                path,
+                "is not a regular file (a device, a pipe or a socket), and handeye writes only \
+                 regular files: choose another name"
+                    .into(),
+            ));
+        }
+        Ok(meta) if meta.permissions().readonly() => {
+            return Err(output_error(
+                path,
+                "is read-only, and handeye does not replace it: make it writable or choose \
+                 another name"
+                    .into(),
+            ));
+        }
+        Ok(_) => return std::fs::canonicalize(path).map_err(|e| output_error(path, e.to_string())),
+        Err(_) => {}
+    }
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let mut temporary = output_builder().tempfile_in(dir).map_err(io_error)?;
-    temporary.write_all(bytes).map_err(io_error)?;
-    temporary.as_file().sync_all().map_err(io_error)?;
-    temporary.persist(path).map_err(|e| io_error(e.error))?;
-    Ok(())
+    if !dir.is_dir() {
+        return Err(output_error(
+            path,
+            format!(
+                "cannot be written: the folder {} does not exist (create it first)",
+                dir.display()
+            ),
+        ));
+    }
+    Ok(path.to_path_buf())
+}
+
+/// Temporary files of runs killed before they renamed them are removed after this long.
+const STALE_TEMPORARY: std::time::Duration = std::time::Duration::from_secs(600);
+
+/// The temporary file an output is written into before it is renamed over `target`: beside
+/// it, named `.{name}.XXXXXX.handeye-tmp{suffix}`, so that the leftovers of a killed run are
+/// recognised and removed by the next write of the same output.
+pub fn output_temporary(target: &Path, suffix: &str) -> Result<tempfile::NamedTempFile> {
+    let dir = target
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let prefix = format!(".{name}.");
+    let tail = format!(".handeye-tmp{suffix}");
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for entry in entries.flatten() {
+            let file = entry.file_name().to_string_lossy().into_owned();
+            let stale = entry
+                .metadata()
+                .ok()
+                .and_then(|m| m.modified().ok())
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age > STALE_TEMPORARY);
+            if file.starts_with(&prefix) && file.ends_with(&tail) && stale {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+    output_builder()
+        .prefix(&prefix)
+        .suffix(&tail)
+        .tempfile_in(dir)
+        .map_err(|e| output_error(target, format!("cannot write beside it: {e}")))
 }
 
 /// A temporary-file builder for outputs: readable by others like any file a program writes
@@ -497,13 +585,21 @@ pub fn summary(
     if let Some(f) = &calibration.frame_fit {
         let _ = writeln!(s, "{}", frame_fit_line(f, unit));
     }
+    // Motions without translation leave the translation error undefined (JSON null), not NaN%.
+    let translation =
+        if e.translation_percent.is_finite() && e.translation_direction_deg.is_finite() {
+            format!(
+                "translation {:.3}% (direction {:.3}°)",
+                e.translation_percent, e.translation_direction_deg
+            )
+        } else {
+            "translation not measured (the motions do not translate)".to_string()
+        };
     let _ = writeln!(
         s,
-        "errors over {} random movements: translation {:.3}% (direction {:.3}°), rotation {:.5} \
-         (quaternion), Cardan x {:.3}° y {:.3}° z {:.3}°",
+        "errors over {} random movements: {translation}, rotation {:.5} (quaternion), Cardan x \
+         {:.3}° y {:.3}° z {:.3}°",
         e.samples,
-        e.translation_percent,
-        e.translation_direction_deg,
         e.rotation.quaternion,
         e.rotation.cardan_deg[0],
         e.rotation.cardan_deg[1],
@@ -512,9 +608,16 @@ pub fn summary(
     if let Some(t) = &calibration.truth {
         let _ = writeln!(
             s,
-            "against the truth: translation {:.3}% ({:.4} {unit}), rotation {:.5} (quaternion, \
+            "against the truth: translation {} ({:.4} {unit}), rotation {:.5} (quaternion, \
              {:.4}°)",
-            t.translation_percent, t.translation_abs, t.rotation.quaternion, t.rotation_angle_deg
+            if t.translation_percent.is_finite() {
+                format!("{:.3}%", t.translation_percent)
+            } else {
+                "of a zero truth".to_string()
+            },
+            t.translation_abs,
+            t.rotation.quaternion,
+            t.rotation_angle_deg
         );
     }
     if let Some(u) = &calibration.uncertainty {

@@ -12,6 +12,9 @@ use crate::error::{Error, Result};
 use crate::pose::ReadOptions;
 use crate::report::{InputFile, write_atomic};
 
+/// The roles of a session's inputs; others are ignored with a warning.
+pub const KNOWN_ROLES: [&str; 3] = ["hand", "eye", "truth"];
+
 /// The session format's version; a newer one is refused with a message rather than misread.
 pub const SESSION_VERSION: u32 = 1;
 
@@ -35,6 +38,22 @@ pub struct SessionReading {
     pub eye: ReadOptions,
     /// Every k-th paired frame was kept (1: all).
     pub every: usize,
+}
+
+impl SessionReading {
+    /// Refuses what no command line could ask for: `every` 0, a scale outside
+    /// [`crate::pose::SCALE_LIMITS`], an Euler order that is no order.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if self.every == 0 {
+            return Err("\"every\" is 0: keep every 1st frame (1) or more".into());
+        }
+        for (role, options) in [("hand", &self.hand), ("eye", &self.eye)] {
+            options
+                .validate()
+                .map_err(|e| format!("the {role} reading: {e}"))?;
+        }
+        Ok(())
+    }
 }
 
 /// A saved calibration session.
@@ -63,6 +82,9 @@ pub enum InputState {
     Changed(String),
     /// Not readable at the recorded path (the reason), nor beside the session file.
     Missing(String),
+    /// A pipe or a device: its content can be read only once, so it is not compared with the
+    /// session's but read for the calculation (and hashed then).
+    NotAFile,
     /// Not at the recorded path but found beside the session file (a folder that was moved or
     /// copied whole); `changed` holds the new hash when its content differs too.
     Moved {
@@ -97,6 +119,10 @@ impl InputCheck {
         let short = |hash: &str| hash.get(..12).unwrap_or(hash).to_string();
         match &self.state {
             InputState::Unchanged => None,
+            InputState::NotAFile => Some(format!(
+                "the {role} file {path} is a pipe or a device: it is read once for the \
+                 calculation, not compared with the session's"
+            )),
             InputState::Changed(now) => Some(format!(
                 "the {role} file {path} has changed since the session was saved (SHA-256 {}… \
                  then, {}… now): the results are recomputed from the file as it is now",
@@ -164,15 +190,26 @@ impl Session {
         self.inputs.iter().find(|i| i.role == role)
     }
 
-    /// The session as pretty JSON.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_default()
+    /// The session as pretty JSON; an input path that JSON cannot hold (not UTF-8) is an error,
+    /// never an empty or partial session.
+    pub fn to_json(&self) -> Result<String> {
+        if let Some(input) = self.inputs.iter().find(|i| i.path.to_str().is_none()) {
+            return Err(Error::InvalidParameter(format!(
+                "the {} file's path {} is not valid UTF-8, which a session file (JSON) cannot \
+                 hold: rename the file or its folder",
+                input.role,
+                input.path.display()
+            )));
+        }
+        serde_json::to_string_pretty(self)
+            .map_err(|e| Error::InvalidParameter(format!("the session cannot be written: {e}")))
     }
 
     /// Writes the session atomically, refusing to write over one of its inputs.
     pub fn save(&self, path: &Path) -> Result<()> {
         refuse_inputs(path, self.inputs.iter().map(|i| i.path.as_path()))?;
-        write_atomic(path, self.to_json().as_bytes())
+        let text = self.to_json()?;
+        write_atomic(path, text.as_bytes())
     }
 
     /// Reads a session file.
@@ -219,14 +256,44 @@ impl Session {
             .config
             .validate()
             .map_err(|e| json_error(format!("a malformed session: {e}")))?;
+        session
+            .reading
+            .validate()
+            .map_err(|e| json_error(format!("a malformed session: {e}")))?;
         Ok(session)
     }
 
-    /// Hashes every input again. `session_path` is where the session file is, to find inputs
-    /// moved together with it.
+    /// Inputs of roles handeye does not know (a hand-edited or foreign session), which are
+    /// neither read nor hashed.
+    pub fn unknown_inputs(&self) -> Vec<&SessionInput> {
+        self.inputs
+            .iter()
+            .filter(|i| !KNOWN_ROLES.contains(&i.role.as_str()))
+            .collect()
+    }
+
+    /// Inputs outside the session file's folder: a session from elsewhere may name any file
+    /// (`/etc/shadow`), so the user is told which files will be read before they are.
+    pub fn inputs_outside(&self, session_path: &Path) -> Vec<&SessionInput> {
+        let folder = std::fs::canonicalize(session_path)
+            .ok()
+            .and_then(|p| p.parent().map(Path::to_path_buf));
+        self.inputs
+            .iter()
+            .filter(|i| KNOWN_ROLES.contains(&i.role.as_str()))
+            .filter(|i| {
+                let path = std::fs::canonicalize(&i.path).unwrap_or_else(|_| i.path.clone());
+                folder.as_ref().is_none_or(|f| !path.starts_with(f))
+            })
+            .collect()
+    }
+
+    /// Hashes every input of a known role again. `session_path` is where the session file is,
+    /// to find inputs moved together with it.
     pub fn check_inputs(&self, session_path: Option<&Path>) -> Vec<InputCheck> {
         self.inputs
             .iter()
+            .filter(|i| KNOWN_ROLES.contains(&i.role.as_str()))
             .map(|input| InputCheck {
                 input: input.clone(),
                 state: input_state(input, session_path),
@@ -243,6 +310,11 @@ pub fn unix_now() -> u64 {
 }
 
 fn input_state(input: &SessionInput, session_path: Option<&Path>) -> InputState {
+    // Reading a pipe here would leave nothing for the calculation.
+    let special = std::fs::metadata(&input.path).is_ok_and(|m| !m.is_file() && !m.is_dir());
+    if special {
+        return InputState::NotAFile;
+    }
     let hash = |path: &Path| InputFile::new("input", path).map(|f| f.sha256);
     match hash(&input.path) {
         Ok(now) if now == input.sha256 => InputState::Unchanged,

@@ -375,6 +375,7 @@ pub fn synthesize_streams(config: &SynthConfig, streams: &StreamConfig) -> Strea
                 &mut rng,
             ),
             line: k + 1,
+            key: None,
         });
     }
     let gaps = gaps(config.seed, streams);
@@ -398,6 +399,7 @@ pub fn synthesize_streams(config: &SynthConfig, streams: &StreamConfig) -> Strea
             time: Some(t - offset),
             pose: camera_from_target,
             line: eye.len() + 1,
+            key: None,
         });
     }
     let mut eye_poses: Vec<Isometry3<f64>> = eye.iter().map(|p| p.pose).collect();

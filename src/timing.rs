@@ -318,12 +318,19 @@ fn residual(
     Some((mean, (variance / n).sqrt()))
 }
 
+/// Golden-section steps at most: 0.618^200 shrinks any interval of finite floats below 10 µs.
+const GOLDEN_ITERATIONS: usize = 200;
+
 /// The minimum of `f` on [a, b] by golden-section search, to 10 µs.
 fn golden_section(mut a: f64, mut b: f64, f: impl Fn(f64) -> f64) -> f64 {
     let golden = 0.5 * (5f64.sqrt() - 1.0);
     let (mut c, mut d) = (b - golden * (b - a), a + golden * (b - a));
     let (mut fc, mut fd) = (f(c), f(d));
-    while b - a > 1e-5 {
+    // Bounded as well: far from zero, b - a stops shrinking at the spacing of the floats.
+    for _ in 0..GOLDEN_ITERATIONS {
+        if b - a <= 1e-5 {
+            break;
+        }
         if fc < fd {
             b = d;
             d = c;

@@ -755,16 +755,27 @@ fn time_offset_auto_is_reported_and_written() {
 #[test]
 fn format_is_forced_by_name_and_unknown_names_list_the_formats() {
     let kitti = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/formats/kitti.txt");
-    let kitti = kitti.to_str().unwrap();
-    let base = [
-        "calibrate",
-        "--hand",
-        kitti,
-        "--eye",
-        kitti,
-        "--theta-t",
-        "0",
-    ];
+    // The eye file: the same rotations, other translations (the same file twice is refused).
+    let dir = tempfile::tempdir().unwrap();
+    let shifted: String = std::fs::read_to_string(&kitti)
+        .unwrap()
+        .lines()
+        .map(|line| {
+            let fields: Vec<String> = line
+                .split_whitespace()
+                .enumerate()
+                .map(|(k, f)| match (k, f.parse::<f64>()) {
+                    (3 | 7 | 11, Ok(v)) => format!("{}", v + 0.5),
+                    _ => f.to_string(),
+                })
+                .collect();
+            fields.join(" ") + "\n"
+        })
+        .collect();
+    let eye = dir.path().join("kitti_eye.txt");
+    std::fs::write(&eye, shifted).unwrap();
+    let (kitti, eye) = (kitti.to_str().unwrap(), eye.to_str().unwrap());
+    let base = ["calibrate", "--hand", kitti, "--eye", eye, "--theta-t", "0"];
     let forced = handeye(
         &[
             &base[..],
@@ -875,7 +886,11 @@ fn a_table_in_which_every_method_failed_exits_with_an_error() {
         .collect();
     let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
     std::fs::write(&hand, &text).unwrap();
-    std::fs::write(&eye, &text).unwrap();
+    // Other translations: the same file twice is refused before any method runs.
+    let eye_text: String = (0..12)
+        .map(|i| format!("{i} {} {} 1 0 0 0 1\n", 2.0 * i as f64, i % 4))
+        .collect();
+    std::fs::write(&eye, eye_text).unwrap();
     let (hand, eye) = (hand.to_str().unwrap(), eye.to_str().unwrap());
     for json in [false, true] {
         let mut args = vec!["table", "--hand", hand, "--eye", eye, "--quiet"];

@@ -499,13 +499,401 @@ fn cases() -> BTreeMap<&'static str, Case> {
             let text: String = (0..12)
                 .map(|i| format!("{i} {i} {} {} 0 0 0 1\n", i * i, i % 3))
                 .collect();
-            for name in ["hand.tum", "eye.tum"] {
-                std::fs::write(d.join(name), &text).unwrap();
-            }
+            std::fs::write(d.join("hand.tum"), &text).unwrap();
+            // Other translations: the same poses twice are refused before any method runs.
+            let eye: String = (0..12)
+                .map(|i| format!("{i} {} {} 1 0 0 0 1\n", 2 * i, i % 4))
+                .collect();
+            std::fs::write(d.join("eye.tum"), eye).unwrap();
             cli(
                 &["table", "--hand", "hand.tum", "--eye", "eye.tum", "--quiet"],
                 d,
             )
+        }),
+    );
+    // The second hardening pass.
+    add(
+        "read/huge-translation",
+        Box::new(|_| {
+            parse(
+                "0 0 0 0 0 0 0 1\n1 1e308 0 0 0 0 0 1\n2 0 0 0 0 0 0 1\n",
+                None,
+            )
+        }),
+    );
+    add(
+        "read/huge-timestamp",
+        Box::new(|_| {
+            parse(
+                "0 0 0 0 0 0 0 1\n1e300 0 0 0 0 0 0 1\n2 0 0 0 0 0 0 1\n",
+                None,
+            )
+        }),
+    );
+    add(
+        "read/rotation-vector",
+        Box::new(|_| parse("t,x,y,z,rx,ry,rz\n0,0,0,0,0,0,0\n1,0,0,0,1e7,0,0\n", None)),
+    );
+    add(
+        "read/scale",
+        Box::new(|_| {
+            let options = ReadOptions {
+                role: Some(Role::Hand),
+                scale: 0.0,
+                ..ReadOptions::default()
+            };
+            parse_poses_with(TUM, Path::new("p.tum"), &options)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "read/euler-order",
+        Box::new(|_| {
+            let options = ReadOptions {
+                role: Some(Role::Hand),
+                euler_order: *b"zzx",
+                ..ReadOptions::default()
+            };
+            parse_poses_with(TUM, Path::new("p.tum"), &options)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "yaml/unknown-layout",
+        Box::new(|_| parse("samples:\n  - pose: [1, 2, 3]\n", None)),
+    );
+    add(
+        "yaml/documents",
+        Box::new(|_| {
+            parse(
+                "- effector_wrt_world: [1]\n---\n- effector_wrt_world: [1]\n",
+                Some(Format::Moveit),
+            )
+        }),
+    );
+    let opencv = |names: &[&str]| -> String {
+        let mut text = String::from("%YAML:1.0\n");
+        for name in names {
+            text.push_str(&format!(
+                "{name}: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n   data: [ 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1 ]\n"
+            ));
+        }
+        text
+    };
+    let negative = opencv(&["T1_0", "T1_1", "T1_-5"]);
+    add(
+        "opencv/index",
+        Box::new(move |_| parse(&negative, Some(Format::Opencv))),
+    );
+    let twice = opencv(&["T1_0", "T1_05", "T1_5"]);
+    add(
+        "opencv/same-index",
+        Box::new(move |_| parse(&twice, Some(Format::Opencv))),
+    );
+    let visp = "rows: 6\ncols: 1\ndata: [0, 0, 0, 0, 0, 0]\n";
+    add(
+        "visp/no-files",
+        Box::new(|d| read_poses(d, Some(Format::Visp)).unwrap_err().to_string()),
+    );
+    add(
+        "visp/other-role",
+        Box::new(move |d| {
+            for k in 1..=3 {
+                std::fs::write(d.join(format!("pose_fPe_{k}.yaml")), visp).unwrap();
+            }
+            let options = ReadOptions {
+                role: Some(Role::Eye),
+                ..ReadOptions::default()
+            };
+            handeye::pose::read_poses_with(d, &options)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "visp/same-number",
+        Box::new(move |d| {
+            for name in ["pose_fPe_4", "pose_fPe_05", "pose_fPe_5"] {
+                std::fs::write(d.join(format!("{name}.yaml")), visp).unwrap();
+            }
+            read_poses(d, None).unwrap_err().to_string()
+        }),
+    );
+    add(
+        "visp/number-too-large",
+        Box::new(move |d| {
+            for name in [
+                "pose_fPe_1",
+                "pose_fPe_2",
+                "pose_fPe_99999999999999999999999",
+            ] {
+                std::fs::write(d.join(format!("{name}.yaml")), visp).unwrap();
+            }
+            read_poses(d, None).unwrap_err().to_string()
+        }),
+    );
+    add(
+        "pair/same-poses",
+        Box::new(|d| {
+            recording(d, 20);
+            cli(&["calibrate", "--hand", "hand.tum", "--eye", "hand.tum"], d)
+        }),
+    );
+    add(
+        "pair/time-units",
+        Box::new(|_| {
+            let tum = |scale: f64| -> String {
+                (0..20)
+                    .map(|k| format!("{} {k} 0 0 0 0 0 1\n", k as f64 * scale))
+                    .collect()
+            };
+            let hand = parse_poses_with(&tum(1000.0), Path::new("h.tum"), &ReadOptions::default());
+            let eye = parse_poses_with(&tum(1.0), Path::new("e.tum"), &ReadOptions::default());
+            handeye::pose::pair_streams(
+                &hand.unwrap(),
+                &eye.unwrap(),
+                &handeye::pose::Conventions::default(),
+                None,
+            )
+            .unwrap_err()
+            .to_string()
+        }),
+    );
+    add(
+        "pair/sparse-hand",
+        Box::new(|_| {
+            let hand = "0 0 0 0 0 0 0 1\n50 1 0 0 0 0 0 1\n100 2 0 0 0 0 0 1\n";
+            let eye: String = (0..=1000)
+                .map(|k| format!("{} {k} 0 0 0 0 0 1\n", k as f64 * 0.1))
+                .collect();
+            let hand = parse_poses_with(hand, Path::new("h.tum"), &ReadOptions::default());
+            let eye = parse_poses_with(&eye, Path::new("e.tum"), &ReadOptions::default());
+            handeye::pose::pair_streams(
+                &hand.unwrap(),
+                &eye.unwrap(),
+                &handeye::pose::Conventions::default(),
+                Some(1000.0),
+            )
+            .unwrap_err()
+            .to_string()
+        }),
+    );
+    add(
+        "pair/rotations-disagree",
+        Box::new(|d| {
+            recording(d, 30);
+            let still: String = std::fs::read_to_string(d.join("hand.tum"))
+                .unwrap()
+                .lines()
+                .filter(|l| !l.starts_with('#'))
+                .map(|l| {
+                    let f: Vec<&str> = l.split_whitespace().collect();
+                    format!("{} {} {} {} 0 0 0 1\n", f[0], f[1], f[2], f[3])
+                })
+                .collect();
+            std::fs::write(d.join("still.tum"), still).unwrap();
+            cli(&["calibrate", "--hand", "still.tum", "--eye", "eye.tum"], d)
+        }),
+    );
+    add(
+        "motions/inconsistent",
+        Box::new(|_| {
+            let mut config = Config::default();
+            config.consistency.max_angle_gap_deg = Some(1e-300);
+            calibrate(&synthetic(30), &config, Method::Vq)
+        }),
+    );
+    add(
+        "line/not-pose-data",
+        Box::new(|_| parse("root:$6$hash:19000:0:99999:7:::\n", Some(Format::Tum))),
+    );
+    add(
+        "pair/every",
+        Box::new(|d| {
+            recording(d, 20);
+            cli(
+                &[
+                    "calibrate",
+                    "--hand",
+                    "hand.tum",
+                    "--eye",
+                    "eye.tum",
+                    "--every",
+                    "50",
+                ],
+                d,
+            )
+        }),
+    );
+    add(
+        "params/codebook-limit",
+        Box::new(|_| {
+            invalid(Config {
+                codebook: 100_001,
+                ..Config::default()
+            })
+        }),
+    );
+    add(
+        "params/pairs-limit",
+        Box::new(|_| {
+            invalid(Config {
+                pairs: Some(100_001),
+                ..Config::default()
+            })
+        }),
+    );
+    add(
+        "params/bootstrap-limit",
+        Box::new(|_| {
+            invalid(Config {
+                bootstrap: 1_000_000_000,
+                ..Config::default()
+            })
+        }),
+    );
+    add(
+        "params/evaluation-draws",
+        Box::new(|_| {
+            let mut config = Config::default();
+            config.eval.movements = 1_000_000_000_000;
+            invalid(config)
+        }),
+    );
+    add(
+        "params/lbg-threshold",
+        Box::new(|_| {
+            let mut config = Config::default();
+            config.lbg.threshold = f64::NAN;
+            invalid(config)
+        }),
+    );
+    add(
+        "params/lbg",
+        Box::new(|_| {
+            let mut config = Config::default();
+            config.lbg.max_iterations = usize::MAX;
+            invalid(config)
+        }),
+    );
+    add(
+        "params/time-offset",
+        Box::new(|_| {
+            invalid(Config {
+                time_offset: handeye::config::TimeOffset::Seconds(1e308),
+                ..Config::default()
+            })
+        }),
+    );
+    add(
+        "params/hypotheses",
+        Box::new(|_| {
+            let mut config = Config::default();
+            config.robust.max_hypotheses = usize::MAX;
+            invalid(config)
+        }),
+    );
+    add(
+        "sweep/codebook-range",
+        Box::new(|d| {
+            cli(
+                &[
+                    "sweep",
+                    "--hand",
+                    "h",
+                    "--eye",
+                    "e",
+                    "--out",
+                    "s.csv",
+                    "--codebook",
+                    "1:18446744073709551615:1",
+                ],
+                d,
+            )
+        }),
+    );
+    add(
+        "sweep/too-many-sizes",
+        Box::new(|d| {
+            cli(
+                &[
+                    "sweep",
+                    "--hand",
+                    "h",
+                    "--eye",
+                    "e",
+                    "--out",
+                    "s.csv",
+                    "--codebook",
+                    "2:100000:1",
+                ],
+                d,
+            )
+        }),
+    );
+    let write = |path: &Path| {
+        handeye::report::write_atomic(path, b"{}")
+            .unwrap_err()
+            .to_string()
+    };
+    add("output/folder", Box::new(move |d| write(d)));
+    add(
+        "output/no-folder",
+        Box::new(move |d| write(&d.join("missing/r.json"))),
+    );
+    add(
+        "output/not-regular",
+        Box::new(move |_| write(Path::new("/dev/null"))),
+    );
+    add(
+        "output/read-only",
+        Box::new(move |d| {
+            let path = d.join("locked.json");
+            std::fs::write(&path, "{}").unwrap();
+            let mut permissions = std::fs::metadata(&path).unwrap().permissions();
+            permissions.set_readonly(true);
+            std::fs::set_permissions(&path, permissions).unwrap();
+            write(&path)
+        }),
+    );
+    add(
+        "output/cannot-write",
+        Box::new(move |_| write(Path::new("/proc/handeye-result.json"))),
+    );
+    add(
+        "session/not-utf8",
+        Box::new(|_| {
+            use std::os::unix::ffi::OsStrExt;
+            let path = Path::new(std::ffi::OsStr::from_bytes(b"/tmp/hand-\xff.tum"));
+            let inputs = [handeye::report::InputFile::from_bytes("hand", path, b"")];
+            let reading = handeye::session::SessionReading {
+                hand: ReadOptions::default(),
+                eye: ReadOptions::default(),
+                every: 1,
+            };
+            handeye::session::Session::new(&inputs, reading, &Config::default(), None)
+                .to_json()
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "session/reading",
+        Box::new(|_| {
+            let reading = handeye::session::SessionReading {
+                hand: ReadOptions {
+                    scale: -1.0,
+                    ..ReadOptions::default()
+                },
+                eye: ReadOptions::default(),
+                every: 1,
+            };
+            let session = handeye::session::Session::new(&[], reading, &Config::default(), None);
+            handeye::session::Session::from_json(&session.to_json().unwrap(), Path::new("s.json"))
+                .unwrap_err()
+                .to_string()
         }),
     );
     add(

@@ -20,7 +20,7 @@ fn every_fuzzer_finding_is_fixed() {
     for target in std::fs::read_dir(&root).unwrap() {
         let target = target.unwrap().path();
         let name = target.file_name().unwrap().to_str().unwrap().to_string();
-        let known = ["detect", "truth", "session"].contains(&name.as_str());
+        let known = ["detect", "truth", "session", "numbers"].contains(&name.as_str());
         assert!(
             known || format_of(&name).is_some(),
             "{name} is no fuzz target"
@@ -32,6 +32,7 @@ fn every_fuzzer_finding_is_fixed() {
             match name.as_str() {
                 "truth" => handeye::fuzzing::parse_truth_any(&bytes),
                 "session" => handeye::fuzzing::parse_session_any(&bytes),
+                "numbers" => handeye::fuzzing::calibrate_numbers(&bytes),
                 _ => handeye::fuzzing::parse_any(&bytes, format_of(&name)),
             }
             replayed += 1;

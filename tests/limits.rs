@@ -70,7 +70,7 @@ fn quoted_content_in_messages_is_cut_short() {
 fn more_than_a_million_poses_are_refused_at_the_first_line_past_the_limit() {
     let text = "1 0 0 0 0 0 0 1\n".repeat(1_000_002);
     let (line, message) = parse_error(&text, None);
-    assert_eq!(line, 1_000_002);
+    assert_eq!(line, 1_000_001);
     assert!(message.contains("more than 1000000 poses"), "{message}");
     // A million exactly is read (repeated timestamps then collapse to one pose).
     let fine = "0 0 0 0 0 0 1\n".repeat(1_000_000);
@@ -201,4 +201,17 @@ fn a_device_that_never_ends_is_refused_after_the_size_limit() {
         message.contains("a device or a stream that does not end"),
         "{message}"
     );
+}
+
+#[test]
+fn the_pose_limit_counts_poses_not_lines() {
+    // 520,000 ViSP documents take 1,040,000 lines: more lines than the limit, fewer poses.
+    let text = "---\ndata: [0, 0, 0, 0, 0, 0]\n".repeat(520_000);
+    let options = ReadOptions {
+        format: Some(Format::Visp),
+        role: Some(Role::Hand),
+        ..ReadOptions::default()
+    };
+    let stream = parse_poses_with(&text, Path::new("poses.yaml"), &options).unwrap();
+    assert_eq!(stream.poses.len(), 520_000);
 }

@@ -126,12 +126,14 @@ proptest! {
     }
 }
 
-/// A translation component: mostly millimetre-sized, sometimes tiny or huge, and zero.
+/// A translation component: mostly millimetre-sized, sometimes tiny or as huge as the readers
+/// accept, and zero.
 fn coordinate() -> impl Strategy<Value = f64> {
+    let huge = handeye::pose::MAX_TRANSLATION;
     prop_oneof![
         6 => -2000.0..2000.0f64,
         1 => -1e-200..1e-200f64,
-        1 => -1e200..1e200f64,
+        1 => -huge..=huge,
         1 => Just(0.0),
     ]
 }
@@ -160,6 +162,7 @@ fn stream() -> impl Strategy<Value = Vec<StampedPose>> {
                         time: with_times.then_some(time),
                         pose: Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), r),
                         line: k + 1,
+                        key: None,
                     }
                 })
                 .collect()

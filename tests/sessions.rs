@@ -159,7 +159,7 @@ fn a_session_with_parameters_out_of_range_is_refused() {
     let dir = recording();
     let mut session = session_of(dir.path());
     session.config.theta_t_deg = 95.0;
-    let message = Session::from_json(&session.to_json(), Path::new("edited.json"))
+    let message = Session::from_json(&session.to_json().unwrap(), Path::new("edited.json"))
         .unwrap_err()
         .to_string();
     assert!(
@@ -170,6 +170,40 @@ fn a_session_with_parameters_out_of_range_is_refused() {
         message.contains("θt = 95° is outside [0°, 90°)"),
         "{message}"
     );
+}
+
+#[test]
+fn a_session_whose_reading_means_nothing_is_refused() {
+    let dir = recording();
+    type Edit = fn(&mut Session);
+    let edits: [(Edit, &str); 5] = [
+        (|s| s.reading.every = 0, "\"every\" is 0"),
+        (
+            |s| s.reading.hand.scale = 0.0,
+            "the hand reading: the scale 0 is not a factor",
+        ),
+        (
+            |s| s.reading.eye.scale = -1.0,
+            "the eye reading: the scale -1 is not a factor",
+        ),
+        (|s| s.reading.hand.scale = 1e308, "the scale 1e308 is not"),
+        (
+            |s| s.reading.hand.euler_order = [0, 0, 0],
+            "is not an order of the axes",
+        ),
+    ];
+    for (edit, words) in edits {
+        let mut session = session_of(dir.path());
+        edit(&mut session);
+        let message = Session::from_json(&session.to_json().unwrap(), Path::new("edited.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.starts_with("edited.json: a malformed session"),
+            "{message}"
+        );
+        assert!(message.contains(words), "{words}: {message}");
+    }
 }
 
 #[test]

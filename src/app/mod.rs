@@ -440,18 +440,29 @@ impl HandeyeApp {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| path.display().to_string());
+        // Read once: a pipe gives its content only once, and a file of both streams is parsed
+        // twice from the same bytes.
+        let once = InputFile::read_once("hand", path);
         let read = |role: pose::Role| {
-            pose::read_poses_with(path, &self.settings.reading.for_role(role)).and_then(|stream| {
-                let kind = match role {
-                    pose::Role::Hand => "hand",
-                    pose::Role::Eye => "eye",
-                };
-                Ok(Input {
-                    stream,
-                    record: InputFile::new(kind, path)?,
-                    name: name.clone(),
-                    path: Some(path.to_path_buf()),
-                })
+            let (record, text) = once.as_ref().map_err(|e| e.to_string())?;
+            let options = self.settings.reading.for_role(role);
+            let stream = match text {
+                Some(text) => pose::parse_file_text(text, path, &options),
+                None => pose::read_poses_with(path, &options),
+            }
+            .map_err(|e| e.to_string())?;
+            let kind = match role {
+                pose::Role::Hand => "hand",
+                pose::Role::Eye => "eye",
+            };
+            Ok::<_, String>(Input {
+                stream,
+                record: InputFile {
+                    role: kind,
+                    ..record.clone()
+                },
+                name: name.clone(),
+                path: Some(path.to_path_buf()),
             })
         };
         let loaded = match role {

@@ -372,6 +372,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             ui.label("Frames");
             let how = match pairing.method {
                 PairingMethod::ByIndex => "paired by index".to_string(),
+                PairingMethod::ByKey => "paired by the index in the pose names".to_string(),
                 PairingMethod::Interpolated => {
                     format!("paired by time, {} dropped", pairing.dropped)
                 }
@@ -1503,6 +1504,11 @@ fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
         .collect();
     // The best of a column is bold; green only when its row's X is also judged good.
     let cell = |ui: &mut Ui, value: f64, best: f64, decimals: usize, good: bool| {
+        if !value.is_finite() {
+            ui.label(RichText::new("—").monospace())
+                .on_hover_text("not measured: the motions do not translate");
+            return;
+        }
         let text = RichText::new(format!("{value:.decimals$}")).monospace();
         if value <= best && good {
             ui.label(text.strong().color(Color32::from_rgb(20, 130, 50)));

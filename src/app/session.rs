@@ -178,7 +178,32 @@ impl HandeyeApp {
         self.settings.reading.hand_scale = reading.hand.scale;
         self.settings.reading.eye_scale = reading.eye.scale;
         self.settings.config = session.config.clone();
-        let mut notes = Vec::new();
+        let mut notes: Vec<String> = session
+            .unknown_inputs()
+            .iter()
+            .map(|i| {
+                format!(
+                    "ignored the input {} of role \"{}\", which handeye does not use",
+                    i.path.display(),
+                    i.role
+                )
+            })
+            .collect();
+        // A session from elsewhere may name any file: say which ones outside its folder it read.
+        if let Some(path) = path {
+            let outside: Vec<String> = session
+                .inputs_outside(path)
+                .iter()
+                .filter(|i| !is_sample(&i.path))
+                .map(|i| format!("{} ({})", i.path.display(), i.role))
+                .collect();
+            if !outside.is_empty() {
+                notes.push(format!(
+                    "the session reads files outside its folder: {}",
+                    outside.join(", ")
+                ));
+            }
+        }
         self.truth = None;
         // Every input is read before the pairing: pairing one new file with the other's old
         // one would only make an error about a combination nobody asked for.
@@ -260,7 +285,8 @@ impl HandeyeApp {
             ..session.clone()
         };
         if autosave.last.as_ref() != Some(&unstamped) {
-            let text = session.to_json();
+            // A session that JSON cannot hold is not autosaved (Save session says why).
+            let text = session.to_json().ok()?;
             if let Ok(mut slot) = autosave.slot.lock() {
                 *slot = Some((autosave.path.clone(), text.clone()));
             }

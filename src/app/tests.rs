@@ -506,15 +506,17 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
         ("visp_documents.yaml", Format::Visp),
         ("visp_mixed/pose_fPe_1.yaml", Format::Visp),
     ] {
-        // The same file for both: pairing needs equal counts when one side has no times.
+        // The same file for both reads each side; pairing then refuses the same poses twice.
         harness.state_mut().open(Role::Hand, &dir.join(file));
         harness.state_mut().open(Role::Eye, &dir.join(file));
         paired(&mut harness);
         let app = harness.state();
-        assert_eq!(app.error(), None, "{file}");
+        let error = app.error().unwrap_or_default();
+        assert!(error.contains("hold the same poses"), "{file}: {error}");
         assert_eq!(app.hand.stream.format, format, "{file}");
-        assert_eq!(app.pairing.as_ref().map(|p| p.paired), Some(3), "{file}");
+        assert_eq!(app.eye.stream.format, format, "{file}");
         assert_eq!(app.hand.stream.poses.len(), 3, "{file}");
+        assert_eq!(app.eye.stream.poses.len(), 3, "{file}");
     }
     for (file, format) in [
         ("camodocal.yml", Format::Opencv),

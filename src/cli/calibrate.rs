@@ -43,6 +43,10 @@ pub fn run(args: Args) -> Result<()> {
     if let (Some(out), Some(session)) = (&args.out, &args.input.session) {
         handeye::session::refuse_same_outputs(&[("--out", out), ("--session", session)])?;
     }
+    // Before the calculation: an output that cannot be written should not cost its time.
+    for out in args.out.iter().chain(&args.input.session) {
+        handeye::report::output_target(out)?;
+    }
     let loaded = load(&args.input, &mut config)?;
     for out in args.out.iter().chain(&args.input.session) {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;

@@ -525,7 +525,7 @@ impl InputArgs {
 
 /// The smallest and largest factor `--hand-scale` and `--eye-scale` take: a change of unit is at
 /// most a few powers of ten, and beyond these the arithmetic on the poses means nothing.
-const SCALE_LIMITS: (f64, f64) = (1e-9, 1e9);
+use handeye::pose::SCALE_LIMITS;
 
 fn parse_scale(text: &str) -> std::result::Result<f64, String> {
     let (low, high) = SCALE_LIMITS;
@@ -618,6 +618,26 @@ impl Sources {
 
     fn from_session(path: &Path, quiet: bool, config: &mut Config) -> Result<Sources> {
         let session = handeye::session::Session::open(path).context("opening the session")?;
+        for unknown in session.unknown_inputs() {
+            eprintln!(
+                "warning: {}: ignored the input {} of role \"{}\", which handeye does not use",
+                path.display(),
+                unknown.path.display(),
+                unknown.role
+            );
+        }
+        let outside = session.inputs_outside(path);
+        if !outside.is_empty() && !quiet {
+            let list: Vec<String> = outside
+                .iter()
+                .map(|i| format!("{} ({})", i.path.display(), i.role))
+                .collect();
+            eprintln!(
+                "note: the session {} reads files outside its folder: {}",
+                path.display(),
+                list.join(", ")
+            );
+        }
         let checks = session.check_inputs(Some(path));
         let mut missing = Vec::new();
         for check in &checks {
@@ -686,10 +706,27 @@ impl Loaded {
 fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let sources = Sources::new(input, config)?;
     let (hand_path, eye_path) = (sources.hand.as_path(), sources.eye.as_path());
-    let hand = pose::read_poses_with(hand_path, &sources.reading.hand)
+    // Each file is read once, and a file of both streams once for both: a pipe gives its
+    // content only once.
+    let (hand_record, hand_text) =
+        InputFile::read_once("hand", hand_path).context("reading the hand poses")?;
+    let (eye_record, eye_text) = if hand_path == eye_path {
+        let record = InputFile {
+            role: "eye",
+            ..hand_record.clone()
+        };
+        (record, hand_text.clone())
+    } else {
+        InputFile::read_once("eye", eye_path).context("reading the eye poses")?
+    };
+    let parse = |path: &Path, text: Option<&str>, options: &pose::ReadOptions| match text {
+        Some(text) => pose::parse_file_text(text, path, options),
+        None => pose::read_poses_with(path, options),
+    };
+    let hand = parse(hand_path, hand_text.as_deref(), &sources.reading.hand)
         .context("reading the hand poses")?;
-    let eye =
-        pose::read_poses_with(eye_path, &sources.reading.eye).context("reading the eye poses")?;
+    let eye = parse(eye_path, eye_text.as_deref(), &sources.reading.eye)
+        .context("reading the eye poses")?;
     let (hand_count, eye_count) = (hand.poses.len(), eye.poses.len());
     let recording = handeye::recording::prepare(hand, eye, config, &sources.interpretation)
         .context("pairing hand and eye poses")?;
@@ -697,19 +734,20 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let mut reading = sources.reading;
     reading.hand.scale *= recording.hand_scale;
     reading.eye.scale *= recording.eye_scale;
-    let truth = sources
-        .truth
-        .as_deref()
-        .map(|path| handeye::report::read_truth(path, config.conventions.setup))
-        .transpose()
-        .context("reading the ground truth")?;
-    let mut inputs = vec![
-        InputFile::new("hand", hand_path)?,
-        InputFile::new("eye", eye_path)?,
-    ];
-    if let Some(path) = &sources.truth {
-        inputs.push(InputFile::new("truth", path)?);
-    }
+    let mut inputs = vec![hand_record, eye_record];
+    let truth = match sources.truth.as_deref() {
+        Some(path) => {
+            let (record, text) =
+                InputFile::read_once("truth", path).context("reading the ground truth")?;
+            inputs.push(record);
+            let text = text.unwrap_or_default();
+            Some(
+                handeye::report::parse_truth(&text, path, config.conventions.setup)
+                    .context("reading the ground truth")?,
+            )
+        }
+        None => None,
+    };
     if !input.quiet {
         for warning in &recording.warnings {
             eprintln!("warning: {warning}");
@@ -717,6 +755,7 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         let pairing = &recording.pairing;
         let how = match pairing.method {
             pose::PairingMethod::ByIndex => "by index".to_string(),
+            pose::PairingMethod::ByKey => "by the index in the pose names".to_string(),
             pose::PairingMethod::Interpolated => format!(
                 "by time, hand interpolated at each eye timestamp ({} eye poses dropped)",
                 pairing.dropped
@@ -752,14 +791,107 @@ fn display(path: &Path) -> String {
 }
 
 /// A progress bar, hidden when quiet (indicatif also hides it when stderr is not a terminal).
-fn progress(len: usize, quiet: bool, what: &str) -> ProgressBar {
+fn progress(len: usize, quiet: bool, what: &str) -> Progress {
     if quiet {
-        return ProgressBar::hidden();
+        return Progress::Hidden;
+    }
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        return Progress::Lines(std::sync::Mutex::new(ProgressLines {
+            what: what.to_string(),
+            len: len as u64,
+            done: 0,
+            start: std::time::Instant::now(),
+            printed: None,
+        }));
     }
     let bar = ProgressBar::new(len as u64);
     if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed}") {
         bar.set_style(style.progress_chars("=> "));
     }
     bar.set_message(what.to_string());
-    bar
+    Progress::Bar(bar)
+}
+
+/// Progress of a long run: indicatif's bar on a terminal; in a log or a CI job, where a bar is
+/// invisible, a line every [`PROGRESS_LINE_EVERY`] with the time left.
+enum Progress {
+    Hidden,
+    Bar(ProgressBar),
+    Lines(std::sync::Mutex<ProgressLines>),
+}
+
+/// How often a progress line is printed when stderr is not a terminal.
+const PROGRESS_LINE_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+
+struct ProgressLines {
+    what: String,
+    len: u64,
+    done: u64,
+    start: std::time::Instant,
+    /// When the last line was printed; the first step prints one at once.
+    printed: Option<std::time::Instant>,
+}
+
+impl ProgressLines {
+    fn update(&mut self, done: u64) {
+        self.done = done.min(self.len);
+        let due = self
+            .printed
+            .is_none_or(|at| at.elapsed() >= PROGRESS_LINE_EVERY);
+        if !due || self.done == 0 {
+            return;
+        }
+        self.printed = Some(std::time::Instant::now());
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let left = elapsed / self.done as f64 * (self.len - self.done) as f64;
+        eprintln!(
+            "{}: {} of {} done after {elapsed:.0} s, about {left:.0} s left",
+            self.what, self.done, self.len
+        );
+    }
+}
+
+impl Progress {
+    fn set_position(&self, done: u64) {
+        match self {
+            Progress::Hidden => {}
+            Progress::Bar(bar) => bar.set_position(done),
+            Progress::Lines(lines) => {
+                if let Ok(mut lines) = lines.lock() {
+                    lines.update(done);
+                }
+            }
+        }
+    }
+
+    fn inc(&self, step: u64) {
+        match self {
+            Progress::Hidden => {}
+            Progress::Bar(bar) => bar.inc(step),
+            Progress::Lines(lines) => {
+                if let Ok(mut lines) = lines.lock() {
+                    let done = lines.done + step;
+                    lines.update(done);
+                }
+            }
+        }
+    }
+
+    fn set_message(&self, message: String) {
+        match self {
+            Progress::Bar(bar) => bar.set_message(message),
+            Progress::Lines(lines) => {
+                if let Ok(mut lines) = lines.lock() {
+                    lines.what = message;
+                }
+            }
+            Progress::Hidden => {}
+        }
+    }
+
+    fn finish_and_clear(&self) {
+        if let Progress::Bar(bar) = self {
+            bar.finish_and_clear();
+        }
+    }
 }

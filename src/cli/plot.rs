@@ -24,14 +24,8 @@ pub fn plot_sweep(path: &Path, points: &[SweepPoint]) -> Result<()> {
         .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
     // Drawn into a temporary file beside the target and renamed over it, so a crash never
     // leaves half a plot.
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let temporary = handeye::report::output_builder()
-        .suffix(if svg { ".svg" } else { ".png" })
-        .tempfile_in(dir)
-        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let target = handeye::report::output_target(path)?;
+    let temporary = handeye::report::output_temporary(&target, if svg { ".svg" } else { ".png" })?;
     let drawn = temporary.path().to_path_buf();
     if svg {
         let root = SVGBackend::new(&drawn, size).into_drawing_area();
@@ -45,7 +39,7 @@ pub fn plot_sweep(path: &Path, points: &[SweepPoint]) -> Result<()> {
             .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     }
     temporary
-        .persist(path)
+        .persist(&target)
         .map_err(|e| anyhow!("{}: {}", path.display(), e.error))?;
     Ok(())
 }

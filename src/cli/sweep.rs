@@ -30,6 +30,9 @@ pub struct Args {
     plot: Option<PathBuf>,
 }
 
+/// The most codebook sizes one sweep computes.
+const MAX_SWEEP_SIZES: usize = 1_000;
+
 /// Parses START:END:STEP into the sizes it names.
 pub fn parse_range(text: &str) -> Result<Vec<usize>> {
     let parts: Vec<&str> = text.split(':').collect();
@@ -46,6 +49,18 @@ pub fn parse_range(text: &str) -> Result<Vec<usize>> {
     };
     if start == 0 || step == 0 || end < start {
         bail!("--codebook {text}: START and STEP must be at least 1 and END at least START");
+    }
+    let max = handeye::config::MAX_CODEBOOK;
+    if end > max {
+        bail!("--codebook {text}: END must be at most {max}, the largest codebook handeye allows");
+    }
+    // Checked before anything is allocated: each size is a whole calibration.
+    let count = (end - start) / step + 1;
+    if count > MAX_SWEEP_SIZES {
+        bail!(
+            "--codebook {text} asks for {count} codebook sizes, more than the {MAX_SWEEP_SIZES} \
+             a sweep computes: use a larger STEP"
+        );
     }
     Ok((start..=end).step_by(step).collect())
 }
@@ -85,6 +100,9 @@ pub fn run(args: Args) -> Result<()> {
     config.validate()?;
     if let Some(plot) = &args.plot {
         handeye::session::refuse_same_outputs(&[("--out", &args.out), ("--plot", plot)])?;
+    }
+    for out in std::iter::once(&args.out).chain(&args.plot) {
+        handeye::report::output_target(out)?;
     }
     let loaded = load(&args.input, &mut config)?;
     for out in std::iter::once(&args.out).chain(&args.plot) {

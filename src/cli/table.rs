@@ -169,9 +169,9 @@ pub fn format_table(
         for (name, c, t) in truth_rows {
             let _ = writeln!(
                 s,
-                "{:<14} {:>8.2}% {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
+                "{:<14} {:>9} {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
                 name,
-                t.translation_percent,
+                measured(t.translation_percent, 2, "%"),
                 "",
                 t.rotation.quaternion,
                 t.rotation.cardan_deg[0],
@@ -195,10 +195,10 @@ fn error_row(
 ) {
     let _ = writeln!(
         s,
-        "{:<14} {:>8.2}% {:>7.3}° {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
+        "{:<14} {:>9} {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
         name,
-        e.translation_percent,
-        e.translation_direction_deg,
+        measured(e.translation_percent, 2, "%"),
+        measured(e.translation_direction_deg, 3, "°"),
         e.rotation.quaternion,
         e.rotation.cardan_deg[0],
         e.rotation.cardan_deg[1],
@@ -206,6 +206,15 @@ fn error_row(
         time,
         used
     );
+}
+
+/// A value with its unit, or "—" where it is not defined (motions without translation).
+fn measured(value: f64, decimals: usize, unit: &str) -> String {
+    if value.is_finite() {
+        format!("{value:.decimals$}{unit}")
+    } else {
+        "—".to_string()
+    }
 }
 
 fn format_seconds(seconds: f64) -> String {

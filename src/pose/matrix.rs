@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix3, Translation3};
 
 use super::read::{Format, StampedPose, data_lines, parse_error, same_width, split_fields};
 use crate::error::Result;
@@ -54,7 +54,7 @@ pub(crate) fn isometry_from_rows(numbers: &[f64]) -> std::result::Result<Isometr
         ));
     }
     let translation = Translation3::new(at(0, 3), at(1, 3), at(2, 3));
-    let rotation = UnitQuaternion::from_matrix(&rotation);
+    let rotation = crate::numeric::rotation_from_matrix(&rotation);
     Ok(Isometry3::from_parts(translation, rotation))
 }
 
@@ -80,7 +80,13 @@ pub(crate) fn parse(text: &str, path: &Path) -> Result<Vec<StampedPose>> {
         };
         same_width(&mut width, fields.len(), path, line)?;
         let pose = isometry_from_rows(numbers).map_err(|m| parse_error(path, line, m))?;
-        poses.push(StampedPose { time, pose, line });
+        super::read::room_for_another(poses.len(), path, line)?;
+        poses.push(StampedPose {
+            time,
+            pose,
+            line,
+            key: None,
+        });
     }
     Ok(poses)
 }

@@ -9,6 +9,91 @@ use crate::error::{Error, Result};
 /// Timestamps closer than this are taken as equal when deciding whether to pair by index.
 const SAME_TIME_TOLERANCE_S: f64 = 1e-6;
 
+/// Without `--max-gap`, an eye pose further than this many median hand sample intervals from
+/// a hand sample is dropped rather than paired with a hand pose interpolated across a gap.
+pub const DEFAULT_GAP_INTERVALS: f64 = 5.0;
+
+/// Eye poses paired per hand sample at most: beyond it the hand poses are mostly made up by
+/// interpolation (3 hand poses against 2,000 eye poses).
+pub const MAX_EYE_POSES_PER_HAND_SAMPLE: usize = 20;
+
+/// Refuses a pairing in which far more eye poses were paired than hand samples lie among them.
+fn check_density(
+    hand: &PoseStream,
+    eye: &PoseStream,
+    pairs: &[(Isometry3<f64>, &StampedPose)],
+) -> Result<()> {
+    let times = || pairs.iter().filter_map(|(_, e)| e.time);
+    let (Some(first), Some(last)) = (times().reduce(f64::min), times().reduce(f64::max)) else {
+        return Ok(());
+    };
+    // The samples inside the paired span and the one on either side that bound it.
+    let inside = hand
+        .poses
+        .iter()
+        .filter_map(|p| p.time)
+        .filter(|&t| t >= first && t <= last)
+        .count()
+        + 2;
+    if pairs.len() > MAX_EYE_POSES_PER_HAND_SAMPLE * inside {
+        return Err(Error::SparseHand {
+            hand: hand.path.clone(),
+            eye: eye.path.clone(),
+            hand_samples: inside,
+            eye_poses: pairs.len(),
+        });
+    }
+    Ok(())
+}
+
+/// The median interval between consecutive timestamps.
+fn median_interval(stream: &PoseStream) -> Option<f64> {
+    let times: Vec<f64> = stream.poses.iter().filter_map(|p| p.time).collect();
+    let mut gaps: Vec<f64> = times
+        .windows(2)
+        .filter_map(|w| match w {
+            [a, b] => Some(b - a),
+            _ => None,
+        })
+        .collect();
+    if gaps.is_empty() {
+        return None;
+    }
+    let middle = gaps.len() / 2;
+    Some(*gaps.select_nth_unstable_by(middle, f64::total_cmp).1)
+}
+
+/// Refuses streams whose time spans differ by a factor of about 1000, 10⁶ or 10⁹: one file's
+/// timestamps are in other units (ms against s), and pairing them would pair the eye poses
+/// with the first instants of the hand stream.
+fn check_time_units(hand: &PoseStream, eye: &PoseStream) -> Result<()> {
+    let span = |s: &PoseStream| {
+        let times: Vec<f64> = s.poses.iter().filter_map(|p| p.time).collect();
+        match (times.first(), times.last()) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        }
+    };
+    let (h, e) = (span(hand), span(eye));
+    if !(h > 0.0 && e > 0.0) {
+        return Ok(());
+    }
+    let ratio = (h / e).max(e / h);
+    for (factor, words) in [(1e3, "1000"), (1e6, "a million"), (1e9, "a billion")] {
+        if (ratio / factor - 1.0).abs() < 0.2 {
+            let (longer, shorter) = if h > e { (hand, eye) } else { (eye, hand) };
+            return Err(Error::TimeUnits {
+                longer: longer.path.clone(),
+                shorter: shorter.path.clone(),
+                longer_span: h.max(e),
+                shorter_span: h.min(e),
+                factor: words.into(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Hand and eye poses in step, frame by frame, in the pipeline's conventions.
 #[derive(Debug, Clone, Default)]
 pub struct Frames {
@@ -67,6 +152,9 @@ impl Frames {
 pub enum PairingMethod {
     /// Pose k of the hand file with pose k of the eye file.
     ByIndex,
+    /// Poses of the same index in their names (OpenCV `T1_k`/`T2_k`, ViSP `pose_fPe_k`/
+    /// `pose_cPo_k`), where the two files do not hold the same indices.
+    ByKey,
     /// Each eye pose with the hand pose interpolated at its timestamp.
     Interpolated,
 }
@@ -99,6 +187,14 @@ pub fn pair_streams(
     max_gap_s: Option<f64>,
 ) -> Result<Pairing> {
     let mut warnings: Vec<String> = hand.warnings.iter().chain(&eye.warnings).cloned().collect();
+    // One file given twice (not a file of both streams): X would be the identity's neighbour
+    // and every check "good".
+    if !hand.format.holds_both() && hand.poses == eye.poses {
+        return Err(Error::SameStreams {
+            hand: hand.path.clone(),
+            eye: eye.path.clone(),
+        });
+    }
     let same_length = hand.poses.len() == eye.poses.len();
     let (hand_timed, eye_timed) = (hand.has_times(), eye.has_times());
     let in_step = same_length
@@ -107,17 +203,51 @@ pub fn pair_streams(
             || hand.poses.iter().zip(&eye.poses).all(|(h, e)| {
                 matches!((h.time, e.time), (Some(a), Some(b)) if (a - b).abs() <= SAME_TIME_TOLERANCE_S)
             }));
-    let (pairs, method): (Vec<(Isometry3<f64>, &StampedPose)>, _) = if in_step {
+    let keyed = |s: &PoseStream| !s.poses.is_empty() && s.poses.iter().all(|p| p.key.is_some());
+    let by_key = !hand_timed && !eye_timed && keyed(hand) && keyed(eye);
+    let same_keys = by_key
+        && hand
+            .poses
+            .iter()
+            .map(|p| p.key)
+            .eq(eye.poses.iter().map(|p| p.key));
+    let (pairs, method): (Vec<(Isometry3<f64>, &StampedPose)>, _) = if by_key && !same_keys {
+        let (pairs, unmatched) = pair_by_key(hand, eye);
+        warnings.push(unmatched);
+        (pairs, PairingMethod::ByKey)
+    } else if in_step {
         (
             hand.poses.iter().map(|h| h.pose).zip(&eye.poses).collect(),
             PairingMethod::ByIndex,
         )
     } else {
         match (hand_timed, eye_timed) {
-            (true, true) => (
-                interpolate(hand, eye, max_gap_s)?,
-                PairingMethod::Interpolated,
-            ),
+            (true, true) => {
+                check_time_units(hand, eye)?;
+                // Given --max-gap bounds the distance to the nearest hand sample; by default no
+                // hand pose is interpolated between samples further apart than a few of the
+                // stream's intervals.
+                let default_gap = median_interval(hand).map(|m| DEFAULT_GAP_INTERVALS * m);
+                let max_interval = if max_gap_s.is_none() {
+                    default_gap
+                } else {
+                    None
+                };
+                let pairs = interpolate(hand, eye, max_gap_s, max_interval)?;
+                check_density(hand, eye, &pairs)?;
+                if max_gap_s.is_none()
+                    && pairs.len() < eye.poses.len()
+                    && let Some(gap) = default_gap
+                {
+                    warnings.push(format!(
+                        "eye poses between hand samples more than {gap:.3} s \
+                         ({DEFAULT_GAP_INTERVALS} hand sample intervals) apart are not paired \
+                         with a hand pose interpolated across the gap (--max-gap SECONDS to \
+                         change it)"
+                    ));
+                }
+                (pairs, PairingMethod::Interpolated)
+            }
             (false, false) => {
                 return Err(Error::LengthMismatch {
                     hand: hand.path.clone(),
@@ -142,7 +272,7 @@ pub fn pair_streams(
     };
     let paired = pairs.len();
     let dropped = eye.poses.len() - paired;
-    if dropped > 0 {
+    if dropped > 0 && method != PairingMethod::ByKey {
         warnings.push(format!(
             "{dropped} of {} eye poses had no hand pose close enough in time and were dropped",
             eye.poses.len()
@@ -178,11 +308,72 @@ pub fn pair_streams(
     })
 }
 
+/// Hand and eye poses of equal index, and a warning naming the indices of either side that
+/// found no partner (dropped).
+fn pair_by_key<'e>(
+    hand: &PoseStream,
+    eye: &'e PoseStream,
+) -> (Vec<(Isometry3<f64>, &'e StampedPose)>, String) {
+    let hand_by_key: std::collections::BTreeMap<u64, Isometry3<f64>> = hand
+        .poses
+        .iter()
+        .filter_map(|p| Some((p.key?, p.pose)))
+        .collect();
+    let eye_keys: std::collections::BTreeSet<u64> =
+        eye.poses.iter().filter_map(|p| p.key).collect();
+    let pairs: Vec<_> = eye
+        .poses
+        .iter()
+        .filter_map(|e| Some((*hand_by_key.get(&e.key?)?, e)))
+        .collect();
+    let list = |keys: Vec<u64>| {
+        let shown: Vec<String> = keys.iter().take(10).map(u64::to_string).collect();
+        let more = keys.len().saturating_sub(10);
+        match more {
+            0 => shown.join(", "),
+            _ => format!("{} and {more} more", shown.join(", ")),
+        }
+    };
+    let hand_only: Vec<u64> = hand_by_key
+        .keys()
+        .filter(|k| !eye_keys.contains(k))
+        .copied()
+        .collect();
+    let eye_only: Vec<u64> = eye_keys
+        .iter()
+        .filter(|k| !hand_by_key.contains_key(k))
+        .copied()
+        .collect();
+    let mut parts = Vec::new();
+    if !hand_only.is_empty() {
+        parts.push(format!(
+            "hand pose index {} in {} has no eye pose",
+            list(hand_only),
+            hand.path.display()
+        ));
+    }
+    if !eye_only.is_empty() {
+        parts.push(format!(
+            "eye pose index {} in {} has no hand pose",
+            list(eye_only),
+            eye.path.display()
+        ));
+    }
+    let warning = format!(
+        "paired {} frames by the index in the pose names; {}: dropped (check that no pose file \
+         is missing)",
+        pairs.len(),
+        parts.join(", and ")
+    );
+    (pairs, warning)
+}
+
 /// For each eye pose, the hand pose interpolated at its time (linear translation, slerp).
 fn interpolate<'e>(
     hand: &PoseStream,
     eye: &'e PoseStream,
     max_gap_s: Option<f64>,
+    max_interval_s: Option<f64>,
 ) -> Result<Vec<(Isometry3<f64>, &'e StampedPose)>> {
     let hand_times: Vec<f64> = hand.poses.iter().filter_map(|p| p.time).collect();
     let (Some(&hand_start), Some(&hand_end)) = (hand_times.first(), hand_times.last()) else {
@@ -202,7 +393,9 @@ fn interpolate<'e>(
         };
         let (t0, t1) = (h0.time.unwrap_or(t), h1.time.unwrap_or(t));
         let gap = (t - t0).min(t1 - t);
-        if max_gap_s.is_some_and(|max| gap > max) {
+        // An eye pose at a hand sample's time needs no interpolation, whatever the interval.
+        let across = t0 != t && t1 != t && max_interval_s.is_some_and(|max| t1 - t0 > max);
+        if max_gap_s.is_some_and(|max| gap > max) || across {
             continue;
         }
         let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };

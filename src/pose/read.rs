@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -22,6 +22,20 @@ pub(crate) const MAX_POSES: usize = 1_000_000;
 const MAX_QUOTE_CHARS: usize = 60;
 /// How far a quaternion's norm may stray from 1 before it is an error instead of being normalised.
 const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
+
+/// The largest translation component read, in the file's own unit: a billion of any length
+/// unit is no pose, and beyond it squares and products in the solvers lose all meaning.
+pub const MAX_TRANSLATION: f64 = 1e9;
+
+/// The largest timestamp magnitude: nanoseconds since 1970 reach 1.8e18 in 2026.
+pub const MAX_TIMESTAMP: f64 = 1e19;
+
+/// The largest rotation-vector (angle-axis, θu) norm in radians; past it `sin` and `cos` of the
+/// angle carry no digits.
+pub const MAX_ROTATION_VECTOR: f64 = 1e6;
+
+/// Factors that `--hand-scale`, `--eye-scale` and sessions may apply to translations.
+pub const SCALE_LIMITS: (f64, f64) = (1e-9, 1e9);
 
 /// A pose file layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -93,6 +107,10 @@ impl Format {
         if text.contains("rows:") && text.contains("data:") {
             return Some(Format::Visp);
         }
+        // vpPoseVector documents without their `rows:`/`cols:`.
+        if first_line.starts_with("data:") || (text.contains("---") && text.contains("data:")) {
+            return Some(Format::Visp);
+        }
         let fields: Vec<&str> = if first_line.contains(',') {
             first_line.split(',').map(str::trim).collect()
         } else {
@@ -100,9 +118,11 @@ impl Format {
         };
         let numeric = fields.iter().all(|f| f.parse::<f64>().is_ok());
         if !numeric {
-            let named = fields
-                .iter()
-                .any(|f| f.chars().any(|c| c.is_ascii_alphabetic()));
+            // A header names at least x, y, z and a rotation: one or two words are no table.
+            let named = fields.len() >= 4
+                && fields
+                    .iter()
+                    .any(|f| f.chars().any(|c| c.is_ascii_alphabetic()));
             return named.then_some(Format::Table);
         }
         match fields.len() {
@@ -177,6 +197,24 @@ impl Default for ReadOptions {
     }
 }
 
+impl ReadOptions {
+    /// Refuses a scale outside [`SCALE_LIMITS`] and an Euler order that is not three of x, y, z
+    /// with no axis twice in a row.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        check_scale(self.scale)?;
+        let [a, b, c] = self.euler_order;
+        let axes = [a, b, c].iter().all(|x| b"xyz".contains(x));
+        if !axes || a == b || b == c {
+            return Err(format!(
+                "the Euler order {:?} is not an order of the axes x, y, z with no axis twice in a \
+                 row (zyx, xyz, zyz, …)",
+                String::from_utf8_lossy(&self.euler_order)
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// One pose with the line it came from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StampedPose {
@@ -186,6 +224,9 @@ pub struct StampedPose {
     pub pose: Isometry3<f64>,
     /// One-based line number in the file.
     pub line: usize,
+    /// The index the file gives the pose by name (OpenCV `T1_k`/`T2_k`, ViSP `pose_fPe_k`), by
+    /// which hand and eye are paired when neither has timestamps.
+    pub key: Option<u64>,
 }
 
 /// All poses of one file, in time order.
@@ -225,11 +266,17 @@ pub fn read_poses_with(path: &Path, options: &ReadOptions) -> Result<PoseStream>
         return super::yaml::read_visp_directory(path, options);
     }
     let text = read_text_file(path)?;
-    let parsed = parse_poses_with(&text, path, options);
+    parse_file_text(&text, path, options)
+}
+
+/// Parses the text of the file at `path` (read once by the caller): as [`parse_poses_with`],
+/// except that one ViSP pose file stands for its numbered sequence beside it.
+pub fn parse_file_text(text: &str, path: &Path, options: &ReadOptions) -> Result<PoseStream> {
+    let parsed = parse_poses_with(text, path, options);
     // One ViSP pose file stands for its numbered sequence.
     if let Err(Error::TooFewPoses { count: 1, .. }) = parsed
         && parse_poses_with(
-            &text,
+            text,
             path,
             &ReadOptions {
                 format: Some(Format::Visp),
@@ -340,7 +387,6 @@ pub(crate) fn shorten(text: &str) -> String {
 
 /// Refuses text with a line too long or too many lines to be a pose file, before parsing it.
 fn check_size(text: &str, path: &Path) -> Result<()> {
-    let mut data = 0usize;
     for (index, line) in text.lines().enumerate() {
         if line.len() > MAX_LINE_BYTES {
             return Err(parse_error(
@@ -353,28 +399,29 @@ fn check_size(text: &str, path: &Path) -> Result<()> {
                 ),
             ));
         }
-        let trimmed = line.trim();
-        if !trimmed.is_empty() && !trimmed.starts_with('#') {
-            data += 1;
-            // One more for a header line.
-            if data > MAX_POSES + 1 {
-                return Err(parse_error(
-                    path,
-                    index + 1,
-                    format!(
-                        "more than {MAX_POSES} poses: split the recording or keep every k-th line"
-                    ),
-                ));
-            }
-        }
     }
     Ok(())
+}
+
+/// Refuses the pose after the [`MAX_POSES`]th, at its line, before it is stored.
+pub(crate) fn room_for_another(poses: usize, path: &Path, line: usize) -> Result<()> {
+    if poses < MAX_POSES {
+        return Ok(());
+    }
+    Err(parse_error(
+        path,
+        line,
+        format!("more than {MAX_POSES} poses: split the recording or keep every k-th line"),
+    ))
 }
 
 /// Parses pose text with the given options.
 pub fn parse_poses_with(text: &str, path: &Path, options: &ReadOptions) -> Result<PoseStream> {
     // Text that did not come through `text_from_bytes` may still start with a byte-order mark.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    options
+        .validate()
+        .map_err(|message| parse_error(path, 0, message))?;
     check_size(text, path)?;
     let first = data_lines(text).next();
     let format = match (options.format, first) {
@@ -385,12 +432,19 @@ pub fn parse_poses_with(text: &str, path: &Path, options: &ReadOptions) -> Resul
                 count: 0,
             });
         }
-        (None, Some((line, content))) => {
-            Format::detect(text, content).ok_or(Error::UnknownFormat {
-                path: path.to_path_buf(),
-                line,
-            })?
-        }
+        (None, Some((line, content))) => match Format::detect(text, content) {
+            // YAML of another layout: its limits apply, and the table reader is no help.
+            None | Some(Format::Table) if super::yaml::looks_like_yaml(content) => {
+                return Err(super::yaml::unknown_layout(text, path));
+            }
+            Some(format) => format,
+            None => {
+                return Err(Error::UnknownFormat {
+                    path: path.to_path_buf(),
+                    line,
+                });
+            }
+        },
     };
     if format.holds_both() && options.role.is_none() {
         return Err(parse_error(
@@ -422,9 +476,19 @@ pub(crate) fn finish(
     warnings: Vec<String>,
     scale: f64,
 ) -> Result<PoseStream> {
-    if scale != 1.0 {
-        for p in &mut poses {
-            p.pose.translation.vector *= scale;
+    check_scale(scale).map_err(|message| parse_error(path, 0, message))?;
+    if let Some(extra) = poses.get(MAX_POSES) {
+        room_for_another(MAX_POSES, path, extra.line)?;
+    }
+    for p in &mut poses {
+        check_magnitudes(p).map_err(|message| parse_error(path, p.line, message))?;
+        p.pose.translation.vector *= scale;
+        // Subnormal lengths are zero: their reciprocal, by which the solvers normalise
+        // lengths, is infinite.
+        for v in p.pose.translation.vector.iter_mut() {
+            if !v.is_normal() {
+                *v = 0.0;
+            }
         }
     }
     let mut stream = PoseStream {
@@ -441,6 +505,57 @@ pub(crate) fn finish(
         });
     }
     Ok(stream)
+}
+
+/// Refuses a scale factor outside [`SCALE_LIMITS`] (0, negative, inf and NaN among them).
+pub fn check_scale(scale: f64) -> std::result::Result<(), String> {
+    let (low, high) = SCALE_LIMITS;
+    if scale.is_finite() && (low..=high).contains(&scale) {
+        Ok(())
+    } else {
+        Err(format!(
+            "the scale {} is not a factor from {low:e} to {high:e}: give the factor that turns \
+             the file's length unit into the other file's (1000 turns metres into millimetres)",
+            crate::numeric::short_number(scale)
+        ))
+    }
+}
+
+/// Refuses numbers whose magnitude makes the arithmetic meaningless.
+fn check_magnitudes(p: &StampedPose) -> std::result::Result<(), String> {
+    for v in p.pose.translation.vector.iter() {
+        if !v.is_finite() || v.abs() > MAX_TRANSLATION {
+            return Err(format!(
+                "the translation component {v:e} is larger than {MAX_TRANSLATION:e} in any \
+                 unit: this is not a pose (check the columns and the format)"
+            ));
+        }
+    }
+    if !p.pose.rotation.coords.iter().all(|c| c.is_finite()) {
+        return Err("the rotation is not finite: check the rotation columns".into());
+    }
+    match p.time {
+        Some(t) if !t.is_finite() || t.abs() > MAX_TIMESTAMP => Err(format!(
+            "the timestamp {t:e} is beyond {MAX_TIMESTAMP:e} (nanoseconds since 1970 are below \
+             2e18): check the timestamp column"
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// The rotation of a rotation vector (angle-axis, radians), refusing norms past
+/// [`MAX_ROTATION_VECTOR`].
+pub(crate) fn rotation_vector(v: Vector3<f64>) -> std::result::Result<UnitQuaternion<f64>, String> {
+    let angle = v.norm();
+    if angle.is_finite() && angle <= MAX_ROTATION_VECTOR {
+        Ok(UnitQuaternion::from_scaled_axis(v))
+    } else {
+        Err(format!(
+            "the rotation vector ({:e} {:e} {:e}) has a norm (angle) of {angle:e} rad, more than \
+             {MAX_ROTATION_VECTOR:e}: check the rotation columns and their unit",
+            v.x, v.y, v.z
+        ))
+    }
 }
 
 /// TUM and headerless CSV lines.
@@ -466,6 +581,7 @@ fn parse_lines(
             ));
         }
         same_width(&mut width, fields.len(), path, line)?;
+        room_for_another(poses.len(), path, line)?;
         poses.push(pose_from_fields(&fields, path, line, options.quat_order)?);
     }
     Ok(poses)
@@ -512,17 +628,30 @@ pub(crate) fn split_fields(
     } else {
         content.split_whitespace().collect()
     };
+    // Content is quoted only from lines that look like pose data: a file named by a session
+    // from elsewhere may be any file, and its first line is nobody's business.
+    let numbers = content
+        .split(|c: char| c == ',' || c.is_whitespace())
+        .filter(|f| f.parse::<f64>().is_ok())
+        .count();
+    let pose_like = numbers >= 3;
     raw.iter()
         .map(|field| {
             let value: f64 = field.parse().map_err(|_| {
-                parse_error(
-                    path,
-                    line,
+                let message = if pose_like {
                     format!(
                         "`{}` is not a number ({format:?} layout expected)",
                         shorten(field)
-                    ),
-                )
+                    )
+                } else {
+                    format!(
+                        "this line is not pose data ({numbers} numbers in {} fields; its content \
+                         is not shown): check that this is a pose file ({format:?} layout \
+                         expected)",
+                        raw.len()
+                    )
+                };
+                parse_error(path, line, message)
             })?;
             if value.is_finite() {
                 Ok(value)
@@ -561,6 +690,7 @@ fn pose_from_fields(
             unit_quaternion(quaternion, path, line, order)?,
         ),
         line,
+        key: None,
     })
 }
 

@@ -9,8 +9,8 @@ use std::path::Path;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use super::read::{
-    AngleUnit, QuatOrder, ReadOptions, StampedPose, data_lines, parse_error, shorten,
-    unit_quaternion,
+    AngleUnit, QuatOrder, ReadOptions, StampedPose, data_lines, parse_error, rotation_vector,
+    shorten, unit_quaternion,
 };
 use crate::error::Result;
 
@@ -152,7 +152,8 @@ pub(crate) fn parse(
                 QuatOrder::Xyzw,
             )?,
             Rotation::Vector([a, b, c]) => {
-                UnitQuaternion::from_scaled_axis(Vector3::new(value(a)?, value(b)?, value(c)?))
+                rotation_vector(Vector3::new(value(a)?, value(b)?, value(c)?))
+                    .map_err(|message| parse_error(path, line, message))?
             }
             Rotation::Euler([roll, pitch, yaw]) => euler(
                 [value(roll)?, value(pitch)?, value(yaw)?],
@@ -160,10 +161,12 @@ pub(crate) fn parse(
                 options.angle_unit,
             ),
         };
+        super::read::room_for_another(poses.len(), path, line)?;
         poses.push(StampedPose {
             time: time.map(value).transpose()?,
             pose: Isometry3::from_parts(t, r),
             line,
+            key: None,
         });
     }
     Ok((poses, warnings))

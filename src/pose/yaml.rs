@@ -13,7 +13,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, Vector3};
 use yaml_rust2::parser::{Event, Parser};
 use yaml_rust2::{Yaml, YamlLoader};
 
@@ -125,6 +125,42 @@ fn load(text: &str, path: &Path) -> Result<Vec<Yaml>> {
     })
 }
 
+/// Whether a first data line starts YAML: a document marker, a list item, or `key:` followed
+/// by a space or the end of the line (a CSV header has no such colon).
+pub(crate) fn looks_like_yaml(first_line: &str) -> bool {
+    if first_line.starts_with("---") || first_line.starts_with("- ") || first_line == "-" {
+        return true;
+    }
+    let Some((key, rest)) = first_line.split_once(':') else {
+        return false;
+    };
+    let key = key.trim_matches(|c| c == '"' || c == '\'');
+    !key.is_empty()
+        && key
+            .chars()
+            .all(|c| c.is_alphanumeric() || matches!(c, '_' | '-' | '.'))
+        && (rest.is_empty() || rest.starts_with(char::is_whitespace))
+}
+
+/// The error for YAML of none of the layouts handeye reads, after YAML's limits and syntax.
+pub(crate) fn unknown_layout(text: &str, path: &Path) -> Error {
+    if let Err(error) = load(text, path) {
+        return error;
+    }
+    let line = super::read::data_lines(text)
+        .next()
+        .map_or(1, |(line, _)| line);
+    parse_error(
+        path,
+        line,
+        "this is YAML, but of none of the layouts handeye reads: OpenCV FileStorage (T1_k, T2_k \
+         matrices), MoveIt Calibration (effector_wrt_world, object_wrt_sensor), easy_handeye2 \
+         (robot, tracking) or ViSP (data: tx ty tz θux θuy θuz); convert it to one of them or \
+         to TUM lines"
+            .into(),
+    )
+}
+
 /// The numbers of a node: a sequence (nested sequences flattened) of numbers.
 fn numbers(node: &Yaml) -> Option<Vec<f64>> {
     match node {
@@ -170,6 +206,31 @@ pub(crate) fn parse(
 ) -> Result<Vec<StampedPose>> {
     let documents = load(text, path)?;
     let role = options.role.unwrap_or(Role::Hand);
+    if documents.len() > 1 && format != Format::Visp {
+        // The separators that start the second and later documents are the last `---` lines.
+        let dashes: Vec<usize> = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| l.starts_with("---"))
+            .map(|(k, _)| k + 1)
+            .collect();
+        let line = dashes
+            .len()
+            .checked_sub(documents.len() - 1)
+            .and_then(|k| dashes.get(k))
+            .copied()
+            .unwrap_or(0);
+        return Err(parse_error(
+            path,
+            line,
+            format!(
+                "the file holds {} YAML documents (separated by `---`), and a {} file has one: \
+                 split it into one file per document, or remove the extra ones",
+                documents.len(),
+                format.name()
+            ),
+        ));
+    }
     match format {
         Format::Opencv => opencv(documents.first().unwrap_or(&Yaml::Null), text, path, role),
         Format::Moveit => moveit(documents.first().unwrap_or(&Yaml::Null), text, path, role),
@@ -187,6 +248,7 @@ pub(crate) fn parse(
                         time: None,
                         pose: visp(doc).map_err(|m| parse_error(path, line, m))?,
                         line,
+                        key: None,
                     })
                 })
                 .collect()
@@ -209,32 +271,57 @@ fn opencv(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<Stampe
     let paired = entries
         .keys()
         .any(|k| k.as_str().is_some_and(|k| k.starts_with("T1_")));
-    let mut chosen: Vec<(usize, &str, &Yaml)> = Vec::new();
-    for (key, value) in entries {
-        let Some(name) = key.as_str() else { continue };
-        let index = if paired {
-            match name.strip_prefix(prefix).map(str::parse::<usize>) {
-                Some(Ok(k)) => k,
-                _ => continue,
-            }
-        } else if value.as_hash().is_some_and(|h| !h.is_empty()) && !value["data"].is_badvalue() {
-            chosen.len()
-        } else {
-            continue;
-        };
-        chosen.push((index, name, value));
-    }
-    chosen.sort_by_key(|(k, _, _)| *k);
     let mut key_lines = std::collections::HashMap::new();
     for (index, text_line) in text.lines().enumerate() {
         if let Some((key, _)) = text_line.split_once(':') {
             key_lines.entry(key.trim()).or_insert(index + 1);
         }
     }
+    let line_of = |name: &str| key_lines.get(name).copied().unwrap_or(1);
+    let mut chosen: Vec<(u64, &str, &Yaml)> = Vec::new();
+    for (key, value) in entries {
+        let Some(name) = key.as_str() else { continue };
+        let index = if paired {
+            let Some(digits) = name.strip_prefix(prefix) else {
+                continue;
+            };
+            digits.parse::<u64>().map_err(|_| {
+                parse_error(
+                    path,
+                    line_of(name),
+                    format!(
+                        "`{}`: the index after {prefix} is not a whole number from 0 to {}: name \
+                         the matrices {prefix}0, {prefix}1, …",
+                        super::read::shorten(name),
+                        u64::MAX
+                    ),
+                )
+            })?
+        } else if value.as_hash().is_some_and(|h| !h.is_empty()) && !value["data"].is_badvalue() {
+            chosen.len() as u64
+        } else {
+            continue;
+        };
+        chosen.push((index, name, value));
+    }
+    chosen.sort_by_key(|(k, _, _)| *k);
+    if let Some((a, b)) = chosen.windows(2).find_map(|w| match w {
+        [a, b] if a.0 == b.0 => Some((a, b)),
+        _ => None,
+    }) {
+        return Err(parse_error(
+            path,
+            line_of(b.1),
+            format!(
+                "`{}` and `{}` both have the index {}: each pose needs its own index",
+                a.1, b.1, a.0
+            ),
+        ));
+    }
     chosen
         .into_iter()
-        .map(|(_, name, value)| {
-            let line = key_lines.get(name).copied().unwrap_or(1);
+        .map(|(index, name, value)| {
+            let line = line_of(name);
             let rows = matrix(value).ok_or_else(|| {
                 parse_error(
                     path,
@@ -242,12 +329,28 @@ fn opencv(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<Stampe
                     format!("{name}: the matrix data are not numbers"),
                 )
             })?;
+            // The shape the file declares must be the data's and a pose's.
+            let declared = (value["rows"].as_i64(), value["cols"].as_i64());
+            if let (Some(r), Some(c)) = declared
+                && (!matches!((r, c), (4, 4) | (3, 4)) || r * c != rows.len() as i64)
+            {
+                return Err(parse_error(
+                    path,
+                    line,
+                    format!(
+                        "{name}: rows: {r} and cols: {c} with {} numbers: a pose is a 4×4 (or \
+                         3×4) matrix of as many numbers",
+                        rows.len()
+                    ),
+                ));
+            }
             let pose = isometry_from_rows(&rows)
                 .map_err(|m| parse_error(path, line, format!("{name}: {m}")))?;
             Ok(StampedPose {
                 time: None,
                 pose,
                 line,
+                key: paired.then_some(index),
             })
         })
         .collect()
@@ -290,6 +393,7 @@ fn moveit(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<Stampe
                 time: None,
                 pose,
                 line,
+                key: None,
             })
         })
         .collect()
@@ -338,6 +442,7 @@ fn easy_handeye(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<
                 time: None,
                 pose: Isometry3::from_parts(Translation3::new(x, y, z), rotation),
                 line,
+                key: None,
             })
         })
         .collect()
@@ -354,21 +459,19 @@ fn visp(doc: &Yaml) -> std::result::Result<Isometry3<f64>, String> {
     };
     Ok(Isometry3::from_parts(
         Translation3::new(tx, ty, tz),
-        UnitQuaternion::from_scaled_axis(Vector3::new(ux, uy, uz)),
+        super::read::rotation_vector(Vector3::new(ux, uy, uz))?,
     ))
 }
 
-/// The number at the end of a file stem (`pose_fPe_12` → 12), for natural ordering.
+/// The digits at the end of a file stem (`pose_fPe_12` → `12`).
+fn trailing_digits(name: &str) -> &str {
+    name.get(prefix(name).len()..).unwrap_or_default()
+}
+
+/// The number at the end of a file stem (`pose_fPe_12` → 12), for natural ordering and
+/// pairing.
 fn trailing_number(name: &str) -> Option<u64> {
-    let digits: String = name
-        .chars()
-        .rev()
-        .take_while(char::is_ascii_digit)
-        .collect::<Vec<_>>()
-        .into_iter()
-        .rev()
-        .collect();
-    digits.parse().ok()
+    trailing_digits(name).parse().ok()
 }
 
 /// A file stem without its trailing number: `pose_fPe_12` → `pose_fPe_`.
@@ -411,24 +514,60 @@ fn read_visp_files(
             p.extension()
                 .is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"))
         })
+        // A pipe or a device among the pose files would block or never end; the hash of the
+        // folder covers its regular files only, and so does the reading.
+        .filter(|p| p.is_file())
         .filter_map(|p| {
             let stem = p.file_stem()?.to_str()?.to_string();
             let number = trailing_number(&stem);
             Some((prefix(&stem).to_string(), number, p))
         })
         .collect();
+    if all.is_empty() {
+        return Err(parse_error(
+            dir,
+            0,
+            "the directory holds no pose files (ViSP's pose_fPe_1.yaml, pose_cPo_1.yaml, …, or \
+             other .yaml files): give the directory or a file of the recording"
+                .into(),
+        ));
+    }
     let mut prefixes: Vec<&str> = all.iter().map(|(p, _, _)| p.as_str()).collect();
     prefixes.sort_unstable();
     prefixes.dedup();
+    // Older ViSP names the robot poses fPe (flange), current ViSP rPe (reference).
+    let hand_keys: &[&str] = &["fPe", "rPe"];
+    let keys: &[&str] = match options.role {
+        Some(Role::Eye) => &["cPo"],
+        _ => hand_keys,
+    };
     let wanted = match (only_prefix, prefixes.as_slice()) {
         (Some(p), _) => p.to_string(),
-        (None, [one]) => (*one).to_string(),
-        (None, many) => {
-            // Older ViSP names the robot poses fPe (flange), current ViSP rPe (reference).
-            let keys: &[&str] = match options.role {
-                Some(Role::Eye) => &["cPo"],
-                _ => &["fPe", "rPe"],
+        (None, [one]) => {
+            // A folder of only the other role's files is the wrong folder, not this role's poses.
+            let other: &[&str] = if keys == hand_keys {
+                &["cPo"]
+            } else {
+                hand_keys
             };
+            if other.iter().any(|key| one.contains(key)) && !keys.iter().any(|k| one.contains(k)) {
+                return Err(parse_error(
+                    dir,
+                    0,
+                    format!(
+                        "the directory holds only {one}… files, which are ViSP's {} poses, but \
+                         it was given for the {} poses: give the folder or a file of the {} \
+                         poses ({}…)",
+                        if keys == hand_keys { "eye" } else { "hand" },
+                        if keys == hand_keys { "hand" } else { "eye" },
+                        if keys == hand_keys { "hand" } else { "eye" },
+                        keys.join("…/"),
+                    ),
+                ));
+            }
+            (*one).to_string()
+        }
+        (None, many) => {
             let matching: Vec<&&str> = many
                 .iter()
                 .filter(|p| keys.iter().any(|key| p.contains(key)))
@@ -458,6 +597,40 @@ fn read_visp_files(
         .map(|(_, n, p)| (n, p))
         .collect();
     files.sort();
+    for (number, file) in &files {
+        let stem = file
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or_default();
+        if number.is_none() && !trailing_digits(stem).is_empty() {
+            return Err(parse_error(
+                file,
+                0,
+                format!(
+                    "the number in the name `{}` is larger than {}: number the pose files \
+                     1, 2, 3, …",
+                    super::read::shorten(stem),
+                    u64::MAX
+                ),
+            ));
+        }
+    }
+    if let Some((a, b)) = files.windows(2).find_map(|w| match w {
+        [(Some(x), a), (Some(y), b)] if x == y => Some((a, b)),
+        _ => None,
+    }) {
+        return Err(parse_error(
+            b,
+            0,
+            format!(
+                "{} and {} carry the same number: each pose file needs its own (rename or remove \
+                 one)",
+                a.display(),
+                b.display()
+            ),
+        ));
+    }
+    let numbered = files.iter().all(|(n, _)| n.is_some());
     if files.len() > MAX_POSES {
         return Err(parse_error(
             dir,
@@ -469,7 +642,7 @@ fn read_visp_files(
         ));
     }
     let mut poses = Vec::with_capacity(files.len());
-    for (k, (_, file)) in files.iter().enumerate() {
+    for (k, (number, file)) in files.iter().enumerate() {
         let text = read_text_file(file)?;
         let docs = load(&text, file)?;
         let line = nth(&occurrence_lines(&text, "data"), 0);
@@ -480,6 +653,7 @@ fn read_visp_files(
             pose,
             // In a directory the pose's place in the order stands in for a line.
             line: k + 1,
+            key: number.filter(|_| numbered),
         });
     }
     finish(dir, Format::Visp, poses, Vec::new(), options.scale)

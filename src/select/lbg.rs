@@ -5,7 +5,7 @@ use std::num::NonZero;
 use std::sync::OnceLock;
 
 use kiddo::{Eytzinger, KdTree, SquaredEuclidean, VecOfArenas};
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -1163,7 +1163,9 @@ fn centroid_of_all(points: &[Vector3<f64>], metric: Metric) -> Vector3<f64> {
 
 /// The principal eigenvector of a scatter matrix, signed like `reference`.
 fn principal_axis(scatter: &Matrix3<f64>, reference: &Vector3<f64>) -> Vector3<f64> {
-    let eigen = SymmetricEigen::new(*scatter);
+    let Ok(eigen) = crate::numeric::eigen3(*scatter, "cell scatter") else {
+        return *reference;
+    };
     let v: Vector3<f64> = eigen
         .eigenvectors
         .column(eigen.eigenvalues.imax())

@@ -56,7 +56,7 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
             .copy_from(&(identity - r_hand));
         rhs.rows_mut(row + 9, 3).copy_from(&t_hand);
     }
-    let svd = lhs.svd(true, true);
+    let svd = crate::numeric::svd(lhs, true, true, "SVD of the Andreff system")?;
     let solution = svd
         .solve(&rhs, 1e-12 * svd.singular_values.max())
         .map_err(|e| Error::Degenerate(format!("the Andreff system could not be solved: {e}")))?;
@@ -66,7 +66,12 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     // rows, as in Andreff's paper, signed and scaled to determinant one.
     let det = r_estimate.determinant();
     if det.is_nan() || det <= 0.5 {
-        let null = rotation_rows.svd(false, true);
+        let null = crate::numeric::svd(
+            rotation_rows,
+            false,
+            true,
+            "SVD of the Andreff rotation rows",
+        )?;
         let v = null
             .v_t
             .as_ref()

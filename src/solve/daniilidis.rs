@@ -117,7 +117,7 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     let n = motions.len();
     let length = length_scale(motions);
     let system = system_scaled(motions, 1.0 / length);
-    let svd = system.svd(false, true);
+    let svd = crate::numeric::svd(system, false, true, "SVD of the dual-quaternion system")?;
     let Some(v_t) = svd.v_t else {
         return Err(Error::Degenerate(
             "the SVD of the dual-quaternion system failed".into(),

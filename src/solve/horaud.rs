@@ -1,7 +1,7 @@
 //! Horaud and Dornaika (1995): the unit quaternion of X as the eigenvector of least eigenvalue
 //! of a 4×4 matrix, then translation by least squares.
 
-use nalgebra::{Isometry3, Matrix4, Quaternion, SymmetricEigen, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix4, Quaternion, Translation3, UnitQuaternion};
 
 use super::{positive_quaternion, solve_translation};
 use crate::error::{Error, Result};
@@ -30,7 +30,7 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
             d.transpose() * d
         })
         .sum();
-    let eigen = SymmetricEigen::new(normal);
+    let eigen = crate::numeric::eigen4(normal, "Horaud eigenproblem")?;
     let least = eigen.eigenvalues.imin();
     let v = eigen.eigenvectors.column(least);
     let q = Quaternion::new(v[0], v[1], v[2], v[3]);

@@ -12,9 +12,7 @@ pub mod refine;
 pub mod robust;
 mod tsai;
 
-use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, Quaternion, SymmetricEigen, UnitQuaternion, Vector3,
-};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -117,7 +115,7 @@ fn check_excitation(motions: &[MotionPair]) -> Result<()> {
     } else {
         let scatter: Matrix3<f64> =
             axes.iter().map(|a| a * a.transpose()).sum::<Matrix3<f64>>() / axes.len() as f64;
-        let mut eigenvalues: Vec<f64> = SymmetricEigen::new(scatter)
+        let mut eigenvalues: Vec<f64> = crate::numeric::eigen3(scatter, "axis scatter")?
             .eigenvalues
             .iter()
             .copied()
@@ -176,7 +174,7 @@ pub(crate) fn least_squares(
     rhs: &DVector<f64>,
     what: &str,
 ) -> Result<Vector3<f64>> {
-    let svd = lhs.svd(true, true);
+    let svd = crate::numeric::svd(lhs, true, true, &format!("SVD of the {what} system"))?;
     let max = svd.singular_values.max();
     let min = svd.singular_values.min();
     if max.is_nan() || max <= 0.0 || min < 1e-12 * max {
@@ -192,7 +190,7 @@ pub(crate) fn least_squares(
 
 /// The nearest rotation to a 3×3 matrix (orthogonal Procrustes, determinant +1).
 pub(crate) fn nearest_rotation(m: &Matrix3<f64>) -> Result<UnitQuaternion<f64>> {
-    let svd = m.svd(true, true);
+    let svd = crate::numeric::svd3(*m, "SVD of the rotation estimate")?;
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
         return Err(Error::Degenerate(
             "SVD of the rotation estimate failed".into(),
@@ -201,7 +199,7 @@ pub(crate) fn nearest_rotation(m: &Matrix3<f64>) -> Result<UnitQuaternion<f64>> 
     let mut correction = Matrix3::identity();
     correction[(2, 2)] = (u * v_t).determinant().signum();
     let r = u * correction * v_t;
-    Ok(UnitQuaternion::from_matrix(&r))
+    Ok(crate::numeric::rotation_from_matrix(&r))
 }
 
 /// The mean of rotations: the sign-aligned sum of their quaternions, normalised (the chordal

@@ -64,6 +64,7 @@ pub fn stream(poses: Vec<nalgebra::Isometry3<f64>>, times: &[f64], name: &str) -
                 time: Some(time),
                 pose,
                 line: k + 1,
+                key: None,
             })
             .collect(),
         warnings: Vec::new(),

@@ -1,0 +1,1009 @@
+//! The second hardening pass: numbers too large or too small for the arithmetic are refused at
+//! their line instead of hanging a solver; OpenCV and ViSP poses pair by the index in their
+//! names; indices, documents and folders that were skipped or misread silently are errors.
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use handeye::pose::{
+    Conventions, Format, PairingMethod, ReadOptions, Role, pair_streams, parse_poses_with,
+    read_poses_with,
+};
+use handeye::select::Method;
+use handeye::synth::{SynthConfig, synthesize};
+use handeye::{Config, Error, pipeline};
+use nalgebra::{Isometry3, Matrix4};
+
+fn options(role: Role, format: Option<Format>) -> ReadOptions {
+    ReadOptions {
+        format,
+        role: Some(role),
+        ..ReadOptions::default()
+    }
+}
+
+/// The line and message of a parse error.
+fn refused(text: &str, format: Option<Format>) -> (usize, String) {
+    match parse_poses_with(text, Path::new("poses.txt"), &options(Role::Hand, format)) {
+        Err(Error::Parse { line, message, .. }) => (line, message),
+        other => panic!("expected a parse error for {format:?}, got {other:?}"),
+    }
+}
+
+/// Noise-free synthetic frames with a known X.
+fn exact(frames: usize) -> handeye::synth::Synthetic {
+    synthesize(&SynthConfig {
+        frames,
+        eye_rotation_noise_deg: 0.0,
+        eye_translation_noise: 0.0,
+        ..SynthConfig::default()
+    })
+}
+
+fn row_major(pose: &Isometry3<f64>) -> String {
+    let m: Matrix4<f64> = pose.to_homogeneous();
+    let values: Vec<String> = (0..4)
+        .flat_map(|r| (0..4).map(move |c| (r, c)))
+        .map(|(r, c)| format!("{:e}", m[(r, c)]))
+        .collect();
+    values.join(", ")
+}
+
+fn opencv_entry(name: &str, pose: &Isometry3<f64>) -> String {
+    format!(
+        "{name}: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n   data: [ {} ]\n",
+        row_major(pose)
+    )
+}
+
+fn visp_text(pose: &Isometry3<f64>) -> String {
+    let t = pose.translation.vector;
+    let u = pose.rotation.scaled_axis();
+    format!(
+        "rows: 6\ncols: 1\ndata:\n  - [{:e}]\n  - [{:e}]\n  - [{:e}]\n  - [{:e}]\n  - [{:e}]\n  - [{:e}]\n",
+        t.x, t.y, t.z, u.x, u.y, u.z
+    )
+}
+
+fn rotation_error_deg(a: &Isometry3<f64>, b: &Isometry3<f64>) -> f64 {
+    a.rotation.angle_to(&b.rotation).to_degrees()
+}
+
+#[test]
+fn a_translation_of_1e308_is_refused_at_its_line_in_every_format() {
+    let huge = "1e308";
+    let tum = format!("0 0 0 0 0 0 0 1\n1 {huge} 0 0 0 0 0 1\n2 0 0 0 0 0 0 1\n");
+    let csv = format!("0,0,0,0,0,0,0,1\n1,{huge},0,0,0,0,0,1\n2,0,0,0,0,0,0,1\n");
+    let table = format!("t,x,y,z,rx,ry,rz\n0,0,0,0,0,0,0\n1,{huge},0,0,0,0,0\n2,0,0,0,0,0,0\n");
+    let matrix =
+        format!("1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 {huge} 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1 0\n");
+    let identity = "1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1";
+    let big = format!("1, 0, 0, {huge}, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1");
+    let mut opencv = String::from("%YAML:1.0\nframeCount: 3\n");
+    for (k, data) in [identity, &big, identity].iter().enumerate() {
+        for prefix in ["T1", "T2"] {
+            opencv.push_str(&format!(
+                "{prefix}_{k}: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n   data: [ {data} ]\n"
+            ));
+        }
+    }
+    let mut moveit = String::new();
+    for data in [identity, &big, identity] {
+        moveit.push_str(&format!(
+            "- effector_wrt_world: [{data}]\n  object_wrt_sensor: [{identity}]\n"
+        ));
+    }
+    let mut easy = String::from("samples:\n");
+    for x in ["0", huge, "0"] {
+        easy.push_str(&format!(
+            "  - robot:\n      translation: {{x: {x}, y: 0, z: 0}}\n      rotation: {{x: 0, y: 0, z: 0, w: 1}}\n    tracking:\n      translation: {{x: 0, y: 0, z: 0}}\n      rotation: {{x: 0, y: 0, z: 0, w: 1}}\n"
+        ));
+    }
+    let visp = format!(
+        "data: [0, 0, 0, 0, 0, 0]\n---\ndata: [{huge}, 0, 0, 0, 0, 0]\n---\ndata: [0, 0, 0, 0, 0, 0]\n"
+    );
+    for (text, format, line) in [
+        (tum, Format::Tum, 2),
+        (csv, Format::Csv, 2),
+        (table, Format::Table, 3),
+        (matrix, Format::Matrix, 2),
+        (opencv, Format::Opencv, 13),
+        (moveit, Format::Moveit, 3),
+        (easy, Format::EasyHandeye, 8),
+        (visp, Format::Visp, 3),
+    ] {
+        for given in [None, Some(format)] {
+            let (at, message) = refused(&text, given);
+            assert_eq!(at, line, "{format:?}: {message}");
+            assert!(
+                message.contains("the translation component 1e308 is larger than 1e9"),
+                "{format:?}: {message}"
+            );
+        }
+    }
+}
+
+#[test]
+fn rotation_vectors_too_long_for_sin_and_cos_are_refused() {
+    let table = "t,x,y,z,rx,ry,rz\n0,0,0,0,0,0,0\n1,0,0,0,1.3e154,1.3e154,0\n2,0,0,0,0,0,0\n";
+    let (line, message) = refused(table, None);
+    assert_eq!(line, 3);
+    assert!(message.contains("rad, more than 1e6"), "{message}");
+    let visp = "data: [0, 0, 0, 0, 0, 0]\n---\ndata: [0, 0, 0, 2e6, 0, 0]\n---\ndata: [0, 0, 0, 0, 0, 0]\n";
+    let (line, message) = refused(visp, Some(Format::Visp));
+    assert_eq!(line, 3);
+    assert!(message.contains("a norm (angle) of 2e6 rad"), "{message}");
+    // 2π and a little more are still rotations.
+    let fine = "t,x,y,z,rx,ry,rz\n0,0,0,0,0,0,0\n1,0,0,0,7,0,0\n2,0,0,0,0,0,0\n";
+    let stream = parse_poses_with(fine, Path::new("p.csv"), &options(Role::Hand, None)).unwrap();
+    assert_eq!(stream.poses.len(), 3);
+}
+
+#[test]
+fn timestamps_beyond_nanoseconds_since_1970_are_refused() {
+    let (line, message) = refused(
+        "0 0 0 0 0 0 0 1\n1e300 0 0 0 0 0 0 1\n2 0 0 0 0 0 0 1\n",
+        None,
+    );
+    assert_eq!(line, 2);
+    assert!(
+        message.contains("the timestamp 1e300 is beyond 1e19"),
+        "{message}"
+    );
+    // Nanosecond stamps of today are timestamps.
+    let ns = "1765900000000000000 0 0 0 0 0 0 1\n1765900000100000000 1 0 0 0 0 0 1\n1765900000200000000 2 0 0 0 0 0 1\n";
+    assert!(parse_poses_with(ns, Path::new("ns.txt"), &options(Role::Hand, None)).is_ok());
+}
+
+#[test]
+fn denormal_translations_are_zero() {
+    let text = "0 1e-310 2e-310 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2e-320 0 3 0 0 0 1\n";
+    // Tiny but normal numbers stay as they are.
+    let tiny = "0 1e-300 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 0 0 3 0 0 0 1\n";
+    let stream = parse_poses_with(tiny, Path::new("t.txt"), &options(Role::Hand, None)).unwrap();
+    assert_eq!(stream.poses[0].pose.translation.x, 1e-300);
+    let stream = parse_poses_with(text, Path::new("d.txt"), &options(Role::Hand, None)).unwrap();
+    let t: Vec<f64> = stream
+        .poses
+        .iter()
+        .flat_map(|p| {
+            p.pose
+                .translation
+                .vector
+                .iter()
+                .copied()
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert_eq!(t, [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 3.0]);
+}
+
+#[test]
+fn scales_and_euler_orders_that_mean_nothing_are_refused_by_the_reader() {
+    let text = "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n";
+    for scale in [0.0, -1.0, f64::INFINITY, f64::NAN, 1e308, 1e-320] {
+        let options = ReadOptions {
+            scale,
+            ..options(Role::Hand, None)
+        };
+        let message = parse_poses_with(text, Path::new("s.txt"), &options)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("is not a factor from 1e-9 to 1e9"),
+            "{scale}: {message}"
+        );
+    }
+    for order in [[0u8, 0, 0], *b"zzx", *b"xyy", *b"abc"] {
+        let options = ReadOptions {
+            euler_order: order,
+            ..options(Role::Hand, None)
+        };
+        let message = parse_poses_with(text, Path::new("s.txt"), &options)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("is not an order of the axes"), "{message}");
+    }
+}
+
+/// The binary, killed after a minute: these cases used to hang forever, so a run that does not
+/// end is the failure, not a slow machine.
+fn run(args: &[&str], dir: &Path) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_handeye"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("{args:?} did not end within a minute");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn extreme_numbers_end_the_commands_with_an_error_instead_of_hanging() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(
+        run(&["synth", "--out", ".", "--frames", "30"], dir.path())
+            .status
+            .success()
+    );
+    let hand = std::fs::read_to_string(dir.path().join("hand.tum")).unwrap();
+    let big: String = hand
+        .lines()
+        .enumerate()
+        .map(|(k, line)| {
+            let mut fields: Vec<String> = line.split_whitespace().map(String::from).collect();
+            if k == 4 && fields.len() == 8 {
+                fields[1] = "1e308".into();
+            }
+            fields.join(" ") + "\n"
+        })
+        .collect();
+    std::fs::write(dir.path().join("big.tum"), big).unwrap();
+    for command in [
+        &["calibrate"][..],
+        &["table"],
+        &["sweep", "--out", "sweep.csv"],
+    ] {
+        let args = [command, &["--hand", "big.tum", "--eye", "eye.tum"]].concat();
+        let out = run(&args, dir.path());
+        assert_eq!(out.status.code(), Some(1), "{command:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("big.tum:5: the translation component 1e308"),
+            "{command:?}: {stderr}"
+        );
+    }
+    for scale in ["inf", "nan", "1e308", "1e-320", "0", "-1"] {
+        let out = run(
+            &[
+                "calibrate",
+                "--hand",
+                "hand.tum",
+                "--eye",
+                "eye.tum",
+                "--hand-scale",
+                scale,
+            ],
+            dir.path(),
+        );
+        assert!(!out.status.success(), "--hand-scale {scale} was accepted");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains("a scale is a positive factor"), "{stderr}");
+    }
+}
+
+#[test]
+fn opencv_pairs_t1_and_t2_by_their_index_and_names_the_unmatched() {
+    let synthetic = exact(31);
+    let frames = &synthetic.frames;
+    let mut text = String::from("%YAML:1.0\nframeCount: 30\n");
+    for k in 0..30 {
+        text.push_str(&opencv_entry(
+            &format!("T1_{k}"),
+            &frames.base_from_gripper[k],
+        ));
+        // T2_5 is missing and a T2_30 without a T1_30 is extra: by position, every eye pose
+        // from the fifth on would meet the wrong hand pose.
+        if k != 5 {
+            text.push_str(&opencv_entry(
+                &format!("T2_{k}"),
+                &frames.camera_from_target[k],
+            ));
+        }
+    }
+    text.push_str(&opencv_entry("T2_30", &frames.camera_from_target[30]));
+    let path = Path::new("camodocal.yml");
+    let hand = parse_poses_with(&text, path, &options(Role::Hand, None)).unwrap();
+    let eye = parse_poses_with(&text, path, &options(Role::Eye, None)).unwrap();
+    assert_eq!((hand.poses.len(), eye.poses.len()), (30, 30));
+    let pairing = pair_streams(&hand, &eye, &Conventions::default(), None).unwrap();
+    assert_eq!(pairing.method, PairingMethod::ByKey);
+    assert_eq!(pairing.paired, 29);
+    // The sixth frame is T1_6 with T2_6, not T1_6 with T2_7.
+    let hand_error = rotation_error_deg(
+        &pairing.frames.base_from_gripper[5],
+        &frames.base_from_gripper[6],
+    );
+    let eye_error = rotation_error_deg(
+        &pairing.frames.camera_from_target[5],
+        &frames.camera_from_target[6],
+    );
+    assert!(
+        hand_error < 1e-9 && eye_error < 1e-9,
+        "{hand_error}° {eye_error}°"
+    );
+    let warning = pairing.warnings.join("\n");
+    assert!(
+        warning.contains("hand pose index 5 in camodocal.yml has no eye pose")
+            && warning.contains("eye pose index 30 in camodocal.yml has no hand pose"),
+        "{warning}"
+    );
+    let calibration =
+        pipeline::calibrate(&pairing.frames, &Config::default(), Method::Vq, None).unwrap();
+    let error = rotation_error_deg(&calibration.x, &synthetic.x);
+    let offset = (calibration.x.translation.vector - synthetic.x.translation.vector).norm();
+    assert!(error < 1e-6 && offset < 1e-6, "{error}° {offset}");
+}
+
+#[test]
+fn opencv_indices_that_are_no_index_or_repeat_are_errors_naming_them() {
+    let pose = Isometry3::identity();
+    let file = |names: &[&str]| -> String {
+        let mut text = String::from("%YAML:1.0\n");
+        for name in names {
+            text.push_str(&opencv_entry(name, &pose));
+        }
+        text
+    };
+    let cases = [
+        (
+            file(&["T1_0", "T2_0", "T1_1", "T2_1", "T1_-5", "T2_2"]),
+            22,
+            "`T1_-5`: the index after T1_ is not a whole number",
+        ),
+        (
+            file(&["T1_0", "T1_1", "T1_12345678901234567890123"]),
+            12,
+            "`T1_12345678901234567890123`: the index after T1_",
+        ),
+        (
+            file(&["T1_0", "T1_05", "T1_5"]),
+            12,
+            "`T1_05` and `T1_5` both have the index 5",
+        ),
+    ];
+    for (text, line, words) in cases {
+        let (at, message) = refused(&text, Some(Format::Opencv));
+        assert!(message.contains(words), "{message}");
+        assert_eq!(at, line, "{message}");
+    }
+}
+
+#[test]
+fn a_second_yaml_document_is_an_error_where_one_is_expected() {
+    let pose = Isometry3::identity();
+    let mut text = String::from("%YAML:1.0\n");
+    for k in 0..3 {
+        text.push_str(&opencv_entry(&format!("T1_{k}"), &pose));
+    }
+    text.push_str("---\n");
+    text.push_str(&opencv_entry("T1_3", &pose));
+    let (line, message) = refused(&text, Some(Format::Opencv));
+    assert_eq!(line, 17);
+    assert!(
+        message.contains("the file holds 2 YAML documents"),
+        "{message}"
+    );
+}
+
+fn write_visp(dir: &Path, names_and_poses: &[(String, Isometry3<f64>)]) {
+    std::fs::create_dir_all(dir).unwrap();
+    for (name, pose) in names_and_poses {
+        std::fs::write(dir.join(name), visp_text(pose)).unwrap();
+    }
+}
+
+#[test]
+fn visp_folders_pair_by_the_number_in_the_names() {
+    let synthetic = exact(31);
+    let frames = &synthetic.frames;
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("visp");
+    let mut files = Vec::new();
+    for k in 1..=30 {
+        // ViSP's fPe is the flange in the base, the hand pose; cPo the object in the camera.
+        files.push((
+            format!("pose_fPe_{k}.yaml"),
+            frames.base_from_gripper[k - 1],
+        ));
+        if k != 5 {
+            files.push((
+                format!("pose_cPo_{k}.yaml"),
+                frames.camera_from_target[k - 1],
+            ));
+        }
+    }
+    files.push(("pose_cPo_31.yaml".into(), frames.camera_from_target[30]));
+    write_visp(&dir, &files);
+    let hand = read_poses_with(&dir, &options(Role::Hand, None)).unwrap();
+    let eye = read_poses_with(&dir, &options(Role::Eye, None)).unwrap();
+    let pairing = pair_streams(&hand, &eye, &Conventions::default(), None).unwrap();
+    assert_eq!(pairing.method, PairingMethod::ByKey);
+    assert_eq!(pairing.paired, 29);
+    let warning = pairing.warnings.join("\n");
+    assert!(
+        warning.contains("hand pose index 5 in") && warning.contains("eye pose index 31 in"),
+        "{warning}"
+    );
+    let error = rotation_error_deg(
+        &pairing.frames.base_from_gripper[4],
+        &frames.base_from_gripper[5],
+    );
+    assert!(error < 1e-9, "{error}");
+    let calibration =
+        pipeline::calibrate(&pairing.frames, &Config::default(), Method::Vq, None).unwrap();
+    let offset = (calibration.x.translation.vector - synthetic.x.translation.vector).norm();
+    assert!(offset < 1e-6, "{offset}");
+}
+
+#[test]
+fn visp_folders_that_repeat_a_number_or_hold_the_other_role_are_refused() {
+    let root = tempfile::tempdir().unwrap();
+    let pose = Isometry3::identity();
+    let twice = root.path().join("twice");
+    write_visp(
+        &twice,
+        &[
+            ("pose_fPe_4.yaml".into(), pose),
+            ("pose_fPe_05.yaml".into(), pose),
+            ("pose_fPe_5.yaml".into(), pose),
+        ],
+    );
+    let message = read_poses_with(&twice, &options(Role::Hand, None))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("pose_fPe_05.yaml and") && message.contains("carry the same number"),
+        "{message}"
+    );
+    let hand_only = root.path().join("hand_only");
+    write_visp(
+        &hand_only,
+        &(1..=4)
+            .map(|k| (format!("pose_fPe_{k}.yaml"), pose))
+            .collect::<Vec<_>>(),
+    );
+    let message = read_poses_with(&hand_only, &options(Role::Eye, None))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("holds only pose_fPe_… files, which are ViSP's hand poses"),
+        "{message}"
+    );
+    assert!(read_poses_with(&hand_only, &options(Role::Hand, None)).is_ok());
+    let empty = root.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let message = read_poses_with(&empty, &options(Role::Hand, None))
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("holds no pose files"), "{message}");
+    let long = root.path().join("long");
+    write_visp(
+        &long,
+        &[
+            ("pose_fPe_1.yaml".into(), pose),
+            ("pose_fPe_2.yaml".into(), pose),
+            ("pose_fPe_12345678901234567890123.yaml".into(), pose),
+        ],
+    );
+    let message = read_poses_with(&long, &options(Role::Hand, None))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("is larger than 18446744073709551615"),
+        "{message}"
+    );
+}
+
+#[test]
+fn every_that_leaves_too_few_frames_says_so_instead_of_blaming_theta_t() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(
+        run(&["synth", "--out", ".", "--frames", "30"], dir.path())
+            .status
+            .success()
+    );
+    let out = run(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--every",
+            "1000000",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--every 1000000 keeps 1 of the 30 paired frames")
+            && stderr.contains("use a K of at most 14"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("θt"), "{stderr}");
+}
+
+#[test]
+fn yaml_of_an_unknown_layout_is_named_as_yaml_and_keeps_yaml_limits() {
+    let (line, message) = refused("# a robot log\nsamples:\n  - pose: [1, 2, 3]\n", None);
+    assert_eq!(line, 2);
+    assert!(
+        message.contains("this is YAML, but of none of the layouts handeye reads"),
+        "{message}"
+    );
+    // The nesting limit holds without --format.
+    let deep = format!("root:\n{}1\n", "- ".repeat(100_000));
+    let (_, message) = refused(&deep, None);
+    assert!(
+        message.contains("nest deeper than 64 levels")
+            || message.contains("recursion limit exceeded"),
+        "{message}"
+    );
+    // A CSV header is still a table.
+    let table = "t,x,y,z,qx,qy,qz,qw\n0,0,0,0,0,0,0,1\n1,1,0,0,0,0,0,1\n2,2,0,0,0,0,0,1\n";
+    assert!(parse_poses_with(table, Path::new("t.csv"), &options(Role::Hand, None)).is_ok());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_named_pipe_is_read_once() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(
+        run(&["synth", "--out", ".", "--frames", "30"], dir.path())
+            .status
+            .success()
+    );
+    let fifo = dir.path().join("hand.fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let hand = std::fs::read(dir.path().join("hand.tum")).unwrap();
+    // One writer, once: a reader that opens the pipe a second time waits forever.
+    let writer = std::thread::spawn(move || std::fs::write(fifo, hand));
+    let out = run(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.fifo",
+            "--eye",
+            "eye.tum",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    writer.join().unwrap().unwrap();
+}
+
+#[test]
+fn outputs_that_are_not_regular_files_or_are_read_only_are_refused_before_calculating() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(
+        run(&["synth", "--out", ".", "--frames", "30"], dir.path())
+            .status
+            .success()
+    );
+    let calibrate = |out: &str| {
+        let out = run(
+            &[
+                "calibrate",
+                "--hand",
+                "hand.tum",
+                "--eye",
+                "eye.tum",
+                "--out",
+                out,
+            ],
+            dir.path(),
+        );
+        assert_eq!(out.status.code(), Some(1));
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    if Path::new("/dev/null").exists() {
+        let stderr = calibrate("/dev/null");
+        assert!(
+            stderr.contains("/dev/null: is not a regular file"),
+            "{stderr}"
+        );
+    }
+    let locked = dir.path().join("locked.json");
+    std::fs::write(&locked, "{}").unwrap();
+    let mut permissions = std::fs::metadata(&locked).unwrap().permissions();
+    permissions.set_readonly(true);
+    std::fs::set_permissions(&locked, permissions).unwrap();
+    let stderr = calibrate("locked.json");
+    assert!(stderr.contains("locked.json: is read-only"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&locked).unwrap(), "{}");
+    std::fs::create_dir(dir.path().join("folder")).unwrap();
+    let stderr = calibrate("folder/");
+    assert!(stderr.contains("folder/: is a folder"), "{stderr}");
+    let stderr = calibrate("missing/result.json");
+    assert!(
+        stderr.contains("the folder missing does not exist"),
+        "{stderr}"
+    );
+    // Nothing was calculated: the refusal came first.
+    assert!(!stderr.contains("verdict"), "{stderr}");
+}
+
+#[test]
+fn a_temporary_file_left_by_a_killed_run_is_removed_by_the_next_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("result.json");
+    let stray = dir.path().join(".result.json.Ab12Cd.handeye-tmp");
+    let fresh = dir.path().join(".result.json.Xy34Zw.handeye-tmp");
+    std::fs::write(&stray, "half").unwrap();
+    std::fs::write(&fresh, "being written").unwrap();
+    let old = std::time::SystemTime::now() - Duration::from_secs(3600);
+    std::fs::File::options()
+        .write(true)
+        .open(&stray)
+        .unwrap()
+        .set_modified(old)
+        .unwrap();
+    handeye::report::write_atomic(&target, b"{}").unwrap();
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "{}");
+    assert!(!stray.exists(), "the stale temporary file stayed");
+    // A recent one may belong to a run still writing.
+    assert!(fresh.exists());
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_session_of_an_input_path_that_is_not_utf8_is_refused_and_the_old_one_kept() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    assert!(
+        run(&["synth", "--out", ".", "--frames", "30"], dir.path())
+            .status
+            .success()
+    );
+    let strange = dir
+        .path()
+        .join(std::ffi::OsStr::from_bytes(b"hand-\xff.tum"));
+    std::fs::copy(dir.path().join("hand.tum"), &strange).unwrap();
+    std::fs::write(dir.path().join("good.session"), "a good session").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_handeye"))
+        .arg("calibrate")
+        .arg("--hand")
+        .arg(&strange)
+        .args(["--eye", "eye.tum", "--session", "good.session", "--quiet"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("is not valid UTF-8"), "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("good.session")).unwrap(),
+        "a good session"
+    );
+}
+
+#[test]
+fn opencv_rows_and_cols_must_be_the_data_and_a_pose() {
+    let text = "%YAML:1.0\nT1_0: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1 ]\n";
+    let (line, message) = refused(text, Some(Format::Opencv));
+    assert_eq!(line, 2);
+    assert!(
+        message.contains("T1_0: rows: 3 and cols: 3 with 16 numbers"),
+        "{message}"
+    );
+}
+
+#[test]
+fn a_truth_matrix_whose_last_row_is_not_0_0_0_1_is_refused() {
+    let json = r#"{"gripper_from_camera": {"matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,5]]}}"#;
+    let message = handeye::report::parse_truth(
+        json,
+        Path::new("truth.json"),
+        handeye::pose::Setup::EyeInHand,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        message.contains("\"gripper_from_camera\".matrix: the last row of the 4×4 matrix"),
+        "{message}"
+    );
+}
+
+/// A synthetic recording in `dir` and the lines of its hand file.
+fn synth_lines(dir: &Path, frames: usize) -> Vec<String> {
+    assert!(
+        run(
+            &["synth", "--out", ".", "--frames", &frames.to_string()],
+            dir
+        )
+        .status
+        .success()
+    );
+    std::fs::read_to_string(dir.join("hand.tum"))
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+/// Rewrites each data line's fields with `edit`.
+fn rewrite(lines: &[String], edit: impl Fn(usize, &mut Vec<String>)) -> String {
+    lines
+        .iter()
+        .enumerate()
+        .map(|(k, line)| {
+            if line.starts_with('#') {
+                return format!("{line}\n");
+            }
+            let mut fields: Vec<String> = line.split_whitespace().map(String::from).collect();
+            edit(k, &mut fields);
+            fields.join(" ") + "\n"
+        })
+        .collect()
+}
+
+fn calibrate_stderr(dir: &Path, hand: &str, eye: &str) -> (Option<i32>, String) {
+    let out = run(&["calibrate", "--hand", hand, "--eye", eye], dir);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn recordings_that_cannot_be_one_motion_are_refused_instead_of_calibrated() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let lines = synth_lines(d, 60);
+    // The same file twice.
+    let (code, stderr) = calibrate_stderr(d, "hand.tum", "hand.tum");
+    assert_eq!(code, Some(1));
+    assert!(stderr.contains("hold the same poses"), "{stderr}");
+    // A hand that never turns while the eye does.
+    let still = rewrite(&lines, |_, f| {
+        if f.len() == 8 {
+            f.splice(4..8, ["0", "0", "0", "1"].map(String::from));
+        }
+    });
+    std::fs::write(d.join("still.tum"), still).unwrap();
+    let (code, stderr) = calibrate_stderr(d, "still.tum", "eye.tum");
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains("the hand poses (still.tum) turn by 0.000° from the first frame"),
+        "{stderr}"
+    );
+    // Hand timestamps in milliseconds, eye in seconds.
+    let millis = rewrite(&lines, |_, f| {
+        if let Some(t) = f.first_mut().and_then(|t| t.parse::<f64>().ok()) {
+            f[0] = format!("{}", t * 1000.0);
+        }
+    });
+    std::fs::write(d.join("millis.tum"), millis).unwrap();
+    let (code, stderr) = calibrate_stderr(d, "millis.tum", "eye.tum");
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains("about 1000 times less: one file's timestamps are in other units"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn hand_poses_are_not_interpolated_across_gaps_or_made_up_from_a_few_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let lines = synth_lines(d, 300);
+    // A gap of 5 s (125 samples at 25 Hz) in the hand stream.
+    let gap: String = lines
+        .iter()
+        .enumerate()
+        .filter(|(k, l)| l.starts_with('#') || !(100..225).contains(k))
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    std::fs::write(d.join("gap.tum"), gap).unwrap();
+    let (code, stderr) = calibrate_stderr(d, "gap.tum", "eye.tum");
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stderr.contains("are not paired with a hand pose interpolated across the gap"),
+        "{stderr}"
+    );
+    // The 125 eye poses inside the gap are dropped; those at its edges meet hand samples.
+    assert!(stderr.contains("paired 175 frames"), "{stderr}");
+    // Three hand poses for 300 eye poses.
+    let data: Vec<&String> = lines.iter().filter(|l| !l.starts_with('#')).collect();
+    let sparse: String = [0, 150, 299]
+        .iter()
+        .map(|&k| format!("{}\n", data[k]))
+        .collect();
+    std::fs::write(d.join("sparse.tum"), sparse).unwrap();
+    let out = run(
+        &[
+            "calibrate",
+            "--hand",
+            "sparse.tum",
+            "--eye",
+            "eye.tum",
+            "--max-gap",
+            "100",
+        ],
+        d,
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("300 eye poses of eye.tum would be paired with hand poses interpolated between only 5 samples"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn long_runs_print_progress_lines_when_stderr_is_not_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    synth_lines(dir.path(), 30);
+    let out = run(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--bootstrap",
+            "20",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("bootstrap: "))
+        .unwrap_or_else(|| panic!("no progress line in {stderr}"));
+    assert!(
+        line.contains(" of 20 done after ") && line.ends_with(" s left"),
+        "{line}"
+    );
+    // Bounded before anything runs: a billion resamples would take a day.
+    let out = run(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--bootstrap",
+            "1000000000",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("more than the 10000 resamples"));
+}
+
+#[test]
+fn a_session_from_elsewhere_says_what_it_reads_and_echoes_nothing_that_is_not_pose_data() {
+    let root = tempfile::tempdir().unwrap();
+    let (here, elsewhere) = (root.path().join("here"), root.path().join("elsewhere"));
+    std::fs::create_dir_all(&here).unwrap();
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    synth_lines(&here, 30);
+    let saved = run(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--session",
+            "s.json",
+            "--quiet",
+        ],
+        &here,
+    );
+    assert!(saved.status.success());
+    let secret = elsewhere.join("shadow");
+    std::fs::write(
+        &secret,
+        "root:$6$secrethash$abcdefghijklmnop:19000:0:99999:7:::\nuser:$6$other:19000:0:99999:7:::\n",
+    )
+    .unwrap();
+    let path = here.join("s.json");
+    let mut session: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let inputs = session["inputs"].as_array_mut().unwrap();
+    for input in inputs.iter_mut() {
+        if input["role"] == "hand" {
+            input["path"] = serde_json::json!(secret.to_str().unwrap());
+        }
+    }
+    inputs.push(serde_json::json!({
+        "role": "extra",
+        "path": "/proc/self/environ",
+        "sha256": "00"
+    }));
+    std::fs::write(&path, serde_json::to_string(&session).unwrap()).unwrap();
+    let out = run(&["calibrate", "--session", "s.json"], &here);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "reads files outside its folder: {} (hand)",
+            secret.display()
+        )),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("ignored the input /proc/self/environ of role \"extra\""),
+        "{stderr}"
+    );
+    for leak in ["secrethash", "root:", "PATH="] {
+        assert!(!stderr.contains(leak), "{leak} in {stderr}");
+    }
+    // Read as TUM by force, the line is still not quoted; a pose line's bad field is.
+    let (line, message) = refused("root:$6$secrethash:19000:0:99999:7:::\n", Some(Format::Tum));
+    assert_eq!(line, 1);
+    assert!(message.contains("its content is not shown"), "{message}");
+    assert!(!message.contains("secrethash"), "{message}");
+    let (_, message) = refused("0 0 0 0 0 0 0 1\n1 0 0 x0 0 0 0 1\n", Some(Format::Tum));
+    assert!(message.contains("`x0` is not a number"), "{message}");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_named_pipe_in_a_session_is_read_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 30);
+    let fifo = d.join("hand.fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let hand = std::fs::read(d.join("hand.tum")).unwrap();
+    let feed = |fifo: std::path::PathBuf, hand: Vec<u8>| {
+        std::thread::spawn(move || std::fs::write(fifo, hand))
+    };
+    let writer = feed(fifo.clone(), hand.clone());
+    let saved = run(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.fifo",
+            "--eye",
+            "eye.tum",
+            "--session",
+            "s.json",
+            "--quiet",
+        ],
+        d,
+    );
+    assert!(
+        saved.status.success(),
+        "{}",
+        String::from_utf8_lossy(&saved.stderr)
+    );
+    writer.join().unwrap().unwrap();
+    let writer = feed(fifo, hand);
+    let out = run(&["calibrate", "--session", "s.json"], d);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is a pipe or a device"));
+    writer.join().unwrap().unwrap();
+}

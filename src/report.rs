@@ -340,6 +340,15 @@ pub fn parse_truth(text: &str, path: &Path, setup: Setup) -> Result<Isometry3<f6
         path: path.to_path_buf(),
         message,
     };
+    // A JSON tree takes ten times its text and more: checked before it is built.
+    let limit = crate::session::MAX_SESSION_BYTES;
+    if text.len() > limit {
+        return Err(json_error(format!(
+            "the file is {} bytes, more than the {limit} bytes a ground-truth or result JSON \
+             may have: this is not one",
+            text.len()
+        )));
+    }
     let value: Value = serde_json::from_str(text)
         .map_err(|e| json_error(format!("line {}: not valid JSON: {e}", e.line())))?;
     truth_from_json(&value, path, setup)

@@ -12,6 +12,9 @@ use crate::error::{Error, Result};
 use crate::pose::ReadOptions;
 use crate::report::{InputFile, write_atomic};
 
+/// The largest session file read.
+pub const MAX_SESSION_BYTES: usize = 16 << 20;
+
 /// The roles of a session's inputs; others are ignored with a warning.
 pub const KNOWN_ROLES: [&str; 3] = ["hand", "eye", "truth"];
 
@@ -224,6 +227,14 @@ impl Session {
             path: path.to_path_buf(),
             message,
         };
+        // A JSON tree takes ten times its text and more: checked before it is built.
+        if text.len() > MAX_SESSION_BYTES {
+            return Err(json_error(format!(
+                "the file is {} bytes, more than the {MAX_SESSION_BYTES} bytes a session may have \
+                 (one of a 5,000-frame recording is under 1 MB): this is not a session file",
+                text.len()
+            )));
+        }
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
             json_error(format!(
                 "line {}: not a session file (invalid JSON: {e})",

@@ -710,6 +710,15 @@ fn cases() -> BTreeMap<&'static str, Case> {
         Box::new(|_| parse("root:$6$hash:19000:0:99999:7:::\n", Some(Format::Tum))),
     );
     add(
+        "session/too-large",
+        Box::new(|_| {
+            let text = format!("{{\"pad\": \"{}\"}}", " ".repeat(17 << 20));
+            handeye::session::Session::from_json(&text, Path::new("s.json"))
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
         "pair/every",
         Box::new(|d| {
             recording(d, 20);

@@ -1007,3 +1007,29 @@ fn a_named_pipe_in_a_session_is_read_once() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("is a pipe or a device"));
     writer.join().unwrap().unwrap();
 }
+
+#[test]
+fn a_session_or_truth_file_too_large_for_a_json_tree_is_refused_before_it_is_parsed() {
+    let text = format!(
+        "{{\"handeye_session\": 1, \"pad\": \"{}\"}}",
+        " ".repeat(17 << 20)
+    );
+    let message = handeye::session::Session::from_json(&text, Path::new("big.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("more than the 16777216 bytes a session may have"),
+        "{message}"
+    );
+    let message = handeye::report::parse_truth(
+        &text,
+        Path::new("big.json"),
+        handeye::pose::Setup::EyeInHand,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        message.contains("more than the 16777216 bytes"),
+        "{message}"
+    );
+}

@@ -155,21 +155,27 @@ impl Config {
                 "the evaluation needs at least one movement and one repetition".into(),
             ));
         }
-        let draws = self.eval.movements.saturating_mul(self.eval.repetitions);
-        if draws > MAX_EVALUATION_DRAWS {
+        let draws = self.eval.movements.checked_mul(self.eval.repetitions);
+        if draws.is_none_or(|d| d > MAX_EVALUATION_DRAWS) {
             return Err(InvalidParameter(format!(
-                "--movements {} × --repetitions {} = {draws} random movements, more than the \
+                "--movements {} × --repetitions {} random movements are more than the \
                  {MAX_EVALUATION_DRAWS} an evaluation may draw (the paper's 100 × 100 is 10000)",
                 self.eval.movements, self.eval.repetitions
             )));
         }
         let lbg = &self.lbg;
         let fraction = |v: f64| v.is_finite() && v > 0.0 && v < 1.0;
-        if !fraction(lbg.threshold) || lbg.coarse_threshold.is_some_and(|t| !fraction(t)) {
+        if !fraction(lbg.threshold) {
             return Err(InvalidParameter(format!(
                 "--lbg-threshold {} is not a fraction above 0 and below 1 (the relative decrease \
                  of distortion at which LBG stops; the paper uses 0.001)",
                 crate::numeric::short_number(lbg.threshold)
+            )));
+        }
+        if let Some(coarse) = lbg.coarse_threshold.filter(|&t| !fraction(t)) {
+            return Err(InvalidParameter(format!(
+                "the LBG coarse threshold {} is not a fraction above 0 and below 1",
+                crate::numeric::short_number(coarse)
             )));
         }
         if !(lbg.perturbation.is_finite() && lbg.perturbation > 0.0 && lbg.perturbation < 1.0)

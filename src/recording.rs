@@ -219,8 +219,8 @@ fn check_rotations(frames: &Frames, hand: &PoseStream, eye: &PoseStream) -> Resu
             "the {still} poses ({}) turn by {still_deg:.3}° from the first frame (median) while \
              the {moving} poses ({}) turn by {moving_deg:.1}°: the rotation of one motion is \
              the same for hand and eye, so one file's rotations are not what they seem (a \
-             wrong file or column, positions without rotations, or Euler angles in the wrong \
-             unit: --angles)",
+             wrong file or column, positions without rotations, Euler angles in the wrong unit \
+             (--angles), or streams misaligned in time: check --time-offset)",
             if h < e {
                 hand.path.display()
             } else {

@@ -377,9 +377,16 @@ pub fn truth_from_json(value: &Value, path: &Path, setup: Setup) -> Result<Isome
             "\"{key}\".matrix must be 4 rows of 4 numbers"
         )));
     }
-    // The pose reader's check: a rotation block, and a last row of 0 0 0 1.
-    crate::pose::isometry_from_rows(&numbers)
-        .map_err(|m| json_error(format!("\"{key}\".matrix: {m}")))
+    // The pose reader's checks: a rotation block, a last row of 0 0 0 1, a sane translation.
+    let x = crate::pose::isometry_from_rows(&numbers)
+        .map_err(|m| json_error(format!("\"{key}\".matrix: {m}")))?;
+    let limit = crate::pose::MAX_TRANSLATION;
+    if x.translation.vector.iter().any(|v| v.abs() > limit) {
+        return Err(json_error(format!(
+            "\"{key}\".matrix: a translation component is larger than {limit:e} in any unit"
+        )));
+    }
+    Ok(x)
 }
 
 /// Writes a file by writing a temporary file beside it and renaming it over the target, so a
@@ -447,6 +454,12 @@ pub fn output_target(path: &Path) -> Result<PathBuf> {
             ),
         ));
     }
+    // A folder that takes no new file (read-only, /sys, /proc) is found now, not after the
+    // calculation; the probe is removed when dropped.
+    output_builder()
+        .prefix(".handeye-probe.")
+        .tempfile_in(dir)
+        .map_err(|e| output_error(path, format!("cannot write beside it: {e}")))?;
     Ok(path.to_path_buf())
 }
 

@@ -719,6 +719,85 @@ fn cases() -> BTreeMap<&'static str, Case> {
         }),
     );
     add(
+        "sweep/codebook-one",
+        Box::new(|d| {
+            cli(
+                &[
+                    "sweep",
+                    "--hand",
+                    "h",
+                    "--eye",
+                    "e",
+                    "--out",
+                    "s.csv",
+                    "--codebook",
+                    "1:5",
+                ],
+                d,
+            )
+        }),
+    );
+    add(
+        "output/plot-extension",
+        Box::new(|d| {
+            recording(d, 20);
+            cli(
+                &[
+                    "sweep", "--hand", "hand.tum", "--eye", "eye.tum", "--out", "s.csv", "--plot",
+                    "s.jpg",
+                ],
+                d,
+            )
+        }),
+    );
+    add(
+        "truth/folder",
+        Box::new(|d| {
+            recording(d, 20);
+            cli(
+                &[
+                    "calibrate",
+                    "--hand",
+                    "hand.tum",
+                    "--eye",
+                    "eye.tum",
+                    "--truth",
+                    ".",
+                ],
+                d,
+            )
+        }),
+    );
+    add(
+        "truth/huge-translation",
+        Box::new(|_| {
+            let json = r#"{"gripper_from_camera": {"matrix": [[1,0,0,1e308],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}"#;
+            handeye::report::parse_truth(json, Path::new("t.json"), handeye::pose::Setup::EyeInHand)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "read/nul-bytes",
+        Box::new(|d| {
+            let path = d.join("utf16.csv");
+            let bytes: Vec<u8> = "t,x,y,z\n"
+                .encode_utf16()
+                .flat_map(u16::to_be_bytes)
+                .collect();
+            std::fs::write(&path, bytes).unwrap();
+            read_poses(&path, None).unwrap_err().to_string()
+        }),
+    );
+    add(
+        "params/lbg-coarse",
+        Box::new(|_| {
+            let mut config = Config::default();
+            config.lbg.coarse_threshold = Some(-3.0);
+            invalid(config)
+        }),
+    );
+    add(
         "pair/every",
         Box::new(|d| {
             recording(d, 20);
@@ -817,7 +896,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
                     "--out",
                     "s.csv",
                     "--codebook",
-                    "1:18446744073709551615:1",
+                    "2:18446744073709551615:1",
                 ],
                 d,
             )

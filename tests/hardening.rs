@@ -843,7 +843,7 @@ fn hand_poses_are_not_interpolated_across_gaps_or_made_up_from_a_few_samples() {
     assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("300 eye poses of eye.tum would be paired with hand poses interpolated between only 5 samples"),
+        stderr.contains("300 eye poses of eye.tum would be paired with hand poses interpolated between only 3 samples"),
         "{stderr}"
     );
 }
@@ -1032,4 +1032,129 @@ fn a_session_or_truth_file_too_large_for_a_json_tree_is_refused_before_it_is_par
         message.contains("more than the 16777216 bytes"),
         "{message}"
     );
+}
+
+#[test]
+fn what_the_fresh_sweep_found_is_handled() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 30);
+    // A ViSP folder's error names the file and its line, not the folder.
+    let visp = d.join("visp");
+    let mut big = Isometry3::identity();
+    big.translation.vector.x = 1e308;
+    write_visp(
+        &visp,
+        &[
+            ("pose_fPe_1.yaml".into(), Isometry3::identity()),
+            ("pose_fPe_2.yaml".into(), big),
+            ("pose_fPe_3.yaml".into(), Isometry3::identity()),
+        ],
+    );
+    let message = read_poses_with(&visp, &options(Role::Hand, None))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("pose_fPe_2.yaml:3: the translation component 1e308"),
+        "{message}"
+    );
+    // Lines of words and numbers from another file are not quoted; control characters never.
+    let (_, message) = refused("user, hunter2, s3cr3t, 1, 2, 3\n", Some(Format::Csv));
+    assert!(!message.contains("hunter2"), "{message}");
+    let (_, message) = refused(
+        "0 0 0 0 0 0 0 1\n1 0 0 \x1b[31mx 0 0 0 1\n",
+        Some(Format::Tum),
+    );
+    assert!(!message.contains('\x1b'), "{message:?}");
+    // 1e308 in a quaternion is printed as 1e308.
+    let (_, message) = refused("0 0 0 0 1e308 0 0 1\n", Some(Format::Tum));
+    assert!(message.contains("(1 1e308 0 0) has norm inf"), "{message}");
+    // Old Mac line endings read; UTF-16 without its mark is named.
+    let mac = "0 0 0 0 0 0 0 1\r1 1 0 0 0 0 0 1\r2 2 0 0 0 0 0 1\r";
+    assert_eq!(
+        parse_poses_with(mac, Path::new("mac.txt"), &options(Role::Hand, None))
+            .unwrap()
+            .poses
+            .len(),
+        3
+    );
+    let utf16: Vec<u8> = "t,x,y,z,qx,qy,qz,qw\n"
+        .encode_utf16()
+        .flat_map(u16::to_be_bytes)
+        .collect();
+    std::fs::write(d.join("utf16.csv"), utf16).unwrap();
+    let message = handeye::pose::read_poses(&d.join("utf16.csv"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("holds NUL bytes: it is UTF-16"),
+        "{message}"
+    );
+    // A truth that is no pose.
+    let json =
+        r#"{"gripper_from_camera": {"matrix": [[1,0,0,1e308],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}"#;
+    let message =
+        handeye::report::parse_truth(json, Path::new("t.json"), handeye::pose::Setup::EyeInHand)
+            .unwrap_err()
+            .to_string();
+    assert!(message.contains("larger than 1e9"), "{message}");
+    // Command lines.
+    let fails = |args: &[&str], words: &str| {
+        let out = run(args, d);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(words), "{args:?}: {stderr}");
+        stderr.into_owned()
+    };
+    let base = ["--hand", "hand.tum", "--eye", "eye.tum"];
+    let with = |head: &[&'static str], tail: &[&'static str]| -> Vec<&'static str> {
+        [head, &base, tail].concat()
+    };
+    fails(
+        &[
+            "synth",
+            "--out",
+            "o",
+            "--outliers",
+            "0.1",
+            "--outlier-rotation",
+            "nan",
+        ],
+        "--outlier-rotation must be from 0 to 180 degrees",
+    );
+    fails(
+        &with(&["sweep"], &["--out", "s.csv", "--plot", "s.jpg"]),
+        "a plot is written as .png or .svg",
+    );
+    fails(
+        &with(&["sweep"], &["--out", "s.csv", "--codebook", "1:5"]),
+        "a codebook of 1 selects one motion",
+    );
+    let stderr = fails(
+        &with(&["calibrate"], &["--movements", "18446744073709551615"]),
+        "random movements are more than the 10000000",
+    );
+    assert!(!stderr.contains(" = "), "{stderr}");
+    std::fs::create_dir(d.join("truth_dir")).unwrap();
+    fails(
+        &with(&["calibrate"], &["--truth", "truth_dir"]),
+        "truth_dir: is a folder: --truth takes the ground-truth JSON file",
+    );
+    let stderr = fails(&["calibrate", "--session", "/dev/zero"], "/dev/zero");
+    assert!(!stderr.contains("writes only regular files"), "{stderr}");
+    // A sweep reads its session and never writes over it.
+    assert!(
+        run(
+            &with(&["calibrate"], &["--session", "s.json", "--quiet"]),
+            d
+        )
+        .status
+        .success()
+    );
+    let before = std::fs::read(d.join("s.json")).unwrap();
+    fails(
+        &["sweep", "--session", "s.json", "--out", "s.json"],
+        "is an input of this calibration",
+    );
+    assert_eq!(std::fs::read(d.join("s.json")).unwrap(), before);
 }

@@ -43,8 +43,12 @@ pub fn run(args: Args) -> Result<()> {
     if let (Some(out), Some(session)) = (&args.out, &args.input.session) {
         handeye::session::refuse_same_outputs(&[("--out", out), ("--session", session)])?;
     }
-    // Before the calculation: an output that cannot be written should not cost its time.
-    for out in args.out.iter().chain(&args.input.session) {
+    // Before the calculation: an output that cannot be written should not cost its time. The
+    // session is an output only when the inputs are given; alone, it is read.
+    let input = &args.input;
+    let saving = input.hand.is_some() || input.eye.is_some() || input.samples.is_some();
+    let session_out = input.session.iter().filter(|_| saving);
+    for out in args.out.iter().chain(session_out) {
         handeye::report::output_target(out)?;
     }
     let loaded = load(&args.input, &mut config)?;
@@ -88,6 +92,18 @@ pub fn run(args: Args) -> Result<()> {
         Some(&loaded.recording),
     );
     if let Some(out) = &args.out {
+        // JSON holds text: a path that is not UTF-8 is named with replacement characters.
+        for input in &loaded.inputs {
+            if input.path.to_str().is_none() && !args.input.quiet {
+                eprintln!(
+                    "warning: the {} file's path {} is not valid UTF-8; {} names it with \
+                     replacement characters",
+                    input.role,
+                    input.path.display(),
+                    out.display()
+                );
+            }
+        }
         let text = serde_json::to_string_pretty(&json)?;
         report::write_atomic(out, text.as_bytes())?;
         if !args.input.quiet {

@@ -128,6 +128,17 @@ pub fn run() -> ExitCode {
                     line.push_str(&cause);
                 }
             }
+            // A path or a quoted field may hold a terminal's escape sequences: never echo them.
+            let line: String = line
+                .chars()
+                .map(|c| {
+                    if c.is_control() && c != '\n' && c != '\t' {
+                        '\u{fffd}'
+                    } else {
+                        c
+                    }
+                })
+                .collect();
             eprintln!("error: {line}");
             ExitCode::FAILURE
         }
@@ -740,7 +751,12 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
             let (record, text) =
                 InputFile::read_once("truth", path).context("reading the ground truth")?;
             inputs.push(record);
-            let text = text.unwrap_or_default();
+            let Some(text) = text else {
+                anyhow::bail!(
+                    "{}: is a folder: --truth takes the ground-truth JSON file",
+                    path.display()
+                );
+            };
             Some(
                 handeye::report::parse_truth(&text, path, config.conventions.setup)
                     .context("reading the ground truth")?,

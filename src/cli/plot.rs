@@ -19,9 +19,17 @@ pub fn plot_sweep(path: &Path, points: &[SweepPoint]) -> Result<()> {
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
     let with_truth = points.iter().any(|p| p.truth.is_some());
     let size = if with_truth { (1200, 900) } else { (1200, 460) };
-    let svg = path
+    let extension = path
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let svg = match extension.as_deref() {
+        Some("svg") => true,
+        Some("png") => false,
+        _ => anyhow::bail!(
+            "{}: a plot is written as .png or .svg: give the file one of these extensions",
+            path.display()
+        ),
+    };
     // Drawn into a temporary file beside the target and renamed over it, so a crash never
     // leaves half a plot.
     let target = handeye::report::output_target(path)?;

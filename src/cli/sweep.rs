@@ -50,6 +50,12 @@ pub fn parse_range(text: &str) -> Result<Vec<usize>> {
     if start == 0 || step == 0 || end < start {
         bail!("--codebook {text}: START and STEP must be at least 1 and END at least START");
     }
+    if start == 1 {
+        bail!(
+            "--codebook {text}: a codebook of 1 selects one motion, and X needs two with different \
+             axes: start at 2"
+        );
+    }
     let max = handeye::config::MAX_CODEBOOK;
     if end > max {
         bail!("--codebook {text}: END must be at most {max}, the largest codebook handeye allows");
@@ -103,10 +109,24 @@ pub fn run(args: Args) -> Result<()> {
     }
     for out in std::iter::once(&args.out).chain(&args.plot) {
         handeye::report::output_target(out)?;
+        // A sweep reads its session, never writes it.
+        if let Some(session) = &args.input.session {
+            handeye::session::refuse_inputs(out, [session.as_path()])?;
+        }
     }
     let loaded = load(&args.input, &mut config)?;
     for out in std::iter::once(&args.out).chain(&args.plot) {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;
+    }
+    if let Some(plot) = &args.plot {
+        let extension = plot
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        anyhow::ensure!(
+            matches!(extension.as_deref(), Some("png" | "svg")),
+            "--plot {}: a plot is written as .png or .svg: give the file one of these extensions",
+            plot.display()
+        );
     }
     let bar = progress(sizes.len() * metrics.len(), args.input.quiet, "sweep");
     let points = pipeline::sweep(

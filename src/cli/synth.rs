@@ -95,6 +95,14 @@ pub fn run(args: Args) -> Result<()> {
         (0.0..=1.0).contains(&outliers),
         "--outliers is a fraction of the eye poses, from 0 to 1"
     );
+    anyhow::ensure!(
+        (0.0..=180.0).contains(&args.outlier_rotation),
+        "--outlier-rotation must be from 0 to 180 degrees"
+    );
+    anyhow::ensure!(
+        (0.0..=10_000.0).contains(&args.outlier_translation),
+        "--outlier-translation must be from 0 to 10000 mm"
+    );
     // Noise beyond these is no longer a recording of the trajectory.
     let pick = |given: Option<f64>, [plain, real, limit]: [f64; 3], flag: &str| -> Result<f64> {
         let value = given.unwrap_or(if args.real_like { real } else { plain });

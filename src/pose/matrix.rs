@@ -48,9 +48,9 @@ pub(crate) fn isometry_from_rows(numbers: &[f64]) -> std::result::Result<Isometr
     if !orthonormal || rotation.determinant() <= 0.0 {
         return Err(format!(
             "the upper-left 3×3 block is not a rotation (RᵀR differs from I by {error:.2e}, \
-             determinant {:.4}): check the layout is row-major with the translation in the \
+             determinant {}): check the layout is row-major with the translation in the \
              last column",
-            rotation.determinant()
+            crate::numeric::short_number(rotation.determinant())
         ));
     }
     let translation = Translation3::new(at(0, 3), at(1, 3), at(2, 3));

@@ -27,15 +27,14 @@ fn check_density(
     let (Some(first), Some(last)) = (times().reduce(f64::min), times().reduce(f64::max)) else {
         return Ok(());
     };
-    // The samples inside the paired span and the one on either side that bound it.
     let inside = hand
         .poses
         .iter()
         .filter_map(|p| p.time)
         .filter(|&t| t >= first && t <= last)
-        .count()
-        + 2;
-    if pairs.len() > MAX_EYE_POSES_PER_HAND_SAMPLE * inside {
+        .count();
+    // The samples on either side that bound the span count too.
+    if pairs.len() > MAX_EYE_POSES_PER_HAND_SAMPLE * (inside + 2) {
         return Err(Error::SparseHand {
             hand: hand.path.clone(),
             eye: eye.path.clone(),

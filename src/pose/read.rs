@@ -340,7 +340,7 @@ pub fn text_from_bytes(mut bytes: Vec<u8>, path: &Path) -> Result<String> {
     if bytes.starts_with(BOM) {
         bytes.drain(..BOM.len());
     }
-    String::from_utf8(bytes).map_err(|e| {
+    let text = String::from_utf8(bytes).map_err(|e| {
         let valid = e
             .as_bytes()
             .get(..e.utf8_error().valid_up_to())
@@ -351,7 +351,19 @@ pub fn text_from_bytes(mut bytes: Vec<u8>, path: &Path) -> Result<String> {
             line,
             message: "the file is not UTF-8 text".into(),
         }
-    })
+    })?;
+    // UTF-16 without its byte-order mark is valid UTF-8 with a NUL beside every character.
+    if let Some(at) = text.find('\0') {
+        let line = 1 + text.get(..at).unwrap_or_default().matches('\n').count();
+        return Err(Error::Parse {
+            path: path.to_path_buf(),
+            line,
+            message: "the file holds NUL bytes: it is UTF-16 or binary, not UTF-8 text; save it \
+                      as UTF-8"
+                .into(),
+        });
+    }
+    Ok(text)
 }
 
 /// The UTF-8 encoding of U+FEFF, the byte-order mark.
@@ -379,9 +391,15 @@ pub fn parse_poses(text: &str, path: &Path, format: Option<Format>) -> Result<Po
 
 /// Text from a file cut short for an error message.
 pub(crate) fn shorten(text: &str) -> String {
+    // Control characters (a terminal's escape sequences) are not echoed.
+    let visible = |t: &str| -> String {
+        t.chars()
+            .map(|c| if c.is_control() { '\u{fffd}' } else { c })
+            .collect()
+    };
     match text.char_indices().nth(MAX_QUOTE_CHARS) {
-        Some((at, _)) => format!("{}…", text.get(..at).unwrap_or_default()),
-        None => text.to_string(),
+        Some((at, _)) => format!("{}…", visible(text.get(..at).unwrap_or_default())),
+        None => visible(text),
     }
 }
 
@@ -419,6 +437,14 @@ pub(crate) fn room_for_another(poses: usize, path: &Path, line: usize) -> Result
 pub fn parse_poses_with(text: &str, path: &Path, options: &ReadOptions) -> Result<PoseStream> {
     // Text that did not come through `text_from_bytes` may still start with a byte-order mark.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    // Old Mac files end their lines with a carriage return alone.
+    let unix;
+    let text = if text.contains('\r') && !text.contains('\n') {
+        unix = text.replace('\r', "\n");
+        unix.as_str()
+    } else {
+        text
+    };
     options
         .validate()
         .map_err(|message| parse_error(path, 0, message))?;
@@ -522,7 +548,7 @@ pub fn check_scale(scale: f64) -> std::result::Result<(), String> {
 }
 
 /// Refuses numbers whose magnitude makes the arithmetic meaningless.
-fn check_magnitudes(p: &StampedPose) -> std::result::Result<(), String> {
+pub(crate) fn check_magnitudes(p: &StampedPose) -> std::result::Result<(), String> {
     for v in p.pose.translation.vector.iter() {
         if !v.is_finite() || v.abs() > MAX_TRANSLATION {
             return Err(format!(
@@ -634,7 +660,8 @@ pub(crate) fn split_fields(
         .split(|c: char| c == ',' || c.is_whitespace())
         .filter(|f| f.parse::<f64>().is_ok())
         .count();
-    let pose_like = numbers >= 3;
+    // Three numbers and at most one field that is not one: a user's slip, not another file.
+    let pose_like = numbers >= 3 && numbers + 1 >= raw.len();
     raw.iter()
         .map(|field| {
             let value: f64 = field.parse().map_err(|_| {
@@ -712,10 +739,14 @@ pub(crate) fn unit_quaternion(
             path,
             line,
             format!(
-                "the quaternion (w x y z) = ({} {} {} {}) has norm {norm:.6}, not 1: check the \
+                "the quaternion (w x y z) = ({} {} {} {}) has norm {}, not 1: check the \
                  column order ({expected} expected; --quat-order {other} for the other) and that \
                  the rotation is a unit quaternion",
-                q.w, q.i, q.j, q.k
+                crate::numeric::short_number(q.w),
+                crate::numeric::short_number(q.i),
+                crate::numeric::short_number(q.j),
+                crate::numeric::short_number(q.k),
+                crate::numeric::short_number(norm)
             ),
         ));
     }

@@ -648,13 +648,16 @@ fn read_visp_files(
         let line = nth(&occurrence_lines(&text, "data"), 0);
         let doc = docs.first().unwrap_or(&Yaml::Null);
         let pose = visp(doc).map_err(|m| parse_error(file, line, m))?;
-        poses.push(StampedPose {
+        let stamped = StampedPose {
             time: None,
             pose,
             // In a directory the pose's place in the order stands in for a line.
             line: k + 1,
             key: number.filter(|_| numbered),
-        });
+        };
+        // Checked here too, so that the error names the file rather than the folder.
+        super::read::check_magnitudes(&stamped).map_err(|m| parse_error(file, line, m))?;
+        poses.push(stamped);
     }
     finish(dir, Format::Visp, poses, Vec::new(), options.scale)
 }

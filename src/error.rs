@@ -99,6 +99,20 @@ pub enum Error {
     /// One stream turns far less than the other: no rigid motion does that.
     #[error("{0}")]
     RotationsDisagree(String),
+    /// Too few frames could be paired (the files themselves may hold many poses).
+    #[error(
+        "only {paired} frame(s) of {hand} and {eye} could be paired, and hand-eye calibration \
+         needs at least 3: check that the files belong together, their time offset \
+         (--time-offset) and --max-gap"
+    )]
+    TooFewPaired {
+        /// Hand file.
+        hand: PathBuf,
+        /// Eye file.
+        eye: PathBuf,
+        /// Frames paired.
+        paired: usize,
+    },
     /// The hand and eye files hold the same poses.
     #[error(
         "the hand file {hand} and the eye file {eye} hold the same poses: give the eye poses' \
@@ -153,8 +167,9 @@ pub enum Error {
     },
     /// Pre-selection by rotation angle left nothing (or too little) to calibrate with.
     #[error(
-        "the rotation-angle threshold θt = {theta_t_deg}° left {kept} of {total} relative motions; \
-         at least 2 are needed: lower θt (--theta-t) or record larger rotations"
+        "the rotation-angle threshold θt = {theta}° left {kept} of {total} relative motions; \
+         at least 2 are needed: lower θt (--theta-t) or record larger rotations",
+        theta = crate::numeric::short_number(*theta_t_deg)
     )]
     TooFewMotions {
         /// The threshold in degrees.

@@ -32,7 +32,7 @@ pub mod error;
 pub mod evaluate;
 pub mod fuzzing;
 pub mod motion;
-mod numeric;
+pub mod numeric;
 pub mod pipeline;
 pub mod pose;
 pub mod recording;

@@ -10,11 +10,20 @@ use crate::error::{Error, Result};
 
 /// A number for a message: plain where that is short, in exponent form where it would run to
 /// hundreds of digits (`1e308`).
-pub(crate) fn short_number(v: f64) -> String {
+pub fn short_number(v: f64) -> String {
     if v == 0.0 || (1e-4..1e9).contains(&v.abs()) || !v.is_finite() {
         format!("{v}")
     } else {
         format!("{v:e}")
+    }
+}
+
+/// A number with `decimals` places where that is short, in exponent form otherwise.
+pub fn fixed(v: f64, decimals: usize) -> String {
+    if v == 0.0 || (1e-4..1e9).contains(&v.abs()) || !v.is_finite() {
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.3e}")
     }
 }
 

@@ -478,7 +478,9 @@ pub fn output_temporary(target: &Path, suffix: &str) -> Result<tempfile::NamedTe
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let prefix = format!(".{name}.");
+    // The temporary name must fit where the target's name fits (255 bytes).
+    let short: String = name.chars().take(64).collect();
+    let prefix = format!(".{short}.");
     let tail = format!(".handeye-tmp{suffix}");
     if let Ok(entries) = std::fs::read_dir(dir) {
         for entry in entries.flatten() {
@@ -593,7 +595,12 @@ pub fn summary(
     let _ = writeln!(
         s,
         "motions: {} frames, {} relative, {} after θt = {}°, {} used ({} distinct)",
-        c.frames, c.relative, c.preselected, config.theta_t_deg, c.used, c.distinct
+        c.frames,
+        c.relative,
+        c.preselected,
+        crate::numeric::short_number(config.theta_t_deg),
+        c.used,
+        c.distinct
     );
     if let Some(k) = &calibration.consistency {
         let _ = writeln!(s, "{}", consistency_line(k, unit));
@@ -668,13 +675,13 @@ pub fn frame_fit_line(f: &crate::solve::frames::FrameFit, unit: &str) -> String 
 pub fn consistency_line(c: &crate::consistency::Consistency, unit: &str) -> String {
     format!(
         "consistency: {} of {} motions rejected ({} by rotation angle, {} by screw pitch); \
-         tolerances {:.3}° and {:.4} {unit}{}",
+         tolerances {}° and {} {unit}{}",
         c.rejected(),
         c.examined,
         c.rejected_angle,
         c.rejected_pitch,
-        c.angle_tolerance_deg,
-        c.pitch_tolerance,
+        crate::numeric::fixed(c.angle_tolerance_deg, 3),
+        crate::numeric::fixed(c.pitch_tolerance, 4),
         if c.automatic {
             format!(
                 " (5σ of the median gaps {:.3}° / {:.4} {unit})",
@@ -768,9 +775,12 @@ pub fn alignment_line(a: &crate::timing::TimeAlignment) -> String {
 /// RANSAC's result in one line, lengths in `unit`.
 pub fn robust_line(r: &crate::solve::robust::Robust, unit: &str) -> String {
     format!(
-        "robust: {} of {} motions are inliers after {} hypotheses (thresholds {:.3}° and {:.4} \
-         {unit})",
-        r.inliers, r.motions, r.hypotheses, r.rotation_threshold_deg, r.translation_threshold
+        "robust: {} of {} motions are inliers after {} hypotheses (thresholds {}° and {} {unit})",
+        r.inliers,
+        r.motions,
+        r.hypotheses,
+        crate::numeric::fixed(r.rotation_threshold_deg, 3),
+        crate::numeric::fixed(r.translation_threshold, 4)
     )
 }
 

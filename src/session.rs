@@ -217,7 +217,8 @@ impl Session {
 
     /// Reads a session file.
     pub fn open(path: &Path) -> Result<Session> {
-        let text = crate::pose::read_text_file(path)?;
+        let bytes = crate::pose::read_bounded_to(path, MAX_SESSION_BYTES as u64, "a session")?;
+        let text = crate::pose::text_from_bytes(bytes, path)?;
         Session::from_json(&text, path)
     }
 

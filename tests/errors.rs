@@ -798,6 +798,38 @@ fn cases() -> BTreeMap<&'static str, Case> {
         }),
     );
     add(
+        "pair/too-few-paired",
+        Box::new(|_| {
+            let tum = |start: f64| -> String {
+                (0..20)
+                    .map(|k| format!("{} {k} 0 0 0 0 0 1\n", start + k as f64 * 0.1))
+                    .collect()
+            };
+            let hand = parse_poses_with(&tum(0.0), Path::new("h.tum"), &ReadOptions::default());
+            let eye = parse_poses_with(&tum(1.85), Path::new("e.tum"), &ReadOptions::default());
+            handeye::pose::pair_streams(
+                &hand.unwrap(),
+                &eye.unwrap(),
+                &handeye::pose::Conventions::default(),
+                None,
+            )
+            .unwrap_err()
+            .to_string()
+        }),
+    );
+    add(
+        "opencv/only-eye",
+        Box::new(|_| {
+            let mut text = String::from("%YAML:1.0\n");
+            for k in 0..3 {
+                text.push_str(&format!(
+                    "T2_{k}: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n   data: [ 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1 ]\n"
+                ));
+            }
+            parse(&text, Some(Format::Opencv))
+        }),
+    );
+    add(
         "pair/every",
         Box::new(|d| {
             recording(d, 20);

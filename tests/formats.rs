@@ -117,7 +117,11 @@ fn a_header_without_rotation_columns_names_what_it_found() {
         panic!("{error}")
     };
     assert_eq!(*line, 1);
-    assert!(message.contains("time, x, y, z, a, b") && message.contains("qx qy qz qw"));
+    // The pose columns by name, the others counted (a session may name any file).
+    assert!(
+        message.contains("time, x, y, z and 2 other columns") && message.contains("qx qy qz qw"),
+        "{message}"
+    );
 }
 
 #[test]

@@ -1158,3 +1158,86 @@ fn what_the_fresh_sweep_found_is_handled() {
     );
     assert_eq!(std::fs::read(d.join("s.json")).unwrap(), before);
 }
+
+#[test]
+fn what_the_second_sweep_found_is_handled() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let pose = Isometry3::identity();
+    // OpenCV with eye matrices only is not a hand stream too.
+    let mut text = String::from("%YAML:1.0\n");
+    for k in 0..3 {
+        text.push_str(&opencv_entry(&format!("T2_{k}"), &pose));
+    }
+    let (_, message) = refused(&text, Some(Format::Opencv));
+    assert!(
+        message.contains("holds T2_k (eye) matrices but no T1_k"),
+        "{message}"
+    );
+    // Indices that never meet: the message counts frames, not the files' poses.
+    let mut text = String::from("%YAML:1.0\n");
+    for k in 0..3 {
+        text.push_str(&opencv_entry(&format!("T1_{k}"), &pose));
+        text.push_str(&opencv_entry(&format!("T2_{}", k + 10), &pose));
+    }
+    let hand = parse_poses_with(&text, Path::new("o.yml"), &options(Role::Hand, None)).unwrap();
+    let eye = parse_poses_with(&text, Path::new("o.yml"), &options(Role::Eye, None)).unwrap();
+    let message = pair_streams(&hand, &eye, &Conventions::default(), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("only 0 frame(s) of o.yml and o.yml could be paired"),
+        "{message}"
+    );
+    // A long but valid output name: the temporary file's name must fit too.
+    let long = d.join("r".repeat(245));
+    handeye::report::write_atomic(&long, b"{}").unwrap();
+    assert_eq!(std::fs::read(&long).unwrap(), b"{}");
+    // A header of another file names none of its columns.
+    let (_, message) = refused("user,hunter2,s3cr3t,secret_key\n1,2,3,4\n", None);
+    assert!(
+        message.contains("4 columns, none of them a pose column"),
+        "{message}"
+    );
+    assert!(!message.contains("hunter2"), "{message}");
+    // Lines ending in CR, then in LF.
+    let mixed = "0 0 0 0 0 0 0 1\r1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n";
+    let stream = parse_poses_with(mixed, Path::new("m.txt"), &options(Role::Hand, None)).unwrap();
+    assert_eq!(stream.poses.len(), 3);
+    // A session is read against the session limit.
+    if Path::new("/dev/zero").exists() {
+        let message = handeye::session::Session::open(Path::new("/dev/zero"))
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("bytes a session may have"), "{message}");
+    }
+    let out = run(&["synth", "--out", ".", "--rate", "1e-300"], d);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--rate must be from 0.01"));
+}
+
+#[test]
+fn extreme_tolerances_and_thresholds_print_short() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 30);
+    let out = run(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--max-angle-gap",
+            "1e308",
+            "--theta-t",
+            "1e-300",
+        ],
+        d,
+    );
+    let text =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(text.contains("1.000e308°"), "{text}");
+    assert!(text.contains("after θt = 1e-300°"), "{text}");
+    assert!(!text.contains("00000000000000000000"), "{text}");
+}

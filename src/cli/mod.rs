@@ -128,18 +128,7 @@ pub fn run() -> ExitCode {
                     line.push_str(&cause);
                 }
             }
-            // A path or a quoted field may hold a terminal's escape sequences: never echo them.
-            let line: String = line
-                .chars()
-                .map(|c| {
-                    if c.is_control() && c != '\n' && c != '\t' {
-                        '\u{fffd}'
-                    } else {
-                        c
-                    }
-                })
-                .collect();
-            eprintln!("error: {line}");
+            eprintln!("error: {}", visible(&line));
             ExitCode::FAILURE
         }
     }
@@ -631,10 +620,14 @@ impl Sources {
         let session = handeye::session::Session::open(path).context("opening the session")?;
         for unknown in session.unknown_inputs() {
             eprintln!(
-                "warning: {}: ignored the input {} of role \"{}\", which handeye does not use",
-                path.display(),
-                unknown.path.display(),
-                unknown.role
+                "{}",
+                visible(&format!(
+                    "warning: {}: ignored the input {} of role \"{}\", which handeye does not \
+                     use",
+                    path.display(),
+                    unknown.path.display(),
+                    unknown.role
+                ))
             );
         }
         let outside = session.inputs_outside(path);
@@ -644,9 +637,12 @@ impl Sources {
                 .map(|i| format!("{} ({})", i.path.display(), i.role))
                 .collect();
             eprintln!(
-                "note: the session {} reads files outside its folder: {}",
-                path.display(),
-                list.join(", ")
+                "{}",
+                visible(&format!(
+                    "note: the session {} reads files outside its folder: {}",
+                    path.display(),
+                    list.join(", ")
+                ))
             );
         }
         let checks = session.check_inputs(Some(path));
@@ -654,7 +650,7 @@ impl Sources {
         for check in &checks {
             match (&check.state, check.message()) {
                 (handeye::session::InputState::Missing(_), Some(m)) => missing.push(m),
-                (_, Some(m)) if !quiet => eprintln!("warning: {m}"),
+                (_, Some(m)) if !quiet => eprintln!("warning: {}", visible(&m)),
                 _ => {}
             }
         }
@@ -804,6 +800,20 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
 
 fn display(path: &Path) -> String {
     path.display().to_string()
+}
+
+/// Text for the terminal: a path or a quoted field (from a session from elsewhere) may hold a
+/// terminal's escape sequences, which are never echoed.
+fn visible(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                '\u{fffd}'
+            } else {
+                c
+            }
+        })
+        .collect()
 }
 
 /// A progress bar, hidden when quiet (indicatif also hides it when stderr is not a terminal).

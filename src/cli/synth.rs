@@ -85,8 +85,8 @@ pub fn run(args: Args) -> Result<()> {
         handeye::pipeline::MAX_FRAMES * 10
     );
     anyhow::ensure!(
-        args.rate > 0.0 && args.rate <= 1e4,
-        "--rate must be above 0 and at most 10000 Hz"
+        args.rate >= 0.01 && args.rate <= 1e4,
+        "--rate must be from 0.01 to 10000 Hz"
     );
     let outliers = args
         .outliers

@@ -105,7 +105,8 @@ pub fn format_table(
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Table 1 (θt = {theta_t_deg}°, codebook {codebook}; errors of eye motions predicted by X over random movements)"
+        "Table 1 (θt = {}°, codebook {codebook}; errors of eye motions predicted by X over random movements)",
+        handeye::numeric::short_number(theta_t_deg)
     );
     let _ = writeln!(
         s,

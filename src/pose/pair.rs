@@ -278,9 +278,10 @@ pub fn pair_streams(
         ));
     }
     if paired < 3 {
-        return Err(Error::TooFewPoses {
-            path: eye.path.clone(),
-            count: paired,
+        return Err(Error::TooFewPaired {
+            hand: hand.path.clone(),
+            eye: eye.path.clone(),
+            paired,
         });
     }
     let times = (method == PairingMethod::Interpolated || eye_timed)

@@ -301,6 +301,12 @@ pub fn read_text_file(path: &Path) -> Result<String> {
 /// read, not only on the size the file system reports, so that a device (`/dev/zero`) or a pipe
 /// cannot make handeye read forever.
 pub fn read_bounded(path: &Path) -> Result<Vec<u8>> {
+    read_bounded_to(path, MAX_FILE_BYTES, "a pose file")
+}
+
+/// The bytes of a file, refusing more than `limit` (what `kind` of file may have), counted on
+/// what is read.
+pub fn read_bounded_to(path: &Path, limit: u64, kind: &str) -> Result<Vec<u8>> {
     use std::io::Read;
     let io_error = |source| Error::Io {
         path: path.to_path_buf(),
@@ -309,25 +315,23 @@ pub fn read_bounded(path: &Path) -> Result<Vec<u8>> {
     let too_large = |size: u64| Error::Parse {
         path: path.to_path_buf(),
         line: 0,
-        message: format!(
-            "the file is {size} bytes, more than the {MAX_FILE_BYTES} bytes a pose file may have"
-        ),
+        message: format!("the file is {size} bytes, more than the {limit} bytes {kind} may have"),
     };
     let size = std::fs::metadata(path).map_err(io_error)?.len();
-    if size > MAX_FILE_BYTES {
+    if size > limit {
         return Err(too_large(size));
     }
     let mut bytes = Vec::new();
     std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
         .map_err(io_error)?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
+    if bytes.len() as u64 > limit {
         return Err(Error::Parse {
             path: path.to_path_buf(),
             line: 0,
             message: format!(
-                "more than the {MAX_FILE_BYTES} bytes a pose file may have (a device or a \
-                 stream that does not end?)"
+                "more than the {limit} bytes {kind} may have (a device or a stream that does \
+                 not end?)"
             ),
         });
     }
@@ -439,8 +443,9 @@ pub fn parse_poses_with(text: &str, path: &Path, options: &ReadOptions) -> Resul
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     // Old Mac files end their lines with a carriage return alone.
     let unix;
-    let text = if text.contains('\r') && !text.contains('\n') {
-        unix = text.replace('\r', "\n");
+    let lone_cr = text.contains('\r') && text.replace("\r\n", "").contains('\r');
+    let text = if lone_cr {
+        unix = text.replace("\r\n", "\n").replace('\r', "\n");
         unix.as_str()
     } else {
         text

@@ -14,6 +14,46 @@ use super::read::{
 };
 use crate::error::Result;
 
+/// Column names every table layout knows.
+const POSE_COLUMNS: [&str; 20] = [
+    "t",
+    "time",
+    "timestamp",
+    "stamp",
+    "x",
+    "y",
+    "z",
+    "tx",
+    "ty",
+    "tz",
+    "qx",
+    "qy",
+    "qz",
+    "qw",
+    "rx",
+    "ry",
+    "rz",
+    "roll",
+    "pitch",
+    "yaw",
+];
+
+/// The header's names for a message: those of pose columns, the others only counted, because
+/// a file that is no pose file (named by a session from elsewhere) is nobody's business.
+fn known_names(names: &[String]) -> String {
+    let known: Vec<&str> = names
+        .iter()
+        .map(String::as_str)
+        .filter(|n| POSE_COLUMNS.contains(n))
+        .collect();
+    let others = names.len() - known.len();
+    match (known.is_empty(), others) {
+        (true, _) => format!("{others} columns, none of them a pose column"),
+        (false, 0) => shorten(&known.join(", ")),
+        (false, _) => format!("{} and {others} other columns", shorten(&known.join(", "))),
+    }
+}
+
 /// The rotation columns found.
 enum Rotation {
     Quaternion([usize; 4]),
@@ -61,7 +101,7 @@ pub(crate) fn parse(
                 header_line,
                 format!(
                     "the header ({}) has no translation columns: name them x y z or tx ty tz",
-                    shorten(&names.join(", "))
+                    known_names(&names)
                 ),
             ));
         }
@@ -83,7 +123,7 @@ pub(crate) fn parse(
                 "the header ({}) has no rotation columns: name them qx qy qz qw (quaternion), \
                  rx ry rz (rotation vector, radians) or roll pitch yaw (Euler angles, see \
                  --euler-order and --angles)",
-                shorten(&names.join(", "))
+                known_names(&names)
             ),
         ));
     };

@@ -268,9 +268,21 @@ fn opencv(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<Stampe
         Role::Hand => "T1_",
         Role::Eye => "T2_",
     };
-    let paired = entries
-        .keys()
-        .any(|k| k.as_str().is_some_and(|k| k.starts_with("T1_")));
+    let has = |prefix: &str| {
+        entries
+            .keys()
+            .any(|k| k.as_str().is_some_and(|k| k.starts_with(prefix)))
+    };
+    let paired = has("T1_");
+    if has("T2_") && !paired {
+        return Err(parse_error(
+            path,
+            1,
+            "the file holds T2_k (eye) matrices but no T1_k (hand) ones: give the hand poses \
+             too (T1_0, T1_1, …)"
+                .into(),
+        ));
+    }
     let mut key_lines = std::collections::HashMap::new();
     for (index, text_line) in text.lines().enumerate() {
         if let Some((key, _)) = text_line.split_once(':') {

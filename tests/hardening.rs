@@ -1241,3 +1241,28 @@ fn extreme_tolerances_and_thresholds_print_short() {
     assert!(text.contains("after θt = 1e-300°"), "{text}");
     assert!(!text.contains("00000000000000000000"), "{text}");
 }
+
+#[test]
+fn synth_writes_no_recording_its_gaps_have_swallowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(
+        &[
+            "synth",
+            "--real-like",
+            "--out",
+            ".",
+            "--gaps",
+            "100",
+            "--duration",
+            "5",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("leave 501 hand and 0 eye poses") && stderr.contains("use fewer --gaps"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("eye.csv").exists());
+}

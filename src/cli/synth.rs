@@ -241,6 +241,15 @@ fn real_like(args: &Args, config: SynthConfig) -> Result<()> {
             ..StreamConfig::default()
         },
     );
+    // Gaps can swallow a short recording whole: write nothing that cannot be calibrated.
+    let (hand_count, eye_count) = (streams.hand.poses.len(), streams.eye.poses.len());
+    anyhow::ensure!(
+        hand_count >= 3 && eye_count >= 3,
+        "--gaps {} in {} s leave {hand_count} hand and {eye_count} eye poses, and a recording \
+         needs at least 3 of each: use fewer --gaps or a longer --duration",
+        args.gaps,
+        args.duration
+    );
     // Metres, and the eye poses the way ETH's and camodocal's files hold them.
     let metres = |pose: &nalgebra::Isometry3<f64>| {
         let mut pose = *pose;

@@ -1240,6 +1240,26 @@ fn extreme_tolerances_and_thresholds_print_short() {
     assert!(text.contains("1.000e308°"), "{text}");
     assert!(text.contains("after θt = 1e-300°"), "{text}");
     assert!(!text.contains("00000000000000000000"), "{text}");
+    // A threshold that admits nothing is named, not only the motion set.
+    let out = run(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--robust",
+            "--inlier-rotation",
+            "1e-9",
+        ],
+        d,
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--inlier-rotation / --inlier-translation may be too tight"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -230,7 +230,9 @@ fn fit(solver: Solver, motions: &[MotionPair], mask: &[bool]) -> Result<Isometry
     let inliers = chosen(motions, mask);
     solve(solver, &inliers).map_err(|e| {
         Error::Degenerate(format!(
-            "the {} RANSAC inliers of {} motions do not determine X: {e}",
+            "the {} RANSAC inliers of {} motions do not determine X (thresholds set by \
+             --inlier-rotation / --inlier-translation may be too tight; without them the data's \
+             noise sets them): {e}",
             inliers.len(),
             motions.len()
         ))

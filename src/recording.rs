@@ -198,13 +198,12 @@ fn check_rotations(frames: &Frames, hand: &PoseStream, eye: &PoseStream) -> Resu
         let Some(first) = poses.first() else {
             return 0.0;
         };
-        let mut angles: Vec<f64> = poses
+        let angles = poses
             .iter()
             .step_by(step)
             .map(|p| first.rotation.angle_to(&p.rotation).to_degrees())
             .collect();
-        let middle = angles.len() / 2;
-        *angles.select_nth_unstable_by(middle, f64::total_cmp).1
+        crate::stats::median(angles).unwrap_or(0.0)
     };
     let h = median_angle(&frames.base_from_gripper);
     let e = median_angle(&frames.camera_from_target);

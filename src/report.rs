@@ -441,10 +441,7 @@ pub fn output_target(path: &Path) -> Result<PathBuf> {
         Ok(_) => return std::fs::canonicalize(path).map_err(|e| output_error(path, e.to_string())),
         Err(_) => {}
     }
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    let dir = folder_of(path);
     if !dir.is_dir() {
         return Err(output_error(
             path,
@@ -454,13 +451,28 @@ pub fn output_target(path: &Path) -> Result<PathBuf> {
             ),
         ));
     }
-    // A folder that takes no new file (read-only, /sys, /proc) is found now, not after the
-    // calculation; the probe is removed when dropped.
+    Ok(path.to_path_buf())
+}
+
+/// [`output_target`], and whether its folder takes a new file (read-only, /sys, /proc): what
+/// the command line checks before a calculation, so that it does not end in a failed write.
+/// The probe file is removed when dropped; `write_atomic` needs none, its temporary file is
+/// the test.
+pub fn check_output(path: &Path) -> Result<()> {
+    let target = output_target(path)?;
+    let dir = folder_of(&target);
     output_builder()
         .prefix(".handeye-probe.")
         .tempfile_in(dir)
         .map_err(|e| output_error(path, format!("cannot write beside it: {e}")))?;
-    Ok(path.to_path_buf())
+    Ok(())
+}
+
+/// The folder a file is in (`.` for a bare name).
+fn folder_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
 }
 
 /// Temporary files of runs killed before they renamed them are removed after this long.
@@ -470,10 +482,7 @@ const STALE_TEMPORARY: std::time::Duration = std::time::Duration::from_secs(600)
 /// it, named `.{name}.XXXXXX.handeye-tmp{suffix}`, so that the leftovers of a killed run are
 /// recognised and removed by the next write of the same output.
 pub fn output_temporary(target: &Path, suffix: &str) -> Result<tempfile::NamedTempFile> {
-    let dir = target
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    let dir = folder_of(target);
     let name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())

@@ -487,9 +487,25 @@ impl HandeyeApp {
                 })
             }
             Role::Truth => {
-                return match report::read_truth(path, self.settings.config.conventions.setup)
-                    .and_then(|x| Ok((x, InputFile::new("truth", path)?)))
-                {
+                // The bytes already read: hashed and parsed once.
+                let setup = self.settings.config.conventions.setup;
+                let truth = match &once {
+                    Ok((record, Some(text))) => report::parse_truth(text, path, setup)
+                        .map(|x| {
+                            let record = InputFile {
+                                role: "truth",
+                                ..record.clone()
+                            };
+                            (x, record)
+                        })
+                        .map_err(|e| e.to_string()),
+                    Ok((_, None)) => Err(format!(
+                        "{}: is a folder: the ground truth is a JSON file",
+                        path.display()
+                    )),
+                    Err(e) => Err(e.to_string()),
+                };
+                return match truth {
                     Ok(truth) => {
                         self.truth = Some(truth);
                         self.clear_problems(About::Input(Role::Truth));

@@ -49,7 +49,7 @@ pub fn run(args: Args) -> Result<()> {
     let saving = input.hand.is_some() || input.eye.is_some() || input.samples.is_some();
     let session_out = input.session.iter().filter(|_| saving);
     for out in args.out.iter().chain(session_out) {
-        handeye::report::output_target(out)?;
+        handeye::report::check_output(out)?;
     }
     let loaded = load(&args.input, &mut config)?;
     for out in args.out.iter().chain(&args.input.session) {

@@ -128,7 +128,7 @@ pub fn run() -> ExitCode {
                     line.push_str(&cause);
                 }
             }
-            eprintln!("error: {}", visible(&line));
+            eprintln!("error: {}", pose::printable(&line));
             ExitCode::FAILURE
         }
     }
@@ -530,7 +530,7 @@ use handeye::pose::SCALE_LIMITS;
 fn parse_scale(text: &str) -> std::result::Result<f64, String> {
     let (low, high) = SCALE_LIMITS;
     match text.parse::<f64>() {
-        Ok(f) if f.is_finite() && (low..=high).contains(&f) => Ok(f),
+        Ok(f) if handeye::pose::check_scale(f).is_ok() => Ok(f),
         _ => Err(format!(
             "a scale is a positive factor from {low:e} to {high:e} (1000 turns metres into \
              millimetres)"
@@ -621,7 +621,7 @@ impl Sources {
         for unknown in session.unknown_inputs() {
             eprintln!(
                 "{}",
-                visible(&format!(
+                pose::printable(&format!(
                     "warning: {}: ignored the input {} of role \"{}\", which handeye does not \
                      use",
                     path.display(),
@@ -638,7 +638,7 @@ impl Sources {
                 .collect();
             eprintln!(
                 "{}",
-                visible(&format!(
+                pose::printable(&format!(
                     "note: the session {} reads files outside its folder: {}",
                     path.display(),
                     list.join(", ")
@@ -650,7 +650,7 @@ impl Sources {
         for check in &checks {
             match (&check.state, check.message()) {
                 (handeye::session::InputState::Missing(_), Some(m)) => missing.push(m),
-                (_, Some(m)) if !quiet => eprintln!("warning: {}", visible(&m)),
+                (_, Some(m)) if !quiet => eprintln!("warning: {}", pose::printable(&m)),
                 _ => {}
             }
         }
@@ -800,20 +800,6 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
 
 fn display(path: &Path) -> String {
     path.display().to_string()
-}
-
-/// Text for the terminal: a path or a quoted field (from a session from elsewhere) may hold a
-/// terminal's escape sequences, which are never echoed.
-fn visible(text: &str) -> String {
-    text.chars()
-        .map(|c| {
-            if c.is_control() && c != '\n' && c != '\t' {
-                '\u{fffd}'
-            } else {
-                c
-            }
-        })
-        .collect()
 }
 
 /// A progress bar, hidden when quiet (indicatif also hides it when stderr is not a terminal).

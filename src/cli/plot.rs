@@ -13,23 +13,28 @@ use super::sweep::metric_name;
 /// Bundled so that plots render the same on a machine without fonts.
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
+/// Whether a plot path names SVG (else PNG); any other extension is refused.
+pub fn is_svg(path: &Path) -> Result<bool> {
+    let extension = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match extension.as_deref() {
+        Some("svg") => Ok(true),
+        Some("png") => Ok(false),
+        _ => anyhow::bail!(
+            "--plot {}: a plot is written as .png or .svg: give the file one of these extensions",
+            path.display()
+        ),
+    }
+}
+
 /// Plots errors against codebook size, one line per metric; the truth panels appear when the
 /// sweep had a ground truth.
 pub fn plot_sweep(path: &Path, points: &[SweepPoint]) -> Result<()> {
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
     let with_truth = points.iter().any(|p| p.truth.is_some());
     let size = if with_truth { (1200, 900) } else { (1200, 460) };
-    let extension = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    let svg = match extension.as_deref() {
-        Some("svg") => true,
-        Some("png") => false,
-        _ => anyhow::bail!(
-            "{}: a plot is written as .png or .svg: give the file one of these extensions",
-            path.display()
-        ),
-    };
+    let svg = is_svg(path)?;
     // Drawn into a temporary file beside the target and renamed over it, so a crash never
     // leaves half a plot.
     let target = handeye::report::output_target(path)?;

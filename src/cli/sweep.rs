@@ -108,7 +108,7 @@ pub fn run(args: Args) -> Result<()> {
         handeye::session::refuse_same_outputs(&[("--out", &args.out), ("--plot", plot)])?;
     }
     for out in std::iter::once(&args.out).chain(&args.plot) {
-        handeye::report::output_target(out)?;
+        handeye::report::check_output(out)?;
         // A sweep reads its session, never writes it.
         if let Some(session) = &args.input.session {
             handeye::session::refuse_inputs(out, [session.as_path()])?;
@@ -119,14 +119,7 @@ pub fn run(args: Args) -> Result<()> {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;
     }
     if let Some(plot) = &args.plot {
-        let extension = plot
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase());
-        anyhow::ensure!(
-            matches!(extension.as_deref(), Some("png" | "svg")),
-            "--plot {}: a plot is written as .png or .svg: give the file one of these extensions",
-            plot.display()
-        );
+        super::plot::is_svg(plot)?;
     }
     let bar = progress(sizes.len() * metrics.len(), args.input.quiet, "sweep");
     let points = pipeline::sweep(

@@ -13,8 +13,8 @@ pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
 pub use read::{
     AngleUnit, Format, MAX_FILE_BYTES, MAX_ROTATION_VECTOR, MAX_TIMESTAMP, MAX_TRANSLATION,
     PoseStream, QuatOrder, ReadOptions, Role, SCALE_LIMITS, StampedPose, check_scale,
-    parse_file_text, parse_poses, parse_poses_with, read_bounded, read_bounded_to, read_poses,
-    read_poses_with, read_text_file, text_from_bytes,
+    parse_file_text, parse_poses, parse_poses_with, printable, read_bounded, read_bounded_to,
+    read_poses, read_poses_with, read_text_file, text_from_bytes,
 };
 pub use write::{write_poses, write_samples};
 

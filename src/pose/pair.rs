@@ -48,18 +48,14 @@ fn check_density(
 /// The median interval between consecutive timestamps.
 fn median_interval(stream: &PoseStream) -> Option<f64> {
     let times: Vec<f64> = stream.poses.iter().filter_map(|p| p.time).collect();
-    let mut gaps: Vec<f64> = times
+    let gaps = times
         .windows(2)
         .filter_map(|w| match w {
             [a, b] => Some(b - a),
             _ => None,
         })
         .collect();
-    if gaps.is_empty() {
-        return None;
-    }
-    let middle = gaps.len() / 2;
-    Some(*gaps.select_nth_unstable_by(middle, f64::total_cmp).1)
+    crate::stats::median(gaps)
 }
 
 /// Refuses streams whose time spans differ by a factor of about 1000, 10⁶ or 10⁹: one file's

@@ -393,17 +393,25 @@ pub fn parse_poses(text: &str, path: &Path, format: Option<Format>) -> Result<Po
     )
 }
 
+/// Text for a terminal: a path or a quoted field (from a session from elsewhere) may hold a
+/// terminal's escape sequences, which are never echoed; line breaks and tabs stay.
+pub fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                '\u{fffd}'
+            } else {
+                c
+            }
+        })
+        .collect()
+}
+
 /// Text from a file cut short for an error message.
 pub(crate) fn shorten(text: &str) -> String {
-    // Control characters (a terminal's escape sequences) are not echoed.
-    let visible = |t: &str| -> String {
-        t.chars()
-            .map(|c| if c.is_control() { '\u{fffd}' } else { c })
-            .collect()
-    };
     match text.char_indices().nth(MAX_QUOTE_CHARS) {
-        Some((at, _)) => format!("{}…", visible(text.get(..at).unwrap_or_default())),
-        None => visible(text),
+        Some((at, _)) => format!("{}…", printable(text.get(..at).unwrap_or_default())),
+        None => printable(text),
     }
 }
 

@@ -130,10 +130,13 @@ impl Config {
                 crate::numeric::short_number(self.theta_t_deg)
             )));
         }
-        if self.codebook == 0 {
-            return Err(InvalidParameter(
-                "the codebook size must be at least 1".into(),
-            ));
+        // One codevector selects one motion, and X needs two whose rotation axes differ.
+        if self.codebook < 2 {
+            return Err(InvalidParameter(format!(
+                "the codebook size {} is less than 2: one motion cannot fix X, which needs two \
+                 whose rotation axes differ (the paper uses 50 to 1100)",
+                self.codebook
+            )));
         }
         if self.codebook > MAX_CODEBOOK {
             return Err(InvalidParameter(format!(
@@ -142,8 +145,10 @@ impl Config {
                 self.codebook
             )));
         }
-        if self.pairs == Some(0) {
-            return Err(InvalidParameter("--pairs must be at least 1".into()));
+        if self.pairs.is_some_and(|p| p < 2) {
+            return Err(InvalidParameter(
+                "--pairs must be at least 2: X needs two motions whose rotation axes differ".into(),
+            ));
         }
         if self.pairs.is_some_and(|p| p > MAX_CODEBOOK) {
             return Err(InvalidParameter(format!(

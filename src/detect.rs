@@ -557,6 +557,18 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
     };
     let as_read = off_axis_of(EyeConvention::CameraFromTarget);
     let inverted = off_axis_of(EyeConvention::TargetFromCamera);
+    // The same for the hand stream, as if it were the camera's: given as --eye, the robot's or
+    // tracker's poses put no point steadily before a z axis, while the camera's do.
+    let hand_off_axis = |invert: bool| {
+        off_axis_deg(raw.base_from_gripper.iter().step_by(frame_stride).map(|p| {
+            if invert {
+                p.inverse().translation.vector
+            } else {
+                p.translation.vector
+            }
+        }))
+    };
+    let (hand_as_read, hand_inverted) = (hand_off_axis(false), hand_off_axis(true));
     let off_axis = |e: EyeConvention| match e {
         EyeConvention::CameraFromTarget => as_read.0,
         EyeConvention::TargetFromCamera => inverted.0,
@@ -730,7 +742,32 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
             ));
         }
     }
+    // A declaration the data contradict: the declared eye direction puts the pattern off the
+    // camera's axis, or the declared poses fit only the mounting nobody declared.
+    let declared_poses = declared.hand_poses.is_some() || declared.eye_poses.is_some();
+    if let Some((e, near, far)) = fov_says
+        && chosen.eye_poses != e
+    {
+        doubts.push(format!(
+            "read as {} (declared), the eye poses put the pattern {far:.0}° from the camera's \
+             optical axis (median), read as {} {near:.0}°: the declared eye poses look \
+             inverted",
+            chosen.eye_poses.name(),
+            e.name()
+        ));
+    }
+    if declared_poses && declared.setup.is_none() && chosen.setup != default_setup {
+        doubts.push(format!(
+            "with the declared pose directions the data fit only as {}, not as {} (the \
+             default): pass --setup {} if that is the mounting, otherwise a declared direction \
+             is wrong",
+            chosen.setup.name(),
+            default_setup.name(),
+            chosen.setup.name()
+        ));
+    }
     match (fov_says, declared.setup) {
+        (Some((e, _, _)), _) if chosen.eye_poses != e => {}
         (Some((e, near, far)), _) => reasons.push(format!(
             "read as {}, the eye poses keep the pattern {near:.0}° from the camera's optical \
              axis (median), inside its field of view; read the other way, {far:.0}°",
@@ -743,6 +780,25 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
                 .into(),
         ),
         _ => {}
+    }
+    // Swapped files: the eye poses keep the pattern in view under neither reading, and the
+    // hand poses do under one.
+    let hand_view = if in_view(hand_as_read, hand_inverted) {
+        Some(hand_as_read.0)
+    } else if in_view(hand_inverted, hand_as_read) {
+        Some(hand_inverted.0)
+    } else {
+        None
+    };
+    if let Some(near) = hand_view
+        && as_read.0.min(inverted.0) > FOV_NARROW_DEG
+    {
+        doubts.push(format!(
+            "the hand poses look like a camera's view of its pattern (a point {near:.0}° from \
+             their z axis, median) and the eye poses do not ({:.0}° either way): are --hand and \
+             --eye swapped? Swapped files give X inverted, and every other check passes",
+            as_read.0.min(inverted.0)
+        ));
     }
     if declared.setup.is_some() || declared.hand_poses.is_some() || declared.eye_poses.is_some() {
         reasons.push(format!(

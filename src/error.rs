@@ -115,9 +115,9 @@ pub enum Error {
     },
     /// The hand and eye files hold the same poses.
     #[error(
-        "the hand file {hand} and the eye file {eye} hold the same poses: give the eye poses' \
-         file (the camera's poses against the pattern) as --eye (--samples takes a file that \
-         holds both streams: OpenCV, MoveIt or easy_handeye2)"
+        "the hand input {hand} and the eye input {eye} hold the same poses: give the eye \
+         poses' file or folder (the camera's poses against the pattern) as --eye (--samples \
+         takes a file that holds both streams: OpenCV, MoveIt or easy_handeye2)"
     )]
     SameStreams {
         /// Hand file.

@@ -361,6 +361,22 @@ pub fn truth_from_json(value: &Value, path: &Path, setup: Setup) -> Result<Isome
         message,
     };
     let key = setup.result_name();
+    let other = match setup {
+        Setup::EyeInHand => Setup::EyeToHand,
+        Setup::EyeToHand => Setup::EyeInHand,
+    };
+    // A truth of the other mounting usually means the poses were read the wrong way round, not
+    // that the truth file is at fault: say so.
+    if value.get(key).is_none() && value.get(other.result_name()).is_some() {
+        return Err(json_error(format!(
+            "holds \"{}\" ({}), but the poses are read as {}, whose X is \"{key}\": if the \
+             truth's mounting is right, the pose conventions are not (check --hand-poses, \
+             --eye-poses and --setup, or leave them to detection)",
+            other.result_name(),
+            other.name(),
+            setup.name()
+        )));
+    }
     let rows = value
         .get(key)
         .and_then(|t| t.get("matrix"))
@@ -440,6 +456,18 @@ pub fn output_target(path: &Path) -> Result<PathBuf> {
         }
         Ok(_) => return std::fs::canonicalize(path).map_err(|e| output_error(path, e.to_string())),
         Err(_) => {}
+    }
+    // A link to nothing: the rename would replace the link itself, and another output naming
+    // the missing target would not be recognised as the same file.
+    if let Ok(link) = std::fs::read_link(path) {
+        return Err(output_error(
+            path,
+            format!(
+                "is a symbolic link to {}, which does not exist: create the target first or \
+                 remove the link",
+                link.display()
+            ),
+        ));
     }
     let dir = folder_of(path);
     if !dir.is_dir() {

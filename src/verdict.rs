@@ -122,6 +122,10 @@ impl Verdict {
 /// doubtful (2.3 when it does, for isotropic noise).
 const RESIDUAL_WRONG: f64 = 8.0;
 const RESIDUAL_DOUBTFUL: f64 = 4.5;
+/// The median gap between hand and eye rotation angles, as a fraction of the median angle,
+/// above which the streams do not describe one motion, and above which that is doubtful.
+const AGREEMENT_WRONG: f64 = 0.2;
+const AGREEMENT_DOUBTFUL: f64 = 0.08;
 /// X is poorly determined when the standard deviation of a rotation about one of its axes
 /// exceeds this, degrees, ...
 const ROTATION_STD_DEG: f64 = 0.5;
@@ -252,6 +256,44 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
         );
         checks.push(Check {
             name: "residuals",
+            level,
+            message,
+        });
+    }
+    // The gaps against the motions themselves: when hand and eye angles disagree by a sizeable
+    // part of the angles, the two streams do not describe one motion (radians read as degrees,
+    // another recording's file, a clock far off), and the residual check above, measured
+    // against those gaps, would pass anything.
+    let angle = median(
+        motions
+            .iter()
+            .map(|m| m.camera_j_from_camera_i.rotation.angle())
+            .collect(),
+    );
+    if let (Some(gap), Some(angle)) = (gap, angle.filter(|a| *a > 0.0)) {
+        let share = gap / angle;
+        let level = if share > AGREEMENT_WRONG {
+            Level::Wrong
+        } else if share > AGREEMENT_DOUBTFUL {
+            Level::Doubtful
+        } else {
+            Level::Good
+        };
+        let mut message = format!(
+            "the hand and eye rotation angles of a motion differ by {:.3}° in the median, {:.1} % \
+             of the median angle, {:.2}°",
+            gap.to_degrees(),
+            100.0 * share,
+            angle.to_degrees()
+        );
+        if level != Level::Good {
+            message.push_str(
+                ": the two streams do not turn together; check the angle unit (--angles), that \
+                 both files are of one recording, and the time offset",
+            );
+        }
+        checks.push(Check {
+            name: "agreement",
             level,
             message,
         });

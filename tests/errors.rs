@@ -38,6 +38,24 @@ fn cli(args: &[&str], dir: &Path) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// Five motions that all rotate about z: nothing fixes X's translation along it.
+fn motions_about_one_axis() -> Vec<handeye::motion::MotionPair> {
+    let x = Isometry3::from_parts(Translation3::new(1.0, 2.0, 3.0), UnitQuaternion::identity());
+    (1..6)
+        .map(|k| {
+            let a = Isometry3::from_parts(
+                Translation3::new(k as f64, 0.0, 0.0),
+                UnitQuaternion::from_scaled_axis(Vector3::z() * 0.3 * k as f64),
+            );
+            handeye::motion::MotionPair {
+                frames: (0, k),
+                gripper_j_from_gripper_i: a,
+                camera_j_from_camera_i: x.inverse() * a * x,
+            }
+        })
+        .collect()
+}
+
 fn recording(dir: &Path, frames: usize) {
     let out = Command::new(env!("CARGO_BIN_EXE_handeye"))
         .args(["synth", "--out", ".", "--frames", &frames.to_string()])
@@ -318,21 +336,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
         "solve/degenerate",
         Box::new(|_| {
             // Every rotation about one axis: nothing fixes X's translation along it.
-            let x =
-                Isometry3::from_parts(Translation3::new(1.0, 2.0, 3.0), UnitQuaternion::identity());
-            let motions: Vec<handeye::motion::MotionPair> = (1..6)
-                .map(|k| {
-                    let a = Isometry3::from_parts(
-                        Translation3::new(k as f64, 0.0, 0.0),
-                        UnitQuaternion::from_scaled_axis(Vector3::z() * 0.3 * k as f64),
-                    );
-                    handeye::motion::MotionPair {
-                        frames: (0, k),
-                        gripper_j_from_gripper_i: a,
-                        camera_j_from_camera_i: x.inverse() * a * x,
-                    }
-                })
-                .collect();
+            let motions = motions_about_one_axis();
             handeye::solve::solve(handeye::solve::Solver::Daniilidis, &motions)
                 .unwrap_err()
                 .to_string()
@@ -341,12 +345,21 @@ fn cases() -> BTreeMap<&'static str, Case> {
     add(
         "robust/no-pair",
         Box::new(|_| {
-            let mut config = Config {
-                codebook: 1,
-                ..Config::default()
+            // Every axis the same: no two motions make a hypothesis.
+            let motions = motions_about_one_axis();
+            let noise = handeye::solve::robust::Noise {
+                rotation: 0.001,
+                translation: 0.001,
             };
-            config.robust.enabled = true;
-            calibrate(&synthetic(30), &config, Method::Vq)
+            handeye::solve::robust::ransac(
+                handeye::solve::Solver::Daniilidis,
+                &motions,
+                &handeye::solve::robust::RobustConfig::default(),
+                noise,
+                1,
+            )
+            .unwrap_err()
+            .to_string()
         }),
     );
     add(
@@ -362,7 +375,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
         "params/codebook",
         Box::new(|_| {
             invalid(Config {
-                codebook: 0,
+                codebook: 1,
                 ..Config::default()
             })
         }),
@@ -398,6 +411,17 @@ fn cases() -> BTreeMap<&'static str, Case> {
         Box::new(|d| {
             std::fs::write(d.join("truth.json"), "{}").unwrap();
             handeye::report::read_truth(&d.join("truth.json"), handeye::pose::Setup::EyeInHand)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
+        "truth/other-setup",
+        Box::new(|d| {
+            let text =
+                r#"{"gripper_from_camera": {"matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}"#;
+            std::fs::write(d.join("truth.json"), text).unwrap();
+            handeye::report::read_truth(&d.join("truth.json"), handeye::pose::Setup::EyeToHand)
                 .unwrap_err()
                 .to_string()
         }),
@@ -738,6 +762,13 @@ fn cases() -> BTreeMap<&'static str, Case> {
         }),
     );
     add(
+        "synth/exists",
+        Box::new(|d| {
+            recording(d, 20);
+            cli(&["synth", "--out", "."], d)
+        }),
+    );
+    add(
         "output/plot-extension",
         Box::new(|d| {
             recording(d, 20);
@@ -975,6 +1006,14 @@ fn cases() -> BTreeMap<&'static str, Case> {
             let mut permissions = std::fs::metadata(&path).unwrap().permissions();
             permissions.set_readonly(true);
             std::fs::set_permissions(&path, permissions).unwrap();
+            write(&path)
+        }),
+    );
+    add(
+        "output/dangling-link",
+        Box::new(move |d| {
+            let path = d.join("link.json");
+            std::os::unix::fs::symlink(d.join("missing/result.json"), &path).unwrap();
             write(&path)
         }),
     );

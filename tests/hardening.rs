@@ -1286,3 +1286,223 @@ fn synth_writes_no_recording_its_gaps_have_swallowed() {
     );
     assert!(!dir.path().join("eye.csv").exists());
 }
+
+/// `calibrate` in `dir` with extra arguments; the exit code, and stdout (the summary with the
+/// verdict) followed by stderr.
+fn calibrate_with(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let out = run(&[&["calibrate"], args].concat(), dir);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
+    )
+}
+
+#[test]
+fn swapped_hand_and_eye_files_are_doubted() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 60);
+    let (code, stderr) = calibrate_with(d, &["--hand", "hand.tum", "--eye", "eye.tum"]);
+    assert_eq!(code, Some(0));
+    assert!(stderr.contains("verdict: good"), "{stderr}");
+    assert!(!stderr.contains("swapped"), "{stderr}");
+    // Swapped, the same data fit X inverted exactly; only the view of the pattern tells.
+    let (code, stderr) = calibrate_with(d, &["--hand", "eye.tum", "--eye", "hand.tum"]);
+    assert_eq!(code, Some(0));
+    assert!(stderr.contains("verdict: doubtful"), "{stderr}");
+    assert!(stderr.contains("are --hand and --eye swapped?"), "{stderr}");
+}
+
+/// The hand file as a table of Euler angles (zyx), in degrees or radians.
+fn euler_table(dir: &Path, degrees: bool) {
+    let text = std::fs::read_to_string(dir.join("hand.tum")).unwrap();
+    let mut table = String::from("t,x,y,z,roll,pitch,yaw\n");
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|f| f.parse().unwrap())
+            .collect();
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            v[7], v[4], v[5], v[6],
+        ));
+        let (roll, pitch, yaw) = q.euler_angles();
+        let angle = |a: f64| if degrees { a.to_degrees() } else { a };
+        table.push_str(&format!(
+            "{},{},{},{},{},{},{}\n",
+            v[0],
+            v[1],
+            v[2],
+            v[3],
+            angle(roll),
+            angle(pitch),
+            angle(yaw)
+        ));
+    }
+    std::fs::write(dir.join("hand.csv"), table).unwrap();
+}
+
+#[test]
+fn euler_angles_in_the_wrong_unit_are_named_and_the_verdict_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 60);
+    euler_table(d, true);
+    let (code, stderr) = calibrate_with(d, &["--hand", "hand.csv", "--eye", "eye.tum"]);
+    assert_eq!(code, Some(0));
+    assert!(stderr.contains("verdict: good"), "{stderr}");
+    assert!(!stderr.contains("--angles"), "{stderr}");
+    // Degrees read as radians: the hand turns at random, and the angles no longer agree.
+    let (code, stderr) = calibrate_with(
+        d,
+        &["--hand", "hand.csv", "--eye", "eye.tum", "--angles", "rad"],
+    );
+    assert_eq!(code, Some(0));
+    assert!(
+        stderr.contains(
+            "more than a full turn in radians: the angles look like degrees; pass \
+                         --angles deg"
+        ),
+        "{stderr}"
+    );
+    assert!(stderr.contains("verdict: wrong"), "{stderr}");
+    assert!(
+        stderr.contains("wrong (agreement): the hand and eye rotation angles of a motion differ"),
+        "{stderr}"
+    );
+    // Radians read as degrees: rotations of a few degrees at most.
+    euler_table(d, false);
+    let (_, stderr) = calibrate_with(d, &["--hand", "hand.csv", "--eye", "eye.tum"]);
+    assert!(
+        stderr.contains("every Euler angle is within ±π") && stderr.contains("pass --angles rad"),
+        "{stderr}"
+    );
+    // The hand hardly turns while the eye does: refused, after the hint.
+    assert!(
+        stderr.contains("one file's rotations are not what they seem"),
+        "{stderr}"
+    );
+    let (_, stderr) = calibrate_with(
+        d,
+        &["--hand", "hand.csv", "--eye", "eye.tum", "--angles", "rad"],
+    );
+    assert!(stderr.contains("verdict: good"), "{stderr}");
+}
+
+#[test]
+fn a_declared_eye_direction_the_data_contradict_is_doubted_and_the_truth_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 60);
+    let wrong = [
+        "--hand",
+        "hand.tum",
+        "--eye",
+        "eye.tum",
+        "--eye-poses",
+        "target_from_camera",
+    ];
+    let (code, stderr) = calibrate_with(d, &wrong);
+    assert_eq!(code, Some(0));
+    assert!(stderr.contains("verdict: doubtful"), "{stderr}");
+    assert!(
+        stderr.contains("the declared eye poses look inverted"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("the data fit only as eye-to-hand, not as eye-in-hand"),
+        "{stderr}"
+    );
+    let (code, stderr) = calibrate_with(d, &[&wrong[..], &["--truth", "truth.json"]].concat());
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains(
+            "holds \"gripper_from_camera\" (eye-in-hand), but the poses are read as \
+                         eye-to-hand"
+        ),
+        "{stderr}"
+    );
+    // Declared with the mounting, nothing is left to doubt but the view.
+    let (_, stderr) = calibrate_with(d, &[&wrong[..], &["--setup", "eye-to-hand"]].concat());
+    assert!(!stderr.contains("fit only as"), "{stderr}");
+}
+
+#[test]
+fn synth_does_not_replace_a_recording_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 30);
+    let before = std::fs::read(d.join("hand.tum")).unwrap();
+    let out = run(&["synth", "--out", ".", "--frames", "40", "--seed", "9"], d);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("already holds hand.tum, eye.tum, truth.json")
+            && stderr.contains("--force"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(d.join("hand.tum")).unwrap(), before);
+    let out = run(
+        &[
+            "synth", "--out", ".", "--frames", "40", "--seed", "9", "--force",
+        ],
+        d,
+    );
+    assert!(out.status.success());
+    assert_ne!(std::fs::read(d.join("hand.tum")).unwrap(), before);
+}
+
+#[test]
+fn an_output_that_is_a_link_to_nothing_is_refused_and_the_link_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 30);
+    std::os::unix::fs::symlink(d.join("elsewhere.json"), d.join("r.json")).unwrap();
+    let (code, stderr) = calibrate_with(
+        d,
+        &["--hand", "hand.tum", "--eye", "eye.tum", "--out", "r.json"],
+    );
+    assert_eq!(code, Some(1));
+    assert!(stderr.contains("which does not exist"), "{stderr}");
+    assert!(
+        std::fs::symlink_metadata(d.join("r.json"))
+            .unwrap()
+            .is_symlink()
+    );
+    assert!(!d.join("elsewhere.json").exists());
+    // Two outputs, one a link to the other's file: one file, refused.
+    std::fs::write(d.join("elsewhere.json"), "{}").unwrap();
+    let (code, stderr) = calibrate_with(
+        d,
+        &[
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--out",
+            "r.json",
+            "--session",
+            "elsewhere.json",
+        ],
+    );
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains("the second would overwrite the first"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_codebook_of_one_is_refused_by_its_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 30);
+    for flag in ["--codebook", "--pairs"] {
+        let (code, stderr) =
+            calibrate_with(d, &["--hand", "hand.tum", "--eye", "eye.tum", flag, "1"]);
+        assert_eq!(code, Some(1));
+        assert!(
+            stderr.contains("is less than 2") || stderr.contains("must be at least 2"),
+            "{flag}: {stderr}"
+        );
+    }
+}

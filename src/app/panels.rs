@@ -481,7 +481,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         let label = ui.label("Codebook");
         ui.horizontal(|ui| {
             ui.add(
-                egui::Slider::new(&mut config.codebook, 1..=max_codebook.max(2))
+                egui::Slider::new(&mut config.codebook, 2..=max_codebook.max(2))
                     .logarithmic(true)
                     .show_value(false),
             )
@@ -489,7 +489,7 @@ fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 "Up to the {max_codebook} motions left after pre-selection"
             ));
             let field = ui
-                .add(egui::DragValue::new(&mut config.codebook).range(1..=max_codebook.max(1)))
+                .add(egui::DragValue::new(&mut config.codebook).range(2..=max_codebook.max(2)))
                 .labelled_by(label.id)
                 .on_hover_text("Drag, or double-click and type (Ctrl+2)");
             focus_on(&field, super::help::Field::Codebook);

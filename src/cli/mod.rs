@@ -735,8 +735,19 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let eye = parse(eye_path, eye_text.as_deref(), &sources.reading.eye)
         .context("reading the eye poses")?;
     let (hand_count, eye_count) = (hand.poses.len(), eye.poses.len());
-    let recording = handeye::recording::prepare(hand, eye, config, &sources.interpretation)
-        .context("pairing hand and eye poses")?;
+    // What the readers noticed often explains why pairing fails (an angle unit): said first.
+    let read_warnings: Vec<String> = hand.warnings.iter().chain(&eye.warnings).cloned().collect();
+    let recording = match handeye::recording::prepare(hand, eye, config, &sources.interpretation) {
+        Ok(recording) => recording,
+        Err(error) => {
+            if !input.quiet {
+                for warning in &read_warnings {
+                    eprintln!("warning: {warning}");
+                }
+            }
+            return Err(error).context("pairing hand and eye poses");
+        }
+    };
     config.conventions = recording.conventions;
     let mut reading = sources.reading;
     reading.hand.scale *= recording.hand_scale;

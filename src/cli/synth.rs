@@ -69,6 +69,9 @@ pub struct Args {
     /// With --real-like: intervals without eye poses.
     #[arg(long, default_value_t = 4)]
     gaps: usize,
+    /// Replace the recording files if DIR already holds them.
+    #[arg(long)]
+    force: bool,
 }
 
 /// Longest --real-like recording, seconds (an hour at 100 Hz is 360,000 hand poses).
@@ -200,6 +203,7 @@ pub fn run(args: Args) -> Result<()> {
         ),
     );
     let truth = report::truth_json(&synthetic.x, &Config::default());
+    refuse_existing(&args, &["hand.tum", "eye.tum", "truth.json"])?;
     report::write_atomic(&args.out.join("hand.tum"), hand.as_bytes())?;
     report::write_atomic(&args.out.join("eye.tum"), eye.as_bytes())?;
     report::write_atomic(
@@ -277,6 +281,7 @@ fn real_like(args: &Args, config: SynthConfig) -> Result<()> {
     let mut truth = report::truth_json(&metres(&streams.x), &Config::default());
     // This recording is in metres, and so is its X.
     truth["units"]["translation"] = serde_json::json!("m");
+    refuse_existing(args, &["hand.csv", "eye.csv", "truth.json"])?;
     report::write_atomic(
         &args.out.join("hand.csv"),
         write_poses(Format::Csv, &hand)?.as_bytes(),
@@ -296,6 +301,23 @@ fn real_like(args: &Args, config: SynthConfig) -> Result<()> {
         eye.len(),
         args.clock_offset,
         args.out.display()
+    );
+    Ok(())
+}
+
+/// A recording is often the only copy of a measurement: replacing one takes --force.
+fn refuse_existing(args: &Args, names: &[&str]) -> Result<()> {
+    let existing: Vec<&str> = names
+        .iter()
+        .copied()
+        .filter(|name| std::fs::symlink_metadata(args.out.join(name)).is_ok())
+        .collect();
+    anyhow::ensure!(
+        args.force || existing.is_empty(),
+        "{} already holds {}: synth does not replace a recording; give another --out, or pass \
+         --force to replace them",
+        args.out.display(),
+        existing.join(", ")
     );
     Ok(())
 }

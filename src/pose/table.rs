@@ -150,6 +150,9 @@ pub(crate) fn parse(
         ));
     }
     let mut poses = Vec::new();
+    // The largest Euler angle and its line: the angle unit is the easiest flag to get wrong,
+    // and the numbers tell degrees from radians in most recordings.
+    let mut largest_angle = (0.0f64, 0usize);
     for (line, content) in lines {
         let fields = split(content);
         if fields.len() != names.len() {
@@ -195,11 +198,15 @@ pub(crate) fn parse(
                 rotation_vector(Vector3::new(value(a)?, value(b)?, value(c)?))
                     .map_err(|message| parse_error(path, line, message))?
             }
-            Rotation::Euler([roll, pitch, yaw]) => euler(
-                [value(roll)?, value(pitch)?, value(yaw)?],
-                options.euler_order,
-                options.angle_unit,
-            ),
+            Rotation::Euler([roll, pitch, yaw]) => {
+                let angles = [value(roll)?, value(pitch)?, value(yaw)?];
+                for angle in angles {
+                    if angle.abs() > largest_angle.0 {
+                        largest_angle = (angle.abs(), line);
+                    }
+                }
+                euler(angles, options.euler_order, options.angle_unit)
+            }
         };
         super::read::room_for_another(poses.len(), path, line)?;
         poses.push(StampedPose {
@@ -209,8 +216,37 @@ pub(crate) fn parse(
             key: None,
         });
     }
+    if let Rotation::Euler(_) = rotation {
+        let (largest, line) = largest_angle;
+        let turn = std::f64::consts::TAU + 1e-6;
+        match options.angle_unit {
+            AngleUnit::Radians if largest > turn => warnings.push(format!(
+                "{}:{line}: an Euler angle of {} is more than a full turn in radians: the angles \
+                 look like degrees; pass --angles deg",
+                path.display(),
+                crate::numeric::fixed(largest, 2)
+            )),
+            AngleUnit::Degrees
+                if poses.len() >= MIN_POSES_FOR_UNIT_HINT
+                    && largest > 0.0
+                    && largest <= std::f64::consts::PI + 1e-6 =>
+            {
+                warnings.push(format!(
+                    "{}: every Euler angle is within ±π (the largest {} at line {line}), read as \
+                     degrees: if they are radians, pass --angles rad",
+                    path.display(),
+                    crate::numeric::fixed(largest, 4)
+                ));
+            }
+            _ => {}
+        }
+    }
     Ok((poses, warnings))
 }
+
+/// Poses from which Euler angles all within ±π suggest radians read as degrees: a recording
+/// this long that turns less than 3.2° about every axis is unusual.
+const MIN_POSES_FOR_UNIT_HINT: usize = 10;
 
 /// The rotation of Euler angles about x, y and z, composed in `order` (leftmost factor first:
 /// `zyx` is Rz Ry Rx).

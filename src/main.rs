@@ -1,6 +1,7 @@
 //! The `handeye` command: argument parsing and dispatch only; the work is in the library.
-//! With no arguments it opens the app.
+//! With no arguments it opens the app (the cargo feature `gui`, on by default).
 
+#[cfg(feature = "gui")]
 mod app;
 mod cli;
 

@@ -38,6 +38,54 @@ const SAMPLE_HAND: &str = include_str!("../../sample_data/synth108/hand.tum");
 const SAMPLE_EYE: &str = include_str!("../../sample_data/synth108/eye.tum");
 const SAMPLE_TRUTH: &str = include_str!("../../sample_data/synth108/truth.json");
 
+/// What `handeye gui` opens the window with.
+#[derive(Debug, Default, Clone)]
+pub struct Launch {
+    /// Hand poses instead of the bundled sample.
+    pub hand: Option<PathBuf>,
+    /// Eye poses instead of the bundled sample.
+    pub eye: Option<PathBuf>,
+    /// A ground truth.
+    pub truth: Option<PathBuf>,
+    /// Follow the hand and eye files as they grow.
+    pub follow: bool,
+}
+
+/// Opens the window and returns when it is closed. The app's own process set-up happens here,
+/// not in the command line: the panic hook that saves the session, the autosave slot and the
+/// calculation threads at a lower priority.
+pub fn launch(launch: Launch) -> anyhow::Result<()> {
+    let slot = session::Slot::default();
+    session::install_panic_hook(slot.clone());
+    worker::configure_threads();
+    let initial = Initial {
+        hand: launch.hand,
+        eye: launch.eye,
+        truth: launch.truth,
+        follow: launch.follow,
+        autosave: session::default_autosave_path().map(|path| (path, slot)),
+    };
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("handeye: hand-eye calibration")
+            .with_inner_size([1400.0, 900.0])
+            .with_min_inner_size([900.0, 600.0])
+            .with_drag_and_drop(true),
+        ..Default::default()
+    };
+    eframe::run_native(
+        "handeye",
+        options,
+        Box::new(|cc| Ok(Box::new(HandeyeApp::new(cc, initial)))),
+    )
+    .map_err(|e| {
+        anyhow::anyhow!(
+            "the window could not be opened ({e}): start the app on a desktop session, or use \
+             `handeye calibrate` on the command line"
+        )
+    })
+}
+
 /// Files given on the command line.
 #[derive(Debug, Default, Clone)]
 pub struct Initial {

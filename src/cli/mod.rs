@@ -55,9 +55,11 @@ enum Command {
     /// Write a synthetic hand-held sequence with a known X.
     Synth(synth::Args),
     /// Open the app (the default with no arguments), optionally with files.
+    #[cfg(feature = "gui")]
     Gui(GuiArgs),
 }
 
+#[cfg(feature = "gui")]
 #[derive(clap::Args, Default)]
 struct GuiArgs {
     /// Hand poses to open instead of the bundled sample.
@@ -75,37 +77,26 @@ struct GuiArgs {
 }
 
 /// Opens the window; returns when it is closed.
+#[cfg(feature = "gui")]
 fn gui(args: GuiArgs) -> Result<()> {
-    let slot = crate::app::session::Slot::default();
-    crate::app::session::install_panic_hook(slot.clone());
-    crate::app::worker::configure_threads();
-    let initial = crate::app::Initial {
+    crate::app::launch(crate::app::Launch {
         hand: args.hand,
         eye: args.eye,
         truth: args.truth,
         follow: args.follow,
-        autosave: crate::app::session::default_autosave_path().map(|path| (path, slot)),
-    };
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default()
-            .with_title("handeye: hand-eye calibration")
-            .with_inner_size([1400.0, 900.0])
-            .with_min_inner_size([900.0, 600.0])
-            .with_drag_and_drop(true),
-        ..Default::default()
-    };
-
-    eframe::run_native(
-        "handeye",
-        options,
-        Box::new(|cc| Ok(Box::new(crate::app::HandeyeApp::new(cc, initial)))),
-    )
-    .map_err(|e| {
-        anyhow::anyhow!(
-            "the window could not be opened ({e}): start the app on a desktop session, or use \
-             `handeye calibrate` on the command line"
-        )
     })
+}
+
+/// Without the app, no arguments print the commands.
+#[cfg(not(feature = "gui"))]
+fn no_window() -> Result<()> {
+    use clap::CommandFactory;
+    Cli::command().print_help()?;
+    eprintln!(
+        "\nthis handeye was built without its window (the cargo feature `gui`): use the commands \
+         above"
+    );
+    Ok(())
 }
 
 /// Runs the command line and turns an error into one line on stderr and exit code 1 (usage
@@ -135,7 +126,7 @@ pub fn run() -> ExitCode {
 }
 
 /// Runs the command line on given arguments (the first is the program name).
-#[cfg(test)]
+#[cfg(all(test, feature = "gui"))]
 pub fn run_args<I: IntoIterator<Item = T>, T: Into<std::ffi::OsString> + Clone>(
     args: I,
 ) -> Result<()> {
@@ -148,8 +139,12 @@ fn dispatch(cli: Cli) -> Result<()> {
         Some(Command::Table(args)) => table::run(args),
         Some(Command::Sweep(args)) => sweep::run(args),
         Some(Command::Synth(args)) => synth::run(args),
+        #[cfg(feature = "gui")]
         Some(Command::Gui(args)) => gui(args),
+        #[cfg(feature = "gui")]
         None => gui(GuiArgs::default()),
+        #[cfg(not(feature = "gui"))]
+        None => no_window(),
     }
 }
 

@@ -349,6 +349,14 @@ pub fn unit_flags_for(k: i32) -> String {
     flags.unwrap_or_else(|| format!("--hand-scale {}", 10f64.powi(-k)))
 }
 
+/// The warning on a unit mismatch by a power of ten, with the flags that fix it.
+pub(crate) fn unit_warning(ratio: f64, flags: &str) -> String {
+    format!(
+        "hand translations are {ratio:.4} times the eye translations along the rotation axes, \
+         where they should be equal: the units differ, pass {flags}"
+    )
+}
+
 /// Checks the streams as stored in the files: pairs them without converting the poses, with
 /// the time offset already found (`time_offset_s`), and detects the reading.
 pub fn check_streams(
@@ -781,23 +789,20 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
         ),
         _ => {}
     }
-    // Swapped files: the eye poses keep the pattern in view under neither reading, and the
-    // hand poses do under one.
-    let hand_view = if in_view(hand_as_read, hand_inverted) {
-        Some(hand_as_read.0)
-    } else if in_view(hand_inverted, hand_as_read) {
-        Some(hand_inverted.0)
-    } else {
-        None
-    };
-    if let Some(near) = hand_view
-        && as_read.0.min(inverted.0) > FOV_NARROW_DEG
+    // Swapped files: the hand poses keep a point near their z axis under one reading, as a
+    // camera keeps its pattern, and the eye poses do so at best twice as loosely.
+    let nearer = |a: (f64, f64), b: (f64, f64)| if a.0 <= b.0 { a } else { b };
+    let hand_best = nearer(hand_as_read, hand_inverted);
+    let eye_best = nearer(as_read, inverted);
+    if hand_best.0 <= FOV_NARROW_DEG
+        && hand_best.1 <= FOV_EDGE_DEG
+        && eye_best.0 >= 2.0 * hand_best.0.max(1.0)
     {
         doubts.push(format!(
-            "the hand poses look like a camera's view of its pattern (a point {near:.0}° from \
-             their z axis, median) and the eye poses do not ({:.0}° either way): are --hand and \
-             --eye swapped? Swapped files give X inverted, and every other check passes",
-            as_read.0.min(inverted.0)
+            "the hand poses look like a camera's view of its pattern (a point {:.0}° from their \
+             z axis, median) and the eye poses less so ({:.0}°): are --hand and --eye swapped? \
+             Swapped files give X inverted, and every other check passes",
+            hand_best.0, eye_best.0
         ));
     }
     if declared.setup.is_some() || declared.hand_poses.is_some() || declared.eye_poses.is_some() {
@@ -867,10 +872,7 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
     }
     let flags_for_units = ratio.and_then(unit_flags);
     if let (Some(r), Some(f)) = (ratio, &flags_for_units) {
-        warnings.push(format!(
-            "hand translations are {r:.4} times the eye translations along the rotation axes, \
-             where they should be equal: the units differ, pass {f}"
-        ));
+        warnings.push(unit_warning(r, f));
     } else if let Some(r) = ratio.filter(|r| !(0.5..2.0).contains(r)) {
         warnings.push(format!(
             "hand translations are {r:.3} times the eye translations along the rotation axes, \

@@ -287,6 +287,10 @@ pub fn prepare(
             if power < 0 { "eye" } else { "hand" },
         ));
     }
+    // Streams in different time units have no offset to find: said as what it is.
+    if config.time_offset == TimeOffset::Auto && hand.has_times() && eye.has_times() {
+        crate::pose::check_time_units(&hand, &eye)?;
+    }
     let alignment = match config.time_offset {
         TimeOffset::Auto => Some(timing::estimate_offset(
             &hand,
@@ -297,7 +301,33 @@ pub fn prepare(
         _ => None,
     };
     let offset = alignment.map(|a| a.offset_s).or(given_offset);
-    let detection = detect_at(&hand, &eye, config, how, offset, unit);
+    let mut detection = detect_at(&hand, &eye, config, how, offset, unit);
+    // The flags fix the numbers as they are in the files; after given units or scales the
+    // streams were already scaled, and the same advice would go round in a circle.
+    if !how.fix_units
+        && let Some(d) = detection.as_mut()
+        && let (Some(ratio), Some(flags)) = (d.unit_ratio, d.unit_flags.clone())
+    {
+        let (larger, smaller, factor) = if ratio >= 1.0 {
+            ("hand", "eye", ratio)
+        } else {
+            ("eye", "hand", 1.0 / ratio)
+        };
+        let factor = crate::numeric::fixed(factor, 1);
+        let advice = format!(
+            "other --hand-units/--eye-units (or --hand-scale/--eye-scale): with the ones given, \
+             the {larger} translations are still {factor} times the {smaller} ones"
+        );
+        let old = detect::unit_warning(ratio, &flags);
+        for warning in d.warnings.iter_mut().filter(|w| **w == old) {
+            *warning = format!(
+                "after the units or scales given, the {larger} translations are {factor} times \
+                 the {smaller} ones along the rotation axes, where they should be equal: check \
+                 the units against the files (the same for both, when both are in one)"
+            );
+        }
+        d.unit_flags = Some(advice);
+    }
     let conventions = detection
         .as_ref()
         .map_or(how.declared.with_defaults(), |d| d.chosen);

@@ -354,6 +354,39 @@ pub fn parse_truth(text: &str, path: &Path, setup: Setup) -> Result<Isometry3<f6
     truth_from_json(&value, path, setup)
 }
 
+/// The length unit a ground-truth or result JSON states (`"units": {"translation": "mm"}`),
+/// when it is one handeye converts: mm or m.
+pub fn stated_truth_unit(text: &str) -> Option<&'static str> {
+    let value = serde_json::from_str::<Value>(text).ok()?;
+    match value.get("units")?.get("translation")?.as_str()? {
+        "mm" => Some("mm"),
+        "m" => Some("m"),
+        _ => None,
+    }
+}
+
+/// The truth in the recording's length unit when it states another (a truth in mm against a
+/// recording in metres), with a note saying so; otherwise as it is. A truth without a stated
+/// unit is taken to be in the recording's.
+pub fn truth_in_unit(
+    truth: Isometry3<f64>,
+    stated: Option<&str>,
+    unit: Option<&str>,
+) -> (Isometry3<f64>, Option<String>) {
+    let factor = match (stated, unit) {
+        (Some("mm"), Some("m")) => 1e-3,
+        (Some("m"), Some("mm")) => 1e3,
+        _ => return (truth, None),
+    };
+    let mut converted = truth;
+    converted.translation.vector *= factor;
+    let (stated, unit) = (stated.unwrap_or_default(), unit.unwrap_or_default());
+    let note = format!(
+        "the truth's translation is in {stated}, the recording's in {unit}: compared in {unit}"
+    );
+    (converted, Some(note))
+}
+
 /// The X of a parsed ground-truth or result JSON; `path` names the source in errors.
 pub fn truth_from_json(value: &Value, path: &Path, setup: Setup) -> Result<Isometry3<f64>> {
     let json_error = |message: String| Error::Json {
@@ -494,6 +527,70 @@ pub fn check_output(path: &Path) -> Result<()> {
         .tempfile_in(dir)
         .map_err(|e| output_error(path, format!("cannot write beside it: {e}")))?;
     Ok(())
+}
+
+/// What an output is, to tell a file of the same kind (replaced) from any other (kept).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputKind {
+    /// A result JSON (`calibrate --out`, Export).
+    Result,
+    /// A session JSON.
+    Session,
+    /// The sweep's CSV.
+    SweepCsv,
+    /// The sweep's plot, PNG or SVG.
+    Plot,
+}
+
+/// Refuses to replace an existing file that is not handeye's output of this kind: an output
+/// name mistyped as a pose file or a document should not cost that file. Empty files and
+/// handeye's own outputs are replaced; nothing is read past the first 16 MiB.
+pub fn refuse_foreign(path: &Path, kind: OutputKind) -> Result<()> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    if !meta.is_file() || meta.len() == 0 {
+        return Ok(());
+    }
+    let limit = crate::session::MAX_SESSION_BYTES as u64;
+    let mut head = Vec::new();
+    {
+        use std::io::Read as _;
+        let file = std::fs::File::open(path).map_err(|e| output_error(path, e.to_string()))?;
+        file.take(limit)
+            .read_to_end(&mut head)
+            .map_err(|e| output_error(path, e.to_string()))?;
+    }
+    let json_with = |key: &str| {
+        serde_json::from_slice::<Value>(&head)
+            .ok()
+            .is_some_and(|v| v.get(key).is_some())
+    };
+    let ours = match kind {
+        OutputKind::Result => json_with("conventions"),
+        OutputKind::Session => json_with("handeye_session"),
+        OutputKind::SweepCsv => head.starts_with(b"metric,codebook,used,"),
+        OutputKind::Plot => {
+            head.starts_with(b"\x89PNG")
+                || String::from_utf8_lossy(&head[..head.len().min(4096)]).contains("<svg")
+        }
+    };
+    if ours {
+        return Ok(());
+    }
+    Err(output_error(
+        path,
+        format!(
+            "exists and is not a {} of handeye's, and handeye does not replace other files: \
+             choose another name, or remove it first",
+            match kind {
+                OutputKind::Result => "result JSON",
+                OutputKind::Session => "session",
+                OutputKind::SweepCsv => "sweep CSV",
+                OutputKind::Plot => "plot",
+            }
+        ),
+    ))
 }
 
 /// The folder a file is in (`.` for a bare name).

@@ -208,9 +208,11 @@ impl Session {
             .map_err(|e| Error::InvalidParameter(format!("the session cannot be written: {e}")))
     }
 
-    /// Writes the session atomically, refusing to write over one of its inputs.
+    /// Writes the session atomically, refusing to write over one of its inputs or over a file
+    /// that is not a session.
     pub fn save(&self, path: &Path) -> Result<()> {
         refuse_inputs(path, self.inputs.iter().map(|i| i.path.as_path()))?;
+        crate::report::refuse_foreign(path, crate::report::OutputKind::Session)?;
         let text = self.to_json()?;
         write_atomic(path, text.as_bytes())
     }

@@ -122,6 +122,9 @@ impl Verdict {
 /// doubtful (2.3 when it does, for isotropic noise).
 const RESIDUAL_WRONG: f64 = 8.0;
 const RESIDUAL_DOUBTFUL: f64 = 4.5;
+/// The camera-to-pattern distances, metres, within which a given unit is plausible: an
+/// endoscope's few millimetres to a room camera's metres.
+const GIVEN_UNIT_METRES: (f64, f64) = (0.002, 20.0);
 /// The median gap between hand and eye rotation angles, as a fraction of the median angle,
 /// above which the streams do not describe one motion, and above which that is doubtful.
 const AGREEMENT_WRONG: f64 = 0.2;
@@ -217,6 +220,29 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
             level: Level::Wrong,
             message: format!("the hand and eye translations are in different units: pass {flags}"),
         });
+    }
+    // A given unit the camera's distance from its pattern makes implausible (metres given for
+    // millimetres): every length of X would be off by the factor, and nothing else shows it.
+    let units = &recording.units;
+    if units.source == crate::recording::UnitSource::Given {
+        let in_metres = match units.length {
+            Some("mm") => Some(units.camera_distance * 1e-3),
+            Some("m") => Some(units.camera_distance),
+            _ => None,
+        };
+        if let Some(metres) =
+            in_metres.filter(|d| !(GIVEN_UNIT_METRES.0..=GIVEN_UNIT_METRES.1).contains(d))
+        {
+            checks.push(Check {
+                name: "units",
+                level: Level::Doubtful,
+                message: format!(
+                    "in the given units the camera sees its pattern from {} m, which no \
+                     camera does: check --hand-units and --eye-units",
+                    crate::numeric::fixed(metres, 4)
+                ),
+            });
+        }
     }
     // Residuals against the data's own noise, on motions that do not depend on θt or the
     // codebook.

@@ -559,6 +559,15 @@ fn cases() -> BTreeMap<&'static str, Case> {
         Box::new(|_| parse("t,x,y,z,rx,ry,rz\n0,0,0,0,0,0,0\n1,0,0,0,1e7,0,0\n", None)),
     );
     add(
+        "read/euler-angle",
+        Box::new(|_| {
+            parse(
+                "t,x,y,z,roll,pitch,yaw\n0,0,0,0,0,0,0\n1,0,0,0,1e308,0,0\n",
+                None,
+            )
+        }),
+    );
+    add(
         "read/scale",
         Box::new(|_| {
             let options = ReadOptions {
@@ -1007,6 +1016,16 @@ fn cases() -> BTreeMap<&'static str, Case> {
             permissions.set_readonly(true);
             std::fs::set_permissions(&path, permissions).unwrap();
             write(&path)
+        }),
+    );
+    add(
+        "output/foreign",
+        Box::new(move |d| {
+            let path = d.join("poses.json");
+            std::fs::write(&path, "[1, 2, 3]").unwrap();
+            handeye::report::refuse_foreign(&path, handeye::report::OutputKind::Result)
+                .unwrap_err()
+                .to_string()
         }),
     );
     add(

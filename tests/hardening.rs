@@ -677,7 +677,8 @@ fn a_session_of_an_input_path_that_is_not_utf8_is_refused_and_the_old_one_kept()
         .path()
         .join(std::ffi::OsStr::from_bytes(b"hand-\xff.tum"));
     std::fs::copy(dir.path().join("hand.tum"), &strange).unwrap();
-    std::fs::write(dir.path().join("good.session"), "a good session").unwrap();
+    let good = r#"{"handeye_session": 1}"#;
+    std::fs::write(dir.path().join("good.session"), good).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_handeye"))
         .arg("calibrate")
         .arg("--hand")
@@ -691,7 +692,7 @@ fn a_session_of_an_input_path_that_is_not_utf8_is_refused_and_the_old_one_kept()
     assert!(stderr.contains("is not valid UTF-8"), "{stderr}");
     assert_eq!(
         std::fs::read_to_string(dir.path().join("good.session")).unwrap(),
-        "a good session"
+        good
     );
 }
 
@@ -1311,6 +1312,40 @@ fn swapped_hand_and_eye_files_are_doubted() {
     assert_eq!(code, Some(0));
     assert!(stderr.contains("verdict: doubtful"), "{stderr}");
     assert!(stderr.contains("are --hand and --eye swapped?"), "{stderr}");
+    // The bundled recordings, where the robot's poses also keep a point within 25° of their z
+    // axis (median), but less tightly than the camera its pattern.
+    let samples = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample_data");
+    for (folder, hand, eye, extra) in [
+        ("synth270", "hand.tum", "eye.tum", &[][..]),
+        (
+            "tracker_camera",
+            "hand.csv",
+            "eye.csv",
+            &["--time-offset", "auto"][..],
+        ),
+    ] {
+        let file = |name: &str| {
+            samples
+                .join(folder)
+                .join(name)
+                .to_str()
+                .unwrap()
+                .to_string()
+        };
+        for (h, e, swapped) in [(hand, eye, false), (eye, hand, true)] {
+            let (code, out) = calibrate_with(
+                d,
+                &[&["--hand", &file(h), "--eye", &file(e)], extra].concat(),
+            );
+            assert_eq!(code, Some(0), "{out}");
+            assert_eq!(
+                out.contains("are --hand and --eye swapped?"),
+                swapped,
+                "{folder}: {out}"
+            );
+            assert_eq!(out.contains("verdict: good"), !swapped, "{folder}: {out}");
+        }
+    }
 }
 
 /// The hand file as a table of Euler angles (zyx), in degrees or radians.
@@ -1505,4 +1540,233 @@ fn a_codebook_of_one_is_refused_by_its_limit() {
             "{flag}: {stderr}"
         );
     }
+}
+
+#[test]
+fn a_full_or_closed_stdout_or_stderr_is_no_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 30);
+    let args = ["calibrate", "--hand", "hand.tum", "--eye", "eye.tum"];
+    if Path::new("/dev/full").exists() {
+        let full = || {
+            std::fs::OpenOptions::new()
+                .write(true)
+                .open("/dev/full")
+                .unwrap()
+        };
+        let out = Command::new(env!("CARGO_BIN_EXE_handeye"))
+            .args(args)
+            .current_dir(d)
+            .stdout(full())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("cannot write to the standard output"),
+            "{stderr}"
+        );
+        // Messages to a full stderr are lost, not the run.
+        let out = Command::new(env!("CARGO_BIN_EXE_handeye"))
+            .args(args)
+            .current_dir(d)
+            .stderr(full())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0));
+        assert!(String::from_utf8_lossy(&out.stdout).contains("verdict: good"));
+    }
+    // A reader that goes away (`| head -0`): the result file is still written.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_handeye"))
+        .args(args)
+        .args(["--out", "r.json"])
+        .current_dir(d)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    assert_eq!(child.wait().unwrap().code(), Some(0));
+    assert!(d.join("r.json").is_file());
+}
+
+#[test]
+fn milliseconds_against_seconds_are_named_also_when_the_offset_is_estimated() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let samples = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample_data/tracker_camera");
+    let hand = std::fs::read_to_string(samples.join("hand.csv")).unwrap();
+    let in_ms: String = hand
+        .lines()
+        .map(|line| match line.split_once(',') {
+            Some((t, rest)) => match t.parse::<f64>() {
+                Ok(t) => format!("{},{rest}\n", t * 1000.0),
+                Err(_) => format!("{line}\n"),
+            },
+            None => format!("{line}\n"),
+        })
+        .collect();
+    std::fs::write(d.join("hand.csv"), in_ms).unwrap();
+    let eye = samples.join("eye.csv");
+    let (code, out) = calibrate_with(
+        d,
+        &[
+            "--hand",
+            "hand.csv",
+            "--eye",
+            eye.to_str().unwrap(),
+            "--time-offset",
+            "auto",
+        ],
+    );
+    assert_eq!(code, Some(1));
+    assert!(
+        out.contains("about 1000 times less: one file's timestamps are in other units"),
+        "{out}"
+    );
+}
+
+#[test]
+fn given_units_that_put_the_pattern_out_of_any_view_are_doubted_and_the_truth_is_compared_in_the_recordings_unit()
+ {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample_data/synth108");
+    let file = |name: &str| sample.join(name).to_str().unwrap().to_string();
+    let (hand, eye, truth) = (file("hand.tum"), file("eye.tum"), file("truth.json"));
+    // Millimetres declared metres: the camera 426 m from its pattern.
+    let (code, out) = calibrate_with(
+        d,
+        &[
+            "--hand",
+            &hand,
+            "--eye",
+            &eye,
+            "--hand-units",
+            "m",
+            "--eye-units",
+            "m",
+        ],
+    );
+    assert_eq!(code, Some(0));
+    assert!(out.contains("verdict: doubtful"), "{out}");
+    assert!(
+        out.contains("the camera sees its pattern from 426.0515 m, which no camera does"),
+        "{out}"
+    );
+    // Units that disagree: the advice is not the flags for the raw files, which would go round
+    // in a circle.
+    let (_, out) = calibrate_with(
+        d,
+        &[
+            "--hand",
+            &hand,
+            "--eye",
+            &eye,
+            "--hand-units",
+            "m",
+            "--eye-units",
+            "mm",
+        ],
+    );
+    assert!(out.contains("verdict: wrong"), "{out}");
+    assert!(
+        out.contains(
+            "with the ones given, the hand translations are still 1001.3 times the eye ones"
+        ),
+        "{out}"
+    );
+    assert!(!out.contains("pass --hand-units mm --eye-units m"), "{out}");
+    // Declared rightly, nothing to doubt.
+    let (_, out) = calibrate_with(
+        d,
+        &[
+            "--hand",
+            &hand,
+            "--eye",
+            &eye,
+            "--hand-units",
+            "mm",
+            "--eye-units",
+            "mm",
+        ],
+    );
+    assert!(out.contains("verdict: good"), "{out}");
+    // Scaled to metres, the millimetre truth is compared in metres.
+    let (code, out) = calibrate_with(
+        d,
+        &[
+            "--hand",
+            &hand,
+            "--eye",
+            &eye,
+            "--hand-scale",
+            "0.001",
+            "--eye-scale",
+            "0.001",
+            "--truth",
+            &truth,
+        ],
+    );
+    assert_eq!(code, Some(0));
+    assert!(
+        out.contains("the truth's translation is in mm, the recording's in m: compared in m"),
+        "{out}"
+    );
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("against the truth"))
+        .unwrap();
+    let percent: f64 = line
+        .split("translation ")
+        .nth(1)
+        .and_then(|t| t.split('%').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap();
+    assert!(percent < 1.0, "{line}");
+}
+
+#[test]
+fn outputs_replace_only_handeyes_own_files_of_their_kind() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_lines(d, 30);
+    let base = ["--hand", "hand.tum", "--eye", "eye.tum"];
+    std::fs::copy(d.join("hand.tum"), d.join("victim.csv")).unwrap();
+    let before = std::fs::read(d.join("victim.csv")).unwrap();
+    for flag in ["--out", "--session"] {
+        let (code, out) = calibrate_with(d, &[&base[..], &[flag, "victim.csv"]].concat());
+        assert_eq!(code, Some(1), "{flag}");
+        assert!(
+            out.contains("handeye does not replace other files"),
+            "{out}"
+        );
+        assert_eq!(std::fs::read(d.join("victim.csv")).unwrap(), before);
+    }
+    // Its own outputs are replaced, run after run.
+    for _ in 0..2 {
+        let (code, out) = calibrate_with(
+            d,
+            &[&base[..], &["--out", "r.json", "--session", "s.json"]].concat(),
+        );
+        assert_eq!(code, Some(0), "{out}");
+    }
+    // A result JSON is no session, and the other way round.
+    let (code, out) = calibrate_with(d, &[&base[..], &["--out", "s.json"]].concat());
+    assert_eq!(code, Some(1), "{out}");
+    let out = run(
+        &[
+            "sweep",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--out",
+            "victim.csv",
+        ],
+        d,
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(std::fs::read(d.join("victim.csv")).unwrap(), before);
 }

@@ -134,9 +134,13 @@ fn units_left_mixed_are_wrong_with_the_flags() {
     };
     let v = verdict(&recording_of(&s, false, 0.001, &kept), &quick());
     assert_eq!(v.level, Level::Wrong, "{}", v.text());
+    // Units or scales were given (no fixing): the flags for the raw files would go round in a
+    // circle, so the advice says what is still off after them.
     let units = v.checks.iter().find(|c| c.name == "units").unwrap();
     assert!(
-        units.message.contains("--hand-units m --eye-units mm"),
+        units
+            .message
+            .contains("with the ones given, the eye translations are still 10"),
         "{}",
         units.message
     );

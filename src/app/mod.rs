@@ -247,6 +247,8 @@ struct PrepareJob {
     names: (String, String),
     inputs: Vec<InputFile>,
     truth: Option<Isometry3<f64>>,
+    /// The unit the truth file states.
+    truth_unit: Option<&'static str>,
     /// New files: what detection applied is said.
     detected: bool,
     reading: Reading,
@@ -301,6 +303,9 @@ pub struct HandeyeApp {
     pub hand: Input,
     pub eye: Input,
     pub truth: Option<(Isometry3<f64>, InputFile)>,
+    /// The length unit the truth file states (mm or m), converted to the recording's when
+    /// they differ.
+    pub truth_unit: Option<&'static str>,
     pub pairing: Option<Pairing>,
     /// What `--time-offset auto` found for the current pairing.
     pub alignment: Option<handeye::timing::TimeAlignment>,
@@ -387,6 +392,7 @@ impl HandeyeApp {
             hand: sample_input(Role::Hand),
             eye: sample_input(Role::Eye),
             truth: sample_truth(),
+            truth_unit: None,
             pairing: None,
             alignment: None,
             detection: None,
@@ -540,6 +546,7 @@ impl HandeyeApp {
                 let truth = match &once {
                     Ok((record, Some(text))) => report::parse_truth(text, path, setup)
                         .map(|x| {
+                            self.truth_unit = report::stated_truth_unit(text);
                             let record = InputFile {
                                 role: "truth",
                                 ..record.clone()
@@ -784,6 +791,7 @@ impl HandeyeApp {
             names: (self.hand.name.clone(), self.eye.name.clone()),
             inputs,
             truth: self.truth.as_ref().map(|(x, _)| *x),
+            truth_unit: self.truth_unit,
             detected: self.declared.1 == handeye::detect::Mode::Auto && self.hand.path.is_some(),
             reading: self.settings.reading,
         };
@@ -834,7 +842,9 @@ impl HandeyeApp {
                 self.data = Some(DataSet {
                     id,
                     frames: Arc::new(recording.pairing.frames.clone()),
-                    truth: job.truth,
+                    truth: job.truth.map(|x| {
+                        report::truth_in_unit(x, job.truth_unit, recording.units.length).0
+                    }),
                     recording: Some(recording.clone()),
                     inputs: Arc::new(job.inputs),
                     lineage: job.lineage.unwrap_or(id),
@@ -1060,7 +1070,9 @@ impl HandeyeApp {
         let json =
             report::result_json(calibration, config, &data.inputs, data.recording.as_deref());
         let inputs: Vec<PathBuf> = data.inputs.iter().map(|i| i.path.clone()).collect();
-        if let Err(e) = handeye::session::refuse_inputs(path, inputs.iter().map(|p| p.as_path())) {
+        if let Err(e) = handeye::session::refuse_inputs(path, inputs.iter().map(|p| p.as_path()))
+            .and_then(|()| report::refuse_foreign(path, report::OutputKind::Result))
+        {
             self.fail(About::Export, e.to_string());
             return;
         }

@@ -205,6 +205,7 @@ impl HandeyeApp {
             }
         }
         self.truth = None;
+        self.truth_unit = None;
         // Every input is read before the pairing: pairing one new file with the other's old
         // one would only make an error about a combination nobody asked for.
         for check in session.check_inputs(path) {
@@ -218,7 +219,10 @@ impl HandeyeApp {
                 match role {
                     Role::Hand => self.hand = sample_input(Role::Hand),
                     Role::Eye => self.eye = sample_input(Role::Eye),
-                    Role::Truth => self.truth = sample_truth(),
+                    Role::Truth => {
+                        self.truth = sample_truth();
+                        self.truth_unit = None;
+                    }
                 }
                 continue;
             }

@@ -1714,3 +1714,45 @@ fn a_session_of_other_files_restores_without_pairing_them_with_the_sample() {
     let turned = restored.rotation.angle_to(&x.rotation);
     assert!(moved < 1e-5 && turned < 1e-5, "{moved} m, {turned} rad");
 }
+
+#[test]
+fn a_truth_in_millimetres_is_compared_in_the_recordings_metres() {
+    let dir = tempfile::tempdir().unwrap();
+    let in_metres = |text: &str| -> String {
+        text.lines()
+            .map(|line| {
+                let fields: Vec<&str> = line.split_whitespace().collect();
+                if line.starts_with('#') || fields.len() != 8 {
+                    return format!("{line}\n");
+                }
+                let mut out: Vec<String> = fields.iter().map(|f| f.to_string()).collect();
+                for value in out.iter_mut().skip(1).take(3) {
+                    *value = format!("{}", value.parse::<f64>().unwrap() / 1000.0);
+                }
+                out.join(" ") + "\n"
+            })
+            .collect()
+    };
+    let (hand, eye, truth) = (
+        dir.path().join("hand.tum"),
+        dir.path().join("eye.tum"),
+        dir.path().join("truth.json"),
+    );
+    std::fs::write(&hand, in_metres(super::SAMPLE_HAND)).unwrap();
+    std::fs::write(&eye, in_metres(super::SAMPLE_EYE)).unwrap();
+    std::fs::write(&truth, super::SAMPLE_TRUTH).unwrap();
+    let mut harness = harness();
+    harness.state_mut().open(Role::Hand, &hand);
+    harness.state_mut().open(Role::Eye, &eye);
+    harness.state_mut().open(Role::Truth, &truth);
+    settle(&mut harness);
+    let exported = dir.path().join("app.json");
+    harness.state_mut().export(&exported);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&exported).unwrap()).unwrap();
+    assert_eq!(json["units"]["translation"], "m", "{}", json["units"]);
+    let percent = json["truth_errors"]["translation_percent"]
+        .as_f64()
+        .unwrap();
+    assert!(percent < 2.0, "{}", json["truth_errors"]);
+}

@@ -48,12 +48,19 @@ pub fn run(args: Args) -> Result<()> {
     let input = &args.input;
     let saving = input.hand.is_some() || input.eye.is_some() || input.samples.is_some();
     let session_out = input.session.iter().filter(|_| saving);
-    for out in args.out.iter().chain(session_out) {
+    for out in args.out.iter().chain(session_out.clone()) {
         handeye::report::check_output(out)?;
     }
     let loaded = load(&args.input, &mut config)?;
     for out in args.out.iter().chain(&args.input.session) {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;
+    }
+    use handeye::report::{OutputKind, refuse_foreign};
+    if let Some(out) = &args.out {
+        refuse_foreign(out, OutputKind::Result)?;
+    }
+    for out in session_out {
+        refuse_foreign(out, OutputKind::Session)?;
     }
     let frames = loaded.frames();
     let mut calibration =
@@ -78,9 +85,9 @@ pub fn run(args: Args) -> Result<()> {
     calibration.verdict = Some(handeye::verdict::judge(&loaded.recording, &calibration));
     if !args.input.quiet {
         for warning in &calibration.warnings {
-            eprintln!("warning: {warning}");
+            note!("warning: {warning}");
         }
-        print!(
+        say!(
             "{}",
             report::summary(&calibration, &config, Some(&loaded.recording))
         );
@@ -95,7 +102,7 @@ pub fn run(args: Args) -> Result<()> {
         // JSON holds text: a path that is not UTF-8 is named with replacement characters.
         for input in &loaded.inputs {
             if input.path.to_str().is_none() && !args.input.quiet {
-                eprintln!(
+                note!(
                     "warning: the {} file's path {} is not valid UTF-8; {} names it with \
                      replacement characters",
                     input.role,
@@ -107,13 +114,13 @@ pub fn run(args: Args) -> Result<()> {
         let text = serde_json::to_string_pretty(&json)?;
         report::write_atomic(out, text.as_bytes())?;
         if !args.input.quiet {
-            println!("wrote {}", out.display());
+            sayln!("wrote {}", out.display());
         }
     }
     match (&loaded.opened, &args.input.session) {
         (Some(opened), _) => {
             if !args.input.quiet {
-                println!("{}", compared_with_session(opened, &calibration.x));
+                sayln!("{}", compared_with_session(opened, &calibration.x));
             }
         }
         (None, Some(path)) => {
@@ -125,7 +132,7 @@ pub fn run(args: Args) -> Result<()> {
             );
             session.save(path)?;
             if !args.input.quiet {
-                println!("saved the session to {}", path.display());
+                sayln!("saved the session to {}", path.display());
             }
         }
         (None, None) => {}

@@ -1,6 +1,28 @@
 //! Command-line front end: the arguments shared by the subcommands, loading of the inputs, and
 //! dispatch. Each subcommand lives in its own file.
 
+/// `eprintln!` that never panics: a closed or full stderr loses the message, not the run.
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
+/// `print!` that never panics: see [`write_stdout`].
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!($($arg)*))?
+    };
+}
+
+/// `println!` that never panics: see [`write_stdout`].
+macro_rules! sayln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
 mod calibrate;
 mod plot;
 mod sweep;
@@ -92,11 +114,24 @@ fn gui(args: GuiArgs) -> Result<()> {
 fn no_window() -> Result<()> {
     use clap::CommandFactory;
     Cli::command().print_help()?;
-    eprintln!(
+    note!(
         "\nthis handeye was built without its window (the cargo feature `gui`): use the commands \
          above"
     );
     Ok(())
+}
+
+/// Writes to stdout. A reader that went away (`| head`) ends the printing, not the run, so
+/// the outputs are still written; a full or failing device is an error that says so.
+pub fn write_stdout(args: std::fmt::Arguments<'_>) -> Result<()> {
+    use std::io::Write as _;
+    match std::io::stdout().lock().write_fmt(args) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context(
+            "cannot write to the standard output (a full disk, or a closed file?): redirect it \
+             elsewhere or pass -q",
+        ),
+        _ => Ok(()),
+    }
 }
 
 /// Runs the command line and turns an error into one line on stderr and exit code 1 (usage
@@ -119,7 +154,7 @@ pub fn run() -> ExitCode {
                     line.push_str(&cause);
                 }
             }
-            eprintln!("error: {}", pose::printable(&line));
+            note!("error: {}", pose::printable(&line));
             ExitCode::FAILURE
         }
     }
@@ -614,7 +649,7 @@ impl Sources {
     fn from_session(path: &Path, quiet: bool, config: &mut Config) -> Result<Sources> {
         let session = handeye::session::Session::open(path).context("opening the session")?;
         for unknown in session.unknown_inputs() {
-            eprintln!(
+            note!(
                 "{}",
                 pose::printable(&format!(
                     "warning: {}: ignored the input {} of role \"{}\", which handeye does not \
@@ -631,7 +666,7 @@ impl Sources {
                 .iter()
                 .map(|i| format!("{} ({})", i.path.display(), i.role))
                 .collect();
-            eprintln!(
+            note!(
                 "{}",
                 pose::printable(&format!(
                     "note: the session {} reads files outside its folder: {}",
@@ -645,7 +680,7 @@ impl Sources {
         for check in &checks {
             match (&check.state, check.message()) {
                 (handeye::session::InputState::Missing(_), Some(m)) => missing.push(m),
-                (_, Some(m)) if !quiet => eprintln!("warning: {}", pose::printable(&m)),
+                (_, Some(m)) if !quiet => note!("warning: {}", pose::printable(&m)),
                 _ => {}
             }
         }
@@ -666,7 +701,7 @@ impl Sources {
         };
         *config = session.config.clone();
         if !quiet {
-            eprintln!(
+            note!(
                 "opened session {} (the parameters are the session's)",
                 path.display()
             );
@@ -737,7 +772,7 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         Err(error) => {
             if !input.quiet {
                 for warning in &read_warnings {
-                    eprintln!("warning: {warning}");
+                    note!("warning: {warning}");
                 }
             }
             return Err(error).context("pairing hand and eye poses");
@@ -759,16 +794,23 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
                     path.display()
                 );
             };
-            Some(
-                handeye::report::parse_truth(&text, path, config.conventions.setup)
-                    .context("reading the ground truth")?,
-            )
+            let truth = handeye::report::parse_truth(&text, path, config.conventions.setup)
+                .context("reading the ground truth")?;
+            let (truth, note) = handeye::report::truth_in_unit(
+                truth,
+                handeye::report::stated_truth_unit(&text),
+                recording.units.length,
+            );
+            if let Some(note) = note.filter(|_| !input.quiet) {
+                note!("note: {note}");
+            }
+            Some(truth)
         }
         None => None,
     };
     if !input.quiet {
         for warning in &recording.warnings {
-            eprintln!("warning: {warning}");
+            note!("warning: {warning}");
         }
         let pairing = &recording.pairing;
         let how = match pairing.method {
@@ -779,7 +821,7 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
                 pairing.dropped
             ),
         };
-        eprintln!(
+        note!(
             "read {hand_count} hand poses ({}) and {eye_count} eye poses ({}); paired {} frames \
              {how}",
             display(hand_path),
@@ -787,12 +829,12 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
             pairing.paired
         );
         if let Some(a) = &recording.alignment {
-            eprintln!("{}", handeye::report::alignment_line(a));
+            note!("{}", handeye::report::alignment_line(a));
         } else if let Some(s) = pairing.time_offset_s {
-            eprintln!("time offset: {s:+.4} s added to the eye timestamps");
+            note!("time offset: {s:+.4} s added to the eye timestamps");
         }
         if let Some(d) = &recording.detection {
-            eprintln!("{}", handeye::report::conventions_line(d, &recording.units));
+            note!("{}", handeye::report::conventions_line(d, &recording.units));
         }
     }
     Ok(Loaded {
@@ -862,9 +904,11 @@ impl ProgressLines {
         self.printed = Some(std::time::Instant::now());
         let elapsed = self.start.elapsed().as_secs_f64();
         let left = elapsed / self.done as f64 * (self.len - self.done) as f64;
-        eprintln!(
+        note!(
             "{}: {} of {} done after {elapsed:.0} s, about {left:.0} s left",
-            self.what, self.done, self.len
+            self.what,
+            self.done,
+            self.len
         );
     }
 }

@@ -118,6 +118,11 @@ pub fn run(args: Args) -> Result<()> {
     for out in std::iter::once(&args.out).chain(&args.plot) {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;
     }
+    use handeye::report::{OutputKind, refuse_foreign};
+    refuse_foreign(&args.out, OutputKind::SweepCsv)?;
+    if let Some(plot) = &args.plot {
+        refuse_foreign(plot, OutputKind::Plot)?;
+    }
     if let Some(plot) = &args.plot {
         super::plot::is_svg(plot)?;
     }
@@ -137,7 +142,7 @@ pub fn run(args: Args) -> Result<()> {
         super::plot::plot_sweep(plot, &points)?;
     }
     if !args.input.quiet {
-        println!(
+        sayln!(
             "wrote {} sweep points to {}{}",
             points.len(),
             args.out.display(),

@@ -210,7 +210,7 @@ pub fn run(args: Args) -> Result<()> {
         &args.out.join("truth.json"),
         serde_json::to_string_pretty(&truth)?.as_bytes(),
     )?;
-    println!(
+    sayln!(
         "wrote {} frames to {} (hand.tum, eye.tum, truth.json)",
         args.frames,
         args.out.display()
@@ -294,7 +294,7 @@ fn real_like(args: &Args, config: SynthConfig) -> Result<()> {
         &args.out.join("truth.json"),
         serde_json::to_string_pretty(&truth)?.as_bytes(),
     )?;
-    println!(
+    sayln!(
         "wrote {} hand poses (100 Hz) and {} eye poses (30 Hz, target_from_camera, the camera's \
          clock {:+} s off) in metres to {} (hand.csv, eye.csv, truth.json)",
         hand.len(),

@@ -64,7 +64,7 @@ pub fn run(args: Args) -> Result<()> {
                 Err(e) => json!({"method": method.name(), "error": e.to_string()}),
             })
             .collect();
-        println!(
+        sayln!(
             "{}",
             serde_json::to_string_pretty(&json!({
                 "parameters": config,
@@ -73,7 +73,7 @@ pub fn run(args: Args) -> Result<()> {
             }))?
         );
     } else {
-        print!(
+        say!(
             "{}",
             format_table(&rows, config.select, config.theta_t_deg, config.codebook)
         );

@@ -9,6 +9,7 @@ mod write;
 mod yaml;
 
 pub(crate) use matrix::isometry_from_rows;
+pub(crate) use pair::check_time_units;
 pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
 pub use read::{
     AngleUnit, Format, MAX_FILE_BYTES, MAX_ROTATION_VECTOR, MAX_TIMESTAMP, MAX_TRANSLATION,

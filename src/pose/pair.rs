@@ -61,7 +61,7 @@ fn median_interval(stream: &PoseStream) -> Option<f64> {
 /// Refuses streams whose time spans differ by a factor of about 1000, 10⁶ or 10⁹: one file's
 /// timestamps are in other units (ms against s), and pairing them would pair the eye poses
 /// with the first instants of the hand stream.
-fn check_time_units(hand: &PoseStream, eye: &PoseStream) -> Result<()> {
+pub(crate) fn check_time_units(hand: &PoseStream, eye: &PoseStream) -> Result<()> {
     let span = |s: &PoseStream| {
         let times: Vec<f64> = s.poses.iter().filter_map(|p| p.time).collect();
         match (times.first(), times.last()) {

@@ -200,6 +200,18 @@ pub(crate) fn parse(
             }
             Rotation::Euler([roll, pitch, yaw]) => {
                 let angles = [value(roll)?, value(pitch)?, value(yaw)?];
+                // Beyond this, sine and cosine of the angle are rounding noise.
+                if let Some(huge) = angles.iter().find(|a| a.abs() > MAX_EULER_ANGLE) {
+                    return Err(parse_error(
+                        path,
+                        line,
+                        format!(
+                            "the Euler angle {} is beyond ±{MAX_EULER_ANGLE:e} (degrees or \
+                             radians): it is no angle; check the column",
+                            crate::numeric::short_number(*huge)
+                        ),
+                    ));
+                }
                 for angle in angles {
                     if angle.abs() > largest_angle.0 {
                         largest_angle = (angle.abs(), line);
@@ -243,6 +255,9 @@ pub(crate) fn parse(
     }
     Ok((poses, warnings))
 }
+
+/// The largest Euler angle read, in the file's unit (a thousand turns in radians).
+const MAX_EULER_ANGLE: f64 = 1e6;
 
 /// Poses from which Euler angles all within ±π suggest radians read as degrees: a recording
 /// this long that turns less than 3.2° about every axis is unusual.

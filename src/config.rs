@@ -39,6 +39,8 @@ pub const MAX_TIME_OFFSET_S: f64 = 86_400.0;
 
 /// The parameters of one calibration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+// A session saved before a field existed reads it as the default: sessions load forever.
+#[serde(default)]
 pub struct Config {
     /// Pose directions and mounting.
     pub conventions: Conventions,

@@ -16,6 +16,7 @@ use crate::motion::Motions;
 
 /// How the filter decides; part of [`crate::config::Config`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ConsistencyConfig {
     /// Whether the filter runs at all.
     pub enabled: bool,

@@ -15,6 +15,7 @@ use crate::pose::Frames;
 
 /// How the random relative movements are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct EvalConfig {
     /// Movements drawn per repetition (the paper: 100).
     pub movements: usize,

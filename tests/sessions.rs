@@ -337,3 +337,47 @@ fn the_cli_never_writes_an_input() {
         assert_eq!(mode & 0o777, 0o644);
     }
 }
+
+/// A session written on 2026-12-16 (the sample, default parameters): sessions of today's
+/// format must load in every later version.
+const TODAYS_SESSION: &str = include_str!("fixtures/sessions/2026-12-16.session.json");
+
+#[test]
+fn a_session_of_2026_12_16_loads_and_fields_it_lacks_read_as_their_defaults() {
+    let path = Path::new("2026-12-16.session.json");
+    let session = Session::from_json(TODAYS_SESSION, path).unwrap();
+    assert_eq!(session.config, Config::default());
+    assert_eq!(session.inputs.len(), 2);
+    assert_eq!(session.inputs[0].path, Path::new("hand.tum"));
+    // Fields a future version adds are missing from today's file: removed here, they read as
+    // the defaults (frame_fit as off, as sessions from before it existed were computed).
+    let mut value: serde_json::Value = serde_json::from_str(TODAYS_SESSION).unwrap();
+    let config = value["config"].as_object_mut().unwrap();
+    for key in [
+        "lbg",
+        "robust",
+        "bootstrap",
+        "consistency",
+        "eval",
+        "frame_fit",
+    ] {
+        config.remove(key).unwrap();
+    }
+    config["conventions"]
+        .as_object_mut()
+        .unwrap()
+        .remove("setup")
+        .unwrap();
+    value["reading"]["hand"]
+        .as_object_mut()
+        .unwrap()
+        .remove("scale")
+        .unwrap();
+    let older = Session::from_json(&value.to_string(), path).unwrap();
+    let expected = Config {
+        frame_fit: false,
+        ..Config::default()
+    };
+    assert_eq!(older.config, expected);
+    assert_eq!(older.reading.hand.scale, 1.0);
+}

@@ -119,6 +119,7 @@ impl Setup {
 
 /// The pose conventions of a pair of input files and the mounting of the camera.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(default)]
 pub struct Conventions {
     /// Direction of the hand poses in the file.
     pub hand_poses: HandConvention,

@@ -168,6 +168,7 @@ pub enum AngleUnit {
 
 /// What every reader needs besides the text.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ReadOptions {
     /// The format, or `None` to detect it.
     pub format: Option<Format>,

@@ -65,6 +65,7 @@ pub const COARSE_THRESHOLD: f64 = 0.03;
 
 /// Parameters of the LBG algorithm.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct LbgConfig {
     /// Lloyd iterations stop when the relative decrease of distortion falls below this.
     pub threshold: f64,

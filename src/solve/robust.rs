@@ -21,6 +21,7 @@ use crate::motion::{MotionPair, axis_angle};
 
 /// The parameters of `--robust`; part of [`crate::config::Config`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct RobustConfig {
     /// Whether RANSAC replaces the plain solve.
     pub enabled: bool,

@@ -111,12 +111,7 @@ impl Consistency {
 
 /// Median of the values (0 for none); reorders them.
 fn median(values: &mut [f64]) -> f64 {
-    if values.is_empty() {
-        return 0.0;
-    }
-    let middle = values.len() / 2;
-    let (_, m, _) = values.select_nth_unstable_by(middle, |a, b| a.total_cmp(b));
-    *m
+    crate::stats::median_in_place(values).unwrap_or(0.0)
 }
 
 /// The tolerances for these candidates (without judging them yet). `translation_scale` is a

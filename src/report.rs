@@ -649,34 +649,26 @@ pub fn output_builder() -> tempfile::Builder<'static, 'static> {
     builder
 }
 
-/// Poses as a TUM trajectory: `timestamp tx ty tz qx qy qz qw`, full precision.
-pub fn tum_text(times: &[f64], poses: &[Isometry3<f64>], header: &str) -> String {
-    let mut text = String::new();
-    for line in header.lines() {
-        let _ = writeln!(text, "# {line}");
-    }
-    for (t, p) in times.iter().zip(poses) {
-        let q = p.rotation.quaternion();
-        let v = p.translation.vector;
-        let _ = writeln!(
-            text,
-            "{t} {} {} {} {} {} {} {}",
-            v.x, v.y, v.z, q.i, q.j, q.k, q.w
-        );
-    }
-    text
-}
-
-/// A pose stream as TUM text (poses without a timestamp get their index).
-pub fn stream_tum_text(stream: &crate::pose::PoseStream, header: &str) -> String {
-    let times: Vec<f64> = stream
-        .poses
+/// Poses as a TUM trajectory (`timestamp tx ty tz qx qy qz qw`, read back bit for bit by the
+/// TUM reader) under `header` as comment lines: the pose writer's TUM with a header.
+pub fn tum_text(times: &[f64], poses: &[Isometry3<f64>], header: &str) -> Result<String> {
+    let stamped: Vec<crate::pose::StampedPose> = times
         .iter()
+        .zip(poses)
         .enumerate()
-        .map(|(k, p)| p.time.unwrap_or(k as f64))
+        .map(|(k, (t, pose))| crate::pose::StampedPose {
+            time: Some(*t),
+            pose: *pose,
+            line: k + 1,
+            key: None,
+        })
         .collect();
-    let poses: Vec<Isometry3<f64>> = stream.poses.iter().map(|p| p.pose).collect();
-    tum_text(&times, &poses, header)
+    let mut text: String = header.lines().map(|line| format!("# {line}\n")).collect();
+    text.push_str(&crate::pose::write_poses(
+        crate::pose::Format::Tum,
+        &stamped,
+    )?);
+    Ok(text)
 }
 
 /// A short human-readable summary of a calibration: the verdict first, then X, the counts, the

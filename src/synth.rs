@@ -19,6 +19,7 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::pose::{Format, Frames, PoseStream, Setup, StampedPose};
+use crate::stats::random_unit;
 
 /// Parameters of a synthetic sequence. Lengths are millimetres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -515,21 +516,6 @@ fn corrupt(poses: &mut [Isometry3<f64>], config: &SynthConfig) -> Vec<usize> {
         }
     }
     chosen
-}
-
-/// A uniformly distributed unit vector.
-fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        let norm = v.norm();
-        if norm > 1e-3 && norm <= 1.0 {
-            return v / norm;
-        }
-    }
 }
 
 /// A plausible camera mount: a rotation of 30° to 150° about a random axis and an offset of up

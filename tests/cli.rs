@@ -699,7 +699,7 @@ fn time_offset_auto_is_reported_and_written() {
         let path = dir.path().join(name);
         std::fs::write(
             &path,
-            handeye::report::tum_text(&times, &poses, "synthetic"),
+            handeye::report::tum_text(&times, &poses, "synthetic").unwrap(),
         )
         .unwrap();
         path.to_str().unwrap().to_string()
@@ -995,4 +995,91 @@ fn a_scale_that_is_not_a_positive_factor_is_refused_as_usage() {
         "1e9",
     ]);
     assert_eq!(out.status.code(), Some(1));
+}
+
+#[test]
+fn every_calibrate_flag_reaches_its_parameter() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 60);
+    let out = dir.path().join("r.json");
+    let run = |flags: &[&str]| -> Value {
+        let mut args = vec![
+            "calibrate",
+            "--hand",
+            &hand,
+            "--eye",
+            &eye,
+            "--quiet",
+            "--movements",
+            "5",
+            "--repetitions",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(flags);
+        ok(&args);
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+    };
+    let defaults = run(&[]);
+    let p = &defaults["parameters"];
+    assert_eq!(p["eval"]["movements"], 5);
+    assert_eq!(p["eval"]["repetitions"], 2);
+    // Each flag moves its own field away from the default, and only that field.
+    let cases: [(&[&str], &str, Value); 19] = [
+        (&["--theta-t", "12.5"], "/theta_t_deg", 12.5.into()),
+        (&["--codebook", "77"], "/codebook", 77.into()),
+        (
+            &["--select", "exhaustive", "--pairs", "40"],
+            "/pairs",
+            40.into(),
+        ),
+        (&["--select", "all"], "/select", "all".into()),
+        (
+            &["--select", "exhaustive", "--dedup"],
+            "/dedup",
+            true.into(),
+        ),
+        (&["--axes", "hand"], "/axes", "hand".into()),
+        (&["--solver", "park"], "/solver", "park".into()),
+        (&["--metric", "axial"], "/metric", "axial".into()),
+        (&["--seed", "9"], "/seed", 9.into()),
+        (
+            &["--lbg-threshold", "0.002"],
+            "/lbg/threshold",
+            0.002.into(),
+        ),
+        (&["--lbg-all-points"], "/lbg/coarse_threshold", Value::Null),
+        (&["--max-gap", "0.5"], "/max_gap_s", 0.5.into()),
+        (&["--no-consistency"], "/consistency/enabled", false.into()),
+        (
+            &["--max-angle-gap", "2"],
+            "/consistency/max_angle_gap_deg",
+            2.0.into(),
+        ),
+        (
+            &["--max-pitch-gap", "3"],
+            "/consistency/max_pitch_gap",
+            3.0.into(),
+        ),
+        (&["--robust"], "/robust/enabled", true.into()),
+        (&["--refine"], "/refine", true.into()),
+        (&["--no-frame-fit"], "/frame_fit", false.into()),
+        (&["--bootstrap", "20"], "/bootstrap", 20.into()),
+    ];
+    for (flags, pointer, expected) in cases {
+        let json = run(flags);
+        let got = json["parameters"].pointer(pointer).unwrap();
+        assert_eq!(*got, expected, "{flags:?}");
+        assert_ne!(p.pointer(pointer).unwrap(), got, "{flags:?} is the default");
+    }
+    let json = run(&["--robust", "--inlier-rotation", "1.5"]);
+    assert_eq!(json["parameters"]["robust"]["rotation_threshold_deg"], 1.5);
+    let json = run(&["--time-offset", "0.01"]);
+    assert_ne!(json["parameters"]["time_offset"], p["time_offset"]);
+    assert_eq!(json["time_offset_s"], 0.01);
+    // --every thins the frames the calibration sees.
+    assert_eq!(defaults["counts"]["frames"], 60, "{}", defaults["counts"]);
+    let json = run(&["--every", "2"]);
+    assert_eq!(json["counts"]["frames"], 30, "{}", json["counts"]);
 }

@@ -346,7 +346,7 @@ fn open_corrupted(harness: &mut Harness<'_, HandeyeApp>) {
     });
     let times = synthetic.frames.times.clone().unwrap();
     let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
-    let text = |poses| handeye::report::tum_text(&times, poses, "test");
+    let text = |poses| handeye::report::tum_text(&times, poses, "test").unwrap();
     std::fs::write(&hand, text(&synthetic.frames.base_from_gripper)).unwrap();
     std::fs::write(&eye, text(&synthetic.frames.camera_from_target)).unwrap();
     harness.state_mut().truth = None;
@@ -560,7 +560,7 @@ fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
         let path = dir.path().join(name);
         std::fs::write(
             &path,
-            handeye::report::tum_text(&times, &poses, "synthetic"),
+            handeye::report::tum_text(&times, &poses, "synthetic").unwrap(),
         )
         .unwrap();
         path
@@ -633,8 +633,16 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
         })
         .collect();
     let (hand_path, eye_path) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
-    std::fs::write(&hand_path, handeye::report::tum_text(&times, &hand, "m")).unwrap();
-    std::fs::write(&eye_path, handeye::report::tum_text(&times, &eye, "mm")).unwrap();
+    std::fs::write(
+        &hand_path,
+        handeye::report::tum_text(&times, &hand, "m").unwrap(),
+    )
+    .unwrap();
+    std::fs::write(
+        &eye_path,
+        handeye::report::tum_text(&times, &eye, "mm").unwrap(),
+    )
+    .unwrap();
     let mut harness = harness();
     harness.state_mut().truth = Some((
         synthetic.x,
@@ -906,7 +914,7 @@ fn warnings_from_reading_the_files_are_shown_beside_the_data() {
     // One timestamp written twice in the hand file.
     times[10] = times[9];
     let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
-    let text = |times: &[f64], poses| handeye::report::tum_text(times, poses, "test");
+    let text = |times: &[f64], poses| handeye::report::tum_text(times, poses, "test").unwrap();
     std::fs::write(&hand, text(&times, &synthetic.frames.base_from_gripper)).unwrap();
     let eye_times = synthetic.frames.times.clone().unwrap();
     std::fs::write(&eye, text(&eye_times, &synthetic.frames.camera_from_target)).unwrap();

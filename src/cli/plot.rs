@@ -8,8 +8,6 @@ use handeye::select::Metric;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::sweep::metric_name;
-
 /// Bundled so that plots render the same on a machine without fonts.
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
@@ -108,7 +106,7 @@ where
             chart
                 .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))
                 .map_err(|e| anyhow!("{e}"))?
-                .label(metric_name(*metric))
+                .label(metric.name())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
                 });

@@ -88,13 +88,6 @@ struct Row {
     seconds: f64,
 }
 
-pub fn metric_name(metric: Metric) -> &'static str {
-    match metric {
-        Metric::Hemisphere => "hemisphere",
-        Metric::Axial => "axial",
-    }
-}
-
 pub fn run(args: Args) -> Result<()> {
     let sizes = parse_range(&args.codebook)?;
     let metrics = match args.metric {
@@ -159,7 +152,7 @@ fn write_csv(path: &std::path::Path, points: &[SweepPoint]) -> Result<()> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     for p in points {
         writer.serialize(Row {
-            metric: metric_name(p.metric),
+            metric: p.metric.name(),
             codebook: p.codebook,
             used: p.used,
             translation_percent: p.errors.translation_percent,

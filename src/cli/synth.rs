@@ -191,17 +191,13 @@ pub fn run(args: Args) -> Result<()> {
     let hand = report::tum_text(
         &times,
         &synthetic.frames.base_from_gripper,
-        &format!(
-            "base_from_gripper (hand), mm, made by: {command}\ntimestamp tx ty tz qx qy qz qw"
-        ),
-    );
+        &format!("base_from_gripper (hand), mm, made by: {command}"),
+    )?;
     let eye = report::tum_text(
         &times,
         &synthetic.frames.camera_from_target,
-        &format!(
-            "camera_from_target (eye), mm, made by: {command}\ntimestamp tx ty tz qx qy qz qw"
-        ),
-    );
+        &format!("camera_from_target (eye), mm, made by: {command}"),
+    )?;
     let truth = report::truth_json(&synthetic.x, &Config::default());
     refuse_existing(&args, &["hand.tum", "eye.tum", "truth.json"])?;
     report::write_atomic(&args.out.join("hand.tum"), hand.as_bytes())?;

@@ -6,10 +6,11 @@ use std::sync::OnceLock;
 
 use kiddo::{Eytzinger, KdTree, SquaredEuclidean, VecOfArenas};
 use nalgebra::{Matrix3, Vector3};
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+
+use crate::stats::random_unit;
 
 /// A k-d tree of the codevectors: kiddo's immutable tree with leaves of 16 instead of its
 /// default 32, which measured 1-5 % fewer instructions for these short neighbour queries.
@@ -25,6 +26,16 @@ pub enum Metric {
     /// r and -r are one axis: distance 1-|r·c|, codevectors are the principal eigenvector of
     /// their cell's scatter matrix; axes near z = 0 are not split in two.
     Axial,
+}
+
+impl Metric {
+    /// The command-line and CSV name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::Hemisphere => "hemisphere",
+            Metric::Axial => "axial",
+        }
+    }
 }
 
 impl Metric {
@@ -341,20 +352,6 @@ fn metric_normalize(v: Vector3<f64>, metric: Metric) -> Vector3<f64> {
     match metric {
         Metric::Hemisphere => v,
         Metric::Axial => v.try_normalize(0.0).unwrap_or(Vector3::z()),
-    }
-}
-
-fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        let n = v.norm();
-        if n > 1e-3 && n <= 1.0 {
-            return v / n;
-        }
     }
 }
 
@@ -1177,7 +1174,7 @@ fn principal_axis(scatter: &Matrix3<f64>, reference: &Vector3<f64>) -> Vector3<f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
+    use rand::{Rng, SeedableRng};
 
     fn random_axes(n: usize, seed: u64) -> Vec<Vector3<f64>> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

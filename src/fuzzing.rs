@@ -79,7 +79,7 @@ pub fn parse_truth_any(data: &[u8]) {
         return;
     };
     for setup in [crate::pose::Setup::EyeInHand, crate::pose::Setup::EyeToHand] {
-        if let Ok(x) = crate::report::parse_truth(text, Path::new("fuzz-truth.json"), setup) {
+        if let Ok(x) = crate::pose::parse_truth(text, Path::new("fuzz-truth.json"), setup) {
             let t = x.translation.vector;
             assert!(
                 t.iter().all(|v| v.is_finite()),

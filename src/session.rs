@@ -185,7 +185,7 @@ impl Session {
     pub fn x(&self) -> Option<nalgebra::Isometry3<f64>> {
         let result = self.result.as_ref()?;
         let setup = self.config.conventions.setup;
-        crate::report::truth_from_json(result, Path::new("session"), setup).ok()
+        crate::pose::truth_from_json(result, Path::new("session"), setup).ok()
     }
 
     /// The input of a role, if the session has one.

@@ -410,7 +410,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
         "truth/no-transform",
         Box::new(|d| {
             std::fs::write(d.join("truth.json"), "{}").unwrap();
-            handeye::report::read_truth(&d.join("truth.json"), handeye::pose::Setup::EyeInHand)
+            handeye::pose::read_truth(&d.join("truth.json"), handeye::pose::Setup::EyeInHand)
                 .unwrap_err()
                 .to_string()
         }),
@@ -421,7 +421,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
             let text =
                 r#"{"gripper_from_camera": {"matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}"#;
             std::fs::write(d.join("truth.json"), text).unwrap();
-            handeye::report::read_truth(&d.join("truth.json"), handeye::pose::Setup::EyeToHand)
+            handeye::pose::read_truth(&d.join("truth.json"), handeye::pose::Setup::EyeToHand)
                 .unwrap_err()
                 .to_string()
         }),
@@ -431,7 +431,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
         Box::new(|_| {
             let text =
                 r#"{"gripper_from_camera": {"matrix": [[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}"#;
-            handeye::report::parse_truth(
+            handeye::pose::parse_truth(
                 text,
                 Path::new("truth.json"),
                 handeye::pose::Setup::EyeInHand,
@@ -812,7 +812,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
         "truth/huge-translation",
         Box::new(|_| {
             let json = r#"{"gripper_from_camera": {"matrix": [[1,0,0,1e308],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}"#;
-            handeye::report::parse_truth(json, Path::new("t.json"), handeye::pose::Setup::EyeInHand)
+            handeye::pose::parse_truth(json, Path::new("t.json"), handeye::pose::Setup::EyeInHand)
                 .unwrap_err()
                 .to_string()
         }),

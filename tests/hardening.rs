@@ -710,7 +710,7 @@ fn opencv_rows_and_cols_must_be_the_data_and_a_pose() {
 #[test]
 fn a_truth_matrix_whose_last_row_is_not_0_0_0_1_is_refused() {
     let json = r#"{"gripper_from_camera": {"matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,5]]}}"#;
-    let message = handeye::report::parse_truth(
+    let message = handeye::pose::parse_truth(
         json,
         Path::new("truth.json"),
         handeye::pose::Setup::EyeInHand,
@@ -1022,7 +1022,7 @@ fn a_session_or_truth_file_too_large_for_a_json_tree_is_refused_before_it_is_par
         message.contains("more than the 16777216 bytes a session may have"),
         "{message}"
     );
-    let message = handeye::report::parse_truth(
+    let message = handeye::pose::parse_truth(
         &text,
         Path::new("big.json"),
         handeye::pose::Setup::EyeInHand,
@@ -1095,7 +1095,7 @@ fn what_the_fresh_sweep_found_is_handled() {
     let json =
         r#"{"gripper_from_camera": {"matrix": [[1,0,0,1e308],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}"#;
     let message =
-        handeye::report::parse_truth(json, Path::new("t.json"), handeye::pose::Setup::EyeInHand)
+        handeye::pose::parse_truth(json, Path::new("t.json"), handeye::pose::Setup::EyeInHand)
             .unwrap_err()
             .to_string();
     assert!(message.contains("larger than 1e9"), "{message}");

@@ -544,9 +544,9 @@ impl HandeyeApp {
                 // The bytes already read: hashed and parsed once.
                 let setup = self.settings.config.conventions.setup;
                 let truth = match &once {
-                    Ok((record, Some(text))) => report::parse_truth(text, path, setup)
+                    Ok((record, Some(text))) => pose::parse_truth(text, path, setup)
                         .map(|x| {
-                            self.truth_unit = report::stated_truth_unit(text);
+                            self.truth_unit = pose::stated_truth_unit(text);
                             let record = InputFile {
                                 role: "truth",
                                 ..record.clone()
@@ -842,9 +842,9 @@ impl HandeyeApp {
                 self.data = Some(DataSet {
                     id,
                     frames: Arc::new(recording.pairing.frames.clone()),
-                    truth: job.truth.map(|x| {
-                        report::truth_in_unit(x, job.truth_unit, recording.units.length).0
-                    }),
+                    truth: job
+                        .truth
+                        .map(|x| pose::truth_in_unit(x, job.truth_unit, recording.units.length).0),
                     recording: Some(recording.clone()),
                     inputs: Arc::new(job.inputs),
                     lineage: job.lineage.unwrap_or(id),
@@ -1374,7 +1374,7 @@ fn sample_input(role: Role) -> Input {
 
 fn sample_truth() -> Option<(Isometry3<f64>, InputFile)> {
     let name = Path::new("sample synth108/truth.json");
-    let x = report::parse_truth(SAMPLE_TRUTH, name, pose::Setup::EyeInHand).ok()?;
+    let x = pose::parse_truth(SAMPLE_TRUTH, name, pose::Setup::EyeInHand).ok()?;
     Some((
         x,
         InputFile::from_bytes("truth", name, SAMPLE_TRUTH.as_bytes()),

@@ -794,11 +794,11 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
                     path.display()
                 );
             };
-            let truth = handeye::report::parse_truth(&text, path, config.conventions.setup)
+            let truth = handeye::pose::parse_truth(&text, path, config.conventions.setup)
                 .context("reading the ground truth")?;
-            let (truth, note) = handeye::report::truth_in_unit(
+            let (truth, note) = handeye::pose::truth_in_unit(
                 truth,
-                handeye::report::stated_truth_unit(&text),
+                handeye::pose::stated_truth_unit(&text),
                 recording.units.length,
             );
             if let Some(note) = note.filter(|_| !input.quiet) {

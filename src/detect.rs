@@ -350,11 +350,40 @@ pub fn unit_flags_for(k: i32) -> String {
 }
 
 /// The warning on a unit mismatch by a power of ten, with the flags that fix it.
-pub(crate) fn unit_warning(ratio: f64, flags: &str) -> String {
+fn unit_warning(ratio: f64, flags: &str) -> String {
     format!(
         "hand translations are {ratio:.4} times the eye translations along the rotation axes, \
          where they should be equal: the units differ, pass {flags}"
     )
+}
+
+impl Detection {
+    /// Rewords a unit mismatch for streams already scaled by given units or scales: the flags
+    /// fix the numbers as they are in the files, so after given ones they would go round in a
+    /// circle; say what is still off instead.
+    pub(crate) fn after_given_units(&mut self) {
+        let (Some(ratio), Some(flags)) = (self.unit_ratio, self.unit_flags.clone()) else {
+            return;
+        };
+        let (larger, smaller, factor) = if ratio >= 1.0 {
+            ("hand", "eye", ratio)
+        } else {
+            ("eye", "hand", 1.0 / ratio)
+        };
+        let factor = crate::numeric::fixed(factor, 1);
+        let old = unit_warning(ratio, &flags);
+        for warning in self.warnings.iter_mut().filter(|w| **w == old) {
+            *warning = format!(
+                "after the units or scales given, the {larger} translations are {factor} times \
+                 the {smaller} ones along the rotation axes, where they should be equal: check \
+                 the units against the files (the same for both, when both are in one)"
+            );
+        }
+        self.unit_flags = Some(format!(
+            "other --hand-units/--eye-units (or --hand-scale/--eye-scale): with the ones given, \
+             the {larger} translations are still {factor} times the {smaller} ones"
+        ));
+    }
 }
 
 /// Checks the streams as stored in the files: pairs them without converting the poses, with
@@ -805,7 +834,7 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
             hand_best.0, eye_best.0
         ));
     }
-    if declared.setup.is_some() || declared.hand_poses.is_some() || declared.eye_poses.is_some() {
+    if declared_poses || declared.setup.is_some() {
         reasons.push(format!(
             "declared: {}",
             [

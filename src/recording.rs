@@ -306,27 +306,8 @@ pub fn prepare(
     // streams were already scaled, and the same advice would go round in a circle.
     if !how.fix_units
         && let Some(d) = detection.as_mut()
-        && let (Some(ratio), Some(flags)) = (d.unit_ratio, d.unit_flags.clone())
     {
-        let (larger, smaller, factor) = if ratio >= 1.0 {
-            ("hand", "eye", ratio)
-        } else {
-            ("eye", "hand", 1.0 / ratio)
-        };
-        let factor = crate::numeric::fixed(factor, 1);
-        let advice = format!(
-            "other --hand-units/--eye-units (or --hand-scale/--eye-scale): with the ones given, \
-             the {larger} translations are still {factor} times the {smaller} ones"
-        );
-        let old = detect::unit_warning(ratio, &flags);
-        for warning in d.warnings.iter_mut().filter(|w| **w == old) {
-            *warning = format!(
-                "after the units or scales given, the {larger} translations are {factor} times \
-                 the {smaller} ones along the rotation axes, where they should be equal: check \
-                 the units against the files (the same for both, when both are in one)"
-            );
-        }
-        d.unit_flags = Some(advice);
+        d.after_given_units();
     }
     let conventions = detection
         .as_ref()

@@ -544,14 +544,13 @@ impl HandeyeApp {
                 // The bytes already read: hashed and parsed once.
                 let setup = self.settings.config.conventions.setup;
                 let truth = match &once {
-                    Ok((record, Some(text))) => pose::parse_truth(text, path, setup)
-                        .map(|x| {
-                            self.truth_unit = pose::stated_truth_unit(text);
+                    Ok((record, Some(text))) => pose::parse_truth_and_unit(text, path, setup)
+                        .map(|(x, unit)| {
                             let record = InputFile {
                                 role: "truth",
                                 ..record.clone()
                             };
-                            (x, record)
+                            (x, record, unit)
                         })
                         .map_err(|e| e.to_string()),
                     Ok((_, None)) => Err(format!(
@@ -561,8 +560,9 @@ impl HandeyeApp {
                     Err(e) => Err(e.to_string()),
                 };
                 return match truth {
-                    Ok(truth) => {
-                        self.truth = Some(truth);
+                    Ok((x, record, unit)) => {
+                        self.truth = Some((x, record));
+                        self.truth_unit = unit;
                         self.clear_problems(About::Input(Role::Truth));
                         true
                     }

@@ -794,13 +794,10 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
                     path.display()
                 );
             };
-            let truth = handeye::pose::parse_truth(&text, path, config.conventions.setup)
-                .context("reading the ground truth")?;
-            let (truth, note) = handeye::pose::truth_in_unit(
-                truth,
-                handeye::pose::stated_truth_unit(&text),
-                recording.units.length,
-            );
+            let (truth, stated) =
+                handeye::pose::parse_truth_and_unit(&text, path, config.conventions.setup)
+                    .context("reading the ground truth")?;
+            let (truth, note) = handeye::pose::truth_in_unit(truth, stated, recording.units.length);
             if let Some(note) = note.filter(|_| !input.quiet) {
                 note!("note: {note}");
             }

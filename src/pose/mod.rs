@@ -18,7 +18,7 @@ pub use read::{
     parse_file_text, parse_poses, parse_poses_with, printable, read_bounded, read_bounded_to,
     read_poses, read_poses_with, read_text_file, text_from_bytes,
 };
-pub use truth::{parse_truth, read_truth, stated_truth_unit, truth_from_json, truth_in_unit};
+pub use truth::{parse_truth, parse_truth_and_unit, read_truth, truth_from_json, truth_in_unit};
 pub use write::{write_poses, write_samples};
 
 use nalgebra::Isometry3;

@@ -17,6 +17,16 @@ pub fn read_truth(path: &Path, setup: Setup) -> Result<Isometry3<f64>> {
 
 /// Parses ground-truth JSON text; `path` names the source in errors.
 pub fn parse_truth(text: &str, path: &Path, setup: Setup) -> Result<Isometry3<f64>> {
+    parse_truth_and_unit(text, path, setup).map(|(x, _)| x)
+}
+
+/// [`parse_truth`] and the length unit the file states (`"units": {"translation": "mm"}`),
+/// when it is one handeye converts (mm or m), from one parse of the text.
+pub fn parse_truth_and_unit(
+    text: &str,
+    path: &Path,
+    setup: Setup,
+) -> Result<(Isometry3<f64>, Option<&'static str>)> {
     let json_error = |message: String| Error::Json {
         path: path.to_path_buf(),
         message,
@@ -32,18 +42,16 @@ pub fn parse_truth(text: &str, path: &Path, setup: Setup) -> Result<Isometry3<f6
     }
     let value: Value = serde_json::from_str(text)
         .map_err(|e| json_error(format!("line {}: not valid JSON: {e}", e.line())))?;
-    truth_from_json(&value, path, setup)
-}
-
-/// The length unit a ground-truth or result JSON states (`"units": {"translation": "mm"}`),
-/// when it is one handeye converts: mm or m.
-pub fn stated_truth_unit(text: &str) -> Option<&'static str> {
-    let value = serde_json::from_str::<Value>(text).ok()?;
-    match value.get("units")?.get("translation")?.as_str()? {
-        "mm" => Some("mm"),
-        "m" => Some("m"),
+    let unit = match value
+        .get("units")
+        .and_then(|u| u.get("translation"))
+        .and_then(Value::as_str)
+    {
+        Some("mm") => Some("mm"),
+        Some("m") => Some("m"),
         _ => None,
-    }
+    };
+    Ok((truth_from_json(&value, path, setup)?, unit))
 }
 
 /// The truth in the recording's length unit when it states another (a truth in mm against a

@@ -1,0 +1,396 @@
+//! The LBG vector quantizer (Linde, Buzo and Gray 1980, the paper's reference [7]) for unit
+//! rotation axes: grow the codebook by splitting, refine it by Lloyd iterations.
+
+use nalgebra::Vector3;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::stats::random_unit;
+
+mod bounds;
+mod search;
+mod tally;
+
+use bounds::*;
+use search::*;
+use tally::*;
+
+/// How axes are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Metric {
+    /// The paper's: axes flipped onto z ≥ 0, squared Euclidean distance, codevectors are means.
+    #[default]
+    Hemisphere,
+    /// r and -r are one axis: distance 1-|r·c|, codevectors are the principal eigenvector of
+    /// their cell's scatter matrix; axes near z = 0 are not split in two.
+    Axial,
+}
+
+impl Metric {
+    /// The command-line and CSV name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::Hemisphere => "hemisphere",
+            Metric::Axial => "axial",
+        }
+    }
+}
+
+impl Metric {
+    /// Distance of axis `x` to codevector `c`.
+    pub fn distance(self, x: &Vector3<f64>, c: &Vector3<f64>) -> f64 {
+        match self {
+            Metric::Hemisphere => (x - c).norm_squared(),
+            Metric::Axial => 1.0 - x.dot(c).abs(),
+        }
+    }
+
+    /// The points as this metric clusters them: flipped onto z ≥ 0 for the hemisphere.
+    pub fn prepare(self, axes: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        match self {
+            Metric::Hemisphere => axes
+                .iter()
+                .map(|a| if a.z < 0.0 { -a } else { *a })
+                .collect(),
+            Metric::Axial => axes.to_vec(),
+        }
+    }
+}
+
+/// Default points per cell in the coarse stages. The coarse stages only seed the codebook that
+/// the final stage refines on all points: measured on the samples (108/500, 190/1100, 270/600,
+/// both metrics, before the coarse threshold), the final distortion is within -5% to +2% of
+/// the all-points algorithm's and the Table 1 errors within 0.5%. 8 rather than 32 (the first
+/// choice) takes a quarter less time at 190/1100 and 270/600 with codebooks as good.
+pub const COARSE_POINTS_PER_CELL: usize = 8;
+
+/// Default convergence threshold of the coarse stages. Their codebooks only seed the next
+/// split, and iterating them to the final threshold mostly polishes cells that are split again
+/// right after. Measured over 8 synthetic sequences at each of 108/500, 190/1100 and 270/600:
+/// LBG needs 14 %, 21 % and 6 % fewer instructions on average (at most 1.3 % more on any of
+/// the 24), the final distortion is the same on average (within -4 % to +6 % per sequence);
+/// tested in selection.rs.
+pub const COARSE_THRESHOLD: f64 = 0.03;
+
+/// Parameters of the LBG algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LbgConfig {
+    /// Lloyd iterations stop when the relative decrease of distortion falls below this.
+    pub threshold: f64,
+    /// Size of the random displacement that splits a codevector in two.
+    pub perturbation: f64,
+    /// At most this many Lloyd iterations after each split.
+    pub max_iterations: usize,
+    /// Splitting stages short of the final size train on every n-th point, keeping about this
+    /// many points per cell (`None`: every stage on all points, the paper's algorithm). The
+    /// final stage always trains on all points, so the last word is the full data's.
+    pub coarse_points_per_cell: Option<usize>,
+    /// Lloyd iterations of the splitting stages short of the final size stop at this relative
+    /// decrease, or at `threshold` if that is larger (`None`: `threshold`, the paper's
+    /// algorithm). The final stage always iterates to `threshold`.
+    #[serde(default = "default_coarse_threshold")]
+    pub coarse_threshold: Option<f64>,
+}
+
+fn default_coarse_threshold() -> Option<f64> {
+    Some(COARSE_THRESHOLD)
+}
+
+impl Default for LbgConfig {
+    fn default() -> Self {
+        LbgConfig {
+            threshold: 1e-3,
+            perturbation: 1e-3,
+            max_iterations: 100,
+            coarse_points_per_cell: Some(COARSE_POINTS_PER_CELL),
+            coarse_threshold: default_coarse_threshold(),
+        }
+    }
+}
+
+/// A trained codebook and the partition of the points it induces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Codebook {
+    /// The codevectors.
+    pub vectors: Vec<Vector3<f64>>,
+    /// For each point, the index of its nearest codevector.
+    pub assignment: Vec<u32>,
+    /// For each point, its distance to that codevector.
+    pub distances: Vec<f64>,
+    /// Total Lloyd iterations run.
+    pub iterations: usize,
+}
+
+impl Codebook {
+    /// Mean distance of the points to their codevectors.
+    pub fn mean_distortion(&self) -> f64 {
+        self.distances.iter().sum::<f64>() / self.distances.len().max(1) as f64
+    }
+}
+
+/// Trains a codebook of `size` vectors on `points` (already prepared for the metric).
+///
+/// The codebook starts as the centroid of all points and doubles by splitting each codevector
+/// with a small random displacement; when doubling would overshoot `size`, only the cells of
+/// highest distortion are split. After each split, Lloyd iterations run until the relative
+/// change of distortion drops below the threshold; an empty cell is re-seeded with the point
+/// furthest from its codevector in the cell of highest distortion.
+///
+/// Assignment uses Hamerly's bounds, with each point's runner-up kept by name: a point nearer
+/// to its codevector than to its runner-up and than a lower bound on every other codevector
+/// keeps its cell without a search (or passes to the runner-up). The result is the same
+/// partition as a brute-force search (up to exact ties).
+pub fn lbg(
+    points: &[Vector3<f64>],
+    size: usize,
+    metric: Metric,
+    config: &LbgConfig,
+    rng: &mut ChaCha8Rng,
+) -> Codebook {
+    // A pass is a few hundred microseconds of work for both cores. From a thread outside
+    // rayon's pool, every pass would hand its work to the pool and sleep until it is done, two
+    // thread wake-ups per pass (34,000 context switches in 40 runs at 190/1100, against 4,000
+    // from inside the pool); on a worker, a pass only lets the other worker take half.
+    rayon::scope(|_| train(points, size, metric, config, rng))
+}
+
+fn train(
+    points: &[Vector3<f64>],
+    size: usize,
+    metric: Metric,
+    config: &LbgConfig,
+    rng: &mut ChaCha8Rng,
+) -> Codebook {
+    let size = size.min(points.len()).max(1);
+    let mut vectors = vec![centroid_of_all(points, metric)];
+    // The points the current stage trains on: all of them, or every `stride`-th.
+    let mut stride = 1;
+    let mut sample: Vec<Vector3<f64>> = Vec::new();
+    let mut states = full_search(points, &vectors, metric);
+    let mut iterations = 0;
+    // The last stage's neighbour lists, still valid for its final codebook.
+    let mut lists: Option<Neighbours> = None;
+    while vectors.len() < size && !points.is_empty() {
+        let split_count = vectors.len().min(size - vectors.len());
+        let target = vectors.len() + split_count;
+        let wanted = match config.coarse_points_per_cell {
+            Some(per_cell) if target < size => (points.len() / (target * per_cell.max(1))).max(1),
+            _ => 1,
+        };
+        if wanted != stride {
+            let previous = (std::mem::take(&mut states), stride);
+            stride = wanted;
+            if stride > 1 {
+                sample = points.iter().step_by(stride).copied().collect();
+            }
+            let working = if stride > 1 { &sample[..] } else { points };
+            let searcher = Searcher::new(&vectors, metric, lists.take());
+            states = search_from(working, stride, &previous, &searcher, metric);
+        }
+        let working = if stride > 1 { &sample[..] } else { points };
+        let cell_distortion = cell_sums(&states, vectors.len(), metric);
+        let mut order: Vec<usize> = (0..vectors.len()).collect();
+        order.sort_by(|&a, &b| {
+            cell_distortion[b]
+                .total_cmp(&cell_distortion[a])
+                .then(a.cmp(&b))
+        });
+        let mut twins: Vec<Option<u32>> = vec![None; vectors.len()];
+        let mut displacement = 0.0f64;
+        for &cell in order.iter().take(split_count) {
+            let offset = random_unit(rng) * config.perturbation;
+            let base = vectors[cell];
+            let (plus, minus) = (
+                metric_normalize(base + offset, metric),
+                metric_normalize(base - offset, metric),
+            );
+            displacement = displacement
+                .max(metric.movement(&base, &plus))
+                .max(metric.movement(&base, &minus));
+            vectors[cell] = plus;
+            twins[cell] = Some(vectors.len() as u32);
+            vectors.push(minus);
+        }
+        let searcher = Searcher::new(&vectors, metric, None);
+        let mut tally = searcher.reassign_split(working, &twins, displacement, metric, &mut states);
+        let mut neighbours = searcher.into_neighbours();
+        let threshold = match config.coarse_threshold {
+            Some(coarse) if target < size => coarse.max(config.threshold),
+            _ => config.threshold,
+        };
+        let mut previous = f64::INFINITY;
+        for _ in 0..config.max_iterations.max(1) {
+            iterations += 1;
+            let total = tally.total;
+            let converged =
+                total <= 0.0 || (previous.is_finite() && (previous - total) <= threshold * total);
+            if converged {
+                break;
+            }
+            previous = total;
+            let before = vectors.clone();
+            update(working, &states, &tally, &mut vectors, metric);
+            let moved: Vec<f64> = before
+                .iter()
+                .zip(&vectors)
+                .map(|(old, new)| metric.movement(old, new))
+                .collect();
+            if let Some(n) = neighbours.as_mut() {
+                n.drifted(&moved);
+            }
+            let previous_lists = neighbours.take();
+            (neighbours, tally) = reassign(
+                working,
+                &vectors,
+                metric,
+                &moved,
+                &mut states,
+                previous_lists,
+            );
+        }
+        lists = neighbours;
+    }
+    if stride > 1 {
+        states = full_search(points, &vectors, metric);
+    }
+    Codebook {
+        assignment: states.iter().map(|s| s.cell).collect(),
+        distances: states.iter().map(|s| metric.distortion(s.upper)).collect(),
+        vectors,
+        iterations,
+    }
+}
+
+impl Metric {
+    /// The Euclidean distance of `x` to a codevector, or for the axial metric to the nearer of
+    /// ±c (√(2-2|x·c|) for unit vectors); it obeys the triangle inequality that the bounds need.
+    fn euclidean(self, x: &Vector3<f64>, c: &Vector3<f64>) -> f64 {
+        match self {
+            Metric::Hemisphere => (x - c).norm(),
+            Metric::Axial => (2.0 - 2.0 * x.dot(c).abs()).max(0.0).sqrt(),
+        }
+    }
+
+    /// The distortion for a Euclidean distance: d² for the hemisphere, 1-|x·c| = d²/2 for the
+    /// axial metric.
+    fn distortion(self, euclidean: f64) -> f64 {
+        match self {
+            Metric::Hemisphere => euclidean * euclidean,
+            Metric::Axial => euclidean * euclidean / 2.0,
+        }
+    }
+
+    /// How far a codevector moved, as far as the distances above can change by it.
+    fn movement(self, old: &Vector3<f64>, new: &Vector3<f64>) -> f64 {
+        match self {
+            Metric::Hemisphere => (old - new).norm(),
+            Metric::Axial => (old - new).norm().min((old + new).norm()),
+        }
+    }
+}
+
+fn metric_normalize(v: Vector3<f64>, metric: Metric) -> Vector3<f64> {
+    match metric {
+        Metric::Hemisphere => v,
+        Metric::Axial => v.try_normalize(0.0).unwrap_or(Vector3::z()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn random_axes(n: usize, seed: u64) -> Vec<Vector3<f64>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n).map(|_| random_unit(&mut rng)).collect()
+    }
+
+    #[test]
+    fn bounded_reassignment_matches_brute_force() {
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let points = metric.prepare(&random_axes(3000, 7));
+            let mut rng = ChaCha8Rng::seed_from_u64(3);
+            let codebook = lbg(&points, 77, metric, &LbgConfig::default(), &mut rng);
+            assert_eq!(codebook.vectors.len(), 77);
+            for (p, x) in points.iter().enumerate() {
+                let brute = search(x, &codebook.vectors, metric);
+                assert_eq!(codebook.assignment[p], brute.cell, "{metric:?} point {p}");
+                assert!((codebook.distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
+                assert!(
+                    (metric.distortion(brute.upper)
+                        - metric.distance(x, &codebook.vectors[brute.cell as usize]))
+                    .abs()
+                        < 1e-12
+                );
+            }
+        }
+    }
+
+    /// Clustered axes (a few tight bundles, as a recording with few motion directions gives)
+    /// and a codebook near the number of points: cells split, empty and are re-seeded, the
+    /// neighbour lists go stale often, and the runner-up takes points over.
+    #[test]
+    fn bounds_hold_on_clustered_axes_and_large_codebooks() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let centres = random_axes(6, 12);
+        let axes: Vec<Vector3<f64>> = (0..4000)
+            .map(|p| {
+                let spread = if p % 2 == 0 { 0.02 } else { 0.2 };
+                (centres[p % 6] + random_unit(&mut rng) * spread * rng.random_range(0.0..1.0))
+                    .normalize()
+            })
+            .collect();
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let points = metric.prepare(&axes);
+            for size in [20, 900, 2500] {
+                let mut rng = ChaCha8Rng::seed_from_u64(size as u64);
+                let codebook = lbg(&points, size, metric, &LbgConfig::default(), &mut rng);
+                for (p, x) in points.iter().enumerate() {
+                    let brute = search(x, &codebook.vectors, metric);
+                    let got = codebook.assignment[p] as usize;
+                    // Exact ties may go either way; anything else must be the nearest.
+                    let d = metric.euclidean(x, &codebook.vectors[got]);
+                    assert!(
+                        got == brute.cell as usize || d == brute.upper,
+                        "{metric:?} size {size} point {p}: cell {got} at {d}, nearest {} at {}",
+                        brute.cell,
+                        brute.upper
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_cell_is_used_when_points_are_distinct() {
+        let points = Metric::Hemisphere.prepare(&random_axes(500, 2));
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let codebook = lbg(
+            &points,
+            300,
+            Metric::Hemisphere,
+            &LbgConfig::default(),
+            &mut rng,
+        );
+        let mut used = vec![false; 300];
+        for &a in &codebook.assignment {
+            used[a as usize] = true;
+        }
+        let empty = used.iter().filter(|u| !**u).count();
+        assert!(empty <= 3, "{empty} empty cells");
+    }
+
+    #[test]
+    fn distortion_falls_as_the_codebook_grows() {
+        let points = Metric::Axial.prepare(&random_axes(2000, 4));
+        let distortion = |k| {
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            lbg(&points, k, Metric::Axial, &LbgConfig::default(), &mut rng).mean_distortion()
+        };
+        let (d8, d64, d256) = (distortion(8), distortion(64), distortion(256));
+        assert!(d8 > 2.0 * d64 && d64 > 2.0 * d256, "{d8} {d64} {d256}");
+    }
+}

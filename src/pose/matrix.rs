@@ -7,7 +7,7 @@ use std::path::Path;
 
 use nalgebra::{Isometry3, Matrix3, Translation3};
 
-use super::read::{Format, StampedPose, data_lines, parse_error, same_width, split_fields};
+use super::text::{Format, StampedPose, data_lines, parse_error, same_width, split_fields};
 use crate::error::Result;
 
 /// How far RᵀR may stray from the identity (in the largest entry) before the matrix is refused
@@ -80,7 +80,7 @@ pub(crate) fn parse(text: &str, path: &Path) -> Result<Vec<StampedPose>> {
         };
         same_width(&mut width, fields.len(), path, line)?;
         let pose = isometry_from_rows(numbers).map_err(|m| parse_error(path, line, m))?;
-        super::read::room_for_another(poses.len(), path, line)?;
+        super::text::room_for_another(poses.len(), path, line)?;
         poses.push(StampedPose {
             time,
             pose,

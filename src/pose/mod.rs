@@ -5,6 +5,7 @@ mod matrix;
 mod pair;
 mod read;
 mod table;
+mod text;
 mod truth;
 mod write;
 mod yaml;
@@ -12,11 +13,11 @@ mod yaml;
 pub(crate) use matrix::isometry_from_rows;
 pub(crate) use pair::check_time_units;
 pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
-pub use read::{
+pub use read::{parse_file_text, parse_poses, parse_poses_with, read_poses, read_poses_with};
+pub use text::{
     AngleUnit, Format, MAX_FILE_BYTES, MAX_ROTATION_VECTOR, MAX_TIMESTAMP, MAX_TRANSLATION,
-    PoseStream, QuatOrder, ReadOptions, Role, SCALE_LIMITS, StampedPose, check_scale,
-    parse_file_text, parse_poses, parse_poses_with, printable, read_bounded, read_bounded_to,
-    read_poses, read_poses_with, read_text_file, text_from_bytes,
+    PoseStream, QuatOrder, ReadOptions, Role, SCALE_LIMITS, StampedPose, check_scale, printable,
+    read_bounded, read_bounded_to, read_text_file, text_from_bytes,
 };
 pub use truth::{parse_truth, parse_truth_and_unit, read_truth, truth_from_json, truth_in_unit};
 pub use write::{write_poses, write_samples};

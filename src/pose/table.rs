@@ -8,7 +8,7 @@ use std::path::Path;
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
-use super::read::{
+use super::text::{
     AngleUnit, QuatOrder, ReadOptions, StampedPose, data_lines, parse_error, rotation_vector,
     shorten, unit_quaternion,
 };
@@ -220,7 +220,7 @@ pub(crate) fn parse(
                 euler(angles, options.euler_order, options.angle_unit)
             }
         };
-        super::read::room_for_another(poses.len(), path, line)?;
+        super::text::room_for_another(poses.len(), path, line)?;
         poses.push(StampedPose {
             time: time.map(value).transpose()?,
             pose: Isometry3::from_parts(t, r),

@@ -124,7 +124,7 @@ pub fn truth_from_json(value: &Value, path: &Path, setup: Setup) -> Result<Isome
         line: 0,
         key: None,
     };
-    super::read::check_magnitudes(&pose)
+    super::text::check_magnitudes(&pose)
         .map_err(|m| json_error(format!("\"{key}\".matrix: {m}")))?;
     Ok(x)
 }

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 
 use nalgebra::Isometry3;
 
-use super::read::{Format, StampedPose};
+use super::text::{Format, StampedPose};
 use crate::error::{Error, Result};
 
 /// A number that reads back exactly: plain decimals in the usual range, exponent form beyond

@@ -18,7 +18,7 @@ use yaml_rust2::parser::{Event, Parser};
 use yaml_rust2::{Yaml, YamlLoader};
 
 use super::matrix::isometry_from_rows;
-use super::read::{
+use super::text::{
     Format, MAX_POSES, PoseStream, QuatOrder, ReadOptions, Role, StampedPose, finish, parse_error,
     read_text_file, unit_quaternion,
 };
@@ -147,7 +147,7 @@ pub(crate) fn unknown_layout(text: &str, path: &Path) -> Error {
     if let Err(error) = load(text, path) {
         return error;
     }
-    let line = super::read::data_lines(text)
+    let line = super::text::data_lines(text)
         .next()
         .map_or(1, |(line, _)| line);
     parse_error(
@@ -304,7 +304,7 @@ fn opencv(root: &Yaml, text: &str, path: &Path, role: Role) -> Result<Vec<Stampe
                     format!(
                         "`{}`: the index after {prefix} is not a whole number from 0 to {}: name \
                          the matrices {prefix}0, {prefix}1, …",
-                        super::read::shorten(name),
+                        super::text::shorten(name),
                         u64::MAX
                     ),
                 )
@@ -471,7 +471,7 @@ fn visp(doc: &Yaml) -> std::result::Result<Isometry3<f64>, String> {
     };
     Ok(Isometry3::from_parts(
         Translation3::new(tx, ty, tz),
-        super::read::rotation_vector(Vector3::new(ux, uy, uz))?,
+        super::text::rotation_vector(Vector3::new(ux, uy, uz))?,
     ))
 }
 
@@ -621,7 +621,7 @@ fn read_visp_files(
                 format!(
                     "the number in the name `{}` is larger than {}: number the pose files \
                      1, 2, 3, …",
-                    super::read::shorten(stem),
+                    super::text::shorten(stem),
                     u64::MAX
                 ),
             ));
@@ -668,7 +668,7 @@ fn read_visp_files(
             key: number.filter(|_| numbered),
         };
         // Checked here too, so that the error names the file rather than the folder.
-        super::read::check_magnitudes(&stamped).map_err(|m| parse_error(file, line, m))?;
+        super::text::check_magnitudes(&stamped).map_err(|m| parse_error(file, line, m))?;
         poses.push(stamped);
     }
     finish(dir, Format::Visp, poses, Vec::new(), options.scale)

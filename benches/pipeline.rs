@@ -36,7 +36,7 @@ fn end_to_end(c: &mut Criterion) {
             ..Config::default()
         };
         group.bench_function(format!("vq {n} frames codebook {codebook}"), |b| {
-            b.iter(|| calibrate(black_box(&frames), &config, Method::Vq, None).map(|r| r.x))
+            b.iter(|| calibrate(black_box(&frames), &config.checked().unwrap(), None).map(|r| r.x))
         });
     }
     let frames = frames(270, 3);
@@ -46,7 +46,14 @@ fn end_to_end(c: &mut Criterion) {
     };
     group.sample_size(10);
     group.bench_function("exhaustive 270 frames 600 pairs", |b| {
-        b.iter(|| calibrate(black_box(&frames), &config, Method::Exhaustive, None).map(|r| r.x))
+        b.iter(|| {
+            calibrate(
+                black_box(&frames),
+                &config.selecting(Method::Exhaustive).checked().unwrap(),
+                None,
+            )
+            .map(|r| r.x)
+        })
     });
     group.finish();
 }
@@ -71,7 +78,7 @@ fn scale(c: &mut Criterion) {
             ..Config::default()
         };
         group.bench_function(format!("vq {n} frames codebook 1000"), |b| {
-            b.iter(|| calibrate(black_box(&frames), &config, Method::Vq, None).map(|r| r.x))
+            b.iter(|| calibrate(black_box(&frames), &config.checked().unwrap(), None).map(|r| r.x))
         });
     }
     group.finish();
@@ -135,7 +142,7 @@ fn final_fit(c: &mut Criterion) {
             frame_fit: false,
             ..Config::default()
         };
-        let Ok(start) = calibrate(&s.frames, &config, Method::Vq, None) else {
+        let Ok(start) = calibrate(&s.frames, &config.checked().unwrap(), None) else {
             continue;
         };
         group.bench_function(format!("fit {n} frames"), |b| {

@@ -111,7 +111,55 @@ impl Default for Config {
     }
 }
 
+/// A configuration checked against every limit ([`Config::checked`]): the only kind the
+/// pipeline runs, so no stage checks it again and none can be handed an unchecked one. Read
+/// through `Deref`; a change goes through [`Checked::with`], which checks again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checked(Config);
+
+impl std::ops::Deref for Checked {
+    type Target = Config;
+
+    fn deref(&self) -> &Config {
+        &self.0
+    }
+}
+
+impl Checked {
+    /// The parameters, to change and check again or to save.
+    pub fn config(&self) -> &Config {
+        &self.0
+    }
+
+    /// The same parameters for another selection method (one row of Table 1): the method is
+    /// not limited, so this needs no check.
+    pub fn selecting(&self, method: Method) -> Checked {
+        Checked(self.0.selecting(method))
+    }
+
+    /// The parameters changed by `change`, checked again.
+    pub fn with(&self, change: impl FnOnce(&mut Config)) -> crate::Result<Checked> {
+        let mut config = self.0.clone();
+        change(&mut config);
+        config.checked()
+    }
+}
+
 impl Config {
+    /// The same parameters for another selection method.
+    pub fn selecting(&self, method: Method) -> Config {
+        Config {
+            select: method,
+            ..self.clone()
+        }
+    }
+
+    /// These parameters, checked ([`Config::validate`]).
+    pub fn checked(&self) -> crate::Result<Checked> {
+        self.validate()?;
+        Ok(Checked(self.clone()))
+    }
+
     /// θt in radians.
     pub fn theta_t(&self) -> f64 {
         self.theta_t_deg.to_radians()

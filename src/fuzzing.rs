@@ -167,9 +167,10 @@ pub fn calibrate_numbers(data: &[u8]) {
         return;
     };
     for method in crate::select::Method::ALL {
-        if let Ok(calibration) =
-            crate::pipeline::calibrate(&recording.pairing.frames, &config, method, None)
-        {
+        let calibrated = (config.selecting(method).checked()).and_then(|config| {
+            crate::pipeline::calibrate(&recording.pairing.frames, &config, None)
+        });
+        if let Ok(calibration) = calibrated {
             let t = calibration.x.translation.vector;
             assert!(t.iter().all(|v| v.is_finite()), "non-finite X {t:?}");
             let _ = crate::verdict::judge(&recording, &calibration);

@@ -1,12 +1,13 @@
 //! The paper's pipeline end to end: relative motions → pre-selection → selection → solver →
 //! evaluation, for one method or for all rows of Table 1.
 
+use std::borrow::Cow;
 use std::time::Instant;
 
 use nalgebra::Isometry3;
 use serde::Serialize;
 
-use crate::config::Config;
+use crate::config::{Checked, Config};
 use crate::consistency::{self, Consistency};
 use crate::coverage::{Coverage, coverage};
 use crate::error::{Error, Result};
@@ -169,41 +170,41 @@ fn translation_scale(frames: &Frames) -> f64 {
     }
 }
 
-/// Runs one method on the frames, timing it from the relative motions on, as the paper does.
+/// Runs the configuration's method (`config.select`) on the frames, timing it from the
+/// relative motions on, as the paper does.
 pub fn calibrate(
     frames: &Frames,
-    config: &Config,
-    method: Method,
+    config: &Checked,
     truth: Option<&Isometry3<f64>>,
 ) -> Result<Calibration> {
     // On a worker of rayon's pool, so that the pipeline's many short parallel steps do not
     // each hand their work over from this thread and sleep until it is done (see `lbg`).
-    rayon::scope(|_| {
-        let start = Instant::now();
-        let prepared = (method != Method::Temporal)
-            .then(|| Prepared::new(frames, config.axes))
-            .transpose()?;
-        calibrate_timed(frames, prepared.as_ref(), config, method, truth, start)
-    })
+    rayon::scope(|_| calibrate_timed(frames, None, config, truth, Instant::now()))
 }
 
-/// Runs one method reusing already computed motions; `seconds` then excludes computing them.
+/// [`calibrate`] reusing already computed motions; `seconds` then excludes computing them.
 pub fn calibrate_prepared(
     frames: &Frames,
     prepared: &Prepared,
-    config: &Config,
-    method: Method,
+    config: &Checked,
     truth: Option<&Isometry3<f64>>,
 ) -> Result<Calibration> {
-    rayon::scope(|_| {
-        calibrate_timed(
-            frames,
-            Some(prepared),
-            config,
-            method,
-            truth,
-            Instant::now(),
-        )
+    rayon::scope(|_| calibrate_timed(frames, Some(prepared), config, truth, Instant::now()))
+}
+
+/// The motions of `method` with the axes of `side`: `prepared` when it holds them, computed
+/// afresh when it holds the other side's (the axes changed since) or is missing, `None` for
+/// temporal order, which needs only the consecutive motions.
+fn motions_for<'a>(
+    frames: &Frames,
+    prepared: Option<&'a Prepared>,
+    side: crate::motion::Side,
+    method: Method,
+) -> Result<Option<Cow<'a, Prepared>>> {
+    Ok(match prepared {
+        _ if method == Method::Temporal => None,
+        Some(prepared) if prepared.side == side => Some(Cow::Borrowed(prepared)),
+        _ => Some(Cow::Owned(Prepared::new(frames, side)?)),
     })
 }
 
@@ -212,8 +213,6 @@ struct Fit {
     x: Isometry3<f64>,
     counts: Counts,
     selection: Selection,
-    /// Motions left for selection (after pre-selection and the consistency filter).
-    candidates: Motions,
     /// Motions the final solve used.
     motions: Vec<MotionPair>,
     consistency: Option<Consistency>,
@@ -226,8 +225,7 @@ struct Fit {
 
 /// The motions selection chooses from, which depend on θt, the axes and the consistency
 /// filter but not on the selection's own parameters: a sweep over codebook sizes computes them
-/// once.
-#[derive(Clone)]
+/// once and lends them to every point.
 struct Candidates {
     /// Motions left after pre-selection and the consistency filter (temporal: consecutive).
     motions: Motions,
@@ -310,40 +308,16 @@ fn candidates(
     })
 }
 
-/// Pre-selection, consistency filter, selection, solver, RANSAC and refinement.
-fn fit(
-    frames: &Frames,
-    prepared: Option<&Prepared>,
-    config: &Config,
-    method: Method,
-) -> Result<Fit> {
-    config.validate()?;
-    if method != Method::Temporal && prepared.is_none_or(|p| p.side != config.axes) {
-        let fresh = Prepared::new(frames, config.axes)?;
-        return fit(frames, Some(&fresh), config, method);
-    }
-    fit_candidates(
-        frames,
-        candidates(frames, prepared, config, method)?,
-        config,
-        method,
-    )
-}
-
-/// Selection, solver, RANSAC and refinement on given candidates.
-fn fit_candidates(
-    frames: &Frames,
-    candidates: Candidates,
-    config: &Config,
-    method: Method,
-) -> Result<Fit> {
+/// Selection, solver, RANSAC and refinement on given candidates, for `config.select`.
+fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) -> Result<Fit> {
     let Candidates {
         motions: candidates,
-        mut counts,
+        counts,
         consistency: report,
         noise,
     } = candidates;
-    let selection = match method {
+    let (mut counts, report, noise) = (*counts, *report, *noise);
+    let selection = match config.select {
         Method::Temporal => select::temporal(frames.len()),
         Method::Exhaustive => {
             let m = candidates.len() as f64;
@@ -355,10 +329,10 @@ fn fit_candidates(
                     limit: MAX_EXHAUSTIVE_PAIRS,
                 });
             }
-            select::exhaustive(&candidates, config.exhaustive_pairs(), config.dedup)
+            select::exhaustive(candidates, config.exhaustive_pairs(), config.dedup)
         }
         Method::Vq => select::vq(
-            &candidates,
+            candidates,
             config.codebook,
             config.metric,
             &config.lbg,
@@ -407,7 +381,6 @@ fn fit_candidates(
         selected_x: x,
         counts,
         selection,
-        candidates,
         motions,
         consistency: report,
         robust,
@@ -416,22 +389,29 @@ fn fit_candidates(
     })
 }
 
+/// Pre-selection, consistency filter, selection, solver, RANSAC and refinement.
+fn fit(frames: &Frames, prepared: Option<&Prepared>, config: &Checked) -> Result<Fit> {
+    let prepared = motions_for(frames, prepared, config.axes, config.select)?;
+    let candidates = candidates(frames, prepared.as_deref(), config, config.select)?;
+    fit_candidates(frames, &candidates, config)
+}
+
 fn calibrate_timed(
     frames: &Frames,
     prepared: Option<&Prepared>,
-    config: &Config,
-    method: Method,
+    config: &Checked,
     truth: Option<&Isometry3<f64>>,
     start: Instant,
 ) -> Result<Calibration> {
-    if method != Method::Temporal && prepared.is_none_or(|p| p.side != config.axes) {
-        let fresh = Prepared::new(frames, config.axes)?;
-        return calibrate_timed(frames, Some(&fresh), config, method, truth, start);
-    }
-    let fit = fit(frames, prepared, config, method)?;
+    let method = config.select;
+    let prepared = motions_for(frames, prepared, config.axes, method)?;
+    let candidates = candidates(frames, prepared.as_deref(), config, method)?;
+    let fit = fit_candidates(frames, &candidates, config)?;
     let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
-    let all = prepared.map_or(&fit.candidates, |p| &p.motions);
+    let all = prepared
+        .as_ref()
+        .map_or(&candidates.motions, |p| &p.motions);
     // Independent of each other, and each a millisecond or two: one per core.
     let ((errors, selected_errors), coverage) = rayon::join(
         || {
@@ -440,7 +420,7 @@ fn calibrate_timed(
                 .then(|| motion_errors(frames, &fit.selected_x, &config.eval));
             (errors, selected)
         },
-        || coverage(&fit.candidates, all, &fit.motions, config.axes),
+        || coverage(&candidates.motions, all, &fit.motions, config.axes),
     );
     let mut warnings = fit.selection.warnings.clone();
     warnings.extend(fit.counts.thinned_small());
@@ -496,19 +476,18 @@ const BOOTSTRAP_BATCH: usize = 8;
 /// each fitted again around the `estimate` from the full data: with the final fit over all
 /// frames by that fit alone, started from the estimate (the selection only supplies a start);
 /// without it, by selection and solver as `calibrate` runs them (the Table 1 evaluation is
-/// skipped). `progress` gets the resamples done and returns whether to go on; stopping early
-/// returns `None`. Fails when more than half of the resamples fail.
+/// skipped), for the configuration's method. `progress` gets the resamples done and returns
+/// whether to go on; stopping early returns `None`. Fails when more than half of the resamples
+/// fail.
 pub fn bootstrap(
     frames: &Frames,
-    config: &Config,
-    method: Method,
+    config: &Checked,
     estimate: &Isometry3<f64>,
     samples: usize,
     mut progress: impl FnMut(usize) -> bool,
 ) -> Result<Option<Uncertainty>> {
     use rand::SeedableRng;
     use rayon::prelude::*;
-    config.validate()?;
     let block = uncertainty::block_length(frames, estimate);
     // With the final fit, each resample is fitted again from it.
     let full_fit = config
@@ -531,10 +510,7 @@ pub fn bootstrap(
                         Error::Degenerate("the fit over the resampled frames failed".into())
                     });
                 }
-                let prepared = (method != Method::Temporal)
-                    .then(|| Prepared::new(&resampled, config.axes))
-                    .transpose()?;
-                fit(&resampled, prepared.as_ref(), config, method).map(|f| f.x)
+                fit(&resampled, None, config).map(|f| f.x)
             })
             .collect();
         for result in batch {
@@ -564,12 +540,12 @@ pub fn bootstrap(
 /// One row of Table 1 per method, each timed on its own; a method that fails keeps its error.
 pub fn table(
     frames: &Frames,
-    config: &Config,
+    config: &Checked,
     truth: Option<&Isometry3<f64>>,
 ) -> Vec<(Method, Result<Calibration>)> {
     Method::ALL
         .iter()
-        .map(|&method| (method, calibrate(frames, config, method, truth)))
+        .map(|&method| (method, calibrate(frames, &config.selecting(method), truth)))
         .collect()
 }
 
@@ -614,7 +590,7 @@ pub const SWEEP_SERIES: [SweepSeries; 4] = [
 /// `progress` is called after every point.
 pub fn sweep(
     frames: &Frames,
-    config: &Config,
+    config: &Checked,
     sizes: &[usize],
     metrics: &[select::Metric],
     truth: Option<&Isometry3<f64>>,
@@ -632,34 +608,29 @@ pub fn sweep(
 pub fn sweep_prepared(
     frames: &Frames,
     prepared: &Prepared,
-    config: &Config,
+    config: &Checked,
     sizes: &[usize],
     metrics: &[select::Metric],
     truth: Option<&Isometry3<f64>>,
     mut progress: impl FnMut(&[SweepPoint]) -> bool,
 ) -> Result<Vec<SweepPoint>> {
     let mut points = Vec::with_capacity(sizes.len() * metrics.len());
-    config.validate()?;
-    if prepared.side != config.axes {
-        let fresh = Prepared::new(frames, config.axes)?;
-        return sweep_prepared(frames, &fresh, config, sizes, metrics, truth, progress);
-    }
+    let prepared = motions_for(frames, Some(prepared), config.axes, Method::Vq)?;
     // The same for every point: only the codebook and the metric change.
-    let shared = candidates(frames, Some(prepared), config, Method::Vq)?;
+    let shared = candidates(frames, prepared.as_deref(), config, Method::Vq)?;
     for &metric in metrics {
         for &codebook in sizes {
             // The figure compares selections, so the final fit (which brings every codebook
             // size to nearly the same X) is left out.
-            let config = Config {
-                codebook,
-                metric,
-                frame_fit: false,
-                ..config.clone()
-            };
-            config.validate()?;
+            let config = config.with(|c| {
+                c.select = Method::Vq;
+                c.codebook = codebook;
+                c.metric = metric;
+                c.frame_fit = false;
+            })?;
             // Not `calibrate`: a sweep point needs the errors but not the coverage report.
             let start = Instant::now();
-            let fit = fit_candidates(frames, shared.clone(), &config, Method::Vq)?;
+            let fit = fit_candidates(frames, &shared, &config)?;
             let seconds = start.elapsed().as_secs_f64();
             points.push(SweepPoint {
                 metric,

@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 use serde_json::{Map, Value, json};
-use sha2::{Digest, Sha256};
 
 use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::input::InputFile;
 use crate::pipeline::Calibration;
 use crate::pose::Setup;
 use crate::recording::Recording;
@@ -24,86 +24,6 @@ pub const NAMING: &str = "a_from_b maps coordinates in frame b into frame a";
 /// How the Cardan angles of the error columns are defined.
 pub const CARDAN: &str = "difference rotation R = Rz(z) * Ry(y) * Rx(x): about x first, then y, \
                           then z, all about fixed axes; absolute values, degrees";
-
-/// An input file as recorded in a result: its role, path, format and SHA-256.
-#[derive(Debug, Clone)]
-pub struct InputFile {
-    /// "hand", "eye" or "truth".
-    pub role: &'static str,
-    /// As given by the user.
-    pub path: PathBuf,
-    /// Hex SHA-256 of the content.
-    pub sha256: String,
-}
-
-impl InputFile {
-    /// Hashes a file, or for a directory (ViSP's pose files) the names and contents of its
-    /// files in name order.
-    pub fn new(role: &'static str, path: &Path) -> Result<InputFile> {
-        let io_error = |source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        };
-        if path.is_dir() {
-            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-                .map_err(io_error)?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.is_file())
-                .collect();
-            files.sort();
-            let mut hasher = Sha256::new();
-            for file in &files {
-                hasher.update(
-                    file.file_name()
-                        .map(|n| n.as_encoded_bytes())
-                        .unwrap_or_default(),
-                );
-                hasher.update(crate::pose::read_bounded(file)?);
-            }
-            return Ok(InputFile {
-                role,
-                path: path.to_path_buf(),
-                sha256: hex(&hasher.finalize()),
-            });
-        }
-        // Bounded like every read: a session naming `/dev/zero` must not hang.
-        Ok(InputFile::from_bytes(
-            role,
-            path,
-            &crate::pose::read_bounded(path)?,
-        ))
-    }
-
-    /// Reads an input once: the record of its bytes and their text (`None` for a directory of
-    /// ViSP pose files, which [`crate::pose::read_poses_with`] reads). Reading once matters for
-    /// a pipe, which gives its content only once, and for a file being written meanwhile.
-    pub fn read_once(role: &'static str, path: &Path) -> Result<(InputFile, Option<String>)> {
-        if path.is_dir() {
-            return Ok((InputFile::new(role, path)?, None));
-        }
-        let bytes = crate::pose::read_bounded(path)?;
-        let record = InputFile::from_bytes(role, path, &bytes);
-        Ok((record, Some(crate::pose::text_from_bytes(bytes, path)?)))
-    }
-
-    /// Records content that did not come from a file of its own (the bundled sample).
-    pub fn from_bytes(role: &'static str, path: &Path, bytes: &[u8]) -> InputFile {
-        InputFile {
-            role,
-            path: path.to_path_buf(),
-            sha256: hex(&Sha256::digest(bytes)),
-        }
-    }
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes
-        .iter()
-        .fold(String::with_capacity(2 * bytes.len()), |mut s, b| {
-            let _ = write!(s, "{b:02x}");
-            s
-        })
-}
 
 /// A transform as `{"matrix": 4×4 row-major, "translation": [x,y,z], "quaternion_xyzw": [...]}`.
 pub fn transform_json(pose: &Isometry3<f64>) -> Value {
@@ -709,55 +629,83 @@ pub fn consistency_line(c: &crate::consistency::Consistency, unit: &str) -> Stri
     )
 }
 
+/// The bootstrap's resamples, blocks and failures, for a heading: "200 bootstrap resamples in
+/// blocks of 5 consecutive frames, as long as their errors stay correlated".
+pub fn uncertainty_heading(u: &crate::uncertainty::Uncertainty) -> String {
+    let mut s = format!("{} bootstrap resamples", u.samples);
+    if u.block_frames > 1 {
+        let _ = write!(
+            s,
+            " in blocks of {} consecutive frames, as long as their errors stay correlated",
+            u.block_frames
+        );
+    }
+    if u.failed > 0 {
+        let _ = write!(s, ", {} failed", u.failed);
+    }
+    s
+}
+
+/// One axis of the bootstrap's intervals, as the summary and the window show it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UncertaintyRow {
+    /// "x", "y" or "z".
+    pub axis: &'static str,
+    /// The estimate with its standard deviation: "12.345 ± 0.012", or "± 0.0123°" for a
+    /// rotation (about X's own axes, from the estimate).
+    pub estimate: String,
+    /// The 95 % interval: "[12.321, 12.369]", or "[-0.0241°, +0.0239°]".
+    pub interval: String,
+}
+
+/// The bootstrap's intervals, the translation's three axes in `unit` (to a micrometre) and the
+/// rotation's three in degrees.
+pub fn uncertainty_rows(
+    u: &crate::uncertainty::Uncertainty,
+    x: &Isometry3<f64>,
+    unit: &str,
+) -> ([UncertaintyRow; 3], [UncertaintyRow; 3]) {
+    const AXES: [&str; 3] = ["x", "y", "z"];
+    let d = micrometre_decimals(unit);
+    let t = x.translation.vector;
+    let translation = std::array::from_fn(|k| {
+        let i = &u.translation[k];
+        UncertaintyRow {
+            axis: AXES[k],
+            estimate: format!("{:.d$} ± {:.d$}", t[k], i.std),
+            interval: format!("[{:.d$}, {:.d$}]", i.low, i.high),
+        }
+    });
+    let rotation = std::array::from_fn(|k| {
+        let i = &u.rotation_deg[k];
+        UncertaintyRow {
+            axis: AXES[k],
+            estimate: format!("± {:.4}°", i.std),
+            interval: format!("[{:+.4}°, {:+.4}°]", i.low, i.high),
+        }
+    });
+    (translation, rotation)
+}
+
 /// The bootstrap's intervals: one line for the translation, one for the rotation.
 pub fn uncertainty_summary(
     u: &crate::uncertainty::Uncertainty,
     x: &Isometry3<f64>,
     unit: &str,
 ) -> String {
-    let t = x.translation.vector;
     let mut s = format!(
-        "uncertainty ({} bootstrap resamples{}{}): 1σ and 95% intervals\n",
-        u.samples,
-        if u.block_frames > 1 {
-            format!(
-                " in blocks of {} consecutive frames, as long as their errors stay correlated",
-                u.block_frames
-            )
-        } else {
-            String::new()
-        },
-        if u.failed > 0 {
-            format!(", {} failed", u.failed)
-        } else {
-            String::new()
-        }
+        "uncertainty ({}): 1σ and 95% intervals\n",
+        uncertainty_heading(u)
     );
-    let axes = ["x", "y", "z"];
-    let translation: Vec<String> = axes
-        .iter()
-        .zip(&u.translation)
-        .zip([t.x, t.y, t.z])
-        .map(|((a, i), v)| {
-            let d = micrometre_decimals(unit);
-            format!(
-                "{a} {v:.d$} ± {:.d$} [{:.d$}, {:.d$}]",
-                i.std, i.low, i.high
-            )
-        })
-        .collect();
-    let _ = writeln!(s, "  translation ({unit}): {}", translation.join(", "));
-    let rotation: Vec<String> = axes
-        .iter()
-        .zip(&u.rotation_deg)
-        .map(|(a, i)| {
-            format!(
-                "about {a} ± {:.4}° [{:+.4}°, {:+.4}°]",
-                i.std, i.low, i.high
-            )
-        })
-        .collect();
-    let _ = writeln!(s, "  rotation: {}", rotation.join(", "));
+    let (translation, rotation) = uncertainty_rows(u, x, unit);
+    let join = |rows: &[UncertaintyRow], prefix: &str| {
+        rows.iter()
+            .map(|r| format!("{prefix}{} {} {}", r.axis, r.estimate, r.interval))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let _ = writeln!(s, "  translation ({unit}): {}", join(&translation, ""));
+    let _ = writeln!(s, "  rotation: {}", join(&rotation, "about "));
     s
 }
 

@@ -9,14 +9,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::pose::ReadOptions;
-use crate::report::{InputFile, write_atomic};
+use crate::input::{InputFile, InputRole, Reading};
+use crate::pose::{ReadOptions, Role};
+use crate::report::write_atomic;
 
 /// The largest session file read.
 pub const MAX_SESSION_BYTES: usize = 16 << 20;
-
-/// The roles of a session's inputs; others are ignored with a warning.
-pub const KNOWN_ROLES: [&str; 3] = ["hand", "eye", "truth"];
 
 /// The session format's version; a newer one is refused with a message rather than misread.
 pub const SESSION_VERSION: u32 = 1;
@@ -32,6 +30,14 @@ pub struct SessionInput {
     pub sha256: String,
 }
 
+impl SessionInput {
+    /// The input's role, `None` for one handeye does not use (a hand-edited or foreign
+    /// session), which is neither read nor hashed.
+    pub fn role(&self) -> Option<InputRole> {
+        InputRole::from_name(&self.role)
+    }
+}
+
 /// How the inputs were read and thinned.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SessionReading {
@@ -44,6 +50,29 @@ pub struct SessionReading {
 }
 
 impl SessionReading {
+    /// The reading of both streams, keeping every `every`-th frame.
+    pub fn new(reading: &Reading, every: usize) -> SessionReading {
+        SessionReading {
+            hand: reading.for_role(Role::Hand),
+            eye: reading.for_role(Role::Eye),
+            every,
+        }
+    }
+
+    /// How both streams are read: the hand's options (the two differ only in their scale when
+    /// handeye wrote the session) with each stream's scale.
+    pub fn reading(&self) -> Reading {
+        Reading {
+            options: ReadOptions {
+                role: None,
+                scale: 1.0,
+                ..self.hand
+            },
+            hand_scale: self.hand.scale,
+            eye_scale: self.eye.scale,
+        }
+    }
+
     /// Refuses what no command line could ask for: `every` 0, a scale outside
     /// [`crate::pose::SCALE_LIMITS`], an Euler order that is no order.
     pub fn validate(&self) -> std::result::Result<(), String> {
@@ -169,7 +198,7 @@ impl Session {
             inputs: inputs
                 .iter()
                 .map(|i| SessionInput {
-                    role: i.role.to_string(),
+                    role: i.role.name().to_string(),
                     // Content that is no file (the app's bundled sample) keeps its name.
                     path: std::fs::canonicalize(&i.path).unwrap_or_else(|_| i.path.clone()),
                     sha256: i.sha256.clone(),
@@ -189,8 +218,8 @@ impl Session {
     }
 
     /// The input of a role, if the session has one.
-    pub fn input(&self, role: &str) -> Option<&SessionInput> {
-        self.inputs.iter().find(|i| i.role == role)
+    pub fn input(&self, role: InputRole) -> Option<&SessionInput> {
+        self.inputs.iter().find(|i| i.role() == Some(role))
     }
 
     /// The session as pretty JSON; an input path that JSON cannot hold (not UTF-8) is an error,
@@ -280,10 +309,7 @@ impl Session {
     /// Inputs of roles handeye does not know (a hand-edited or foreign session), which are
     /// neither read nor hashed.
     pub fn unknown_inputs(&self) -> Vec<&SessionInput> {
-        self.inputs
-            .iter()
-            .filter(|i| !KNOWN_ROLES.contains(&i.role.as_str()))
-            .collect()
+        self.inputs.iter().filter(|i| i.role().is_none()).collect()
     }
 
     /// Inputs outside the session file's folder: a session from elsewhere may name any file
@@ -294,7 +320,7 @@ impl Session {
             .and_then(|p| p.parent().map(Path::to_path_buf));
         self.inputs
             .iter()
-            .filter(|i| KNOWN_ROLES.contains(&i.role.as_str()))
+            .filter(|i| i.role().is_some())
             .filter(|i| {
                 let path = std::fs::canonicalize(&i.path).unwrap_or_else(|_| i.path.clone());
                 folder.as_ref().is_none_or(|f| !path.starts_with(f))
@@ -307,7 +333,7 @@ impl Session {
     pub fn check_inputs(&self, session_path: Option<&Path>) -> Vec<InputCheck> {
         self.inputs
             .iter()
-            .filter(|i| KNOWN_ROLES.contains(&i.role.as_str()))
+            .filter(|i| i.role().is_some())
             .map(|input| InputCheck {
                 input: input.clone(),
                 state: input_state(input, session_path),
@@ -329,7 +355,7 @@ fn input_state(input: &SessionInput, session_path: Option<&Path>) -> InputState 
     if special {
         return InputState::NotAFile;
     }
-    let hash = |path: &Path| InputFile::new("input", path).map(|f| f.sha256);
+    let hash = crate::input::sha256_of;
     match hash(&input.path) {
         Ok(now) if now == input.sha256 => InputState::Unchanged,
         Ok(now) => InputState::Changed(now),

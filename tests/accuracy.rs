@@ -33,7 +33,7 @@ fn vq_beats_temporal_order_by_far_on_noisy_sequences() {
             ..Config::default()
         };
         let truth = synthetic.x;
-        let rows = pipeline::table(&synthetic.frames, &config, Some(&truth));
+        let rows = pipeline::table(&synthetic.frames, &config.checked().unwrap(), Some(&truth));
         let (temporal, vq, exhaustive) = (
             row(&rows, Method::Temporal),
             row(&rows, Method::Vq),

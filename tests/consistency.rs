@@ -6,7 +6,6 @@ use handeye::consistency::{self, ConsistencyConfig, Reason};
 use handeye::evaluate::EvalConfig;
 use handeye::motion::{Motions, Side};
 use handeye::pipeline::{self, Prepared};
-use handeye::select::Method;
 use handeye::synth::{SynthConfig, synthesize};
 
 fn quick() -> EvalConfig {
@@ -48,7 +47,8 @@ fn clean_recordings_lose_no_motion() {
             eval: quick(),
             ..Config::default()
         };
-        let result = pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None).unwrap();
+        let result =
+            pipeline::calibrate(&synthetic.frames, &config.checked().unwrap(), None).unwrap();
         let report = result.consistency.unwrap();
         assert_eq!(report.rejected(), 0, "{frames} frames: {report:?}");
         assert_eq!(report.examined, result.counts.preselected);
@@ -175,7 +175,7 @@ fn the_filter_rescues_recordings_with_five_percent_bad_eye_poses() {
         let error = |frames, config: &Config| {
             // The selection's X: the final fit over every frame is robust by itself and would
             // hide what the filter does.
-            let e = pipeline::calibrate(frames, config, Method::Vq, Some(&truth))
+            let e = pipeline::calibrate(frames, &config.checked().unwrap(), Some(&truth))
                 .unwrap()
                 .selected
                 .truth

@@ -3,7 +3,6 @@
 
 use handeye::coverage::{Verdict, coverage};
 use handeye::motion::{MotionPair, Motions, Side};
-use handeye::select::Method;
 use handeye::synth::{SynthConfig, synthesize};
 use handeye::{Config, pipeline};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -98,7 +97,7 @@ fn a_single_axis_recording_is_poor_and_names_the_axis() {
         codebook: 100,
         ..Config::default()
     };
-    let result = pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None).unwrap();
+    let result = pipeline::calibrate(&synthetic.frames, &config.checked().unwrap(), None).unwrap();
     let report = &result.coverage;
     assert_eq!(report.verdict, Verdict::Poor, "{report:?}");
     assert!(report.scatter_eigenvalues[0] > 0.95, "{report:?}");
@@ -112,7 +111,7 @@ fn a_single_axis_recording_is_poor_and_names_the_axis() {
         axes: Side::Hand,
         ..config
     };
-    let result = pipeline::calibrate(&synthetic.frames, &hand, Method::Vq, None).unwrap();
+    let result = pipeline::calibrate(&synthetic.frames, &hand.checked().unwrap(), None).unwrap();
     assert!(
         result.coverage.warnings[0].contains("gripper's"),
         "{:?}",

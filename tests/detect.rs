@@ -10,7 +10,6 @@ use handeye::detect::{Declared, Mode, detect};
 use handeye::pipeline;
 use handeye::pose::{Conventions, EyeConvention, Frames, HandConvention, PoseStream, Role, Setup};
 use handeye::recording::{Interpretation, prepare};
-use handeye::select::Method;
 use handeye::synth::{SynthConfig, Synthetic, synthesize};
 
 fn recording(seed: u64, setup: Setup) -> Synthetic {
@@ -87,8 +86,12 @@ fn auto(s: &Synthetic, w: Written, declared: Declared) -> (Vec<String>, Conventi
     let mut config = quick();
     let recording = prepare(hand, eye, &config, &how).unwrap();
     config.conventions = recording.conventions;
-    let result =
-        pipeline::calibrate(&recording.pairing.frames, &config, Method::Vq, Some(&s.x)).unwrap();
+    let result = pipeline::calibrate(
+        &recording.pairing.frames,
+        &config.checked().unwrap(),
+        Some(&s.x),
+    )
+    .unwrap();
     let truth = result.truth.unwrap();
     (
         recording.warnings,
@@ -351,9 +354,10 @@ fn both_directions_of_one_real_hand_stream_give_one_x() {
                 conventions: recording.conventions,
                 ..config.clone()
             };
-            let x = pipeline::calibrate(&recording.pairing.frames, &config, Method::Vq, None)
-                .unwrap()
-                .x;
+            let x =
+                pipeline::calibrate(&recording.pairing.frames, &config.checked().unwrap(), None)
+                    .unwrap()
+                    .x;
             (recording, x)
         })
         .collect();

@@ -66,7 +66,8 @@ fn recording(dir: &Path, frames: usize) {
 }
 
 fn calibrate(frames: &handeye::pose::Frames, config: &Config, method: Method) -> String {
-    match pipeline::calibrate(frames, config, method, None) {
+    let checked = config.selecting(method).checked();
+    match checked.and_then(|config| pipeline::calibrate(frames, &config, None)) {
         Ok(_) => panic!("calibrated"),
         Err(e) => e.to_string(),
     }
@@ -1045,7 +1046,11 @@ fn cases() -> BTreeMap<&'static str, Case> {
         Box::new(|_| {
             use std::os::unix::ffi::OsStrExt;
             let path = Path::new(std::ffi::OsStr::from_bytes(b"/tmp/hand-\xff.tum"));
-            let inputs = [handeye::report::InputFile::from_bytes("hand", path, b"")];
+            let inputs = [handeye::input::InputFile::from_bytes(
+                handeye::input::InputRole::Hand,
+                path,
+                b"",
+            )];
             let reading = handeye::session::SessionReading {
                 hand: ReadOptions::default(),
                 eye: ReadOptions::default(),

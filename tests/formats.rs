@@ -301,8 +301,7 @@ fn a_moveit_samples_file_calibrates_end_to_end() {
     .unwrap();
     let result = handeye::pipeline::calibrate(
         &pairing.frames,
-        &config,
-        handeye::select::Method::Vq,
+        &config.checked().unwrap(),
         Some(&synthetic.x),
     )
     .unwrap();

@@ -10,7 +10,6 @@ use handeye::pose::{
     Conventions, Format, PairingMethod, ReadOptions, Role, pair_streams, parse_poses_with,
     read_poses_with,
 };
-use handeye::select::Method;
 use handeye::synth::{SynthConfig, synthesize};
 use handeye::{Config, Error, pipeline};
 use nalgebra::{Isometry3, Matrix4};
@@ -329,7 +328,7 @@ fn opencv_pairs_t1_and_t2_by_their_index_and_names_the_unmatched() {
         "{warning}"
     );
     let calibration =
-        pipeline::calibrate(&pairing.frames, &Config::default(), Method::Vq, None).unwrap();
+        pipeline::calibrate(&pairing.frames, &Config::default().checked().unwrap(), None).unwrap();
     let error = rotation_error_deg(&calibration.x, &synthetic.x);
     let offset = (calibration.x.translation.vector - synthetic.x.translation.vector).norm();
     assert!(error < 1e-6 && offset < 1e-6, "{error}° {offset}");
@@ -431,7 +430,7 @@ fn visp_folders_pair_by_the_number_in_the_names() {
     );
     assert!(error < 1e-9, "{error}");
     let calibration =
-        pipeline::calibrate(&pairing.frames, &Config::default(), Method::Vq, None).unwrap();
+        pipeline::calibrate(&pairing.frames, &Config::default().checked().unwrap(), None).unwrap();
     let offset = (calibration.x.translation.vector - synthetic.x.translation.vector).norm();
     assert!(offset < 1e-6, "{offset}");
 }
@@ -1139,7 +1138,7 @@ fn what_the_fresh_sweep_found_is_handled() {
     std::fs::create_dir(d.join("truth_dir")).unwrap();
     fails(
         &with(&["calibrate"], &["--truth", "truth_dir"]),
-        "truth_dir: is a folder: --truth takes the ground-truth JSON file",
+        "truth_dir: is a folder: a ground truth is a JSON file",
     );
     let stderr = fails(&["calibrate", "--session", "/dev/zero"], "/dev/zero");
     assert!(!stderr.contains("writes only regular files"), "{stderr}");

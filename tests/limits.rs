@@ -141,8 +141,7 @@ fn more_frames_than_motions_can_be_held_for_is_a_typed_error_naming_every() {
     });
     let error = pipeline::calibrate(
         &synthetic.frames,
-        &Config::default(),
-        handeye::select::Method::Vq,
+        &Config::default().checked().unwrap(),
         None,
     )
     .unwrap_err();
@@ -194,7 +193,7 @@ fn a_device_that_never_ends_is_refused_after_the_size_limit() {
         "{message}"
     );
     // Hashing an input (for results and sessions) is bounded the same way.
-    let message = handeye::report::InputFile::new("hand", zero)
+    let message = handeye::input::InputFile::new(handeye::input::InputRole::Hand, zero)
         .unwrap_err()
         .to_string();
     assert!(

@@ -5,7 +5,6 @@ use handeye::consistency::ConsistencyConfig;
 use handeye::evaluate::EvalConfig;
 use handeye::motion::MotionPair;
 use handeye::pipeline::{self, Calibration};
-use handeye::select::Method;
 use handeye::solve::refine::{cost, refine, scales};
 use handeye::solve::robust::RobustConfig;
 use handeye::solve::{Solver, solve};
@@ -53,7 +52,12 @@ fn recording(seed: u64, outlier_fraction: f64) -> Synthetic {
 }
 
 fn run(synthetic: &Synthetic, config: &Config) -> Calibration {
-    pipeline::calibrate(&synthetic.frames, config, Method::Vq, Some(&synthetic.x)).unwrap()
+    pipeline::calibrate(
+        &synthetic.frames,
+        &config.checked().unwrap(),
+        Some(&synthetic.x),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -209,8 +213,8 @@ fn ransac_on_a_single_axis_recording_says_why_it_fails() {
         single_axis: true,
         ..SynthConfig::default()
     });
-    let error =
-        pipeline::calibrate(&synthetic.frames, &robust(quick()), Method::Vq, None).unwrap_err();
+    let error = pipeline::calibrate(&synthetic.frames, &robust(quick()).checked().unwrap(), None)
+        .unwrap_err();
     assert!(matches!(error, Error::Degenerate(_)), "{error}");
     assert!(error.to_string().contains("RANSAC"), "{error}");
 }
@@ -228,7 +232,7 @@ fn selected(seed: u64) -> (Vec<MotionPair>, nalgebra::Isometry3<f64>) {
         codebook: 200,
         ..quick()
     };
-    let result = pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None).unwrap();
+    let result = pipeline::calibrate(&synthetic.frames, &config.checked().unwrap(), None).unwrap();
     let motions = result
         .selection
         .frames

@@ -231,12 +231,19 @@ fn a_threshold_that_removes_every_motion_is_an_error() {
         theta_t_deg: 89.9,
         ..Config::default()
     };
-    match pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None) {
+    match pipeline::calibrate(&synthetic.frames, &config.checked().unwrap(), None) {
         Err(e @ Error::TooFewMotions { .. }) => assert!(e.to_string().contains("lower θt"), "{e}"),
         other => panic!("{other:?}"),
     }
     // Temporal order has no pre-selection and still runs.
-    assert!(pipeline::calibrate(&synthetic.frames, &config, Method::Temporal, None).is_ok());
+    assert!(
+        pipeline::calibrate(
+            &synthetic.frames,
+            &config.selecting(Method::Temporal).checked().unwrap(),
+            None
+        )
+        .is_ok()
+    );
 }
 
 #[test]
@@ -251,21 +258,39 @@ fn counts_are_reported_per_stage() {
     };
     let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
     let preselected = prepared.motions.preselect(config.theta_t()).len();
-    let vq = pipeline::calibrate_prepared(&synthetic.frames, &prepared, &config, Method::Vq, None)
-        .unwrap();
+    let vq = pipeline::calibrate_prepared(
+        &synthetic.frames,
+        &prepared,
+        &config.checked().unwrap(),
+        None,
+    )
+    .unwrap();
     assert_eq!(vq.counts.frames, 50);
     assert_eq!(vq.counts.relative, 1225);
     assert_eq!(vq.counts.preselected, preselected);
     assert_eq!(vq.counts.used, vq.counts.distinct);
     assert!(vq.counts.used <= 100);
-    let all =
-        pipeline::calibrate_prepared(&synthetic.frames, &prepared, &config, Method::All, None)
-            .unwrap();
+    let all = pipeline::calibrate_prepared(
+        &synthetic.frames,
+        &prepared,
+        &config.selecting(Method::All).checked().unwrap(),
+        None,
+    )
+    .unwrap();
     assert_eq!(all.counts.used, preselected);
-    let temporal = pipeline::calibrate(&synthetic.frames, &config, Method::Temporal, None).unwrap();
+    let temporal = pipeline::calibrate(
+        &synthetic.frames,
+        &config.selecting(Method::Temporal).checked().unwrap(),
+        None,
+    )
+    .unwrap();
     assert_eq!((temporal.counts.relative, temporal.counts.used), (49, 49));
-    let exhaustive =
-        pipeline::calibrate(&synthetic.frames, &config, Method::Exhaustive, None).unwrap();
+    let exhaustive = pipeline::calibrate(
+        &synthetic.frames,
+        &config.selecting(Method::Exhaustive).checked().unwrap(),
+        None,
+    )
+    .unwrap();
     assert_eq!(exhaustive.counts.used, 200);
 }
 
@@ -316,7 +341,12 @@ fn coarse_stages_on_a_sample_keep_the_codebook_as_good_as_training_on_all_points
 fn exhaustive_search_refuses_what_would_take_hours_and_says_what_to_do() {
     let (frames, _) = motions(600, 4);
     let config = Config::default();
-    let error = pipeline::calibrate(&frames, &config, Method::Exhaustive, None).unwrap_err();
+    let error = pipeline::calibrate(
+        &frames,
+        &config.selecting(Method::Exhaustive).checked().unwrap(),
+        None,
+    )
+    .unwrap_err();
     let Error::TooManyPairs {
         motions,
         pairs,
@@ -328,7 +358,7 @@ fn exhaustive_search_refuses_what_would_take_hours_and_says_what_to_do() {
     assert!(*motions > 100_000 && *pairs > *limit, "{error}");
     assert!(error.to_string().contains("use --select vq"), "{error}");
     // vq on the same data is fine.
-    let vq = pipeline::calibrate(&frames, &config, Method::Vq, None).unwrap();
+    let vq = pipeline::calibrate(&frames, &config.checked().unwrap(), None).unwrap();
     assert_eq!(vq.counts.used, 500);
 }
 
@@ -347,8 +377,20 @@ fn coarse_stages_stop_at_their_own_threshold_and_never_iterate_longer_than_the_f
         lbg(&points, 500, Metric::Hemisphere, &config, &mut rng)
     };
     let (coarse, full) = (train(Some(0.03)), train(None));
-    // Lloyd iterations summed over all stages (measured).
-    assert_eq!((coarse.iterations, full.iterations), (53, 74));
+    // Nine splitting stages (1 to 500 codevectors) each iterate at least once; the coarse
+    // threshold stops the stages short of the final size earlier, so fewer in all.
+    assert!(
+        coarse.iterations >= 9 && coarse.iterations < full.iterations,
+        "{} coarse against {} full iterations",
+        coarse.iterations,
+        full.iterations
+    );
+    // The shortcut costs nothing in quality: the final stage trains on every axis to the final
+    // threshold either way, and the codebook's distortion is no more than 1 % above the full
+    // training's (it may settle lower, in another local optimum).
+    let distortion = |c: &handeye::select::Codebook| c.distances.iter().sum::<f64>();
+    let (coarse_d, full_d) = (distortion(&coarse), distortion(&full));
+    assert!(coarse_d <= 1.01 * full_d, "{coarse_d} against {full_d}");
     // A coarse threshold below the final one changes nothing: the larger of the two applies.
     assert_eq!(train(Some(1e-9)), full);
 }

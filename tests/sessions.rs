@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use handeye::report::InputFile;
+use handeye::input::{InputFile, InputRole};
 use handeye::session::{InputState, Session, SessionReading};
 use handeye::{Config, Error};
 
@@ -37,8 +37,8 @@ fn recording() -> tempfile::TempDir {
 
 fn session_of(dir: &Path) -> Session {
     let inputs = [
-        InputFile::new("hand", &dir.join("hand.tum")).unwrap(),
-        InputFile::new("eye", &dir.join("eye.tum")).unwrap(),
+        InputFile::new(InputRole::Hand, &dir.join("hand.tum")).unwrap(),
+        InputFile::new(InputRole::Eye, &dir.join("eye.tum")).unwrap(),
     ];
     let reading = SessionReading {
         hand: Default::default(),
@@ -62,7 +62,7 @@ fn a_saved_session_opens_with_the_same_inputs_and_parameters() {
     let opened = Session::open(&path).unwrap();
     assert_eq!(opened, session);
     assert_eq!(opened.config.codebook, 123);
-    assert!(opened.input("hand").unwrap().path.is_absolute());
+    assert!(opened.input(InputRole::Hand).unwrap().path.is_absolute());
     let checks = opened.check_inputs(Some(&path));
     assert_eq!(checks.len(), 2);
     assert!(checks.iter().all(|c| c.state == InputState::Unchanged));

@@ -137,8 +137,12 @@ fn every_method_recovers_x_through_the_pipeline() {
                 codebook: 100,
                 ..Config::default()
             };
-            let result =
-                pipeline::calibrate(&synthetic.frames, &config, method, Some(&truth)).unwrap();
+            let result = pipeline::calibrate(
+                &synthetic.frames,
+                &config.selecting(method).checked().unwrap(),
+                Some(&truth),
+            )
+            .unwrap();
             let t = result.truth.unwrap();
             assert!(
                 t.rotation_angle_deg.to_radians() < 1e-9,
@@ -188,7 +192,7 @@ fn eye_to_hand_recovers_base_from_camera() {
         ..Config::default()
     };
     let result =
-        pipeline::calibrate(&frames, &config, Method::Vq, Some(&base_from_camera)).unwrap();
+        pipeline::calibrate(&frames, &config.checked().unwrap(), Some(&base_from_camera)).unwrap();
     let t = result.truth.unwrap();
     assert!(t.rotation_angle_deg.to_radians() < 1e-9, "{t:?}");
     assert!(t.translation_abs < 1e-7, "{t:?}");

@@ -5,7 +5,6 @@
 
 use handeye::config::TimeOffset;
 use handeye::pose::{Conventions, PoseStream};
-use handeye::select::Method;
 use handeye::synth::{StreamConfig, Streams, SynthConfig, synthesize_streams};
 use handeye::timing::{estimate_offset, pair};
 use handeye::{Config, Error, pipeline};
@@ -166,7 +165,8 @@ fn calibrating_with_auto_matches_calibrating_with_the_true_offset() {
             ..Config::default()
         };
         let (pairing, alignment) = pair(&s.hand, &s.eye, &config).unwrap();
-        let result = pipeline::calibrate(&pairing.frames, &config, Method::Vq, Some(&s.x)).unwrap();
+        let result =
+            pipeline::calibrate(&pairing.frames, &config.checked().unwrap(), Some(&s.x)).unwrap();
         (result, pairing, alignment)
     };
     let (auto, auto_pairing, alignment) = calibrate(TimeOffset::Auto);

@@ -6,7 +6,6 @@
 use handeye::evaluate::EvalConfig;
 use handeye::pipeline;
 use handeye::pose::Frames;
-use handeye::select::Method;
 use handeye::synth::{StreamConfig, SynthConfig, synthesize, synthesize_streams};
 use handeye::uncertainty::{Uncertainty, block_length, resample, resample_blocks};
 use handeye::{Config, Error};
@@ -30,10 +29,10 @@ fn estimate_and_intervals(
     config: &Config,
     resamples: usize,
 ) -> (Isometry3<f64>, Uncertainty) {
-    let x = pipeline::calibrate(frames, config, Method::Vq, None)
+    let x = pipeline::calibrate(frames, &config.checked().unwrap(), None)
         .unwrap()
         .x;
-    let u = pipeline::bootstrap(frames, config, Method::Vq, &x, resamples, |_| true)
+    let u = pipeline::bootstrap(frames, &config.checked().unwrap(), &x, resamples, |_| true)
         .unwrap()
         .unwrap();
     (x, u)
@@ -112,7 +111,7 @@ fn intervals_hold_the_truth_when_neighbouring_frames_share_their_errors() {
         .map(|seed| {
             let s = correlated(seed);
             let x = quick_estimate(&s.frames);
-            let u = pipeline::bootstrap(&s.frames, &config, Method::Vq, &x, 200, |_| true)
+            let u = pipeline::bootstrap(&s.frames, &config.checked().unwrap(), &x, 200, |_| true)
                 .unwrap()
                 .unwrap();
             u.contains(&x, &s.x).iter().filter(|&&hit| hit).count()
@@ -233,7 +232,9 @@ fn the_halves_of_a_long_real_like_recording_agree_and_the_seed_hardly_matters() 
                 seed,
                 ..config.clone()
             };
-            pipeline::calibrate(frames, &c, Method::Vq, None).unwrap().x
+            pipeline::calibrate(frames, &c.checked().unwrap(), None)
+                .unwrap()
+                .x
         })
         .collect();
     let std = |values: Vec<f64>| {
@@ -286,28 +287,43 @@ fn the_bootstrap_is_deterministic_reports_progress_and_stops_when_asked() {
         ..SynthConfig::default()
     });
     let config = config();
-    let x = pipeline::calibrate(&synthetic.frames, &config, Method::Vq, None)
+    let x = pipeline::calibrate(&synthetic.frames, &config.checked().unwrap(), None)
         .unwrap()
         .x;
     let run = |progress: &mut dyn FnMut(usize) -> bool| {
-        pipeline::bootstrap(&synthetic.frames, &config, Method::Vq, &x, 20, progress).unwrap()
+        pipeline::bootstrap(
+            &synthetic.frames,
+            &config.checked().unwrap(),
+            &x,
+            20,
+            progress,
+        )
+        .unwrap()
     };
     let mut seen = Vec::new();
     let first = run(&mut |done| {
         seen.push(done);
         true
     });
-    assert_eq!(seen, vec![8, 16, 20]);
+    // Reported between batches: more than once, always more, ending with every resample.
+    assert!(
+        seen.len() > 1 && seen.windows(2).all(|w| w[0] < w[1]),
+        "{seen:?}"
+    );
+    assert_eq!(seen.last(), Some(&20));
     assert_eq!(first, run(&mut |_| true));
-    assert!(run(&mut |done| done < 8).is_none());
+    // Told to stop at the first report: no result.
+    assert!(run(&mut |_| false).is_none());
     // Another seed draws other resamples.
     let other = Config {
         seed: 2,
         ..config.clone()
     };
-    let second = pipeline::bootstrap(&synthetic.frames, &other, Method::Vq, &x, 20, |_| true)
-        .unwrap()
-        .unwrap();
+    let second = pipeline::bootstrap(&synthetic.frames, &other.checked().unwrap(), &x, 20, |_| {
+        true
+    })
+    .unwrap()
+    .unwrap();
     assert_ne!(first.unwrap(), second);
 }
 

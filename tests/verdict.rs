@@ -11,7 +11,6 @@ use handeye::detect::{Declared, Mode};
 use handeye::pipeline;
 use handeye::pose::{Role, Setup};
 use handeye::recording::{Interpretation, Recording, prepare};
-use handeye::select::Method;
 use handeye::synth::{SynthConfig, Synthetic, synthesize};
 use handeye::verdict::{Level, Verdict, judge};
 
@@ -48,7 +47,8 @@ fn verdict(recording: &Recording, config: &Config) -> Verdict {
         conventions: recording.conventions,
         ..config.clone()
     };
-    let c = pipeline::calibrate(&recording.pairing.frames, &config, Method::Vq, None).unwrap();
+    let c =
+        pipeline::calibrate(&recording.pairing.frames, &config.checked().unwrap(), None).unwrap();
     judge(recording, &c)
 }
 
@@ -176,7 +176,8 @@ fn a_small_recording_thinned_by_theta_t_is_doubtful() {
     };
     let v = verdict(&recording, &config);
     // The summary's warnings say so too.
-    let c = pipeline::calibrate(&recording.pairing.frames, &config, Method::Vq, None).unwrap();
+    let c =
+        pipeline::calibrate(&recording.pairing.frames, &config.checked().unwrap(), None).unwrap();
     assert!(
         c.warnings
             .iter()

@@ -7,11 +7,12 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime};
 
+use handeye::input::{InputFile, InputText};
 use handeye::pipeline::Calibration;
 use handeye::pose::{self, PoseStream};
-use handeye::report::InputFile;
 
-use super::{About, HandeyeApp, Input, Role};
+use super::{About, HandeyeApp, Input};
+use handeye::input::InputRole;
 
 /// How often the files are looked at.
 pub const EVERY: Duration = Duration::from_millis(500);
@@ -161,7 +162,7 @@ impl HandeyeApp {
     pub fn start_follow(&mut self) {
         let (Some(hand), Some(eye)) = (self.hand.path.clone(), self.eye.path.clone()) else {
             self.fail(
-                About::Input(Role::Hand),
+                About::Input(InputRole::Hand),
                 "Follow files needs a hand and an eye file: open both first".into(),
             );
             return;
@@ -221,16 +222,10 @@ impl HandeyeApp {
         );
         let read = |path: &Path, role: pose::Role| -> Result<(PoseStream, InputFile), String> {
             let bytes = complete_lines(path).map_err(|e| e.to_string())?;
-            let kind = match role {
-                pose::Role::Hand => "hand",
-                pose::Role::Eye => "eye",
-            };
-            // The record of exactly these bytes, before they become the text (no copy).
-            let record = InputFile::from_bytes(kind, path, &bytes);
-            let text = pose::text_from_bytes(bytes, path).map_err(|e| e.to_string())?;
-            let stream = pose::parse_poses_with(&text, path, &self.settings.reading.for_role(role))
+            let read = InputText::from_bytes(path, bytes)
+                .and_then(|text| text.stream(role, &self.settings.reading))
                 .map_err(|e| e.to_string())?;
-            Ok((stream, record))
+            Ok((read.stream, read.record))
         };
         let eye_path = follow.eye.as_ref().map_or(&follow.hand.path, |t| &t.path);
         let hand = read(&follow.hand.path, pose::Role::Hand);
@@ -253,8 +248,8 @@ impl HandeyeApp {
                     name: name(eye_path),
                     path: Some(eye_path.clone()),
                 };
-                self.clear_problems(About::Input(Role::Hand));
-                self.clear_problems(About::Input(Role::Eye));
+                self.clear_problems(About::Input(InputRole::Hand));
+                self.clear_problems(About::Input(InputRole::Eye));
                 self.repair_keeping_rows();
             }
             // Too few complete lines yet is what the start of a recording looks like.

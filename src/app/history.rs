@@ -4,7 +4,8 @@
 
 use handeye::Config;
 
-use super::{HandeyeApp, Reading};
+use super::HandeyeApp;
+use handeye::input::Reading;
 
 /// How many steps back the history keeps.
 const DEPTH: usize = 200;

@@ -6,8 +6,10 @@
 pub mod follow;
 mod help;
 mod history;
+mod palette;
 mod panels;
 pub mod prompt;
+mod scene;
 pub mod session;
 pub mod sphere;
 mod sweep;
@@ -23,9 +25,10 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 use handeye::Config;
+use handeye::input::{InputFile, InputRole, InputText, Reading, StreamInput};
 use handeye::pipeline::{Calibration, Prepared};
-use handeye::pose::{self, Conventions, Pairing, PoseStream, ReadOptions};
-use handeye::report::{self, InputFile};
+use handeye::pose::{self, Conventions, Pairing, PoseStream};
+use handeye::report;
 use handeye::select::Method;
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
@@ -170,7 +173,7 @@ impl RecentSet {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum About {
     /// Reading a file for this role.
-    Input(Role),
+    Input(InputRole),
     /// Pairing the hand and eye streams.
     Pairing,
     /// Writing the result.
@@ -188,38 +191,6 @@ pub struct Problem {
     pub text: String,
 }
 
-/// How pose files are read: the options of every reader, with a scale per stream.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Reading {
-    pub options: ReadOptions,
-    pub hand_scale: f64,
-    pub eye_scale: f64,
-}
-
-impl Default for Reading {
-    fn default() -> Self {
-        Reading {
-            options: ReadOptions::default(),
-            hand_scale: 1.0,
-            eye_scale: 1.0,
-        }
-    }
-}
-
-impl Reading {
-    /// The reader options for one stream.
-    pub fn for_role(&self, role: pose::Role) -> ReadOptions {
-        ReadOptions {
-            role: Some(role),
-            scale: match role {
-                pose::Role::Hand => self.hand_scale,
-                pose::Role::Eye => self.eye_scale,
-            },
-            ..self.options
-        }
-    }
-}
-
 /// One loaded input: its poses and how it is recorded in a result.
 #[derive(Clone)]
 pub struct Input {
@@ -229,14 +200,6 @@ pub struct Input {
     /// The file it came from (`None` for the bundled sample), to read again when the reading
     /// options change.
     pub path: Option<PathBuf>,
-}
-
-/// Which file a dialog or a drop is for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Role {
-    Hand,
-    Eye,
-    Truth,
 }
 
 /// What a pairing job was started with: applied with its result, whatever changed meanwhile.
@@ -325,7 +288,7 @@ pub struct HandeyeApp {
     /// data set's settings), in words.
     pub applied: Option<String>,
     /// Which stream still has to be opened before the data can be paired.
-    pub awaiting: Option<Role>,
+    pub awaiting: Option<InputRole>,
     /// The path field, when a path is being typed (or no file dialog could open).
     pub prompt: Option<prompt::PathPrompt>,
     /// Undo and redo of parameter, reading and convention changes.
@@ -389,8 +352,8 @@ impl HandeyeApp {
         };
         let mut app = HandeyeApp {
             settings,
-            hand: sample_input(Role::Hand),
-            eye: sample_input(Role::Eye),
+            hand: sample_input(InputRole::Hand),
+            eye: sample_input(InputRole::Eye),
             truth: sample_truth(),
             truth_unit: None,
             pairing: None,
@@ -442,9 +405,9 @@ impl HandeyeApp {
             }
             _ => {
                 let given = [
-                    (Role::Hand, initial.hand),
-                    (Role::Eye, initial.eye),
-                    (Role::Truth, initial.truth),
+                    (InputRole::Hand, initial.hand),
+                    (InputRole::Eye, initial.eye),
+                    (InputRole::Truth, initial.truth),
                 ];
                 for (role, path) in given {
                     if let Some(path) = path {
@@ -481,7 +444,7 @@ impl HandeyeApp {
 
     /// Loads a file for a role and pairs the streams again; on failure the current data stay
     /// and the error is shown until that input changes.
-    pub fn open(&mut self, role: Role, path: &Path) {
+    pub fn open(&mut self, role: InputRole, path: &Path) {
         if self.load(role, path, true) {
             self.repair();
         }
@@ -489,85 +452,38 @@ impl HandeyeApp {
 
     /// Reads a file into a role without pairing; true when it was read. A `fresh` file is new
     /// data: its conventions are detected afresh and its history starts.
-    fn load(&mut self, role: Role, path: &Path, fresh: bool) -> bool {
+    fn load(&mut self, role: InputRole, path: &Path, fresh: bool) -> bool {
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| path.display().to_string());
         // Read once: a pipe gives its content only once, and a file of both streams is parsed
         // twice from the same bytes.
-        let once = InputFile::read_once("hand", path);
-        let read = |role: pose::Role| {
-            let (record, text) = once.as_ref().map_err(|e| e.to_string())?;
-            let options = self.settings.reading.for_role(role);
-            let stream = match text {
-                Some(text) => pose::parse_file_text(text, path, &options),
-                None => pose::read_poses_with(path, &options),
-            }
-            .map_err(|e| e.to_string())?;
-            let kind = match role {
-                pose::Role::Hand => "hand",
-                pose::Role::Eye => "eye",
-            };
-            Ok::<_, String>(Input {
-                stream,
-                record: InputFile {
-                    role: kind,
-                    ..record.clone()
-                },
-                name: name.clone(),
-                path: Some(path.to_path_buf()),
-            })
-        };
-        let loaded = match role {
-            Role::Hand | Role::Eye => {
-                let this = if role == Role::Hand {
-                    pose::Role::Hand
-                } else {
-                    pose::Role::Eye
+        let text = InputText::read(path).map_err(|e| e.to_string());
+        let loaded = match role.stream() {
+            Some(stream) => text.and_then(|text| {
+                let (this, other) = text
+                    .streams(stream, &self.settings.reading)
+                    .map_err(|e| e.to_string())?;
+                let input = |read: StreamInput| Input {
+                    stream: read.stream,
+                    record: read.record,
+                    name: name.clone(),
+                    path: Some(path.to_path_buf()),
                 };
-                read(this).and_then(|input| {
-                    // A file with both streams (OpenCV, MoveIt, easy_handeye2) fills both.
-                    let other = if input.stream.format.holds_both() {
-                        let other = match this {
-                            pose::Role::Hand => pose::Role::Eye,
-                            pose::Role::Eye => pose::Role::Hand,
-                        };
-                        Some(read(other)?)
-                    } else {
-                        None
-                    };
-                    Ok((input, other))
-                })
-            }
-            Role::Truth => {
-                // The bytes already read: hashed and parsed once.
+                Ok((input(this), other.map(input)))
+            }),
+            None => {
                 let setup = self.settings.config.conventions.setup;
-                let truth = match &once {
-                    Ok((record, Some(text))) => pose::parse_truth_and_unit(text, path, setup)
-                        .map(|(x, unit)| {
-                            let record = InputFile {
-                                role: "truth",
-                                ..record.clone()
-                            };
-                            (x, record, unit)
-                        })
-                        .map_err(|e| e.to_string()),
-                    Ok((_, None)) => Err(format!(
-                        "{}: is a folder: the ground truth is a JSON file",
-                        path.display()
-                    )),
-                    Err(e) => Err(e.to_string()),
-                };
-                return match truth {
-                    Ok((x, record, unit)) => {
-                        self.truth = Some((x, record));
-                        self.truth_unit = unit;
-                        self.clear_problems(About::Input(Role::Truth));
+                return match text.and_then(|t| t.truth(setup).map_err(|e| e.to_string())) {
+                    Ok(truth) => {
+                        self.truth = Some((truth.x, truth.record));
+                        self.truth_unit = truth.unit;
+                        self.clear_problems(About::Input(InputRole::Truth));
                         true
                     }
                     Err(e) => {
-                        self.fail(About::Input(Role::Truth), e.to_string());
+                        self.fail(About::Input(InputRole::Truth), e);
                         false
                     }
                 };
@@ -581,12 +497,12 @@ impl HandeyeApp {
                 }
                 let both = other.is_some();
                 match role {
-                    Role::Hand => self.hand = input,
+                    InputRole::Hand => self.hand = input,
                     _ => self.eye = input,
                 }
                 if let Some(other) = other {
                     match role {
-                        Role::Hand => self.eye = other,
+                        InputRole::Hand => self.eye = other,
                         _ => self.hand = other,
                     }
                 }
@@ -599,8 +515,8 @@ impl HandeyeApp {
                 }
                 self.clear_problems(About::Input(role));
                 if both {
-                    self.clear_problems(About::Input(Role::Hand));
-                    self.clear_problems(About::Input(Role::Eye));
+                    self.clear_problems(About::Input(InputRole::Hand));
+                    self.clear_problems(About::Input(InputRole::Eye));
                 }
                 true
             }
@@ -620,12 +536,12 @@ impl HandeyeApp {
     }
 
     fn load_set(&mut self, hand: &Path, eye: &Path, truth: Option<&Path>) -> bool {
-        let mut read = self.load(Role::Hand, hand, true);
+        let mut read = self.load(InputRole::Hand, hand, true);
         if eye != hand {
-            read &= self.load(Role::Eye, eye, true);
+            read &= self.load(InputRole::Eye, eye, true);
         }
         if let Some(truth) = truth {
-            self.load(Role::Truth, truth, true);
+            self.load(InputRole::Truth, truth, true);
         }
         read
     }
@@ -663,8 +579,8 @@ impl HandeyeApp {
         // The same data read another way: what was declared about it stands.
         let declared = self.declared;
         let paths = [
-            (Role::Hand, self.hand.path.clone()),
-            (Role::Eye, self.eye.path.clone().filter(|_| !both)),
+            (InputRole::Hand, self.hand.path.clone()),
+            (InputRole::Eye, self.eye.path.clone().filter(|_| !both)),
         ];
         for (role, path) in paths {
             if let Some(path) = path {
@@ -744,8 +660,8 @@ impl HandeyeApp {
     pub fn repair(&mut self) {
         let sample = |input: &Input| input.path.is_none();
         self.awaiting = match (sample(&self.hand), sample(&self.eye)) {
-            (false, true) => Some(Role::Eye),
-            (true, false) => Some(Role::Hand),
+            (false, true) => Some(InputRole::Eye),
+            (true, false) => Some(InputRole::Hand),
             _ => None,
         };
         if self.awaiting.is_some() {
@@ -1139,11 +1055,11 @@ impl HandeyeApp {
         for path in files {
             let name = path.to_string_lossy().to_lowercase();
             let role = if name.ends_with(".json") {
-                Role::Truth
+                InputRole::Truth
             } else if name.contains("eye") || name.contains("cam") {
-                Role::Eye
+                InputRole::Eye
             } else {
-                Role::Hand
+                InputRole::Hand
             };
             self.open(role, &path);
         }
@@ -1165,7 +1081,7 @@ impl HandeyeApp {
         }
         self.points_key = Some(key);
         let selected = self.results.rows.get(&select).and_then(|r| r.as_ref().ok());
-        self.points = Arc::new(panels::sphere_points(
+        self.points = Arc::new(scene::sphere_points(
             self.results.candidates.as_ref(),
             selected.map(|c| c.as_ref()),
             self.settings.show_rejected,
@@ -1194,11 +1110,11 @@ impl HandeyeApp {
         use help::Command;
         use prompt::Purpose;
         match command {
-            Command::OpenHand => self.dialog(Purpose::Open(Role::Hand)),
-            Command::OpenEye => self.dialog(Purpose::Open(Role::Eye)),
-            Command::OpenTruth => self.dialog(Purpose::Open(Role::Truth)),
+            Command::OpenHand => self.dialog(Purpose::Open(InputRole::Hand)),
+            Command::OpenEye => self.dialog(Purpose::Open(InputRole::Eye)),
+            Command::OpenTruth => self.dialog(Purpose::Open(InputRole::Truth)),
             Command::OpenByPath => {
-                let role = self.awaiting.unwrap_or(Role::Hand);
+                let role = self.awaiting.unwrap_or(InputRole::Hand);
                 self.prompt = Some(prompt::PathPrompt::new(Purpose::Open(role), self));
             }
             Command::Export => self.dialog(Purpose::Export),
@@ -1351,10 +1267,10 @@ fn add_fallback_font(ctx: &egui::Context) {
     ));
 }
 
-fn sample_input(role: Role) -> Input {
-    let (text, name, kind) = match role {
-        Role::Eye => (SAMPLE_EYE, "sample synth108/eye.tum", "eye"),
-        _ => (SAMPLE_HAND, "sample synth108/hand.tum", "hand"),
+fn sample_input(role: InputRole) -> Input {
+    let (text, name, role) = match role {
+        InputRole::Eye => (SAMPLE_EYE, "sample synth108/eye.tum", InputRole::Eye),
+        _ => (SAMPLE_HAND, "sample synth108/hand.tum", InputRole::Hand),
     };
     let path = Path::new(name);
     // The bundled sample is checked by the tests; an empty stream would only mean no data.
@@ -1366,7 +1282,7 @@ fn sample_input(role: Role) -> Input {
     });
     Input {
         stream,
-        record: InputFile::from_bytes(kind, path, text.as_bytes()),
+        record: InputFile::from_bytes(role, path, text.as_bytes()),
         name: name.to_string(),
         path: None,
     }
@@ -1377,7 +1293,7 @@ fn sample_truth() -> Option<(Isometry3<f64>, InputFile)> {
     let x = pose::parse_truth(SAMPLE_TRUTH, name, pose::Setup::EyeInHand).ok()?;
     Some((
         x,
-        InputFile::from_bytes("truth", name, SAMPLE_TRUTH.as_bytes()),
+        InputFile::from_bytes(InputRole::Truth, name, SAMPLE_TRUTH.as_bytes()),
     ))
 }
 
@@ -1407,7 +1323,6 @@ impl eframe::App for HandeyeApp {
             log.built(computing);
         }
         if computing {
-            // Keep the spinner and elapsed time moving while the worker runs.
             // Keep the spinner and the elapsed time moving at 20 frames a second.
             ctx.request_repaint_after(std::time::Duration::from_millis(50));
         }

@@ -7,7 +7,8 @@ use std::time::Duration;
 
 use egui::{Color32, RichText};
 
-use super::{HandeyeApp, Role};
+use super::HandeyeApp;
+use handeye::input::InputRole;
 
 /// A dialog that answers "nothing chosen" this fast never opened: nobody cancels that quickly.
 pub const NO_DIALOG_WITHIN: Duration = Duration::from_millis(700);
@@ -15,7 +16,7 @@ pub const NO_DIALOG_WITHIN: Duration = Duration::from_millis(700);
 /// What a path is for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Purpose {
-    Open(Role),
+    Open(InputRole),
     Export,
     OpenSession,
     SaveSession,
@@ -25,9 +26,9 @@ impl Purpose {
     /// The dialog's or the field's title.
     pub fn title(self) -> &'static str {
         match self {
-            Purpose::Open(Role::Hand) => "Open hand poses",
-            Purpose::Open(Role::Eye) => "Open eye poses",
-            Purpose::Open(Role::Truth) => "Open ground truth",
+            Purpose::Open(InputRole::Hand) => "Open hand poses",
+            Purpose::Open(InputRole::Eye) => "Open eye poses",
+            Purpose::Open(InputRole::Truth) => "Open ground truth",
             Purpose::Export => "Export result",
             Purpose::OpenSession => "Open session",
             Purpose::SaveSession => "Save session",
@@ -168,9 +169,9 @@ pub fn prompt_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
             if let Purpose::Open(role) = &mut prompt.purpose {
                 ui.horizontal(|ui| {
                     ui.label("as");
-                    ui.selectable_value(role, Role::Hand, "hand poses");
-                    ui.selectable_value(role, Role::Eye, "eye poses");
-                    ui.selectable_value(role, Role::Truth, "ground truth");
+                    ui.selectable_value(role, InputRole::Hand, "hand poses");
+                    ui.selectable_value(role, InputRole::Eye, "eye poses");
+                    ui.selectable_value(role, InputRole::Truth, "ground truth");
                 });
             }
             let field = ui.add(
@@ -218,16 +219,18 @@ pub fn prompt_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
         app.carry_out(purpose, &path);
         // The other stream of the recording is asked for next, in the same folder; also when
         // the other file on screen is from another folder (another recording, most likely).
-        if let (Purpose::Open(Role::Hand | Role::Eye), Some(role)) = (purpose, app.awaiting) {
+        if let (Purpose::Open(InputRole::Hand | InputRole::Eye), Some(role)) =
+            (purpose, app.awaiting)
+        {
             let what = match role {
-                Role::Eye => "now the eye poses of the same recording",
+                InputRole::Eye => "now the eye poses of the same recording",
                 _ => "now the hand poses of the same recording",
             };
             app.prompt = Some(PathPrompt::new(Purpose::Open(role), app).because(what));
-        } else if let Purpose::Open(opened @ (Role::Hand | Role::Eye)) = purpose {
+        } else if let Purpose::Open(opened @ (InputRole::Hand | InputRole::Eye)) = purpose {
             let (other, other_input) = match opened {
-                Role::Hand => (Role::Eye, &app.eye),
-                _ => (Role::Hand, &app.hand),
+                InputRole::Hand => (InputRole::Eye, &app.eye),
+                _ => (InputRole::Hand, &app.hand),
             };
             let elsewhere = other_input
                 .path
@@ -237,7 +240,11 @@ pub fn prompt_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
                 let words = format!(
                     "the {} poses on screen are {}, from another folder: type those of the \
                      same recording, or Escape to keep them",
-                    if other == Role::Eye { "eye" } else { "hand" },
+                    if other == InputRole::Eye {
+                        "eye"
+                    } else {
+                        "hand"
+                    },
                     kept.display()
                 );
                 let mut next = PathPrompt::new(Purpose::Open(other), app).because(&words);

@@ -15,7 +15,8 @@ use std::time::{Duration, Instant};
 use handeye::report;
 use handeye::session::{InputState, Session, SessionReading};
 
-use super::{About, HandeyeApp, Role, is_sample, sample_input, sample_truth};
+use super::{About, HandeyeApp, is_sample, sample_input, sample_truth};
+use handeye::input::InputRole;
 
 /// How often the session is rebuilt into the slot the panic hook writes.
 const SNAPSHOT_EVERY: Duration = Duration::from_millis(500);
@@ -118,21 +119,12 @@ impl HandeyeApp {
             .recording
             .as_ref()
             .map_or((1.0, 1.0), |r| (r.hand_scale, r.eye_scale));
-        let scaled = |mut options: handeye::pose::ReadOptions, factor: f64| {
-            options.scale *= factor;
-            options
+        let reading = handeye::input::Reading {
+            hand_scale: self.settings.reading.hand_scale * hand_scale,
+            eye_scale: self.settings.reading.eye_scale * eye_scale,
+            ..self.settings.reading
         };
-        let reading = SessionReading {
-            hand: scaled(
-                self.settings.reading.for_role(handeye::pose::Role::Hand),
-                hand_scale,
-            ),
-            eye: scaled(
-                self.settings.reading.for_role(handeye::pose::Role::Eye),
-                eye_scale,
-            ),
-            every: 1,
-        };
+        let reading = SessionReading::new(&reading, 1);
         // The result with the inputs and parameters it was computed from.
         let result =
             self.current()
@@ -169,14 +161,7 @@ impl HandeyeApp {
     }
 
     fn apply_session(&mut self, session: &Session, path: Option<&Path>) {
-        let reading = &session.reading;
-        self.settings.reading.options = handeye::pose::ReadOptions {
-            role: None,
-            scale: 1.0,
-            ..reading.hand
-        };
-        self.settings.reading.hand_scale = reading.hand.scale;
-        self.settings.reading.eye_scale = reading.eye.scale;
+        self.settings.reading = session.reading.reading();
         self.settings.config = session.config.clone();
         let mut notes: Vec<String> = session
             .unknown_inputs()
@@ -209,17 +194,14 @@ impl HandeyeApp {
         // Every input is read before the pairing: pairing one new file with the other's old
         // one would only make an error about a combination nobody asked for.
         for check in session.check_inputs(path) {
-            let role = match check.input.role.as_str() {
-                "hand" => Role::Hand,
-                "eye" => Role::Eye,
-                _ => Role::Truth,
-            };
+            // Only inputs of known roles are checked.
+            let role = check.input.role().unwrap_or(InputRole::Truth);
             self.clear_problems(About::Input(role));
             if is_sample(&check.input.path) {
                 match role {
-                    Role::Hand => self.hand = sample_input(Role::Hand),
-                    Role::Eye => self.eye = sample_input(Role::Eye),
-                    Role::Truth => {
+                    InputRole::Hand => self.hand = sample_input(InputRole::Hand),
+                    InputRole::Eye => self.eye = sample_input(InputRole::Eye),
+                    InputRole::Truth => {
                         self.truth = sample_truth();
                         self.truth_unit = None;
                     }

@@ -8,7 +8,8 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use handeye::select::Method;
 
-use super::{HandeyeApp, Initial, Role};
+use super::{HandeyeApp, Initial};
+use handeye::input::InputRole;
 
 fn harness() -> Harness<'static, HandeyeApp> {
     Harness::builder()
@@ -71,7 +72,7 @@ fn codebook_entries(app: &HandeyeApp) -> usize {
     let (points, _) = app.points();
     points
         .iter()
-        .filter(|p| p.colour == [0.05, 0.05, 0.10, 1.0])
+        .filter(|p| p.colour == super::palette::CODEBOOK)
         .count()
 }
 
@@ -144,8 +145,8 @@ fn export_writes_the_same_json_as_the_cli() {
     std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
     let mut harness = harness();
     harness.state_mut().truth = None;
-    harness.state_mut().open(Role::Hand, &hand);
-    harness.state_mut().open(Role::Eye, &eye);
+    harness.state_mut().open(InputRole::Hand, &hand);
+    harness.state_mut().open(InputRole::Eye, &eye);
     harness.state_mut().settings.config.codebook = 200;
     settle(&mut harness);
     let exported = dir.path().join("app.json");
@@ -187,7 +188,7 @@ fn a_malformed_file_shows_its_error_and_keeps_the_data() {
     let mut harness = harness();
     settle(&mut harness);
     let frames_before = harness.state().data.as_ref().map(|d| d.id);
-    harness.state_mut().open(Role::Eye, &bad);
+    harness.state_mut().open(InputRole::Eye, &bad);
     harness.run_steps(3);
     let app = harness.state();
     let error = app.error().unwrap();
@@ -243,10 +244,11 @@ fn the_window_renders_the_sphere_and_the_table() {
 }
 
 #[test]
-fn the_ui_does_not_wait_for_the_worker_and_newer_requests_win() {
+fn the_ui_does_not_wait_for_the_worker_and_shows_the_last_change() {
     let mut harness = harness();
     settle(&mut harness);
-    // Three changes in a row: each frame returns at once, and only the last one's rows land.
+    // Three changes in a row: each frame returns at once, and the last one's rows land (the
+    // worker's tests check that the older ones are dropped).
     for codebook in [40, 60, 80] {
         harness.state_mut().settings.config.codebook = codebook;
         harness.step();
@@ -350,8 +352,8 @@ fn open_corrupted(harness: &mut Harness<'_, HandeyeApp>) {
     std::fs::write(&hand, text(&synthetic.frames.base_from_gripper)).unwrap();
     std::fs::write(&eye, text(&synthetic.frames.camera_from_target)).unwrap();
     harness.state_mut().truth = None;
-    harness.state_mut().open(Role::Hand, &hand);
-    harness.state_mut().open(Role::Eye, &eye);
+    harness.state_mut().open(InputRole::Hand, &hand);
+    harness.state_mut().open(InputRole::Eye, &eye);
 }
 
 #[test]
@@ -394,7 +396,7 @@ fn inconsistent_motions_are_drawn_red_and_counted() {
         app.points()
             .0
             .iter()
-            .filter(|p| p.colour == super::panels::INCONSISTENT)
+            .filter(|p| p.colour == super::palette::INCONSISTENT)
             .count()
     };
     let app = harness.state();
@@ -507,8 +509,8 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
         ("visp_mixed/pose_fPe_1.yaml", Format::Visp),
     ] {
         // The same file for both reads each side; pairing then refuses the same poses twice.
-        harness.state_mut().open(Role::Hand, &dir.join(file));
-        harness.state_mut().open(Role::Eye, &dir.join(file));
+        harness.state_mut().open(InputRole::Hand, &dir.join(file));
+        harness.state_mut().open(InputRole::Eye, &dir.join(file));
         paired(&mut harness);
         let app = harness.state();
         let error = app.error().unwrap_or_default();
@@ -523,7 +525,7 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
         ("moveit_samples.yaml", Format::Moveit),
         ("easy_handeye2_samples.yaml", Format::EasyHandeye),
     ] {
-        harness.state_mut().open(Role::Eye, &dir.join(file));
+        harness.state_mut().open(InputRole::Eye, &dir.join(file));
         paired(&mut harness);
         let app = harness.state();
         assert_eq!(app.error(), None, "{file}");
@@ -569,10 +571,10 @@ fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
     harness.state_mut().truth = None;
     harness
         .state_mut()
-        .open(Role::Hand, &write("hand.tum", &s.hand));
+        .open(InputRole::Hand, &write("hand.tum", &s.hand));
     harness
         .state_mut()
-        .open(Role::Eye, &write("eye.tum", &s.eye));
+        .open(InputRole::Eye, &write("eye.tum", &s.eye));
     settle(&mut harness);
     // New files on two clocks: the offset is estimated from the start, and said.
     let applied = harness.state().applied.clone().unwrap();
@@ -646,10 +648,14 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
     let mut harness = harness();
     harness.state_mut().truth = Some((
         synthetic.x,
-        handeye::report::InputFile::from_bytes("truth", std::path::Path::new("truth"), b""),
+        handeye::input::InputFile::from_bytes(
+            handeye::input::InputRole::Truth,
+            std::path::Path::new("truth"),
+            b"",
+        ),
     ));
-    harness.state_mut().open(Role::Hand, &hand_path);
-    harness.state_mut().open(Role::Eye, &eye_path);
+    harness.state_mut().open(InputRole::Hand, &hand_path);
+    harness.state_mut().open(InputRole::Eye, &eye_path);
     paired(&mut harness);
     // New files: the reading and the units are detected, applied and said.
     let state = harness.state();
@@ -702,11 +708,11 @@ fn the_sphere_draws_a_stated_subsample_of_two_million_axes() {
         handeye::pipeline::Prepared::new(&synthetic.frames, handeye::motion::Side::Eye).unwrap(),
     );
     assert_eq!(prepared.motions.len(), 1_999_000);
-    let stride = super::panels::axis_stride(prepared.motions.len());
+    let stride = super::scene::axis_stride(prepared.motions.len());
     assert_eq!(stride, 50);
-    let points = super::panels::sphere_points(Some(&(prepared, 0.26)), None, true, false);
+    let points = super::scene::sphere_points(Some(&(prepared, 0.26)), None, true, false);
     assert!(
-        (39_000..=super::panels::MAX_DRAWN_AXES).contains(&points.len()),
+        (39_000..=super::scene::MAX_DRAWN_AXES).contains(&points.len()),
         "{}",
         points.len()
     );
@@ -719,7 +725,7 @@ fn opening_a_recording_drops_the_samples_truth() {
     let dir = tempfile::tempdir().unwrap();
     let hand = dir.path().join("hand.tum");
     std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
-    harness.state_mut().open(Role::Hand, &hand);
+    harness.state_mut().open(InputRole::Hand, &hand);
     assert!(harness.state().truth.is_none());
 }
 
@@ -728,8 +734,8 @@ fn open_sample_files(harness: &mut Harness<'_, HandeyeApp>, dir: &std::path::Pat
     let (hand, eye) = (dir.join("hand.tum"), dir.join("eye.tum"));
     std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
     std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
-    harness.state_mut().open(Role::Hand, &hand);
-    harness.state_mut().open(Role::Eye, &eye);
+    harness.state_mut().open(InputRole::Hand, &hand);
+    harness.state_mut().open(InputRole::Eye, &eye);
     harness.state_mut().settings.config.codebook = 180;
     harness.state_mut().settings.config.theta_t_deg = 22.0;
     settle(harness);
@@ -868,13 +874,46 @@ fn the_autosave_is_written_by_the_panic_hook_and_restored_after_a_crash() {
 }
 
 #[test]
-fn the_file_menu_offers_the_session_commands() {
+fn the_file_menus_session_commands_save_and_reopen_the_parameters() {
+    use super::prompt::Purpose;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("menu.session.json");
     let mut harness = harness();
-    harness.run_steps(2);
-    harness.get_by_label("File").click();
-    harness.run_steps(2);
-    harness.get_by_label("Open session…");
-    harness.get_by_label("Save session…");
+    settle(&mut harness);
+    harness.state_mut().settings.config.codebook = 77;
+    settle(&mut harness);
+    // The menu's command, then its path: typed where no file dialog can open (CI), or after
+    // a dialog that came back at once.
+    let through_menu = |harness: &mut Harness<'_, HandeyeApp>, label: &str, purpose| {
+        harness.get_by_label("File").click();
+        harness.run_steps(2);
+        harness.get_by_label(label).click();
+        let start = Instant::now();
+        while harness.state().prompt.as_ref().map(|p| p.purpose) != Some(purpose) {
+            harness.step();
+            assert!(start.elapsed() < Duration::from_secs(10), "no path field");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        harness.state_mut().prompt.as_mut().unwrap().text = path.display().to_string();
+        harness.run_steps(2);
+        harness
+            .get_by_role(egui::accesskit::Role::TextInput)
+            .focus();
+        harness.key_press(egui::Key::Enter);
+        harness.run_steps(3);
+        assert!(harness.state().prompt.is_none());
+    };
+    through_menu(&mut harness, "Save session…", Purpose::SaveSession);
+    let saved = handeye::session::Session::open(&path).unwrap();
+    assert_eq!(saved.config.codebook, 77);
+    // Changed, then reopened: the session's parameters come back.
+    harness.state_mut().settings.config.codebook = 55;
+    settle(&mut harness);
+    through_menu(&mut harness, "Open session…", Purpose::OpenSession);
+    settle(&mut harness);
+    let app = harness.state();
+    assert_eq!(app.settings.config.codebook, 77);
+    assert_eq!(app.current().map(|c| c.selection.cells.len()), Some(77));
 }
 
 #[test]
@@ -919,8 +958,8 @@ fn warnings_from_reading_the_files_are_shown_beside_the_data() {
     let eye_times = synthetic.frames.times.clone().unwrap();
     std::fs::write(&eye, text(&eye_times, &synthetic.frames.camera_from_target)).unwrap();
     harness.state_mut().truth = None;
-    harness.state_mut().open(Role::Hand, &hand);
-    harness.state_mut().open(Role::Eye, &eye);
+    harness.state_mut().open(InputRole::Hand, &hand);
+    harness.state_mut().open(InputRole::Eye, &eye);
     settle(&mut harness);
     let warnings = harness.state().pairing.as_ref().unwrap().warnings.clone();
     let repeated = warnings
@@ -963,17 +1002,17 @@ fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations
     std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
     std::fs::write(&far, shifted_eye(5000.0)).unwrap();
     std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
-    harness.state_mut().open(Role::Hand, &hand);
+    harness.state_mut().open(InputRole::Hand, &hand);
     harness.run_steps(3);
     {
         let app = harness.state();
         // One new file beside the sample's other: no pairing is tried, nothing is shown.
-        assert_eq!(app.awaiting, Some(Role::Eye));
+        assert_eq!(app.awaiting, Some(InputRole::Eye));
         assert!(app.error().is_none(), "{:?}", app.error());
         assert!(app.current().is_none() && app.shown().is_none());
     }
     harness.get_by_label_contains("now open the eye poses of the same recording");
-    harness.state_mut().open(Role::Eye, &far);
+    harness.state_mut().open(InputRole::Eye, &far);
     paired(&mut harness);
     let out = dir.path().join("result.json");
     {
@@ -1003,7 +1042,7 @@ fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations
             .contains("nothing to export")
     );
     // The right eye file: the pairing error goes, and the export is of this computation.
-    harness.state_mut().open(Role::Eye, &eye);
+    harness.state_mut().open(InputRole::Eye, &eye);
     settle(&mut harness);
     {
         let app = harness.state();
@@ -1132,7 +1171,7 @@ fn an_error_goes_when_the_input_it_was_about_is_replaced() {
     std::fs::write(&bad, "0 0 0 0 0 0 0 1\n1 0 0 oops 0 0 0 1\n").unwrap();
     let mut harness = harness();
     open_sample_files(&mut harness, dir.path());
-    harness.state_mut().open(Role::Hand, &bad);
+    harness.state_mut().open(InputRole::Hand, &bad);
     assert!(harness.state().error().unwrap().contains("broken.tum:2"));
     // A good hand file replaces the bad one: its error is gone; an export error stays apart.
     harness
@@ -1140,12 +1179,12 @@ fn an_error_goes_when_the_input_it_was_about_is_replaced() {
         .export(&dir.path().join("no_such_folder").join("x.json"));
     harness
         .state_mut()
-        .open(Role::Hand, &dir.path().join("hand.tum"));
+        .open(InputRole::Hand, &dir.path().join("hand.tum"));
     let app = harness.state();
     assert!(
         app.problems
             .iter()
-            .all(|p| p.about != super::About::Input(Role::Hand)),
+            .all(|p| p.about != super::About::Input(InputRole::Hand)),
         "{:?}",
         app.problems
     );
@@ -1170,7 +1209,7 @@ fn without_a_file_dialog_a_typed_path_opens_and_exports() {
         .state()
         .dialogs
         .0
-        .send(super::Dialog::Failed(Purpose::Open(Role::Hand)))
+        .send(super::Dialog::Failed(Purpose::Open(InputRole::Hand)))
         .unwrap();
     harness.run_steps(2);
     let reason = harness
@@ -1196,7 +1235,7 @@ fn without_a_file_dialog_a_typed_path_opens_and_exports() {
     };
     type_path(&mut harness, &hand);
     let prompt = harness.state().prompt.clone().unwrap();
-    assert_eq!(prompt.purpose, Purpose::Open(Role::Eye));
+    assert_eq!(prompt.purpose, Purpose::Open(InputRole::Eye));
     assert!(prompt.text.starts_with(&dir.path().display().to_string()));
     type_path(&mut harness, &eye);
     assert!(harness.state().prompt.is_none());
@@ -1228,7 +1267,7 @@ fn without_a_file_dialog_a_typed_path_opens_and_exports() {
     harness.run_steps(2);
     type_path(&mut harness, &moved);
     let prompt = harness.state().prompt.clone().unwrap();
-    assert_eq!(prompt.purpose, Purpose::Open(Role::Eye));
+    assert_eq!(prompt.purpose, Purpose::Open(InputRole::Eye));
     assert!(
         prompt
             .reason
@@ -1491,7 +1530,7 @@ fn the_sphere_rings_the_motions_of_the_chosen_method() {
     assert_eq!(points_coloured(harness.state(), ring), vq_used);
     assert_eq!(codebook_entries(harness.state()), 40);
     let legend = |app: &HandeyeApp| -> Vec<String> {
-        super::panels::legend_entries(app)
+        super::panels::view::legend_entries(app)
             .into_iter()
             .map(|e| e.1)
             .collect()
@@ -1530,7 +1569,7 @@ fn the_coverage_gap_is_pointed_at_on_the_sphere() {
     // the coverage report names (on the z ≥ 0 half the sphere shows).
     let app = harness.state();
     let coverage = &app.current().unwrap().coverage;
-    let (at, text) = super::panels::gap_marker(app).unwrap();
+    let (at, text) = super::panels::view::gap_marker(app).unwrap();
     assert!(coverage.largest_gap_deg > 20.0);
     assert_eq!(
         text,
@@ -1656,7 +1695,12 @@ fn following_growing_files_rereads_complete_lines_and_recomputes() {
     let out = dir.path().join("followed.json");
     harness.state_mut().export(&out);
     let json = read_json(&out);
-    let sha = handeye::report::InputFile::from_bytes("eye", &eye, eye_text.as_bytes()).sha256;
+    let sha = handeye::input::InputFile::from_bytes(
+        handeye::input::InputRole::Eye,
+        &eye,
+        eye_text.as_bytes(),
+    )
+    .sha256;
     assert_eq!(json["inputs"][1]["sha256"].as_str(), Some(sha.as_str()));
 }
 
@@ -1750,9 +1794,9 @@ fn a_truth_in_millimetres_is_compared_in_the_recordings_metres() {
     std::fs::write(&eye, in_metres(super::SAMPLE_EYE)).unwrap();
     std::fs::write(&truth, super::SAMPLE_TRUTH).unwrap();
     let mut harness = harness();
-    harness.state_mut().open(Role::Hand, &hand);
-    harness.state_mut().open(Role::Eye, &eye);
-    harness.state_mut().open(Role::Truth, &truth);
+    harness.state_mut().open(InputRole::Hand, &hand);
+    harness.state_mut().open(InputRole::Eye, &eye);
+    harness.state_mut().open(InputRole::Truth, &truth);
     settle(&mut harness);
     let exported = dir.path().join("app.json");
     harness.state_mut().export(&exported);

@@ -23,7 +23,7 @@ pub struct DataSet {
     /// directly).
     pub recording: Option<Arc<handeye::recording::Recording>>,
     /// The files the frames were read from, as a result records them.
-    pub inputs: Arc<Vec<handeye::report::InputFile>>,
+    pub inputs: Arc<Vec<handeye::input::InputFile>>,
     /// The same for the successive data sets of one followed recording: their rows stay on
     /// screen (as recomputing) until the newer data's come in.
     pub lineage: u64,
@@ -194,10 +194,17 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
         };
         match request {
             Request::Calibrate { id, data, config } => {
-                let prepared = match prepared(&mut cache, &data, config.axes) {
-                    Ok(p) => p,
+                // Parameters out of their limits or too many frames: every row says why
+                // instead of computing forever.
+                let ready = config
+                    .checked()
+                    .map_err(|e| e.to_string())
+                    .and_then(|config| {
+                        prepared(&mut cache, &data, config.axes).map(|p| (p, config))
+                    });
+                let (prepared, config) = match ready {
+                    Ok(ready) => ready,
                     Err(e) => {
-                        // Too many frames: every row says why instead of computing forever.
                         for method in Method::ALL {
                             let result = Err(e.clone());
                             send(Response::Row { id, method, result });
@@ -233,8 +240,7 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                     let result = pipeline::calibrate_prepared(
                         &data.frames,
                         &prepared,
-                        &config,
-                        method,
+                        &config.selecting(method),
                         data.truth.as_ref(),
                     )
                     .map(|mut c| {
@@ -260,18 +266,17 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 if let (None, Some(mut chosen), true) = (&pending, chosen, config.bootstrap > 0) {
                     let (method, total) = (config.select, config.bootstrap);
                     let x = chosen.x;
-                    let result =
-                        pipeline::bootstrap(&data.frames, &config, method, &x, total, |done| {
-                            send(Response::Bootstrap {
-                                id,
-                                method,
-                                done,
-                                total,
-                                result: None,
-                            });
-                            pending = superseded(inbox);
-                            pending.is_none()
+                    let result = pipeline::bootstrap(&data.frames, &config, &x, total, |done| {
+                        send(Response::Bootstrap {
+                            id,
+                            method,
+                            done,
+                            total,
+                            result: None,
                         });
+                        pending = superseded(inbox);
+                        pending.is_none()
+                    });
                     let result = match result {
                         // The intervals are what the verdict judges determination by, once
                         // they are in.
@@ -310,7 +315,10 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
             } => {
                 let metrics = [Metric::Hemisphere, Metric::Axial];
                 let total = sizes.len() * metrics.len();
-                let Ok(prepared) = prepared(&mut cache, &data, config.axes) else {
+                let ready = config.checked().ok().and_then(|config| {
+                    Some((prepared(&mut cache, &data, config.axes).ok()?, config))
+                });
+                let Some((prepared, config)) = ready else {
                     send(Response::Sweep {
                         id,
                         total,
@@ -384,4 +392,110 @@ fn prepared(
         prepared: prepared.clone(),
     });
     Ok(prepared)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Mutex;
+
+    use super::*;
+
+    fn data() -> DataSet {
+        let synthetic = handeye::synth::synthesize(&handeye::synth::SynthConfig {
+            frames: 40,
+            ..handeye::synth::SynthConfig::default()
+        });
+        DataSet {
+            id: 1,
+            frames: Arc::new(synthetic.frames),
+            truth: None,
+            recording: None,
+            inputs: Arc::new(Vec::new()),
+            lineage: 1,
+        }
+    }
+
+    fn calibrate(id: u64, codebook: usize) -> Request {
+        Request::Calibrate {
+            id,
+            data: data(),
+            config: Config {
+                codebook,
+                ..Config::default()
+            },
+        }
+    }
+
+    /// The ids of the rows and of the ends of the responses.
+    fn rows_and_ends(responses: &Receiver<Response>) -> (Vec<u64>, Vec<u64>) {
+        let (mut rows, mut ends) = (Vec::new(), Vec::new());
+        for response in responses.try_iter() {
+            match response {
+                Response::Row { id, .. } => rows.push(id),
+                Response::Done { id } => ends.push(id),
+                _ => {}
+            }
+        }
+        (rows, ends)
+    }
+
+    #[test]
+    fn of_requests_queued_while_busy_only_the_newest_is_computed() {
+        let (requests, inbox) = channel();
+        let (outbox, responses) = channel();
+        for (id, codebook) in [(1, 40), (2, 60), (3, 80)] {
+            requests.send(calibrate(id, codebook)).unwrap();
+        }
+        // With the sender gone, the worker returns once its inbox is empty.
+        drop(requests);
+        run(&inbox, &outbox, &|| {});
+        let (rows, ends) = rows_and_ends(&responses);
+        assert_eq!(rows, vec![3; Method::ALL.len()]);
+        assert_eq!(ends, vec![3]);
+    }
+
+    #[test]
+    fn a_request_arriving_mid_table_ends_the_older_one_after_its_row() {
+        let (requests, inbox) = channel();
+        let (outbox, responses) = channel::<Response>();
+        requests.send(calibrate(1, 40)).unwrap();
+        // `wake` follows every response, as the window does: after the first row of the first
+        // request a newer one arrives; once that is done, the sender goes and the worker
+        // returns.
+        let sender = Mutex::new(Some(requests));
+        let (rows, ends) = (Mutex::new(Vec::new()), Mutex::new(Vec::new()));
+        let wake = || {
+            for response in responses.try_iter() {
+                let mut sender = sender.lock().unwrap();
+                match response {
+                    Response::Row { id, .. } => {
+                        rows.lock().unwrap().push(id);
+                        if id == 1
+                            && rows.lock().unwrap().len() == 1
+                            && let Some(s) = sender.as_ref()
+                        {
+                            s.send(calibrate(2, 60)).unwrap();
+                        }
+                    }
+                    Response::Done { id } => {
+                        ends.lock().unwrap().push(id);
+                        if id == 2 {
+                            sender.take();
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        };
+        run(&inbox, &outbox, &wake);
+        let rows = rows.into_inner().unwrap();
+        assert_eq!(rows.iter().filter(|&&id| id == 1).count(), 1, "{rows:?}");
+        assert_eq!(
+            rows.iter().filter(|&&id| id == 2).count(),
+            Method::ALL.len(),
+            "{rows:?}"
+        );
+        // The superseded request never says it is done.
+        assert_eq!(ends.into_inner().unwrap(), vec![2]);
+    }
 }

@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use handeye::select::{Method, Metric};
 use handeye::{pipeline, report};
 
-use super::{InputArgs, MethodArgs, MetricArg, SelectArg, load, progress, select_method};
+use super::{InputArgs, MethodArgs, load, progress};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -14,14 +15,14 @@ pub struct Args {
     #[command(flatten)]
     method: MethodArgs,
     /// Selection method.
-    #[arg(long, value_enum, default_value = "vq")]
-    select: SelectArg,
+    #[arg(long, value_parser = super::choice::<Method>(), default_value = "vq")]
+    select: Method,
     /// Codebook size for vq (clamped to the motions left after pre-selection).
     #[arg(long, default_value_t = 500)]
     codebook: usize,
     /// How vq compares axes: the paper's hemisphere (z ≥ 0) or axial (r and -r are one axis).
-    #[arg(long, value_enum, default_value = "hemisphere")]
-    metric: MetricArg,
+    #[arg(long, value_parser = super::choice::<Metric>(), default_value = "hemisphere")]
+    metric: Metric,
     /// Write the result JSON here.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -32,12 +33,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut config = args.method.config(
-        &args.input,
-        args.codebook,
-        Some(args.metric),
-        select_method(args.select),
-    );
+    let mut config = args
+        .method
+        .config(&args.input, args.codebook, Some(args.metric), args.select);
     config.bootstrap = args.bootstrap;
     config.validate()?;
     if let (Some(out), Some(session)) = (&args.out, &args.input.session) {
@@ -63,23 +61,18 @@ pub fn run(args: Args) -> Result<()> {
         refuse_foreign(out, OutputKind::Session)?;
     }
     let frames = loaded.frames();
+    // Checked before the files were read; checked again as loading left it (a session's).
+    let config = config.checked()?;
     let mut calibration =
-        pipeline::calibrate(frames, &config, config.select, loaded.truth.as_ref())
-            .context("calibrating")?;
+        pipeline::calibrate(frames, &config, loaded.truth.as_ref()).context("calibrating")?;
     if config.bootstrap > 0 {
         let bar = progress(config.bootstrap, args.input.quiet, "bootstrap");
-        calibration.uncertainty = pipeline::bootstrap(
-            frames,
-            &config,
-            config.select,
-            &calibration.x,
-            config.bootstrap,
-            |done| {
+        calibration.uncertainty =
+            pipeline::bootstrap(frames, &config, &calibration.x, config.bootstrap, |done| {
                 bar.set_position(done as u64);
                 true
-            },
-        )
-        .context("estimating the uncertainty of X")?;
+            })
+            .context("estimating the uncertainty of X")?;
         bar.finish_and_clear();
     }
     calibration.verdict = Some(handeye::verdict::judge(&loaded.recording, &calibration));

@@ -39,12 +39,13 @@ use handeye::config::TimeOffset;
 use handeye::consistency::ConsistencyConfig;
 use handeye::detect::{Declared, Mode};
 use handeye::evaluate::EvalConfig;
+use handeye::input::{InputFile, InputRole, InputText, Reading};
 use handeye::motion::Side;
+use handeye::named::Named;
 use handeye::pose::{
-    self, AngleUnit, EyeConvention, Format, HandConvention, QuatOrder, ReadOptions, Role, Setup,
+    self, AngleUnit, EyeConvention, Format, HandConvention, QuatOrder, ReadOptions, Setup,
 };
 use handeye::recording::{Interpretation, Recording};
-use handeye::report::InputFile;
 use handeye::select::{LbgConfig, Method, Metric};
 use handeye::solve::Solver;
 use handeye::solve::robust::RobustConfig;
@@ -183,24 +184,6 @@ fn dispatch(cli: Cli) -> Result<()> {
     }
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum ConventionsArg {
-    Given,
-    Auto,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum QuatOrderArg {
-    Xyzw,
-    Wxyz,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum AnglesArg {
-    Deg,
-    Rad,
-}
-
 #[derive(Clone, Copy, ValueEnum)]
 enum UnitArg {
     M,
@@ -217,57 +200,6 @@ impl UnitArg {
             UnitArg::Mm => 1.0,
         }
     }
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum HandArg {
-    #[value(name = "base_from_gripper")]
-    BaseFromGripper,
-    #[value(name = "gripper_from_base")]
-    GripperFromBase,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum EyeArg {
-    #[value(name = "camera_from_target")]
-    CameraFromTarget,
-    #[value(name = "target_from_camera")]
-    TargetFromCamera,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum SetupArg {
-    EyeInHand,
-    EyeToHand,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum SelectArg {
-    Temporal,
-    Exhaustive,
-    Vq,
-    All,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum SolverArg {
-    Daniilidis,
-    Tsai,
-    Park,
-    Horaud,
-    Andreff,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum AxesArg {
-    Eye,
-    Hand,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum MetricArg {
-    Hemisphere,
-    Axial,
 }
 
 /// The input files and how to read them.
@@ -294,11 +226,11 @@ struct InputArgs {
     #[arg(long, value_parser = parse_format)]
     format: Option<Format>,
     /// Quaternion order in TUM and headerless CSV lines.
-    #[arg(long, value_enum, default_value = "xyzw")]
-    quat_order: QuatOrderArg,
+    #[arg(long, value_parser = choice::<QuatOrder>(), default_value = "xyzw")]
+    quat_order: QuatOrder,
     /// Unit of `roll pitch yaw` columns.
-    #[arg(long, value_enum, default_value = "deg")]
-    angles: AnglesArg,
+    #[arg(long, value_parser = choice::<AngleUnit>(), default_value = "deg")]
+    angles: AngleUnit,
     /// How `roll pitch yaw` (about x, y, z) compose, leftmost factor first: zyx is
     /// R = Rz(yaw) Ry(pitch) Rx(roll).
     #[arg(long, default_value = "zyx", value_parser = parse_euler_order)]
@@ -316,15 +248,15 @@ struct InputArgs {
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR", value_parser = parse_scale, allow_negative_numbers = true)]
     eye_scale: f64,
     /// Direction of the hand poses in the file [default: detected, else base_from_gripper].
-    #[arg(long, value_enum)]
-    hand_poses: Option<HandArg>,
+    #[arg(long, value_parser = choice::<HandConvention>())]
+    hand_poses: Option<HandConvention>,
     /// Direction of the eye poses in the file [default: detected, else camera_from_target].
-    #[arg(long, value_enum)]
-    eye_poses: Option<EyeArg>,
+    #[arg(long, value_parser = choice::<EyeConvention>())]
+    eye_poses: Option<EyeConvention>,
     /// Camera on the gripper (result gripper_from_camera) or fixed (result base_from_camera)
     /// [default: detected when the data can tell, else eye-in-hand].
-    #[arg(long, value_enum)]
-    setup: Option<SetupArg>,
+    #[arg(long, value_parser = choice::<Setup>())]
+    setup: Option<Setup>,
     /// Drop eye poses further than this from a hand sample when pairing by time, seconds.
     #[arg(long, value_name = "SECONDS")]
     max_gap: Option<f64>,
@@ -335,8 +267,8 @@ struct InputArgs {
     /// pose directions by the calibration residual, and between readings that fit equally
     /// well by plausibility (see the README); `given`: read the poses as the flags (and their
     /// defaults) say, with a warning when another reading fits better.
-    #[arg(long, value_enum, default_value = "auto")]
-    conventions: ConventionsArg,
+    #[arg(long, value_parser = choice::<Mode>(), default_value = "auto")]
+    conventions: Mode,
     /// Seconds to add to the eye timestamps to put them on the hand clock (negative numbers
     /// too), or `auto` to estimate them from the calibration residual.
     #[arg(long, value_name = "auto|SECONDS", value_parser = parse_time_offset, allow_negative_numbers = true)]
@@ -362,11 +294,11 @@ struct MethodArgs {
     #[arg(long)]
     dedup: bool,
     /// Whose rotation axes are clustered and scored.
-    #[arg(long, value_enum, default_value = "eye")]
-    axes: AxesArg,
+    #[arg(long, value_parser = choice::<Side>(), default_value = "eye")]
+    axes: Side,
     /// Solver of A X = X B.
-    #[arg(long, value_enum, default_value = "daniilidis")]
-    solver: SolverArg,
+    #[arg(long, value_parser = choice::<Solver>(), default_value = "daniilidis")]
+    solver: Solver,
     /// Seed of the LBG codebook splitting.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -420,7 +352,7 @@ impl MethodArgs {
         &self,
         input: &InputArgs,
         codebook: usize,
-        metric: Option<MetricArg>,
+        metric: Option<Metric>,
         select: Method,
     ) -> Config {
         Config {
@@ -430,21 +362,9 @@ impl MethodArgs {
             codebook,
             pairs: self.pairs,
             dedup: self.dedup,
-            axes: match self.axes {
-                AxesArg::Eye => Side::Eye,
-                AxesArg::Hand => Side::Hand,
-            },
-            metric: match metric {
-                Some(MetricArg::Axial) => Metric::Axial,
-                Some(MetricArg::Hemisphere) | None => Metric::Hemisphere,
-            },
-            solver: match self.solver {
-                SolverArg::Daniilidis => Solver::Daniilidis,
-                SolverArg::Tsai => Solver::Tsai,
-                SolverArg::Park => Solver::Park,
-                SolverArg::Horaud => Solver::Horaud,
-                SolverArg::Andreff => Solver::Andreff,
-            },
+            axes: self.axes,
+            metric: metric.unwrap_or_default(),
+            solver: self.solver,
             seed: self.seed,
             lbg: LbgConfig {
                 threshold: self.lbg_threshold,
@@ -479,31 +399,21 @@ impl MethodArgs {
     }
 }
 
-fn select_method(arg: SelectArg) -> Method {
-    match arg {
-        SelectArg::Temporal => Method::Temporal,
-        SelectArg::Exhaustive => Method::Exhaustive,
-        SelectArg::Vq => Method::Vq,
-        SelectArg::All => Method::All,
-    }
+/// A flag's value parser for one of the library's choices: its names are the possible values
+/// (listed by `--help` and in the error for a wrong one).
+fn choice<T: Named>() -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(T::CHOICES.iter().map(|c| c.name()))
+        .try_map(|name| T::from_name(&name).ok_or("not one of the possible values"))
 }
 
 impl InputArgs {
     /// What the flags declare about the conventions.
     fn declared(&self) -> Declared {
         Declared {
-            hand_poses: self.hand_poses.map(|h| match h {
-                HandArg::BaseFromGripper => HandConvention::BaseFromGripper,
-                HandArg::GripperFromBase => HandConvention::GripperFromBase,
-            }),
-            eye_poses: self.eye_poses.map(|e| match e {
-                EyeArg::CameraFromTarget => EyeConvention::CameraFromTarget,
-                EyeArg::TargetFromCamera => EyeConvention::TargetFromCamera,
-            }),
-            setup: self.setup.map(|s| match s {
-                SetupArg::EyeInHand => Setup::EyeInHand,
-                SetupArg::EyeToHand => Setup::EyeToHand,
-            }),
+            hand_poses: self.hand_poses,
+            eye_poses: self.eye_poses,
+            setup: self.setup,
         }
     }
 
@@ -512,10 +422,7 @@ impl InputArgs {
         let units_given = self.hand_units.is_some() || self.eye_units.is_some();
         Interpretation {
             declared: self.declared(),
-            mode: match self.conventions {
-                ConventionsArg::Auto => Mode::Auto,
-                ConventionsArg::Given => Mode::Given,
-            },
+            mode: self.conventions,
             declared_unit: (self.hand_units.is_some() && self.eye_units.is_some()).then_some("mm"),
             fix_units: !units_given && self.hand_scale == 1.0 && self.eye_scale == 1.0,
             every,
@@ -531,24 +438,19 @@ impl InputArgs {
         }
     }
 
-    fn read_options(&self, role: Role) -> ReadOptions {
-        let (units, scale) = match role {
-            Role::Hand => (self.hand_units, self.hand_scale),
-            Role::Eye => (self.eye_units, self.eye_scale),
-        };
-        ReadOptions {
-            format: self.format,
-            role: Some(role),
-            quat_order: match self.quat_order {
-                QuatOrderArg::Xyzw => QuatOrder::Xyzw,
-                QuatOrderArg::Wxyz => QuatOrder::Wxyz,
+    /// How the flags say to read the files.
+    fn reading(&self) -> Reading {
+        Reading {
+            options: ReadOptions {
+                format: self.format,
+                role: None,
+                quat_order: self.quat_order,
+                angle_unit: self.angles,
+                euler_order: self.euler_order,
+                scale: 1.0,
             },
-            angle_unit: match self.angles {
-                AnglesArg::Deg => AngleUnit::Degrees,
-                AnglesArg::Rad => AngleUnit::Radians,
-            },
-            euler_order: self.euler_order,
-            scale: units.map_or(1.0, UnitArg::to_mm) * scale,
+            hand_scale: self.hand_units.map_or(1.0, UnitArg::to_mm) * self.hand_scale,
+            eye_scale: self.eye_units.map_or(1.0, UnitArg::to_mm) * self.eye_scale,
         }
     }
 }
@@ -617,7 +519,7 @@ struct Sources {
     hand: PathBuf,
     eye: PathBuf,
     truth: Option<PathBuf>,
-    reading: handeye::session::SessionReading,
+    reading: Reading,
     interpretation: Interpretation,
     opened: Option<handeye::session::Session>,
 }
@@ -634,11 +536,7 @@ impl Sources {
                     hand: hand.to_path_buf(),
                     eye: eye.to_path_buf(),
                     truth: input.truth.clone(),
-                    reading: handeye::session::SessionReading {
-                        hand: input.read_options(Role::Hand),
-                        eye: input.read_options(Role::Eye),
-                        every,
-                    },
+                    reading: input.reading(),
                     interpretation: input.interpretation(every),
                     opened: None,
                 })
@@ -687,13 +585,13 @@ impl Sources {
         if !missing.is_empty() {
             anyhow::bail!("{}: {}", path.display(), missing.join("; "));
         }
-        let find = |role: &str| {
+        let find = |role: InputRole| {
             checks
                 .iter()
-                .find(|c| c.input.role == role)
+                .find(|c| c.input.role() == Some(role))
                 .map(|c| c.path().to_path_buf())
         };
-        let (Some(hand), Some(eye)) = (find("hand"), find("eye")) else {
+        let (Some(hand), Some(eye)) = (find(InputRole::Hand), find(InputRole::Eye)) else {
             anyhow::bail!(
                 "{}: the session names no hand or no eye file: it cannot be recomputed",
                 path.display()
@@ -717,8 +615,8 @@ impl Sources {
         Ok(Sources {
             hand,
             eye,
-            truth: find("truth"),
-            reading: session.reading.clone(),
+            truth: find(InputRole::Truth),
+            reading: session.reading.reading(),
             interpretation,
             opened: Some(session),
         })
@@ -745,59 +643,52 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let (hand_path, eye_path) = (sources.hand.as_path(), sources.eye.as_path());
     // Each file is read once, and a file of both streams once for both: a pipe gives its
     // content only once.
-    let (hand_record, hand_text) =
-        InputFile::read_once("hand", hand_path).context("reading the hand poses")?;
-    let (eye_record, eye_text) = if hand_path == eye_path {
-        let record = InputFile {
-            role: "eye",
-            ..hand_record.clone()
-        };
-        (record, hand_text.clone())
+    let hand_text = InputText::read(hand_path).context("reading the hand poses")?;
+    let eye_text = if hand_path == eye_path {
+        None
     } else {
-        InputFile::read_once("eye", eye_path).context("reading the eye poses")?
+        Some(InputText::read(eye_path).context("reading the eye poses")?)
     };
-    let parse = |path: &Path, text: Option<&str>, options: &pose::ReadOptions| match text {
-        Some(text) => pose::parse_file_text(text, path, options),
-        None => pose::read_poses_with(path, options),
-    };
-    let hand = parse(hand_path, hand_text.as_deref(), &sources.reading.hand)
+    let hand = hand_text
+        .stream(pose::Role::Hand, &sources.reading)
         .context("reading the hand poses")?;
-    let eye = parse(eye_path, eye_text.as_deref(), &sources.reading.eye)
+    let eye = eye_text
+        .as_ref()
+        .unwrap_or(&hand_text)
+        .stream(pose::Role::Eye, &sources.reading)
         .context("reading the eye poses")?;
-    let (hand_count, eye_count) = (hand.poses.len(), eye.poses.len());
+    let (hand_count, eye_count) = (hand.stream.poses.len(), eye.stream.poses.len());
     // What the readers noticed often explains why pairing fails (an angle unit): said first.
-    let read_warnings: Vec<String> = hand.warnings.iter().chain(&eye.warnings).cloned().collect();
-    let recording = match handeye::recording::prepare(hand, eye, config, &sources.interpretation) {
-        Ok(recording) => recording,
-        Err(error) => {
-            if !input.quiet {
-                for warning in &read_warnings {
-                    note!("warning: {warning}");
+    let read_warnings: Vec<String> = (hand.stream.warnings.iter())
+        .chain(&eye.stream.warnings)
+        .cloned()
+        .collect();
+    let mut inputs = vec![hand.record, eye.record];
+    let recording =
+        match handeye::recording::prepare(hand.stream, eye.stream, config, &sources.interpretation)
+        {
+            Ok(recording) => recording,
+            Err(error) => {
+                if !input.quiet {
+                    for warning in &read_warnings {
+                        note!("warning: {warning}");
+                    }
                 }
+                return Err(error).context("pairing hand and eye poses");
             }
-            return Err(error).context("pairing hand and eye poses");
-        }
-    };
+        };
     config.conventions = recording.conventions;
     let mut reading = sources.reading;
-    reading.hand.scale *= recording.hand_scale;
-    reading.eye.scale *= recording.eye_scale;
-    let mut inputs = vec![hand_record, eye_record];
+    reading.hand_scale *= recording.hand_scale;
+    reading.eye_scale *= recording.eye_scale;
+    let reading = handeye::session::SessionReading::new(&reading, sources.interpretation.every);
     let truth = match sources.truth.as_deref() {
         Some(path) => {
-            let (record, text) =
-                InputFile::read_once("truth", path).context("reading the ground truth")?;
-            inputs.push(record);
-            let Some(text) = text else {
-                anyhow::bail!(
-                    "{}: is a folder: --truth takes the ground-truth JSON file",
-                    path.display()
-                );
-            };
-            let (truth, stated) =
-                handeye::pose::parse_truth_and_unit(&text, path, config.conventions.setup)
-                    .context("reading the ground truth")?;
-            let (truth, note) = handeye::pose::truth_in_unit(truth, stated, recording.units.length);
+            let truth = InputText::read(path)
+                .and_then(|text| text.truth(config.conventions.setup))
+                .context("reading the ground truth")?;
+            inputs.push(truth.record);
+            let (truth, note) = pose::truth_in_unit(truth.x, truth.unit, recording.units.length);
             if let Some(note) = note.filter(|_| !input.quiet) {
                 note!("note: {note}");
             }

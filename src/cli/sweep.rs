@@ -8,7 +8,7 @@ use handeye::pipeline::{self, SweepPoint};
 use handeye::select::{Method, Metric};
 use serde::Serialize;
 
-use super::{InputArgs, MethodArgs, MetricArg, load, progress};
+use super::{InputArgs, MethodArgs, load, progress};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -20,8 +20,8 @@ pub struct Args {
     #[arg(long, default_value = "50:1100:50", value_name = "START:END:STEP")]
     codebook: String,
     /// Only this metric [default: both, to compare them].
-    #[arg(long, value_enum)]
-    metric: Option<MetricArg>,
+    #[arg(long, value_parser = super::choice::<Metric>())]
+    metric: Option<Metric>,
     /// CSV file to write.
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
@@ -91,8 +91,7 @@ struct Row {
 pub fn run(args: Args) -> Result<()> {
     let sizes = parse_range(&args.codebook)?;
     let metrics = match args.metric {
-        Some(MetricArg::Hemisphere) => vec![Metric::Hemisphere],
-        Some(MetricArg::Axial) => vec![Metric::Axial],
+        Some(metric) => vec![metric],
         None => vec![Metric::Hemisphere, Metric::Axial],
     };
     let mut config = args.method.config(&args.input, sizes[0], None, Method::Vq);
@@ -122,7 +121,7 @@ pub fn run(args: Args) -> Result<()> {
     let bar = progress(sizes.len() * metrics.len(), args.input.quiet, "sweep");
     let points = pipeline::sweep(
         loaded.frames(),
-        &config,
+        &config.checked()?,
         &sizes,
         &metrics,
         loaded.truth.as_ref(),

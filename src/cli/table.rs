@@ -4,10 +4,10 @@ use std::fmt::Write as _;
 
 use anyhow::Result;
 use handeye::pipeline::{self, Calibration};
-use handeye::select::Method;
+use handeye::select::{Method, Metric};
 use serde_json::json;
 
-use super::{InputArgs, MethodArgs, MetricArg, load, progress};
+use super::{InputArgs, MethodArgs, load, progress};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -19,8 +19,8 @@ pub struct Args {
     #[arg(long, default_value_t = 500)]
     codebook: usize,
     /// How vq compares axes.
-    #[arg(long, value_enum, default_value = "hemisphere")]
-    metric: MetricArg,
+    #[arg(long, value_parser = super::choice::<Metric>(), default_value = "hemisphere")]
+    metric: Metric,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -33,12 +33,14 @@ pub fn run(args: Args) -> Result<()> {
     config.validate()?;
     let loaded = load(&args.input, &mut config)?;
     let frames = loaded.frames();
+    let checked = config.checked()?;
     let bar = progress(Method::ALL.len(), args.input.quiet || args.json, "Table 1");
     let rows: Vec<(Method, handeye::Result<Calibration>)> = Method::ALL
         .iter()
         .map(|&method| {
             bar.set_message(format!("Table 1: {}", method.name()));
-            let row = pipeline::calibrate(frames, &config, method, loaded.truth.as_ref());
+            let row =
+                pipeline::calibrate(frames, &checked.selecting(method), loaded.truth.as_ref());
             bar.inc(1);
             (method, row)
         })

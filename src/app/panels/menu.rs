@@ -1,0 +1,119 @@
+//! The menu bar: File, Edit, View and Help, and the commands they start.
+
+use egui::Ui;
+
+use crate::app::HandeyeApp;
+
+pub(crate) fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
+    use crate::app::help::{Command, Page};
+    use crate::app::prompt::Purpose;
+    let ctx = ui.ctx().clone();
+    let item = |ui: &mut Ui, command: Command, enabled: bool| {
+        ui.add_enabled(
+            enabled,
+            egui::Button::new(command.name()).shortcut_text(command.keys(&ctx)),
+        )
+        .clicked()
+    };
+    let mut chosen = None;
+    egui::Panel::top("menu").show(ui, |ui| {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                for command in [Command::OpenHand, Command::OpenEye, Command::OpenTruth] {
+                    if item(ui, command, true) {
+                        chosen = Some(command);
+                    }
+                }
+                if item(ui, Command::OpenByPath, true) {
+                    chosen = Some(Command::OpenByPath);
+                }
+                let mut following = app.follow.is_some();
+                let can_follow = app.hand.path.is_some() && app.eye.path.is_some();
+                if ui
+                    .add_enabled(
+                        can_follow || following,
+                        egui::Checkbox::new(&mut following, "Follow files"),
+                    )
+                    .on_hover_text(
+                        "Read both files again as they grow (twice a second) while the recording \
+                         is being made, recompute, and say when it is enough",
+                    )
+                    .on_disabled_hover_text("Open a hand and an eye file first")
+                    .changed()
+                {
+                    if following {
+                        app.start_follow();
+                    } else {
+                        app.stop_follow();
+                    }
+                }
+                ui.menu_button("Recent", |ui| {
+                    if app.settings.recent.is_empty() {
+                        ui.weak("no data set opened yet");
+                    }
+                    for set in app.settings.recent.clone() {
+                        if ui
+                            .button(set.label())
+                            .on_hover_text("Reopen with the settings it was last used with")
+                            .clicked()
+                        {
+                            app.open_recent(&set);
+                            ui.close();
+                        }
+                    }
+                });
+                ui.separator();
+                let exportable = app.current().is_some();
+                for command in [Command::Export, Command::ExportToPath] {
+                    if item(ui, command, exportable) {
+                        chosen = Some(command);
+                    }
+                }
+                ui.separator();
+                if ui.button("Open session…").clicked() {
+                    app.dialog(Purpose::OpenSession);
+                }
+                if ui.button("Save session…").clicked() {
+                    app.dialog(Purpose::SaveSession);
+                }
+                ui.separator();
+                if item(ui, Command::Quit, true) {
+                    chosen = Some(Command::Quit);
+                }
+            });
+            ui.menu_button("Edit", |ui| {
+                let (undo, redo) = app.history.can();
+                if item(ui, Command::Undo, undo) {
+                    chosen = Some(Command::Undo);
+                }
+                if item(ui, Command::Redo, redo) {
+                    chosen = Some(Command::Redo);
+                }
+            });
+            ui.menu_button("View", |ui| {
+                ui.checkbox(&mut app.settings.show_rejected, "Show axes rejected by θt");
+                ui.checkbox(
+                    &mut app.settings.colour_by_cluster,
+                    "Colour axes by cluster",
+                );
+                if ui.button("Reset view").clicked() {
+                    app.settings.camera = Default::default();
+                }
+            });
+            ui.menu_button("Help", |ui| {
+                if item(ui, Command::Help, true) {
+                    app.help = Some(Page::Shortcuts);
+                }
+                if ui.button("Recording a good calibration").clicked() {
+                    app.help = Some(Page::Recording);
+                }
+                if ui.button("About handeye").clicked() {
+                    app.help = Some(Page::About);
+                }
+            });
+        });
+    });
+    if let Some(command) = chosen {
+        app.command(&ctx, command);
+    }
+}

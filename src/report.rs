@@ -10,6 +10,7 @@ use serde_json::{Map, Value, json};
 
 use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::evaluate::TruthErrors;
 use crate::input::InputFile;
 use crate::pipeline::Calibration;
 use crate::pose::Setup;
@@ -627,6 +628,40 @@ pub fn consistency_line(c: &crate::consistency::Consistency, unit: &str) -> Stri
             String::new()
         }
     )
+}
+
+/// The rows Table 1 adds below the selections' own, the same in the command line and the
+/// window: the chosen method's X after the final fit over every frame, and each X against the
+/// ground truth.
+#[derive(Debug, Clone, Default)]
+pub struct TableExtras<'a> {
+    /// "vq + all frames" and the chosen calibration, when the final fit ran.
+    pub final_fit: Option<(String, &'a Calibration)>,
+    /// "gt, vq" and so on: each selection's own X against the truth, in the rows' order.
+    pub truth: Vec<(String, &'a Calibration, TruthErrors)>,
+    /// "gt, vq + all frames": the final X against the truth.
+    pub final_truth: Option<(String, &'a Calibration, TruthErrors)>,
+}
+
+/// The extra rows of Table 1 for the selections' calibrations (in their order) and the chosen
+/// method's.
+pub fn table_extras<'a>(
+    selections: impl IntoIterator<Item = &'a Calibration>,
+    chosen: Option<&'a Calibration>,
+) -> TableExtras<'a> {
+    let chosen = chosen.filter(|c| c.frame_fit.is_some());
+    let final_name = |c: &Calibration| format!("{} + all frames", c.method.name());
+    TableExtras {
+        final_fit: chosen.map(|c| (final_name(c), c)),
+        truth: selections
+            .into_iter()
+            .filter_map(|c| {
+                let t = c.selected.truth?;
+                Some((format!("gt, {}", c.method.name()), c, t))
+            })
+            .collect(),
+        final_truth: chosen.and_then(|c| Some((format!("gt, {}", final_name(c)), c, c.truth?))),
+    }
 }
 
 /// The bootstrap's resamples, blocks and failures, for a heading: "200 bootstrap resamples in

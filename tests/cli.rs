@@ -149,8 +149,8 @@ fn table_prints_every_method_and_the_truth_rows() {
         "all",
         "gt, temporal",
         "gt, vq",
-        "vq + frames",
-        "gt, vq + frames",
+        "vq + all frames",
+        "gt, vq + all frames",
     ] {
         assert!(
             table.lines().any(|l| l.starts_with(row)),

@@ -269,11 +269,6 @@ pub struct HandeyeApp {
     /// The length unit the truth file states (mm or m), converted to the recording's when
     /// they differ.
     pub truth_unit: Option<&'static str>,
-    pub pairing: Option<Pairing>,
-    /// What `--time-offset auto` found for the current pairing.
-    pub alignment: Option<handeye::timing::TimeAlignment>,
-    /// Whether the files look like other conventions or units than the settings say.
-    pub detection: Option<handeye::detect::Detection>,
     pub data: Option<DataSet>,
     /// The recording the data set was made from.
     pub recording: Option<Arc<handeye::recording::Recording>>,
@@ -356,9 +351,6 @@ impl HandeyeApp {
             eye: sample_input(InputRole::Eye),
             truth: sample_truth(),
             truth_unit: None,
-            pairing: None,
-            alignment: None,
-            detection: None,
             data: None,
             recording: None,
             declared: Default::default(),
@@ -435,6 +427,22 @@ impl HandeyeApp {
         }
         app.repair();
         app
+    }
+
+    /// The current recording's pairing: one source, the recording, so it cannot be another
+    /// data set's.
+    pub fn pairing(&self) -> Option<&Pairing> {
+        self.recording.as_ref().map(|r| &r.pairing)
+    }
+
+    /// What `--time-offset auto` found for the current recording.
+    pub fn alignment(&self) -> Option<&handeye::timing::TimeAlignment> {
+        self.recording.as_ref().and_then(|r| r.alignment.as_ref())
+    }
+
+    /// Whether the files look like other conventions or units than the settings say.
+    pub fn detection(&self) -> Option<&handeye::detect::Detection> {
+        self.recording.as_ref().and_then(|r| r.detection.as_ref())
     }
 
     fn id(&mut self) -> u64 {
@@ -620,9 +628,6 @@ impl HandeyeApp {
     fn clear_result(&mut self) {
         self.data = None;
         self.recording = None;
-        self.pairing = None;
-        self.alignment = None;
-        self.detection = None;
         self.results = Results::default();
         self.requested = None;
         self.points = Arc::new(Vec::new());
@@ -746,8 +751,6 @@ impl HandeyeApp {
             Ok(recording) => {
                 self.clear_problems(About::Pairing);
                 self.settings.config.conventions = recording.conventions;
-                self.alignment = recording.alignment;
-                self.detection = recording.detection.clone();
                 if let Some(words) = self.pending_applied.take() {
                     self.applied = Some(words);
                 } else if job.detected {
@@ -765,10 +768,12 @@ impl HandeyeApp {
                     inputs: Arc::new(job.inputs),
                     lineage: job.lineage.unwrap_or(id),
                 });
-                self.pairing = Some(recording.pairing.clone());
                 self.recording = Some(recording);
                 self.remember_set();
-                if let (Some(f), Some(p)) = (&mut self.follow, &self.pairing) {
+                if let (Some(f), Some(p)) = (
+                    &mut self.follow,
+                    self.recording.as_ref().map(|r| &r.pairing),
+                ) {
                     f.growth.push((Instant::now(), p.paired));
                     f.growth
                         .retain(|(at, _)| at.elapsed() < std::time::Duration::from_secs(10));

@@ -81,7 +81,7 @@ fn starts_with_the_sample_and_fills_every_row() {
     let mut harness = harness();
     settle(&mut harness);
     let app = harness.state();
-    assert_eq!(app.pairing.as_ref().map(|p| p.paired), Some(108));
+    assert_eq!(app.pairing().map(|p| p.paired), Some(108));
     for method in Method::ALL {
         let row = app.results.rows.get(&method).unwrap().as_ref().unwrap();
         assert!(
@@ -579,22 +579,19 @@ fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
     // New files on two clocks: the offset is estimated from the start, and said.
     let applied = harness.state().applied.clone().unwrap();
     assert!(applied.contains("s estimated"), "{applied}");
-    assert!(harness.state().alignment.is_some());
+    assert!(harness.state().alignment().is_some());
     harness.get_by_label("none").click();
     harness.run_steps(2);
     settle(&mut harness);
-    assert_eq!(
-        harness.state().pairing.as_ref().unwrap().time_offset_s,
-        None
-    );
+    assert_eq!(harness.state().pairing().unwrap().time_offset_s, None);
     harness.get_by_label("auto").click();
     harness.run_steps(2);
     settle(&mut harness);
     let app = harness.state();
-    let alignment = app.alignment.unwrap();
+    let alignment = *app.alignment().unwrap();
     assert!((alignment.offset_s - 0.04).abs() < 2e-3, "{alignment:?}");
     assert_eq!(
-        app.pairing.as_ref().unwrap().time_offset_s,
+        app.pairing().unwrap().time_offset_s,
         Some(alignment.offset_s)
     );
     // Each number with what it is: the offset applied, the estimate and its interval.
@@ -683,7 +680,7 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
         .state_mut()
         .set_conventions(handeye::pose::Conventions::default());
     paired(&mut harness);
-    let d = harness.state().detection.clone().unwrap();
+    let d = harness.state().detection().cloned().unwrap();
     assert!(d.contradicted, "{d:?}");
     harness.get_by_label_contains("set Eye poses to target_from_camera");
     harness
@@ -694,7 +691,7 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
         harness.state().settings.config.conventions.eye_poses,
         handeye::pose::EyeConvention::TargetFromCamera
     );
-    assert_eq!(harness.state().detection.as_ref().unwrap().fix(), None);
+    assert_eq!(harness.state().detection().unwrap().fix(), None);
     settle(&mut harness);
 }
 
@@ -961,7 +958,7 @@ fn warnings_from_reading_the_files_are_shown_beside_the_data() {
     harness.state_mut().open(InputRole::Hand, &hand);
     harness.state_mut().open(InputRole::Eye, &eye);
     settle(&mut harness);
-    let warnings = harness.state().pairing.as_ref().unwrap().warnings.clone();
+    let warnings = harness.state().pairing().unwrap().warnings.clone();
     let repeated = warnings
         .iter()
         .find(|w| w.contains("repeated") || w.contains("same timestamp") || w.contains("duplicate"))
@@ -1615,7 +1612,7 @@ fn following_growing_files_rereads_complete_lines_and_recomputes() {
     harness.state_mut().open_set(&hand, &eye, None);
     harness.state_mut().start_follow();
     settle(&mut harness);
-    let frames_before = harness.state().pairing.as_ref().unwrap().paired;
+    let frames_before = harness.state().pairing().unwrap().paired;
     let eye_before = harness.state().eye.stream.poses.len();
     assert_eq!(eye_before, eye_at);
     // A line being written: half of it on disk, no newline yet. It waits.
@@ -1676,7 +1673,7 @@ fn following_growing_files_rereads_complete_lines_and_recomputes() {
     assert_eq!(harness.state().hand.stream.poses.len(), hand_lines.len());
     settle(&mut harness);
     let app = harness.state();
-    let frames = app.pairing.as_ref().unwrap().paired;
+    let frames = app.pairing().unwrap().paired;
     assert!(frames > frames_before * 2, "{frames_before} → {frames}");
     assert_eq!(app.current().unwrap().counts.frames, frames);
     // The window says whether the recording is enough, against the target.

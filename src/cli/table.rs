@@ -112,7 +112,7 @@ pub fn format_table(
     );
     let _ = writeln!(
         s,
-        "{:<14} {:>9} {:>8} {:>11} {:>9} {:>9} {:>9} {:>10} {:>6}",
+        "{:<19} {:>9} {:>8} {:>11} {:>9} {:>9} {:>9} {:>10} {:>6}",
         "method",
         "transl.",
         "dir.",
@@ -135,44 +135,32 @@ pub fn format_table(
                 );
             }
             Err(e) => {
-                let _ = writeln!(s, "{:<14} failed: {e}", method.name());
+                let _ = writeln!(s, "{:<19} failed: {e}", method.name());
             }
         }
     }
-    let last = rows
+    let chosen = rows
         .iter()
         .find(|(m, _)| *m == chosen)
-        .and_then(|(_, r)| r.as_ref().ok())
-        .filter(|c| c.frame_fit.is_some());
-    if let Some(c) = last {
+        .and_then(|(_, r)| r.as_ref().ok());
+    let extras =
+        handeye::report::table_extras(rows.iter().filter_map(|(_, r)| r.as_ref().ok()), chosen);
+    if let Some((name, c)) = &extras.final_fit {
         error_row(
             &mut s,
-            &format!("{} + frames", chosen.name()),
+            name,
             &c.errors,
             "",
             c.frame_fit.as_ref().map_or(0, |f| f.frames),
         );
     }
-    let mut truth_rows: Vec<(String, &Calibration, handeye::evaluate::TruthErrors)> = rows
-        .iter()
-        .filter_map(|(m, r)| {
-            r.as_ref().ok().and_then(|c| {
-                c.selected
-                    .truth
-                    .map(|t| (format!("gt, {}", m.name()), c, t))
-            })
-        })
-        .collect();
-    truth_rows.extend(last.and_then(|c| {
-        c.truth
-            .map(|t| (format!("gt, {} + frames", chosen.name()), c, t))
-    }));
+    let truth_rows: Vec<_> = extras.truth.into_iter().chain(extras.final_truth).collect();
     if !truth_rows.is_empty() {
         let _ = writeln!(s, "errors of X against the ground truth:");
         for (name, c, t) in truth_rows {
             let _ = writeln!(
                 s,
-                "{:<14} {:>9} {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
+                "{:<19} {:>9} {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
                 name,
                 measured(t.translation_percent, 2, "%"),
                 "",
@@ -198,7 +186,7 @@ fn error_row(
 ) {
     let _ = writeln!(
         s,
-        "{:<14} {:>9} {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
+        "{:<19} {:>9} {:>8} {:>11.5} {:>8.3}° {:>8.3}° {:>8.3}° {:>10} {:>6}",
         name,
         measured(e.translation_percent, 2, "%"),
         measured(e.translation_direction_deg, 3, "°"),

@@ -54,7 +54,7 @@ pub(crate) fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             app.dialog(Purpose::Open(InputRole::Truth));
         }
         ui.end_row();
-        if let Some(pairing) = &app.pairing {
+        if let Some(pairing) = app.pairing() {
             ui.label("Frames");
             let how = match pairing.method {
                 PairingMethod::ByIndex => "paired by index".to_string(),
@@ -68,7 +68,7 @@ pub(crate) fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         }
     });
     // What reading and pairing noticed (repeated timestamps, gaps, dropped poses).
-    if let Some(pairing) = &app.pairing {
+    if let Some(pairing) = app.pairing() {
         for warning in &pairing.warnings {
             ui.label(
                 RichText::new(format!("⚠ {}", window_terms(warning)))
@@ -292,11 +292,7 @@ pub(crate) fn time_offset_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             );
         let mut seconds = match offset {
             TimeOffset::Seconds(s) => s,
-            _ => app
-                .pairing
-                .as_ref()
-                .and_then(|p| p.time_offset_s)
-                .unwrap_or(0.0),
+            _ => app.pairing().and_then(|p| p.time_offset_s).unwrap_or(0.0),
         };
         if ui
             .selectable_label(matches!(offset, TimeOffset::Seconds(_)), "fixed")
@@ -326,7 +322,7 @@ pub(crate) fn time_offset_words(
     offset: handeye::config::TimeOffset,
 ) {
     use handeye::config::TimeOffset;
-    let applied = app.pairing.as_ref().and_then(|p| p.time_offset_s);
+    let applied = app.pairing().and_then(|p| p.time_offset_s);
     // Wrapped lines, not a grid: grid cells do not wrap and would widen the panel.
     let line = |ui: &mut Ui, key: &str, text: String, hover: Option<&str>| {
         ui.horizontal_wrapped(|ui| {
@@ -340,14 +336,14 @@ pub(crate) fn time_offset_words(
     let seconds = applied.unwrap_or(0.0);
     let how = match offset {
         TimeOffset::None => "none: the timestamps as recorded".to_string(),
-        TimeOffset::Auto if app.pairing.is_none() => "not estimated yet".to_string(),
+        TimeOffset::Auto if app.pairing().is_none() => "not estimated yet".to_string(),
         TimeOffset::Auto => format!("{seconds:+.4} s added to every eye timestamp (the estimate)"),
         TimeOffset::Seconds(_) => {
             format!("{seconds:+.4} s added to every eye timestamp (fixed by you)")
         }
     };
     line(ui, "applied", how, None);
-    if let Some(a) = &app.alignment {
+    if let Some(a) = app.alignment() {
         let [low, high] = a.interval_s;
         line(
             ui,
@@ -437,7 +433,7 @@ pub(crate) fn reading_ui(app: &mut HandeyeApp, ui: &mut Ui) {
 
 /// The detection's warnings, each with the button that applies its fix.
 pub(crate) fn detection_ui(app: &mut HandeyeApp, ui: &mut Ui) {
-    let Some(d) = app.detection.clone() else {
+    let Some(d) = app.detection().cloned() else {
         return;
     };
     let warn = Color32::from_rgb(170, 110, 0);

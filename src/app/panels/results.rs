@@ -2,7 +2,6 @@
 //! files, and X with its uncertainty and Export.
 
 use egui::{Color32, RichText, Ui};
-use handeye::evaluate::TruthErrors;
 use handeye::pipeline::Calibration;
 use handeye::select::Method;
 
@@ -186,7 +185,7 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
     ];
     // The rows compare selections by the X each gives; the final fit over every frame, which
     // brings them all to nearly one X, gets a row of its own.
-    let last = app.shown().filter(|c| c.frame_fit.is_some());
+    let extras = handeye::report::table_extras(rows.iter().filter_map(|r| r.1), app.shown());
     if app.data.is_none() && app.preparing.is_some() {
         ui.horizontal(|ui| {
             ui.spinner();
@@ -274,11 +273,10 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
                 }
                 ui.end_row();
             }
-            if let Some(c) = last {
-                ui.label(RichText::new(format!("{} + all frames", c.method.name())).strong())
-                    .on_hover_text(
-                        "The final X: fitted over every frame from the selection's solution",
-                    );
+            if let Some((name, c)) = &extras.final_fit {
+                ui.label(RichText::new(name).strong()).on_hover_text(
+                    "The final X: fitted over every frame from the selection's solution",
+                );
                 let e = &c.errors;
                 let values = [
                     e.translation_percent,
@@ -296,33 +294,21 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
                 ui.label(RichText::new(format!("{frames} fr.")).monospace());
                 ui.end_row();
             }
-            let mut truth_rows: Vec<(String, TruthErrors, bool)> = rows
-                .iter()
-                .filter_map(|(m, c, _)| {
-                    c.and_then(|c| {
-                        c.selected
-                            .truth
-                            .map(|t| (format!("gt, {}", m.name()), t, good(c)))
-                    })
-                })
-                .collect();
-            let final_truth = last.and_then(|c| {
-                c.truth
-                    .map(|t| (format!("gt, {} + all frames", c.method.name()), t, good(c)))
-            });
+            let mut truth_rows = extras.truth.clone();
             if !truth_rows.is_empty() {
                 let best_gt = [
                     truth_rows
                         .iter()
-                        .map(|r| r.1.translation_percent)
+                        .map(|r| r.2.translation_percent)
                         .fold(f64::INFINITY, f64::min),
                     truth_rows
                         .iter()
-                        .map(|r| r.1.rotation.quaternion)
+                        .map(|r| r.2.rotation.quaternion)
                         .fold(f64::INFINITY, f64::min),
                 ];
-                truth_rows.extend(final_truth);
-                for (name, t, good) in truth_rows {
+                truth_rows.extend(extras.final_truth.clone());
+                for (name, c, t) in truth_rows {
+                    let good = good(c);
                     ui.label(name);
                     cell(ui, t.translation_percent, best_gt[0], 2, good);
                     cell(ui, t.rotation.quaternion, best_gt[1], 5, good);
@@ -353,7 +339,7 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
 /// enough or what to move next.
 pub(crate) fn follow_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     let Some(follow) = &app.follow else { return };
-    let frames = app.pairing.as_ref().map_or(0, |p| p.paired);
+    let frames = app.pairing().map_or(0, |p| p.paired);
     let added = match (follow.growth.first(), follow.growth.last()) {
         (Some((_, first)), Some((_, last))) => last.saturating_sub(*first),
         _ => 0,

@@ -178,17 +178,6 @@ impl Reading {
             Role::Eye => self.eye_scale,
         }
     }
-
-    /// Refuses what no command line could ask for: a scale outside [`pose::SCALE_LIMITS`], an
-    /// Euler order that is no order.
-    pub fn validate(&self) -> std::result::Result<(), String> {
-        for role in [Role::Hand, Role::Eye] {
-            self.for_role(role)
-                .validate()
-                .map_err(|e| format!("the {} reading: {e}", InputRole::from(role)))?;
-        }
-        Ok(())
-    }
 }
 
 /// One pose stream as read, with the record of its file.
@@ -220,6 +209,9 @@ pub struct InputText {
     sha256: String,
     /// `None` for a directory of ViSP pose files, which the ViSP reader reads file by file.
     text: Option<String>,
+    /// Whether one ViSP pose file stands for its numbered sequence beside it (a file read
+    /// whole), or the text is all there is (the complete lines of a growing file).
+    siblings: bool,
 }
 
 impl InputText {
@@ -230,13 +222,17 @@ impl InputText {
                 path: path.to_path_buf(),
                 sha256: sha256_of(path)?,
                 text: None,
+                siblings: false,
             });
         }
-        InputText::from_bytes(path, pose::read_bounded(path)?)
+        Ok(InputText {
+            siblings: true,
+            ..InputText::from_bytes(path, pose::read_bounded(path)?)?
+        })
     }
 
     /// Takes bytes read by the caller (the complete lines of a growing file) as the content of
-    /// `path`.
+    /// `path`: all there is, so a single ViSP pose file does not stand for files beside it.
     pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<InputText> {
         // The record of exactly these bytes, before they become the text (no copy).
         let sha256 = hex(&Sha256::digest(&bytes));
@@ -244,6 +240,7 @@ impl InputText {
             path: path.to_path_buf(),
             sha256,
             text: Some(pose::text_from_bytes(bytes, path)?),
+            siblings: false,
         })
     }
 
@@ -265,7 +262,8 @@ impl InputText {
     pub fn stream(&self, role: Role, reading: &Reading) -> Result<StreamInput> {
         let options = reading.for_role(role);
         let stream = match &self.text {
-            Some(text) => pose::parse_file_text(text, &self.path, &options)?,
+            Some(text) if self.siblings => pose::parse_file_text(text, &self.path, &options)?,
+            Some(text) => pose::parse_poses_with(text, &self.path, &options)?,
             None => pose::read_poses_with(&self.path, &options)?,
         };
         Ok(StreamInput {

@@ -193,8 +193,9 @@ pub fn calibrate_prepared(
 }
 
 /// The motions of `method` with the axes of `side`: `prepared` when it holds them, computed
-/// afresh when it holds the other side's (the axes changed since) or is missing, `None` for
-/// temporal order, which needs only the consecutive motions.
+/// afresh when it holds the other side's (the axes changed since) or is missing. Temporal
+/// order selects from the consecutive motions alone: it takes `prepared` as it is, for the
+/// coverage report's angles of all motions, and computes none.
 fn motions_for<'a>(
     frames: &Frames,
     prepared: Option<&'a Prepared>,
@@ -202,7 +203,7 @@ fn motions_for<'a>(
     method: Method,
 ) -> Result<Option<Cow<'a, Prepared>>> {
     Ok(match prepared {
-        _ if method == Method::Temporal => None,
+        _ if method == Method::Temporal => prepared.map(Cow::Borrowed),
         Some(prepared) if prepared.side == side => Some(Cow::Borrowed(prepared)),
         _ => Some(Cow::Owned(Prepared::new(frames, side)?)),
     })

@@ -84,6 +84,20 @@ impl SessionReading {
                 .validate()
                 .map_err(|e| format!("the {role} reading: {e}"))?;
         }
+        // Both streams are read with one set of options and a scale each, as handeye writes
+        // them: a session that reads them otherwise would be read otherwise than it says.
+        let shared = |o: &ReadOptions| ReadOptions {
+            role: None,
+            scale: 1.0,
+            ..*o
+        };
+        if shared(&self.hand) != shared(&self.eye) {
+            return Err(
+                "the hand and eye readings differ in more than their scale: handeye \
+                        reads both streams with the same format, quaternion order and angles"
+                    .into(),
+            );
+        }
         Ok(())
     }
 }

@@ -381,3 +381,27 @@ fn a_session_of_2026_12_16_loads_and_fields_it_lacks_read_as_their_defaults() {
     assert_eq!(older.config, expected);
     assert_eq!(older.reading.hand.scale, 1.0);
 }
+
+#[test]
+fn a_session_whose_streams_are_read_otherwise_than_by_scale_is_refused() {
+    let path = Path::new("edited.session.json");
+    let mut value: serde_json::Value = serde_json::from_str(TODAYS_SESSION).unwrap();
+    // Another scale per stream is what handeye writes: it loads, and reads back as it was.
+    value["reading"]["eye"]["scale"] = serde_json::json!(1000.0);
+    let scaled = Session::from_json(&value.to_string(), path).unwrap();
+    let reading = scaled.reading.reading();
+    assert_eq!((reading.hand_scale, reading.eye_scale), (1.0, 1000.0));
+    assert_eq!(
+        handeye::session::SessionReading::new(&reading, scaled.reading.every),
+        scaled.reading
+    );
+    // Another quaternion order for the eye stream alone is not: it would be read as the hand's.
+    value["reading"]["eye"]["quat_order"] = serde_json::json!("wxyz");
+    let error = Session::from_json(&value.to_string(), path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("the hand and eye readings differ in more than their scale"),
+        "{error}"
+    );
+}

@@ -292,6 +292,10 @@ pub struct HandeyeApp {
     pub help: Option<help::Page>,
     /// Frame intervals, when `HANDEYE_FRAME_LOG` names a file to write them to at exit.
     pub frame_log: Option<FrameLog>,
+    /// Tests ask for the typed path field as where no dialog can open: on a desktop, a real
+    /// dialog would wait for a person.
+    #[cfg(test)]
+    pub no_dialogs: bool,
     /// A number field to put the keyboard in on the next frame.
     pub focus: Option<help::Field>,
     /// New files were read: if their streams run on two clocks, the offset is estimated.
@@ -364,6 +368,8 @@ impl HandeyeApp {
             help: None,
             focus: None,
             frame_log: std::env::var_os("HANDEYE_FRAME_LOG").map(|p| FrameLog::new(p.into())),
+            #[cfg(test)]
+            no_dialogs: false,
             fresh_clocks: false,
             follow: None,
             keep_lineage: false,
@@ -1014,7 +1020,11 @@ impl HandeyeApp {
     /// Opens a file dialog on its own thread; when none can open, the path field comes up.
     pub fn dialog(&mut self, purpose: prompt::Purpose) {
         use prompt::Purpose;
-        if !prompt::dialogs_possible() {
+        #[cfg(test)]
+        let possible = prompt::dialogs_possible() && !self.no_dialogs;
+        #[cfg(not(test))]
+        let possible = prompt::dialogs_possible();
+        if !possible {
             self.prompt = Some(prompt::PathPrompt::new(purpose, self).because(
                 "no file dialog can open here (no desktop session bus): type or paste the path",
             ));

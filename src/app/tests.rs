@@ -876,11 +876,11 @@ fn the_file_menus_session_commands_save_and_reopen_the_parameters() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("menu.session.json");
     let mut harness = harness();
+    harness.state_mut().no_dialogs = true;
     settle(&mut harness);
     harness.state_mut().settings.config.codebook = 77;
     settle(&mut harness);
-    // The menu's command, then its path: typed where no file dialog can open (CI), or after
-    // a dialog that came back at once.
+    // The menu's command, then its path, typed as where no file dialog can open.
     let through_menu = |harness: &mut Harness<'_, HandeyeApp>, label: &str, purpose| {
         harness.get_by_label("File").click();
         harness.run_steps(2);
@@ -1077,6 +1077,7 @@ fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations
 fn while_parameters_recompute_the_old_row_is_shown_but_not_exported() {
     let dir = tempfile::tempdir().unwrap();
     let mut harness = harness();
+    harness.state_mut().no_dialogs = true;
     settle(&mut harness);
     harness.state_mut().settings.config.codebook = 77;
     // The frame that sends the request: the old row is on screen, marked, not exportable.

@@ -440,7 +440,7 @@ mod tests {
     }
 
     #[test]
-    fn of_requests_queued_while_busy_only_the_newest_is_computed() {
+    fn of_requests_queued_before_the_worker_looks_only_the_newest_is_computed() {
         let (requests, inbox) = channel();
         let (outbox, responses) = channel();
         for (id, codebook) in [(1, 40), (2, 60), (3, 80)] {

@@ -262,6 +262,14 @@ fn the_cli_saves_reopens_and_notices_changes() {
         said.contains("has changed since the session was saved"),
         "{said}"
     );
+    // The difference is said in the recording's unit.
+    assert!(
+        said.lines().any(
+            |l| l.starts_with("the recomputed X differs from the session's by")
+                && l.ends_with(" mm")
+        ),
+        "{said}"
+    );
 
     // A missing input stops with one line naming it.
     std::fs::remove_file(d.join("eye.tum")).unwrap();

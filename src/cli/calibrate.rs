@@ -113,7 +113,8 @@ pub fn run(args: Args) -> Result<()> {
     match (&loaded.opened, &args.input.session) {
         (Some(opened), _) => {
             if !args.input.quiet {
-                sayln!("{}", compared_with_session(opened, &calibration.x));
+                let unit = loaded.recording.units.name();
+                sayln!("{}", compared_with_session(opened, &calibration.x, unit));
             }
         }
         (None, Some(path)) => {
@@ -137,6 +138,7 @@ pub fn run(args: Args) -> Result<()> {
 fn compared_with_session(
     session: &handeye::session::Session,
     x: &nalgebra::Isometry3<f64>,
+    unit: &str,
 ) -> String {
     let Some(saved) = session.x() else {
         return "the session holds no result to compare with".into();
@@ -147,7 +149,7 @@ fn compared_with_session(
         "the recomputed X is the session's".into()
     } else {
         format!(
-            "the recomputed X differs from the session's by {rotation:.4}° and {translation:.4} units"
+            "the recomputed X differs from the session's by {rotation:.4}° and {translation:.4} {unit}"
         )
     }
 }

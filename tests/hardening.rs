@@ -1130,6 +1130,29 @@ fn what_the_fresh_sweep_found_is_handled() {
         &with(&["sweep"], &["--out", "s.csv", "--codebook", "1:5"]),
         "a codebook of 1 selects one motion",
     );
+    // A negative number is the flag's value, refused by what the flag takes, never taken for
+    // another flag ("unexpected argument '-1'").
+    for (flags, words) in [
+        (
+            ["--codebook", "-1"],
+            "`-1` is not a whole number of 0 or more",
+        ),
+        (["--seed", "-3"], "`-3` is not a whole number of 0 or more"),
+        (["--every", "-2"], "K a whole number of 1 or more"),
+        (["--every", "0"], "K a whole number of 1 or more"),
+        (["--theta-t", "-5"], "θt = -5° is outside [0°, 90°)"),
+        (
+            ["--max-gap", "-1"],
+            "--max-gap must be a non-negative number of seconds",
+        ),
+    ] {
+        let stderr = fails(&with(&["calibrate"], &flags), words);
+        assert!(!stderr.contains("unexpected argument"), "{stderr}");
+    }
+    fails(
+        &["synth", "--out", "o", "--frames", "-4"],
+        "`-4` is not a whole number of 0 or more",
+    );
     let stderr = fails(
         &with(&["calibrate"], &["--movements", "18446744073709551615"]),
         "random movements are more than the 10000000",

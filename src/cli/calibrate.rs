@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use handeye::select::{Method, Metric};
 use handeye::{pipeline, report};
 
-use super::{InputArgs, MethodArgs, load, progress};
+use super::{InputArgs, MethodArgs, load, parse_whole, progress};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -18,7 +18,7 @@ pub struct Args {
     #[arg(long, value_parser = super::choice::<Method>(), default_value = "vq")]
     select: Method,
     /// Codebook size for vq (clamped to the motions left after pre-selection).
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = 500, value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     codebook: usize,
     /// How vq compares axes: the paper's hemisphere (z ≥ 0) or axial (r and -r are one axis).
     #[arg(long, value_parser = super::choice::<Metric>(), default_value = "hemisphere")]
@@ -28,7 +28,7 @@ pub struct Args {
     out: Option<PathBuf>,
     /// Resample the frames this many times and report standard deviations and 95% intervals
     /// of X (200 is a good start; 0: no bootstrap).
-    #[arg(long, default_value_t = 0, value_name = "N")]
+    #[arg(long, default_value_t = 0, value_name = "N", value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     bootstrap: usize,
 }
 

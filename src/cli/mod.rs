@@ -258,10 +258,10 @@ struct InputArgs {
     #[arg(long, value_parser = choice::<Setup>())]
     setup: Option<Setup>,
     /// Drop eye poses further than this from a hand sample when pairing by time, seconds.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     max_gap: Option<f64>,
     /// Keep every K-th paired frame (recordings too long for all N(N-1)/2 motions).
-    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = parse_every, allow_negative_numbers = true)]
     every: u64,
     /// `auto` (default): detect what --hand-poses, --eye-poses and --setup do not say: the
     /// pose directions by the calibration residual, and between readings that fit equally
@@ -285,10 +285,15 @@ struct InputArgs {
 #[derive(clap::Args)]
 struct MethodArgs {
     /// Pre-selection threshold θt: keep rotation angles in (θt, 180°-θt), degrees.
-    #[arg(long = "theta-t", default_value_t = 15.0, value_name = "DEGREES")]
+    #[arg(
+        long = "theta-t",
+        default_value_t = 15.0,
+        value_name = "DEGREES",
+        allow_negative_numbers = true
+    )]
     theta_t: f64,
     /// Exhaustive search keeps this many pairs [default: the codebook size].
-    #[arg(long)]
+    #[arg(long, value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     pairs: Option<usize>,
     /// Exhaustive search: use each motion once even when it is in several kept pairs.
     #[arg(long)]
@@ -300,16 +305,16 @@ struct MethodArgs {
     #[arg(long, value_parser = choice::<Solver>(), default_value = "daniilidis")]
     solver: Solver,
     /// Seed of the LBG codebook splitting.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = parse_whole::<u64>, allow_negative_numbers = true)]
     seed: u64,
     /// Random relative movements per evaluation repetition (Table 1).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     movements: usize,
     /// Evaluation repetitions averaged (Table 1).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     repetitions: usize,
     /// LBG stops when distortion falls by less than this fraction.
-    #[arg(long, default_value_t = LbgConfig::default().threshold)]
+    #[arg(long, default_value_t = LbgConfig::default().threshold, allow_negative_numbers = true)]
     lbg_threshold: f64,
     /// Train every LBG stage on all axes to the full threshold, as the paper does (slower; by
     /// default the coarse stages use a strided sample of about 8 axes per cell and stop at a
@@ -321,21 +326,21 @@ struct MethodArgs {
     no_consistency: bool,
     /// Consistency filter: reject motions whose hand and eye rotation angles differ by more
     /// than this [default: 5 robust standard deviations of the data's own gaps].
-    #[arg(long, value_name = "DEGREES")]
+    #[arg(long, value_name = "DEGREES", allow_negative_numbers = true)]
     max_angle_gap: Option<f64>,
     /// Consistency filter: reject motions whose screw pitches differ by more than this, in the
     /// input's length unit [default: 5 robust standard deviations].
-    #[arg(long, value_name = "LENGTH")]
+    #[arg(long, value_name = "LENGTH", allow_negative_numbers = true)]
     max_pitch_gap: Option<f64>,
     /// RANSAC over the selected motions (minimal sets of two), then a fit on the inliers.
     #[arg(long)]
     robust: bool,
     /// RANSAC inlier threshold on the rotation residual [default: 4 σ of the data's noise].
-    #[arg(long, value_name = "DEGREES")]
+    #[arg(long, value_name = "DEGREES", allow_negative_numbers = true)]
     inlier_rotation: Option<f64>,
     /// RANSAC inlier threshold on the translation residual, in the input's length unit
     /// [default: 4 σ of the data's noise].
-    #[arg(long, value_name = "LENGTH")]
+    #[arg(long, value_name = "LENGTH", allow_negative_numbers = true)]
     inlier_translation: Option<f64>,
     /// Refine X by Levenberg-Marquardt on the rotation and translation residuals of the
     /// selected motions (before the final fit over all frames).
@@ -458,6 +463,24 @@ impl InputArgs {
 /// The smallest and largest factor `--hand-scale` and `--eye-scale` take: a change of unit is at
 /// most a few powers of ten, and beyond these the arithmetic on the poses means nothing.
 use handeye::pose::SCALE_LIMITS;
+
+/// A count or seed from the command line. A negative number is taken as the flag's value, not
+/// as another flag, and refused with what a count is.
+fn parse_whole<T: std::str::FromStr>(text: &str) -> std::result::Result<T, String> {
+    text.trim()
+        .parse::<T>()
+        .map_err(|_| format!("`{text}` is not a whole number of 0 or more"))
+}
+
+/// `--every K`: a whole number of 1 or more.
+fn parse_every(text: &str) -> std::result::Result<u64, String> {
+    match parse_whole::<u64>(text) {
+        Ok(k) if k >= 1 => Ok(k),
+        _ => Err(format!(
+            "`{text}`: keep every K-th frame, K a whole number of 1 or more (1 keeps all)"
+        )),
+    }
+}
 
 fn parse_scale(text: &str) -> std::result::Result<f64, String> {
     let (low, high) = SCALE_LIMITS;

@@ -3,6 +3,7 @@
 //! 30 Hz on clocks of their own, gaps, jitter and a wandering detector error, eye poses as
 //! `target_from_camera`, metres, headerless CSV as ETH's datasets are written).
 
+use super::parse_whole;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
@@ -16,42 +17,42 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
     /// Number of frames.
-    #[arg(long, default_value_t = 108)]
+    #[arg(long, default_value_t = 108, value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     frames: usize,
     /// Seed of the trajectory, of X and of the noise.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = parse_whole::<u64>, allow_negative_numbers = true)]
     seed: u64,
     /// Frame rate for the timestamps, Hz.
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = 25.0, allow_negative_numbers = true)]
     rate: f64,
     /// Eye rotation noise, standard deviation per axis, degrees [default: 0.1; 0.5 with
     /// --real-like].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     eye_rotation_noise: Option<f64>,
     /// Eye translation noise, standard deviation per axis, mm [default: 0.5; 3 with
     /// --real-like].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     eye_translation_noise: Option<f64>,
     /// Hand rotation noise, standard deviation per axis, degrees [default: 0; 0.05 with
     /// --real-like].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     hand_rotation_noise: Option<f64>,
     /// Hand translation noise, standard deviation per axis, mm [default: 0; 0.2 with
     /// --real-like].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     hand_translation_noise: Option<f64>,
     /// A deliberately bad recording: the camera only rolls about its optical axis.
     #[arg(long)]
     single_axis: bool,
     /// Fraction of eye poses grossly corrupted (failed detections), 0 to 1 [default: 0; 0.02
     /// with --real-like].
-    #[arg(long, value_name = "FRACTION")]
+    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
     outliers: Option<f64>,
     /// Rotation of a corrupted eye pose, degrees.
-    #[arg(long, default_value_t = SynthConfig::default().outlier_rotation_deg)]
+    #[arg(long, default_value_t = SynthConfig::default().outlier_rotation_deg, allow_negative_numbers = true)]
     outlier_rotation: f64,
     /// Displacement of a corrupted eye pose, mm.
-    #[arg(long, default_value_t = SynthConfig::default().outlier_translation)]
+    #[arg(long, default_value_t = SynthConfig::default().outlier_translation, allow_negative_numbers = true)]
     outlier_translation: f64,
     /// Write a recording like a real one instead: hand.csv from a tracker at 100 Hz, eye.csv
     /// from a camera at 30 Hz (`target_from_camera`) with its own clock, gaps where the pattern
@@ -60,14 +61,14 @@ pub struct Args {
     #[arg(long)]
     real_like: bool,
     /// With --real-like: seconds recorded.
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, default_value_t = 40.0, allow_negative_numbers = true)]
     duration: f64,
     /// With --real-like: seconds the camera's clock is behind the tracker's (what
     /// `--time-offset auto` should find).
     #[arg(long, default_value_t = 0.12, allow_negative_numbers = true)]
     clock_offset: f64,
     /// With --real-like: intervals without eye poses.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     gaps: usize,
     /// Replace the recording files if DIR already holds them.
     #[arg(long)]

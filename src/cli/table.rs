@@ -7,7 +7,7 @@ use handeye::pipeline::{self, Calibration};
 use handeye::select::{Method, Metric};
 use serde_json::json;
 
-use super::{InputArgs, MethodArgs, load, progress};
+use super::{InputArgs, MethodArgs, load, parse_whole, progress};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -16,7 +16,7 @@ pub struct Args {
     #[command(flatten)]
     method: MethodArgs,
     /// Codebook size for vq; also the pair count of exhaustive search unless --pairs is given.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = 500, value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     codebook: usize,
     /// How vq compares axes.
     #[arg(long, value_parser = super::choice::<Metric>(), default_value = "hemisphere")]

@@ -9,6 +9,7 @@ mod history;
 mod palette;
 mod panels;
 pub mod prompt;
+mod results;
 mod scene;
 pub mod session;
 pub mod sphere;
@@ -18,7 +19,6 @@ pub mod worker;
 #[cfg(test)]
 mod tests;
 
-use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
@@ -26,13 +26,14 @@ use std::time::Instant;
 
 use handeye::Config;
 use handeye::input::{InputFile, InputRole, InputText, Reading, StreamInput};
-use handeye::pipeline::{Calibration, Prepared};
+use handeye::pipeline::Calibration;
 use handeye::pose::{self, Conventions, Pairing, PoseStream};
 use handeye::report;
 use handeye::select::Method;
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use results::Results;
 use sphere::{OrbitCamera, PointInstance};
 use worker::{DataSet, Request, Response, Worker};
 
@@ -232,33 +233,6 @@ enum Dialog {
 pub enum Tab {
     Calibration,
     Sweep,
-}
-
-/// The results of the newest request.
-#[derive(Default)]
-pub struct Results {
-    pub id: u64,
-    /// The data set and parameters of the newest request: what an export of its rows records.
-    pub request: Option<(DataSet, Config)>,
-    /// Rows of the current data set; a row of an older request stays on screen (marked as
-    /// recomputing) until the newest one replaces it.
-    pub rows: BTreeMap<Method, Result<Box<Calibration>, String>>,
-    /// The methods whose row came from the newest request.
-    pub fresh: BTreeSet<Method>,
-    pub candidates: Option<(Arc<Prepared>, f64)>,
-    /// Requests the candidates and the vq row came from: old rows stay on screen until new
-    /// ones replace them.
-    pub candidates_id: u64,
-    /// The request each row came from, for redrawing the sphere when the chosen one changes.
-    pub row_ids: BTreeMap<Method, u64>,
-    /// How many motions the candidates' θt keeps, counted once when they arrive.
-    pub preselected: Option<usize>,
-    /// Bootstrap resamples done of the total, while it runs.
-    pub bootstrap_progress: Option<(usize, usize)>,
-    /// Why the bootstrap failed.
-    pub bootstrap_error: Option<String>,
-    pub started: Option<Instant>,
-    pub done: bool,
 }
 
 pub struct HandeyeApp {
@@ -832,73 +806,15 @@ impl HandeyeApp {
         }
         let id = self.id();
         self.requested = Some((data.id, config.clone()));
-        if self
-            .results
-            .request
-            .as_ref()
-            .is_none_or(|(d, _)| d.lineage != data.lineage)
-        {
-            // Rows of other data never stay on screen beside these.
-            self.results = Results::default();
-        }
-        self.results.id = id;
-        self.results.request = Some((data.clone(), config.clone()));
-        self.results.fresh.clear();
-        self.results.done = false;
-        self.results.bootstrap_progress = None;
-        self.results.bootstrap_error = None;
-        self.results.started = Some(Instant::now());
+        self.results.begin(id, &data, &config);
         self.worker.send(Request::Calibrate { id, data, config });
     }
 
     /// Takes in what the workers sent.
     fn receive(&mut self) {
         while let Ok(response) = self.worker.responses.try_recv() {
-            match response {
-                Response::Motions {
-                    id,
-                    prepared,
-                    theta_t,
-                    preselected,
-                } if id == self.results.id => {
-                    self.results.preselected = Some(preselected);
-                    self.results.candidates = Some((prepared, theta_t));
-                    self.results.candidates_id = id;
-                }
-                Response::Row { id, method, result } if id == self.results.id => {
-                    self.results.row_ids.insert(method, id);
-                    self.results.rows.insert(method, result);
-                    self.results.fresh.insert(method);
-                }
-                Response::Done { id, .. } if id == self.results.id => self.results.done = true,
-                Response::Bootstrap {
-                    id,
-                    method,
-                    done,
-                    total,
-                    result,
-                } if id == self.results.id => match result {
-                    None => self.results.bootstrap_progress = Some((done, total)),
-                    Some(result) => {
-                        self.results.bootstrap_progress = None;
-                        match result {
-                            Ok(judged) => {
-                                if let Some(Ok(row)) = self.results.rows.get_mut(&method) {
-                                    row.uncertainty = Some(judged.uncertainty);
-                                    if judged.verdict.is_some() {
-                                        row.verdict = judged.verdict;
-                                    }
-                                }
-                            }
-                            Err(e) => self.results.bootstrap_error = Some(e),
-                        }
-                    }
-                },
-                Response::Crashed { message } => {
-                    self.results.done = true;
-                    self.fail(About::Calculation, crashed(&message));
-                }
-                _ => {}
+            if let Some(message) = self.results.take(response) {
+                self.fail(About::Calculation, crashed(&message));
             }
         }
         while let Ok(response) = self.sweep_worker.responses.try_recv() {
@@ -940,23 +856,23 @@ impl HandeyeApp {
     /// The result of the selected method for the data and parameters on screen, once it is in:
     /// what Export writes.
     pub fn current(&self) -> Option<&Calibration> {
-        let (data, config) = self.results.request.as_ref()?;
+        let (data, config) = self.results.request().as_ref()?;
         let method = self.settings.config.select;
         let current = self.data.as_ref().is_some_and(|d| d.id == data.id)
             && *config == self.settings.config
-            && self.results.fresh.contains(&method);
+            && self.results.fresh().contains(&method);
         current.then(|| self.shown()).flatten()
     }
 
     /// The selected method's row on screen: the current one, or while it is recomputed after a
     /// parameter change the previous one of the same data.
     pub fn shown(&self) -> Option<&Calibration> {
-        let (data, _) = self.results.request.as_ref()?;
+        let (data, _) = self.results.request().as_ref()?;
         if self.data.as_ref().is_none_or(|d| d.lineage != data.lineage) {
             return None;
         }
         self.results
-            .rows
+            .rows()
             .get(&self.settings.config.select)
             .and_then(|r| r.as_ref().ok())
             .map(|b| b.as_ref())
@@ -991,7 +907,7 @@ impl HandeyeApp {
             self.fail(About::Export, why.into());
             return;
         };
-        let Some((data, config)) = &self.results.request else {
+        let Some((data, config)) = &self.results.request() else {
             return;
         };
         let json =
@@ -1085,19 +1001,23 @@ impl HandeyeApp {
     fn update_points(&mut self) {
         let select = self.settings.config.select;
         let key = (
-            self.results.candidates_id,
+            self.results.candidates_id(),
             select,
-            self.results.row_ids.get(&select).copied().unwrap_or(0),
+            self.results.row_ids().get(&select).copied().unwrap_or(0),
             self.settings.show_rejected,
             self.settings.colour_by_cluster,
         );
-        if self.points_key == Some(key) || self.results.candidates.is_none() {
+        if self.points_key == Some(key) || self.results.candidates().is_none() {
             return;
         }
         self.points_key = Some(key);
-        let selected = self.results.rows.get(&select).and_then(|r| r.as_ref().ok());
+        let selected = self
+            .results
+            .rows()
+            .get(&select)
+            .and_then(|r| r.as_ref().ok());
         self.points = Arc::new(scene::sphere_points(
-            self.results.candidates.as_ref(),
+            self.results.candidates().as_ref(),
             selected.map(|c| c.as_ref()),
             self.settings.show_rejected,
             self.settings.colour_by_cluster,
@@ -1333,7 +1253,7 @@ impl eframe::App for HandeyeApp {
         if let Some(again) = self.follow_tick() {
             ctx.request_repaint_after(again);
         }
-        let computing = !self.results.done || self.sweep.running() || self.preparing.is_some();
+        let computing = !self.results.done() || self.sweep.running() || self.preparing.is_some();
         if let Some(log) = &mut self.frame_log {
             log.built(computing);
         }
@@ -1376,7 +1296,7 @@ impl HandeyeApp {
             return;
         };
         let id = self.id();
-        let max = self.results.preselected.unwrap_or(1000);
+        let max = self.results.preselected().unwrap_or(1000);
         let step = 50;
         let sizes: Vec<usize> = (1..=(max.min(1100) / step).max(1))
             .map(|k| k * step)

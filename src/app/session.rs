@@ -128,7 +128,7 @@ impl HandeyeApp {
         // The result with the inputs and parameters it was computed from.
         let result =
             self.current()
-                .zip(self.results.request.as_ref())
+                .zip(self.results.request().as_ref())
                 .map(|(c, (data, config))| {
                     report::result_json(c, config, &data.inputs, data.recording.as_deref())
                 });

@@ -78,7 +78,7 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         // only when it is quick.
         let quick = app
             .results
-            .preselected
+            .preselected()
             .is_some_and(|n| n <= QUICK_SWEEP_MOTIONS);
         if ui.button("Compute sweep").clicked()
             || (quick && app.sweep.id == 0 && app.data.is_some())
@@ -89,7 +89,7 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         if !quick && !app.sweep.running() && app.sweep.points.is_none() {
             ui.weak(format!(
                 "{} motions pass θt: the sweep takes a while, press Compute sweep",
-                app.results.preselected.unwrap_or(0)
+                app.results.preselected().unwrap_or(0)
             ));
         }
         if app.sweep.running() {

@@ -26,8 +26,8 @@ fn settle(harness: &mut Harness<'_, HandeyeApp>) {
         let results = &app.results;
         // A pairing in flight means newer data (and rows) are coming.
         if app.preparing.is_none()
-            && results.done
-            && Method::ALL.iter().all(|m| results.rows.contains_key(m))
+            && results.done()
+            && Method::ALL.iter().all(|m| results.rows().contains_key(m))
         {
             break;
         }
@@ -83,14 +83,14 @@ fn starts_with_the_sample_and_fills_every_row() {
     let app = harness.state();
     assert_eq!(app.pairing().map(|p| p.paired), Some(108));
     for method in Method::ALL {
-        let row = app.results.rows.get(&method).unwrap().as_ref().unwrap();
+        let row = app.results.rows().get(&method).unwrap().as_ref().unwrap();
         assert!(
             row.errors.translation_percent.is_finite() && row.errors.rotation.quaternion > 0.0,
             "{method:?}"
         );
     }
     // The table shows the numbers, and the gt rows since the sample has a truth.
-    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    let vq = app.results.rows()[&Method::Vq].as_ref().unwrap();
     let shown = format!("{:.2}", vq.errors.translation_percent);
     assert!(
         harness.query_all_by_label(&shown).count() >= 1,
@@ -253,14 +253,14 @@ fn the_ui_does_not_wait_for_the_worker_and_shows_the_last_change() {
         harness.state_mut().settings.config.codebook = codebook;
         harness.step();
     }
-    let id = harness.state().results.id;
+    let id = harness.state().results.id();
     assert!(
-        !harness.state().results.done,
+        !harness.state().results.done(),
         "a frame waited for the computation"
     );
     settle(&mut harness);
     let app = harness.state();
-    assert_eq!(app.results.id, id);
+    assert_eq!(app.results.id(), id);
     assert_eq!(app.current().map(|c| c.selection.cells.len()), Some(80));
     assert_eq!(codebook_entries(app), 80);
 }
@@ -313,7 +313,7 @@ fn hovering_a_codebook_entry_shows_its_cell_and_motion() {
     let app = harness.state();
     let rect = app.sphere_rect.unwrap();
     let camera = app.settings.camera;
-    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    let vq = app.results.rows()[&Method::Vq].as_ref().unwrap();
     // A codebook entry on the visible side, with a chosen motion.
     let (cell, position) = vq
         .selection
@@ -400,7 +400,7 @@ fn inconsistent_motions_are_drawn_red_and_counted() {
             .count()
     };
     let app = harness.state();
-    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    let vq = app.results.rows()[&Method::Vq].as_ref().unwrap();
     let rejected = vq.consistency.unwrap().rejected();
     assert!(rejected > 300, "{rejected}");
     assert_eq!(vq.counts.inconsistent, rejected);
@@ -415,7 +415,7 @@ fn inconsistent_motions_are_drawn_red_and_counted() {
     settle(&mut harness);
     let app = harness.state();
     assert!(!app.settings.config.consistency.enabled);
-    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    let vq = app.results.rows()[&Method::Vq].as_ref().unwrap();
     assert!(vq.consistency.is_none());
     assert_eq!(red(app), 0);
 }
@@ -435,7 +435,7 @@ fn robust_and_refine_recompute_and_report() {
     settle(&mut harness);
     let app = harness.state();
     assert!(app.settings.config.robust.enabled && app.settings.config.refine);
-    let vq = app.results.rows[&Method::Vq].as_ref().unwrap();
+    let vq = app.results.rows()[&Method::Vq].as_ref().unwrap();
     let (robust, refinement) = (vq.robust.as_ref().unwrap(), vq.refinement.as_ref().unwrap());
     assert_eq!(robust.motions, 500);
     assert!(robust.inliers > 480, "{robust:?}");
@@ -464,7 +464,7 @@ fn the_bootstrap_runs_after_the_rows_and_lands_in_the_result_and_the_export() {
         .is_none()
     {
         harness.step();
-        assert!(harness.state().results.bootstrap_error.is_none());
+        assert!(harness.state().results.bootstrap_error().is_none());
         assert!(
             start.elapsed() < Duration::from_secs(120),
             "no bootstrap result"
@@ -1019,7 +1019,7 @@ fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations
             error.contains("pairing hand.tum with far_eye.tum"),
             "{error}"
         );
-        assert!(app.data.is_none() && app.results.rows.is_empty());
+        assert!(app.data.is_none() && app.results.rows().is_empty());
         assert!(app.current().is_none() && app.shown().is_none());
     }
     // No old X beside the new names, and nothing to export.
@@ -1083,7 +1083,7 @@ fn while_parameters_recompute_the_old_row_is_shown_but_not_exported() {
     // The frame that sends the request: the old row is on screen, marked, not exportable.
     harness.step();
     let app = harness.state();
-    if !app.results.done {
+    if !app.results.done() {
         assert!(app.recomputing());
         assert!(app.current().is_none());
         let out = dir.path().join("early.json");
@@ -1519,7 +1519,7 @@ fn the_sphere_rings_the_motions_of_the_chosen_method() {
     harness.state_mut().settings.config.codebook = 40;
     settle(&mut harness);
     let ring = [0.90, 0.30, 0.10, 1.0];
-    let vq_used = harness.state().results.rows[&Method::Vq]
+    let vq_used = harness.state().results.rows()[&Method::Vq]
         .as_ref()
         .unwrap()
         .selection
@@ -1543,7 +1543,7 @@ fn the_sphere_rings_the_motions_of_the_chosen_method() {
     harness.state_mut().settings.config.select = Method::Temporal;
     settle(&mut harness);
     let app = harness.state();
-    let temporal = &app.results.rows[&Method::Temporal]
+    let temporal = &app.results.rows()[&Method::Temporal]
         .as_ref()
         .unwrap()
         .selection;

@@ -175,15 +175,15 @@ fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
         ui.label("reading the conventions, units and time offset, pairing…");
     } else if app.data.is_none() {
         ui.weak("no data set");
-    } else if !app.results.done {
+    } else if !app.results.done() {
         ui.spinner();
         let elapsed = app
             .results
-            .started
+            .started()
             .map_or(0.0, |s| s.elapsed().as_secs_f64());
         let pending: Vec<&str> = Method::ALL
             .iter()
-            .filter(|m| !app.results.rows.contains_key(m))
+            .filter(|m| !app.results.rows().contains_key(m))
             .map(|m| m.name())
             .collect();
         ui.label(format!(

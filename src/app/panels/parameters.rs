@@ -131,7 +131,7 @@ pub(crate) fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     conventions_ui(app, ui);
     ui.add_space(8.0);
     ui.heading("Parameters");
-    let max_codebook = app.results.preselected.unwrap_or(5000).max(1);
+    let max_codebook = app.results.preselected().unwrap_or(5000).max(1);
     let focus = app.focus.take();
     let focus_on = |response: &egui::Response, field| {
         if focus == Some(field) {

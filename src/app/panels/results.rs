@@ -50,12 +50,12 @@ pub(crate) fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
                 }
             });
         ui.weak("rotation: small rotations about X's own axes, from the estimate");
-    } else if let Some((done, total)) = app.results.bootstrap_progress {
+    } else if let Some((done, total)) = app.results.bootstrap_progress() {
         ui.add(
             egui::ProgressBar::new(done as f32 / total.max(1) as f32)
                 .text(format!("bootstrap {done}/{total}")),
         );
-    } else if let Some(e) = &app.results.bootstrap_error {
+    } else if let Some(e) = &app.results.bootstrap_error() {
         ui.colored_label(Color32::from_rgb(170, 40, 40), e);
     } else {
         ui.weak("tick Uncertainty → bootstrap for intervals of X");
@@ -169,7 +169,7 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
     ui.heading("Table 1: errors of eye motions predicted by X");
     let rows: Vec<(Method, Option<&Calibration>, Option<&String>)> = Method::ALL
         .iter()
-        .map(|m| match app.results.rows.get(m) {
+        .map(|m| match app.results.rows().get(m) {
             Some(Ok(c)) => (*m, Some(c.as_ref()), None),
             Some(Err(e)) => (*m, None, Some(e)),
             None => (*m, None, None),
@@ -242,7 +242,7 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
                 } else {
                     RichText::new(method.name())
                 };
-                let stale = !app.results.fresh.contains(method);
+                let stale = !app.results.fresh().contains(method);
                 if stale {
                     label = label.italics().weak();
                 }

@@ -49,7 +49,7 @@ pub(crate) fn sphere_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     ));
     let stride = app
         .results
-        .candidates
+        .candidates()
         .as_ref()
         .map_or(1, |(p, _)| axis_stride(p.motions.len()));
     frame_axes_ui(app, ui, rect);
@@ -209,7 +209,7 @@ pub(crate) fn hovered_cell<'a>(
     response: &egui::Response,
 ) -> Option<(&'a handeye::select::VqCell, egui::Pos2)> {
     let pointer = response.hover_pos()?;
-    let Some(Ok(vq)) = app.results.rows.get(&Method::Vq) else {
+    let Some(Ok(vq)) = app.results.rows().get(&Method::Vq) else {
         return None;
     };
     if app.settings.config.select != Method::Vq {
@@ -238,7 +238,7 @@ pub(crate) fn chosen_axis(
     cell: &handeye::select::VqCell,
 ) -> Option<((u32, u32), glam::Vec3)> {
     let ((i, j), _) = cell.motion?;
-    let (prepared, _) = app.results.candidates.as_ref()?;
+    let (prepared, _) = app.results.candidates().as_ref()?;
     let motions = &prepared.motions;
     let n = Motions::frames_of_all(motions.len())?;
     let k = Motions::index_in_all(n, i as usize, j as usize)?;

@@ -94,7 +94,7 @@ pub fn best_pairs(candidates: &Motions, k: usize) -> Vec<ScoredPair> {
 }
 
 /// Exhaustive selection: both motions of each of the best `k` pairs, duplicates included as
-/// in the paper's reference [8] unless `dedup`.
+/// in the paper's reference \[8\] unless `dedup`.
 pub fn exhaustive(candidates: &Motions, k: usize, dedup: bool) -> Selection {
     let pairs = best_pairs(candidates, k);
     let mut used = vec![false; candidates.len()];

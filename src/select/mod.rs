@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 pub enum Method {
     /// Consecutive frames (i, i+1), no pre-selection: the paper's baseline.
     Temporal,
-    /// The best pairs of motions by |r_i·r_j| (paper section 4.2, its reference [8]).
+    /// The best pairs of motions by |r_i·r_j| (paper section 4.2, its reference \[8\]).
     Exhaustive,
     /// Vector quantization of the rotation axes (paper section 4.3).
     #[default]

@@ -157,10 +157,42 @@ fn final_fit(c: &mut Criterion) {
     group.finish();
 }
 
+/// Issue 18's first target: a recomputation after a θt or codebook change, the motions already
+/// computed, as the app's worker runs it (pre-selection, consistency filter, selection, solve,
+/// the final fit, Table 1's evaluation); 1,500 frames with codebook 500, and the paper's 270
+/// with 600.
+fn recompute(c: &mut Criterion) {
+    let mut group = c.benchmark_group("recompute");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(2))
+        .measurement_time(Duration::from_secs(10));
+    for (n, codebook, seed) in [(270, 600, 3), (1500, 500, 7)] {
+        let frames = frames(n, seed);
+        let Ok(prepared) = handeye::pipeline::Prepared::new(&frames, Side::Eye) else {
+            continue;
+        };
+        let Ok(config) = Config {
+            codebook,
+            ..Config::default()
+        }
+        .checked() else {
+            continue;
+        };
+        group.bench_function(format!("vq {n} frames codebook {codebook}"), |b| {
+            b.iter(|| {
+                handeye::pipeline::calibrate_prepared(black_box(&frames), &prepared, &config, None)
+                    .map(|r| r.x)
+            })
+        });
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     // Plots would need fonts that a bare machine lacks; the numbers are what matter.
     config = Criterion::default().without_plots();
-    targets = end_to_end, stages, scale, final_fit
+    targets = end_to_end, stages, scale, final_fit, recompute
 }
 criterion_main!(benches);

@@ -1138,6 +1138,10 @@ fn what_the_fresh_sweep_found_is_handled() {
             "`-1` is not a whole number of 0 or more",
         ),
         (["--seed", "-3"], "`-3` is not a whole number of 0 or more"),
+        (
+            ["--seed", "18446744073709551616"],
+            "`18446744073709551616` is too large",
+        ),
         (["--every", "-2"], "K a whole number of 1 or more"),
         (["--every", "0"], "K a whole number of 1 or more"),
         (["--theta-t", "-5"], "θt = -5° is outside [0°, 90°)"),

@@ -466,10 +466,16 @@ use handeye::pose::SCALE_LIMITS;
 
 /// A count or seed from the command line. A negative number is taken as the flag's value, not
 /// as another flag, and refused with what a count is.
-fn parse_whole<T: std::str::FromStr>(text: &str) -> std::result::Result<T, String> {
-    text.trim()
-        .parse::<T>()
-        .map_err(|_| format!("`{text}` is not a whole number of 0 or more"))
+fn parse_whole<T>(text: &str) -> std::result::Result<T, String>
+where
+    T: std::str::FromStr<Err = std::num::ParseIntError>,
+{
+    text.trim().parse::<T>().map_err(|e| match e.kind() {
+        std::num::IntErrorKind::PosOverflow => {
+            format!("`{text}` is too large: no count or seed is that large")
+        }
+        _ => format!("`{text}` is not a whole number of 0 or more"),
+    })
 }
 
 /// `--every K`: a whole number of 1 or more.

@@ -126,11 +126,6 @@ impl std::ops::Deref for Checked {
 }
 
 impl Checked {
-    /// The parameters, to change and check again or to save.
-    pub fn config(&self) -> &Config {
-        &self.0
-    }
-
     /// The same parameters for another selection method (one row of Table 1): the method is
     /// not limited, so this needs no check.
     pub fn selecting(&self, method: Method) -> Checked {

@@ -244,11 +244,6 @@ impl InputText {
         })
     }
 
-    /// The file's path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
     /// The record of this content in a role.
     pub fn record(&self, role: InputRole) -> InputFile {
         InputFile {

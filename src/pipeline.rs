@@ -192,21 +192,22 @@ pub fn calibrate_prepared(
     rayon::scope(|_| calibrate_timed(frames, Some(prepared), config, truth, Instant::now()))
 }
 
-/// The motions of `method` with the axes of `side`: `prepared` when it holds them, computed
-/// afresh when it holds the other side's (the axes changed since) or is missing. Temporal
-/// order selects from the consecutive motions alone: it takes `prepared` as it is, for the
-/// coverage report's angles of all motions, and computes none.
-fn motions_for<'a>(
+/// The motions `config.select` chooses from, and all motions: `prepared` when it holds the
+/// axes of `config.axes`, computed afresh when it holds the other side's (the axes changed
+/// since) or is missing. Temporal order selects from the consecutive motions alone: it takes
+/// `prepared` as it is, for the coverage report's angles of all motions, and computes none.
+fn prepare<'a>(
     frames: &Frames,
     prepared: Option<&'a Prepared>,
-    side: crate::motion::Side,
-    method: Method,
-) -> Result<Option<Cow<'a, Prepared>>> {
-    Ok(match prepared {
-        _ if method == Method::Temporal => prepared.map(Cow::Borrowed),
-        Some(prepared) if prepared.side == side => Some(Cow::Borrowed(prepared)),
-        _ => Some(Cow::Owned(Prepared::new(frames, side)?)),
-    })
+    config: &Config,
+) -> Result<(Option<Cow<'a, Prepared>>, Candidates)> {
+    let prepared = match prepared {
+        _ if config.select == Method::Temporal => prepared.map(Cow::Borrowed),
+        Some(prepared) if prepared.side == config.axes => Some(Cow::Borrowed(prepared)),
+        _ => Some(Cow::Owned(Prepared::new(frames, config.axes)?)),
+    };
+    let candidates = candidates(frames, prepared.as_deref(), config)?;
+    Ok((prepared, candidates))
 }
 
 /// Everything up to X: what the evaluation and the bootstrap build on.
@@ -240,17 +241,12 @@ struct Candidates {
 
 /// Pre-selection and the consistency filter (temporal order: the consecutive motions).
 /// `prepared` must hold the axes of `config.axes` unless the method is temporal.
-fn candidates(
-    frames: &Frames,
-    prepared: Option<&Prepared>,
-    config: &Config,
-    method: Method,
-) -> Result<Candidates> {
+fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> Result<Candidates> {
     let mut counts = Counts {
         frames: frames.len(),
         ..Counts::default()
     };
-    let prepared = match (method, prepared) {
+    let prepared = match (config.select, prepared) {
         (Method::Temporal, _) => {
             let consecutive = Motions::consecutive(frames, config.axes);
             counts.relative = consecutive.len();
@@ -390,13 +386,6 @@ fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) ->
     })
 }
 
-/// Pre-selection, consistency filter, selection, solver, RANSAC and refinement.
-fn fit(frames: &Frames, prepared: Option<&Prepared>, config: &Checked) -> Result<Fit> {
-    let prepared = motions_for(frames, prepared, config.axes, config.select)?;
-    let candidates = candidates(frames, prepared.as_deref(), config, config.select)?;
-    fit_candidates(frames, &candidates, config)
-}
-
 fn calibrate_timed(
     frames: &Frames,
     prepared: Option<&Prepared>,
@@ -404,9 +393,7 @@ fn calibrate_timed(
     truth: Option<&Isometry3<f64>>,
     start: Instant,
 ) -> Result<Calibration> {
-    let method = config.select;
-    let prepared = motions_for(frames, prepared, config.axes, method)?;
-    let candidates = candidates(frames, prepared.as_deref(), config, method)?;
+    let (prepared, candidates) = prepare(frames, prepared, config)?;
     let fit = fit_candidates(frames, &candidates, config)?;
     let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
@@ -450,7 +437,7 @@ fn calibrate_timed(
         truth: truth.map(|t| truth_errors(&fit.selected_x, t)),
     };
     Ok(Calibration {
-        method,
+        method: config.select,
         x,
         selected,
         counts: fit.counts,
@@ -511,7 +498,8 @@ pub fn bootstrap(
                         Error::Degenerate("the fit over the resampled frames failed".into())
                     });
                 }
-                fit(&resampled, None, config).map(|f| f.x)
+                let (_, candidates) = prepare(&resampled, None, config)?;
+                fit_candidates(&resampled, &candidates, config).map(|f| f.x)
             })
             .collect();
         for result in batch {
@@ -616,15 +604,14 @@ pub fn sweep_prepared(
     mut progress: impl FnMut(&[SweepPoint]) -> bool,
 ) -> Result<Vec<SweepPoint>> {
     let mut points = Vec::with_capacity(sizes.len() * metrics.len());
-    let prepared = motions_for(frames, Some(prepared), config.axes, Method::Vq)?;
+    let config = config.selecting(Method::Vq);
     // The same for every point: only the codebook and the metric change.
-    let shared = candidates(frames, prepared.as_deref(), config, Method::Vq)?;
+    let (_, shared) = prepare(frames, Some(prepared), &config)?;
     for &metric in metrics {
         for &codebook in sizes {
             // The figure compares selections, so the final fit (which brings every codebook
             // size to nearly the same X) is left out.
             let config = config.with(|c| {
-                c.select = Method::Vq;
                 c.codebook = codebook;
                 c.metric = metric;
                 c.frame_fit = false;

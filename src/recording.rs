@@ -13,6 +13,7 @@ use serde::Serialize;
 use crate::config::{Config, TimeOffset};
 use crate::detect::{self, Declared, Detection, Mode};
 use crate::error::{Error, Result};
+use crate::input::Reading;
 use crate::pose::{Conventions, EyeConvention, Frames, HandConvention, Pairing, PoseStream, Setup};
 use crate::timing::{self, TimeAlignment};
 
@@ -143,6 +144,18 @@ pub struct Recording {
     pub units: Units,
     /// Everything the user should know about reading and pairing, in order.
     pub warnings: Vec<String>,
+}
+
+impl Recording {
+    /// How the streams were read when they were asked to be read as `given`: with the unit
+    /// fix folded into the scales, so that reading them so again (a session) needs no fix.
+    pub fn reading(&self, given: &Reading) -> Reading {
+        Reading {
+            hand_scale: given.hand_scale * self.hand_scale,
+            eye_scale: given.eye_scale * self.eye_scale,
+            ..*given
+        }
+    }
 }
 
 /// One reading of each class of [`crate::detect`]: the time offset depends only on the class.

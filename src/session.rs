@@ -59,15 +59,11 @@ impl SessionReading {
         }
     }
 
-    /// How both streams are read: the hand's options (the two differ only in their scale when
-    /// handeye wrote the session) with each stream's scale.
+    /// How both streams are read: the hand's options (the two differ only in their scale,
+    /// [`SessionReading::validate`]) with each stream's scale.
     pub fn reading(&self) -> Reading {
         Reading {
-            options: ReadOptions {
-                role: None,
-                scale: 1.0,
-                ..self.hand
-            },
+            options: shared_options(&self.hand),
             hand_scale: self.hand.scale,
             eye_scale: self.eye.scale,
         }
@@ -86,12 +82,7 @@ impl SessionReading {
         }
         // Both streams are read with one set of options and a scale each, as handeye writes
         // them: a session that reads them otherwise would be read otherwise than it says.
-        let shared = |o: &ReadOptions| ReadOptions {
-            role: None,
-            scale: 1.0,
-            ..*o
-        };
-        if shared(&self.hand) != shared(&self.eye) {
+        if shared_options(&self.hand) != shared_options(&self.eye) {
             return Err(
                 "the hand and eye readings differ in more than their scale: handeye \
                         reads both streams with the same format, quaternion order and angles"
@@ -99,6 +90,15 @@ impl SessionReading {
             );
         }
         Ok(())
+    }
+}
+
+/// A stream's reader options without what is the stream's own (its role and scale).
+fn shared_options(options: &ReadOptions) -> ReadOptions {
+    ReadOptions {
+        role: None,
+        scale: 1.0,
+        ..*options
     }
 }
 
@@ -144,6 +144,8 @@ pub enum InputState {
 /// An input and its state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InputCheck {
+    /// What the input is for (checks are made of inputs of known roles only).
+    pub role: InputRole,
     /// The input as recorded.
     pub input: SessionInput,
     /// Its state now.
@@ -347,10 +349,12 @@ impl Session {
     pub fn check_inputs(&self, session_path: Option<&Path>) -> Vec<InputCheck> {
         self.inputs
             .iter()
-            .filter(|i| i.role().is_some())
-            .map(|input| InputCheck {
-                input: input.clone(),
-                state: input_state(input, session_path),
+            .filter_map(|input| {
+                Some(InputCheck {
+                    role: input.role()?,
+                    input: input.clone(),
+                    state: input_state(input, session_path),
+                })
             })
             .collect()
     }

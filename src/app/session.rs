@@ -115,15 +115,8 @@ impl HandeyeApp {
             inputs.push(record.clone());
         }
         // A unit fix of the recording is part of how the files were read.
-        let (hand_scale, eye_scale) = self
-            .recording
-            .as_ref()
-            .map_or((1.0, 1.0), |r| (r.hand_scale, r.eye_scale));
-        let reading = handeye::input::Reading {
-            hand_scale: self.settings.reading.hand_scale * hand_scale,
-            eye_scale: self.settings.reading.eye_scale * eye_scale,
-            ..self.settings.reading
-        };
+        let reading = (self.recording.as_ref())
+            .map_or(self.settings.reading, |r| r.reading(&self.settings.reading));
         let reading = SessionReading::new(&reading, 1);
         // The result with the inputs and parameters it was computed from.
         let result =
@@ -194,8 +187,7 @@ impl HandeyeApp {
         // Every input is read before the pairing: pairing one new file with the other's old
         // one would only make an error about a combination nobody asked for.
         for check in session.check_inputs(path) {
-            // Only inputs of known roles are checked.
-            let role = check.input.role().unwrap_or(InputRole::Truth);
+            let role = check.role;
             self.clear_problems(About::Input(role));
             if is_sample(&check.input.path) {
                 match role {

@@ -617,7 +617,7 @@ impl Sources {
         let find = |role: InputRole| {
             checks
                 .iter()
-                .find(|c| c.input.role() == Some(role))
+                .find(|c| c.role == role)
                 .map(|c| c.path().to_path_buf())
         };
         let (Some(hand), Some(eye)) = (find(InputRole::Hand), find(InputRole::Eye)) else {
@@ -707,10 +707,10 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
             }
         };
     config.conventions = recording.conventions;
-    let mut reading = sources.reading;
-    reading.hand_scale *= recording.hand_scale;
-    reading.eye_scale *= recording.eye_scale;
-    let reading = handeye::session::SessionReading::new(&reading, sources.interpretation.every);
+    let reading = handeye::session::SessionReading::new(
+        &recording.reading(&sources.reading),
+        sources.interpretation.every,
+    );
     let truth = match sources.truth.as_deref() {
         Some(path) => {
             let truth = InputText::read(path)

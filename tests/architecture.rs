@@ -1,6 +1,7 @@
 //! The dependency rules of docs/ARCHITECTURE.md, checked: the library never imports the app or
-//! the command line, the command line reaches the app through `app::launch` only, and without
-//! the `gui` feature no GUI crate is built.
+//! the command line, the command line reaches the app through `app::launch` only, the window's
+//! data set is written by loading and pairing only, and without the `gui` feature no GUI crate
+//! is built.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -88,6 +89,42 @@ fn the_command_line_reaches_the_app_only_through_launch() {
             }
         }
     }
+    assert!(found.is_empty(), "{found:#?}");
+}
+
+#[test]
+fn only_loading_and_pairing_write_the_data_set_on_screen() {
+    let app = src().join("app");
+    let writers = [
+        "mod.rs",
+        "loaded.rs",
+        "follow.rs",
+        "session.rs",
+        "history.rs",
+        "tests.rs",
+    ];
+    let mut files = Vec::new();
+    sources(&app, &mut files);
+    let readers: Vec<PathBuf> = files
+        .into_iter()
+        .filter(|f| !(f.parent() == Some(app.as_path()) && writers.iter().any(|w| f.ends_with(w))))
+        .collect();
+    // The panels, the prompt, the sweep, the scene, the sphere, the help and the results.
+    assert!(readers.len() >= 12, "{readers:?}");
+    assert!(readers.iter().any(|f| f.ends_with("panels/results.rs")));
+    let found = offending(
+        &readers,
+        &[
+            ".set_stream(",
+            ".set_truth(",
+            ".declare(",
+            ".set_data(",
+            ".clear_data(",
+            "loaded =",
+            "&mut self.loaded",
+            "&mut app.loaded",
+        ],
+    );
     assert!(found.is_empty(), "{found:#?}");
 }
 

@@ -160,7 +160,10 @@ fn complete_lines(path: &Path) -> handeye::Result<Vec<u8>> {
 impl HandeyeApp {
     /// Starts following the files on screen (both must be files).
     pub fn start_follow(&mut self) {
-        let (Some(hand), Some(eye)) = (self.hand.path.clone(), self.eye.path.clone()) else {
+        let (Some(hand), Some(eye)) = (
+            self.loaded.hand().path.clone(),
+            self.loaded.eye().path.clone(),
+        ) else {
             self.fail(
                 About::Input(InputRole::Hand),
                 "Follow files needs a hand and an eye file: open both first".into(),
@@ -236,18 +239,24 @@ impl HandeyeApp {
                     p.file_name()
                         .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into())
                 };
-                self.hand = Input {
-                    stream: hand,
-                    record: hand_record,
-                    name: name(&follow.hand.path),
-                    path: Some(follow.hand.path.clone()),
-                };
-                self.eye = Input {
-                    stream: eye,
-                    record: eye_record,
-                    name: name(eye_path),
-                    path: Some(eye_path.clone()),
-                };
+                (self.loaded).set_stream(
+                    pose::Role::Hand,
+                    Input {
+                        stream: hand,
+                        record: hand_record,
+                        name: name(&follow.hand.path),
+                        path: Some(follow.hand.path.clone()),
+                    },
+                );
+                (self.loaded).set_stream(
+                    pose::Role::Eye,
+                    Input {
+                        stream: eye,
+                        record: eye_record,
+                        name: name(eye_path),
+                        path: Some(eye_path.clone()),
+                    },
+                );
                 self.clear_problems(About::Input(InputRole::Hand));
                 self.clear_problems(About::Input(InputRole::Eye));
                 self.repair_keeping_rows();

@@ -113,18 +113,18 @@ impl HandeyeApp {
         self.settings.config = state.config.clone();
         self.settings.reading = state.reading;
         if before.reading != state.reading {
-            self.declared = (
+            self.loaded.declare((
                 handeye::detect::Declared::all(state.config.conventions),
                 handeye::detect::Mode::Given,
-            );
+            ));
             self.reread();
         } else if before.config.conventions != state.config.conventions
             || before.config.time_offset != state.config.time_offset
         {
-            self.declared = (
+            self.loaded.declare((
                 handeye::detect::Declared::all(state.config.conventions),
                 handeye::detect::Mode::Given,
-            );
+            ));
             self.repair();
         }
         // Re-pairing may not move anything the user set.

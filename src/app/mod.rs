@@ -6,6 +6,7 @@
 pub mod follow;
 mod help;
 mod history;
+mod loaded;
 mod palette;
 mod panels;
 pub mod prompt;
@@ -25,7 +26,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 use handeye::Config;
-use handeye::input::{InputFile, InputRole, InputText, Reading, StreamInput};
+use handeye::input::{InputFile, InputRole, InputText, Reading, StreamInput, TruthInput};
 use handeye::pipeline::Calibration;
 use handeye::pose::{self, Conventions, Pairing, PoseStream};
 use handeye::report;
@@ -33,6 +34,7 @@ use handeye::select::Method;
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use loaded::Loaded;
 use results::Results;
 use sphere::{OrbitCamera, PointInstance};
 use worker::{DataSet, Request, Response, Worker};
@@ -237,18 +239,9 @@ pub enum Tab {
 
 pub struct HandeyeApp {
     pub settings: Settings,
-    pub hand: Input,
-    pub eye: Input,
-    pub truth: Option<(Isometry3<f64>, InputFile)>,
-    /// The length unit the truth file states (mm or m), converted to the recording's when
-    /// they differ.
-    pub truth_unit: Option<&'static str>,
-    pub data: Option<DataSet>,
-    /// The recording the data set was made from.
-    pub recording: Option<Arc<handeye::recording::Recording>>,
-    /// What the user declared about this data set's conventions, and whether the rest is
-    /// detected (new files) or taken as declared (a convention chosen in the window, a session).
-    pub declared: (handeye::detect::Declared, handeye::detect::Mode),
+    /// The inputs, their declarations and the paired data set: written by loading and
+    /// pairing only.
+    loaded: Loaded,
     pub results: Results,
     /// Errors, each kept until what it is about changes.
     pub problems: Vec<Problem>,
@@ -325,13 +318,11 @@ impl HandeyeApp {
         };
         let mut app = HandeyeApp {
             settings,
-            hand: sample_input(InputRole::Hand),
-            eye: sample_input(InputRole::Eye),
-            truth: sample_truth(),
-            truth_unit: None,
-            data: None,
-            recording: None,
-            declared: Default::default(),
+            loaded: Loaded::new(
+                sample_input(InputRole::Hand),
+                sample_input(InputRole::Eye),
+                sample_truth(),
+            ),
             results: Results::default(),
             problems: Vec::new(),
             status: None,
@@ -409,20 +400,25 @@ impl HandeyeApp {
         app
     }
 
+    /// The inputs, their declarations and the paired data set, to read.
+    pub fn loaded(&self) -> &Loaded {
+        &self.loaded
+    }
+
     /// The current recording's pairing: one source, the recording, so it cannot be another
     /// data set's.
     pub fn pairing(&self) -> Option<&Pairing> {
-        self.recording.as_ref().map(|r| &r.pairing)
+        self.loaded.recording().map(|r| &r.pairing)
     }
 
     /// What `--time-offset auto` found for the current recording.
     pub fn alignment(&self) -> Option<&handeye::timing::TimeAlignment> {
-        self.recording.as_ref().and_then(|r| r.alignment.as_ref())
+        self.loaded.recording().and_then(|r| r.alignment.as_ref())
     }
 
     /// Whether the files look like other conventions or units than the settings say.
     pub fn detection(&self) -> Option<&handeye::detect::Detection> {
-        self.recording.as_ref().and_then(|r| r.detection.as_ref())
+        self.loaded.recording().and_then(|r| r.detection.as_ref())
     }
 
     fn id(&mut self) -> u64 {
@@ -448,54 +444,45 @@ impl HandeyeApp {
         // Read once: a pipe gives its content only once, and a file of both streams is parsed
         // twice from the same bytes.
         let text = InputText::read(path).map_err(|e| e.to_string());
-        let loaded = match role.stream() {
-            Some(stream) => text.and_then(|text| {
-                let (this, other) = text
-                    .streams(stream, &self.settings.reading)
-                    .map_err(|e| e.to_string())?;
-                let input = |read: StreamInput| Input {
-                    stream: read.stream,
-                    record: read.record,
-                    name: name.clone(),
-                    path: Some(path.to_path_buf()),
-                };
-                Ok((input(this), other.map(input)))
-            }),
-            None => {
-                let setup = self.settings.config.conventions.setup;
-                return match text.and_then(|t| t.truth(setup).map_err(|e| e.to_string())) {
-                    Ok(truth) => {
-                        self.truth = Some((truth.x, truth.record));
-                        self.truth_unit = truth.unit;
-                        self.clear_problems(About::Input(InputRole::Truth));
-                        true
-                    }
-                    Err(e) => {
-                        self.fail(About::Input(InputRole::Truth), e);
-                        false
-                    }
-                };
-            }
+        let Some(stream) = role.stream() else {
+            let setup = self.settings.config.conventions.setup;
+            return match text.and_then(|t| t.truth(setup).map_err(|e| e.to_string())) {
+                Ok(truth) => {
+                    self.loaded.set_truth(Some(truth));
+                    self.clear_problems(About::Input(InputRole::Truth));
+                    true
+                }
+                Err(e) => {
+                    self.fail(About::Input(InputRole::Truth), e);
+                    false
+                }
+            };
         };
+        let loaded = text.and_then(|text| {
+            let (this, other) = text
+                .streams(stream, &self.settings.reading)
+                .map_err(|e| e.to_string())?;
+            let input = |read: StreamInput| Input {
+                stream: read.stream,
+                record: read.record,
+                name: name.clone(),
+                path: Some(path.to_path_buf()),
+            };
+            Ok((input(this), other.map(input)))
+        });
         match loaded {
             Ok((input, other)) => {
                 // The bundled sample's truth says nothing about other recordings.
-                if self.truth.as_ref().is_some_and(|(_, r)| is_sample(&r.path)) {
-                    self.truth = None;
+                if (self.loaded.truth()).is_some_and(|t| is_sample(&t.record.path)) {
+                    self.loaded.set_truth(None);
                 }
                 let both = other.is_some();
-                match role {
-                    InputRole::Hand => self.hand = input,
-                    _ => self.eye = input,
-                }
+                self.loaded.set_stream(stream, input);
                 if let Some(other) = other {
-                    match role {
-                        InputRole::Hand => self.eye = other,
-                        _ => self.hand = other,
-                    }
+                    self.loaded.set_stream(other_stream(stream), other);
                 }
                 if fresh {
-                    self.declared = Default::default();
+                    self.loaded.declare(Default::default());
                     self.history.clear();
                     self.fresh_clocks = true;
                     // Other files: the followed ones are no longer on screen.
@@ -544,10 +531,10 @@ impl HandeyeApp {
             return;
         }
         // It was calibrated with these conventions: they stand, as in a session.
-        self.declared = (
+        self.loaded.declare((
             handeye::detect::Declared::all(set.config.conventions),
             handeye::detect::Mode::Given,
-        );
+        ));
         let c = &self.settings.config;
         self.pending_applied = Some(format!(
             "reopened with the settings of last time: {}; θt {:.1}°, codebook {}, {} selection, \
@@ -563,19 +550,23 @@ impl HandeyeApp {
 
     /// Reads the opened files again with the current reading options (the sample stays).
     pub fn reread(&mut self) {
-        let both = self.hand.path.is_some() && self.hand.path == self.eye.path;
+        let both =
+            self.loaded.hand().path.is_some() && self.loaded.hand().path == self.loaded.eye().path;
         // The same data read another way: what was declared about it stands.
-        let declared = self.declared;
+        let declared = self.loaded.declared();
         let paths = [
-            (InputRole::Hand, self.hand.path.clone()),
-            (InputRole::Eye, self.eye.path.clone().filter(|_| !both)),
+            (InputRole::Hand, self.loaded.hand().path.clone()),
+            (
+                InputRole::Eye,
+                self.loaded.eye().path.clone().filter(|_| !both),
+            ),
         ];
         for (role, path) in paths {
             if let Some(path) = path {
                 self.load(role, &path, false);
             }
         }
-        self.declared = declared;
+        self.loaded.declare(declared);
         self.repair();
     }
 
@@ -606,8 +597,7 @@ impl HandeyeApp {
 
     /// Forgets the result: the inputs changed, or their pairing failed.
     fn clear_result(&mut self) {
-        self.data = None;
-        self.recording = None;
+        self.loaded.clear_data();
         self.results = Results::default();
         self.requested = None;
         self.points = Arc::new(Vec::new());
@@ -618,13 +608,14 @@ impl HandeyeApp {
 
     /// Keeps the current data set at the front of the recent ones, with its settings.
     fn remember_set(&mut self) {
-        let (Some(hand), Some(eye)) = (self.hand.path.clone(), self.eye.path.clone()) else {
+        let (Some(hand), Some(eye)) = (
+            self.loaded.hand().path.clone(),
+            self.loaded.eye().path.clone(),
+        ) else {
             return;
         };
-        let truth = self
-            .truth
-            .as_ref()
-            .map(|(_, r)| r.path.clone())
+        let truth = (self.loaded.truth())
+            .map(|t| t.record.path.clone())
             .filter(|p| !is_sample(p));
         let set = RecentSet {
             hand,
@@ -644,7 +635,7 @@ impl HandeyeApp {
     /// data set and no result.
     pub fn repair(&mut self) {
         let sample = |input: &Input| input.path.is_none();
-        self.awaiting = match (sample(&self.hand), sample(&self.eye)) {
+        self.awaiting = match (sample(self.loaded.hand()), sample(self.loaded.eye())) {
             (false, true) => Some(InputRole::Eye),
             (true, false) => Some(InputRole::Hand),
             _ => None,
@@ -660,21 +651,21 @@ impl HandeyeApp {
         // in step: their offset is estimated unless the user says otherwise.
         if std::mem::take(&mut self.fresh_clocks)
             && self.settings.config.time_offset == handeye::config::TimeOffset::None
-            && two_clocks(&self.hand.stream, &self.eye.stream)
+            && two_clocks(&self.loaded.hand().stream, &self.loaded.eye().stream)
         {
             self.settings.config.time_offset = handeye::config::TimeOffset::Auto;
         }
         let reading = &self.settings.reading;
         let how = handeye::recording::Interpretation {
-            declared: self.declared.0,
-            mode: self.declared.1,
+            declared: self.loaded.declared().0,
+            mode: self.loaded.declared().1,
             declared_unit: None,
             fix_units: reading.hand_scale == 1.0 && reading.eye_scale == 1.0,
             every: 1,
         };
         let job = self.id();
         let lineage = std::mem::take(&mut self.keep_lineage)
-            .then(|| self.data.as_ref().map(|d| d.lineage))
+            .then(|| self.loaded.data().map(|d| d.lineage))
             .flatten();
         if lineage.is_none() {
             // Other inputs or another reading of them: nothing of the old result stays on
@@ -682,22 +673,26 @@ impl HandeyeApp {
             self.clear_result();
         }
         self.clear_problems(About::Pairing);
-        let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
-        if let Some((_, record)) = &self.truth {
-            inputs.push(record.clone());
-        }
+        let inputs = self.loaded.records();
         let job = PrepareJob {
             job,
             lineage,
-            names: (self.hand.name.clone(), self.eye.name.clone()),
+            names: (
+                self.loaded.hand().name.clone(),
+                self.loaded.eye().name.clone(),
+            ),
             inputs,
-            truth: self.truth.as_ref().map(|(x, _)| *x),
-            truth_unit: self.truth_unit,
-            detected: self.declared.1 == handeye::detect::Mode::Auto && self.hand.path.is_some(),
+            truth: self.loaded.truth().map(|t| t.x),
+            truth_unit: self.loaded.truth().and_then(|t| t.unit),
+            detected: self.loaded.declared().1 == handeye::detect::Mode::Auto
+                && self.loaded.hand().path.is_some(),
             reading: self.settings.reading,
         };
         self.preparing = Some(job.job);
-        let (hand, eye) = (self.hand.stream.clone(), self.eye.stream.clone());
+        let (hand, eye) = (
+            self.loaded.hand().stream.clone(),
+            self.loaded.eye().stream.clone(),
+        );
         let config = self.settings.config.clone();
         let tx = self.prepared.0.clone();
         let ctx = self.ctx.clone();
@@ -738,21 +733,20 @@ impl HandeyeApp {
                 }
                 let id = self.id();
                 let recording = Arc::new(recording);
-                self.data = Some(DataSet {
+                self.loaded.set_data(DataSet {
                     id,
                     frames: Arc::new(recording.pairing.frames.clone()),
                     truth: job
                         .truth
                         .map(|x| pose::truth_in_unit(x, job.truth_unit, recording.units.length).0),
-                    recording: Some(recording.clone()),
+                    recording: Some(recording),
                     inputs: Arc::new(job.inputs),
                     lineage: job.lineage.unwrap_or(id),
                 });
-                self.recording = Some(recording);
                 self.remember_set();
                 if let (Some(f), Some(p)) = (
                     &mut self.follow,
-                    self.recording.as_ref().map(|r| &r.pairing),
+                    self.loaded.recording().map(|r| &r.pairing),
                 ) {
                     f.growth.push((Instant::now(), p.paired));
                     f.growth
@@ -783,17 +777,17 @@ impl HandeyeApp {
     pub fn set_conventions(&mut self, conventions: Conventions) {
         if self.settings.config.conventions != conventions {
             self.settings.config.conventions = conventions;
-            self.declared = (
+            self.loaded.declare((
                 handeye::detect::Declared::all(conventions),
                 handeye::detect::Mode::Given,
-            );
+            ));
             self.repair();
         }
     }
 
     /// Sends a request when the data or the parameters changed since the last one.
     fn request(&mut self) {
-        let Some(data) = self.data.clone() else {
+        let Some(data) = self.loaded.data().cloned() else {
             return;
         };
         let config = self.settings.config.clone();
@@ -850,7 +844,7 @@ impl HandeyeApp {
 
     /// The length unit of the current recording ("units" when unknown).
     pub fn unit(&self) -> &'static str {
-        self.recording.as_ref().map_or("units", |r| r.units.name())
+        self.loaded.recording().map_or("units", |r| r.units.name())
     }
 
     /// The result of the selected method for the data and parameters on screen, once it is in:
@@ -858,7 +852,7 @@ impl HandeyeApp {
     pub fn current(&self) -> Option<&Calibration> {
         let (data, config) = self.results.request().as_ref()?;
         let method = self.settings.config.select;
-        let current = self.data.as_ref().is_some_and(|d| d.id == data.id)
+        let current = self.loaded.data().is_some_and(|d| d.id == data.id)
             && *config == self.settings.config
             && self.results.fresh().contains(&method);
         current.then(|| self.shown()).flatten()
@@ -868,7 +862,7 @@ impl HandeyeApp {
     /// parameter change the previous one of the same data.
     pub fn shown(&self) -> Option<&Calibration> {
         let (data, _) = self.results.request().as_ref()?;
-        if self.data.as_ref().is_none_or(|d| d.lineage != data.lineage) {
+        if self.loaded.data().is_none_or(|d| d.lineage != data.lineage) {
             return None;
         }
         self.results
@@ -898,7 +892,7 @@ impl HandeyeApp {
     /// inputs and the parameters of one computation.
     pub fn export(&mut self, path: &Path) {
         let Some(calibration) = self.current() else {
-            let why = if self.data.is_none() {
+            let why = if self.loaded.data().is_none() {
                 "nothing to export: there is no result for these files (open both files of a \
                  recording, or fix the error shown)"
             } else {
@@ -1223,13 +1217,22 @@ fn sample_input(role: InputRole) -> Input {
     }
 }
 
-fn sample_truth() -> Option<(Isometry3<f64>, InputFile)> {
+/// The stream a two-stream file gives besides the one asked for.
+fn other_stream(role: pose::Role) -> pose::Role {
+    match role {
+        pose::Role::Hand => pose::Role::Eye,
+        pose::Role::Eye => pose::Role::Hand,
+    }
+}
+
+fn sample_truth() -> Option<TruthInput> {
     let name = Path::new("sample synth108/truth.json");
     let x = pose::parse_truth(SAMPLE_TRUTH, name, pose::Setup::EyeInHand).ok()?;
-    Some((
+    Some(TruthInput {
         x,
-        InputFile::from_bytes(InputRole::Truth, name, SAMPLE_TRUTH.as_bytes()),
-    ))
+        unit: None,
+        record: InputFile::from_bytes(InputRole::Truth, name, SAMPLE_TRUTH.as_bytes()),
+    })
 }
 
 impl eframe::App for HandeyeApp {
@@ -1265,7 +1268,7 @@ impl eframe::App for HandeyeApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         // The data set is remembered with the parameters it has now.
-        if self.data.is_some() {
+        if self.loaded.data().is_some() {
             self.remember_set();
         }
         eframe::set_value(storage, eframe::APP_KEY, &self.settings);
@@ -1292,7 +1295,7 @@ impl HandeyeApp {
 
     /// Asks the sweep worker for Fig. 3/4 at the current parameters.
     pub fn start_sweep(&mut self) {
-        let Some(data) = self.data.clone() else {
+        let Some(data) = self.loaded.data().cloned() else {
             return;
         };
         let id = self.id();

@@ -68,11 +68,9 @@ pub struct PathPrompt {
 impl PathPrompt {
     /// A field for `purpose`, started in the folder of the files on screen.
     pub fn new(purpose: Purpose, app: &HandeyeApp) -> PathPrompt {
-        let folder = app
-            .hand
-            .path
+        let folder = (app.loaded().hand().path)
             .as_ref()
-            .or(app.eye.path.as_ref())
+            .or(app.loaded().eye().path.as_ref())
             .and_then(|p| p.parent())
             .filter(|p| !p.as_os_str().is_empty())
             .map(|p| p.to_path_buf())
@@ -229,8 +227,8 @@ pub fn prompt_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
             app.prompt = Some(PathPrompt::new(Purpose::Open(role), app).because(what));
         } else if let Purpose::Open(opened @ (InputRole::Hand | InputRole::Eye)) = purpose {
             let (other, other_input) = match opened {
-                InputRole::Hand => (InputRole::Eye, &app.eye),
-                _ => (InputRole::Hand, &app.hand),
+                InputRole::Hand => (InputRole::Eye, app.loaded().eye()),
+                _ => (InputRole::Hand, app.loaded().hand()),
             };
             let elsewhere = other_input
                 .path

@@ -12,6 +12,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use handeye::pose;
 use handeye::report;
 use handeye::session::{InputState, Session, SessionReading};
 
@@ -110,12 +111,9 @@ impl HandeyeApp {
     /// The current session: the open files, how they are read, the parameters and the result
     /// of the chosen method (when it has finished).
     pub fn session(&self) -> Session {
-        let mut inputs = vec![self.hand.record.clone(), self.eye.record.clone()];
-        if let Some((_, record)) = &self.truth {
-            inputs.push(record.clone());
-        }
+        let inputs = self.loaded.records();
         // A unit fix of the recording is part of how the files were read.
-        let reading = (self.recording.as_ref())
+        let reading = (self.loaded.recording())
             .map_or(self.settings.reading, |r| r.reading(&self.settings.reading));
         let reading = SessionReading::new(&reading, 1);
         // The result with the inputs and parameters it was computed from.
@@ -182,8 +180,7 @@ impl HandeyeApp {
                 ));
             }
         }
-        self.truth = None;
-        self.truth_unit = None;
+        self.loaded.set_truth(None);
         // Every input is read before the pairing: pairing one new file with the other's old
         // one would only make an error about a combination nobody asked for.
         for check in session.check_inputs(path) {
@@ -191,12 +188,13 @@ impl HandeyeApp {
             self.clear_problems(About::Input(role));
             if is_sample(&check.input.path) {
                 match role {
-                    InputRole::Hand => self.hand = sample_input(InputRole::Hand),
-                    InputRole::Eye => self.eye = sample_input(InputRole::Eye),
-                    InputRole::Truth => {
-                        self.truth = sample_truth();
-                        self.truth_unit = None;
+                    InputRole::Hand => {
+                        (self.loaded).set_stream(pose::Role::Hand, sample_input(InputRole::Hand))
                     }
+                    InputRole::Eye => {
+                        (self.loaded).set_stream(pose::Role::Eye, sample_input(InputRole::Eye))
+                    }
+                    InputRole::Truth => self.loaded.set_truth(sample_truth()),
                 }
                 continue;
             }
@@ -211,10 +209,10 @@ impl HandeyeApp {
         }
         self.notes = notes;
         // The session's reading is the one it calibrated with.
-        self.declared = (
+        self.loaded.declare((
             handeye::detect::Declared::all(session.config.conventions),
             handeye::detect::Mode::Given,
-        );
+        ));
         self.repair();
         self.history.clear();
     }

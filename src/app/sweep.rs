@@ -72,7 +72,10 @@ impl SweepState {
 pub const QUICK_SWEEP_MOTIONS: usize = 20_000;
 
 pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
-    let stale = app.data.as_ref().is_some_and(|d| d.id != app.sweep.data_id);
+    let stale = app
+        .loaded()
+        .data()
+        .is_some_and(|d| d.id != app.sweep.data_id);
     ui.horizontal(|ui| {
         // A sweep over a long recording takes minutes on a small machine: it starts by itself
         // only when it is quick.
@@ -81,7 +84,7 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             .preselected()
             .is_some_and(|n| n <= QUICK_SWEEP_MOTIONS);
         if ui.button("Compute sweep").clicked()
-            || (quick && app.sweep.id == 0 && app.data.is_some())
+            || (quick && app.sweep.id == 0 && app.loaded().data().is_some())
             || quick && stale && app.sweep.points.is_some()
         {
             app.start_sweep();

@@ -144,7 +144,7 @@ fn export_writes_the_same_json_as_the_cli() {
     std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
     std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
     let mut harness = harness();
-    harness.state_mut().truth = None;
+    harness.state_mut().loaded.set_truth(None);
     harness.state_mut().open(InputRole::Hand, &hand);
     harness.state_mut().open(InputRole::Eye, &eye);
     harness.state_mut().settings.config.codebook = 200;
@@ -187,14 +187,14 @@ fn a_malformed_file_shows_its_error_and_keeps_the_data() {
     .unwrap();
     let mut harness = harness();
     settle(&mut harness);
-    let frames_before = harness.state().data.as_ref().map(|d| d.id);
+    let frames_before = harness.state().loaded.data().map(|d| d.id);
     harness.state_mut().open(InputRole::Eye, &bad);
     harness.run_steps(3);
     let app = harness.state();
     let error = app.error().unwrap();
     assert!(error.contains("broken.tum:3"), "{error}");
-    assert_eq!(app.data.as_ref().map(|d| d.id), frames_before);
-    assert_eq!(app.eye.name, "sample synth108/eye.tum");
+    assert_eq!(app.loaded.data().map(|d| d.id), frames_before);
+    assert_eq!(app.loaded.eye().name, "sample synth108/eye.tum");
     harness.get_by_label(&error);
 }
 
@@ -351,7 +351,7 @@ fn open_corrupted(harness: &mut Harness<'_, HandeyeApp>) {
     let text = |poses| handeye::report::tum_text(&times, poses, "test").unwrap();
     std::fs::write(&hand, text(&synthetic.frames.base_from_gripper)).unwrap();
     std::fs::write(&eye, text(&synthetic.frames.camera_from_target)).unwrap();
-    harness.state_mut().truth = None;
+    harness.state_mut().loaded.set_truth(None);
     harness.state_mut().open(InputRole::Hand, &hand);
     harness.state_mut().open(InputRole::Eye, &eye);
 }
@@ -515,10 +515,10 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
         let app = harness.state();
         let error = app.error().unwrap_or_default();
         assert!(error.contains("hold the same poses"), "{file}: {error}");
-        assert_eq!(app.hand.stream.format, format, "{file}");
-        assert_eq!(app.eye.stream.format, format, "{file}");
-        assert_eq!(app.hand.stream.poses.len(), 3, "{file}");
-        assert_eq!(app.eye.stream.poses.len(), 3, "{file}");
+        assert_eq!(app.loaded.hand().stream.format, format, "{file}");
+        assert_eq!(app.loaded.eye().stream.format, format, "{file}");
+        assert_eq!(app.loaded.hand().stream.poses.len(), 3, "{file}");
+        assert_eq!(app.loaded.eye().stream.poses.len(), 3, "{file}");
     }
     for (file, format) in [
         ("camodocal.yml", Format::Opencv),
@@ -529,20 +529,37 @@ fn every_pose_format_opens_and_files_with_both_streams_fill_both() {
         paired(&mut harness);
         let app = harness.state();
         assert_eq!(app.error(), None, "{file}");
-        assert_eq!(app.hand.stream.format, format, "{file}");
-        assert_eq!(app.eye.stream.format, format, "{file}");
+        assert_eq!(app.loaded.hand().stream.format, format, "{file}");
+        assert_eq!(app.loaded.eye().stream.format, format, "{file}");
         // The eye stream of every fixture starts 0.5 from the pattern; the hand's does not.
-        assert_eq!(app.eye.stream.poses[0].pose.translation.z, 0.5, "{file}");
-        assert_eq!(app.hand.stream.poses[0].pose.translation.z, 0.3, "{file}");
+        assert_eq!(
+            app.loaded.eye().stream.poses[0].pose.translation.z,
+            0.5,
+            "{file}"
+        );
+        assert_eq!(
+            app.loaded.hand().stream.poses[0].pose.translation.z,
+            0.3,
+            "{file}"
+        );
     }
     // Reading options apply to the opened files at once.
     harness.state_mut().settings.reading.hand_scale = 1000.0;
     harness.state_mut().reread();
     assert_eq!(
-        harness.state().hand.stream.poses[0].pose.translation.z,
+        harness.state().loaded.hand().stream.poses[0]
+            .pose
+            .translation
+            .z,
         300.0
     );
-    assert_eq!(harness.state().eye.stream.poses[0].pose.translation.z, 0.5);
+    assert_eq!(
+        harness.state().loaded.eye().stream.poses[0]
+            .pose
+            .translation
+            .z,
+        0.5
+    );
 }
 
 #[test]
@@ -568,7 +585,7 @@ fn auto_time_offset_aligns_unsynchronised_streams_and_shows_the_estimate() {
         path
     };
     let mut harness = harness();
-    harness.state_mut().truth = None;
+    harness.state_mut().loaded.set_truth(None);
     harness
         .state_mut()
         .open(InputRole::Hand, &write("hand.tum", &s.hand));
@@ -643,14 +660,18 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
     )
     .unwrap();
     let mut harness = harness();
-    harness.state_mut().truth = Some((
-        synthetic.x,
-        handeye::input::InputFile::from_bytes(
-            handeye::input::InputRole::Truth,
-            std::path::Path::new("truth"),
-            b"",
-        ),
-    ));
+    harness
+        .state_mut()
+        .loaded
+        .set_truth(Some(handeye::input::TruthInput {
+            x: synthetic.x,
+            unit: None,
+            record: handeye::input::InputFile::from_bytes(
+                handeye::input::InputRole::Truth,
+                std::path::Path::new("truth"),
+                b"",
+            ),
+        }));
     harness.state_mut().open(InputRole::Hand, &hand_path);
     harness.state_mut().open(InputRole::Eye, &eye_path);
     paired(&mut harness);
@@ -660,7 +681,7 @@ fn wrong_conventions_and_units_are_flagged_with_one_click_fixes() {
         state.settings.config.conventions.eye_poses,
         handeye::pose::EyeConvention::TargetFromCamera
     );
-    let recording = state.recording.as_ref().unwrap();
+    let recording = state.loaded.recording().unwrap();
     assert_eq!(recording.hand_scale, 1000.0);
     assert_eq!(recording.warnings.len(), 2, "{:?}", recording.warnings);
     // In the window's terms: no command-line flag is shown.
@@ -718,12 +739,12 @@ fn the_sphere_draws_a_stated_subsample_of_two_million_axes() {
 #[test]
 fn opening_a_recording_drops_the_samples_truth() {
     let mut harness = harness();
-    assert!(harness.state().truth.is_some());
+    assert!(harness.state().loaded.truth().is_some());
     let dir = tempfile::tempdir().unwrap();
     let hand = dir.path().join("hand.tum");
     std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
     harness.state_mut().open(InputRole::Hand, &hand);
-    assert!(harness.state().truth.is_none());
+    assert!(harness.state().loaded.truth().is_none());
 }
 
 /// The sample written to files, opened, with parameters that differ from the defaults.
@@ -741,7 +762,7 @@ fn open_sample_files(harness: &mut Harness<'_, HandeyeApp>, dir: &std::path::Pat
 /// The app's hand file is `hand.tum` in `dir`, by its canonical path.
 fn assert_hand_is(app: &HandeyeApp, dir: &std::path::Path) {
     let expected = dir.join("hand.tum").canonicalize().unwrap();
-    assert_eq!(app.hand.path.as_deref(), Some(expected.as_path()));
+    assert_eq!(app.loaded.hand().path.as_deref(), Some(expected.as_path()));
 }
 
 #[test]
@@ -768,7 +789,10 @@ fn a_saved_session_reopens_with_its_files_parameters_and_result() {
     assert_eq!(app.settings.config.theta_t_deg, 22.0);
     assert_hand_is(app, dir.path());
     assert_eq!(app.current().unwrap().x, x);
-    assert!(app.truth.is_none(), "the sample's truth does not come back");
+    assert!(
+        app.loaded.truth().is_none(),
+        "the sample's truth does not come back"
+    );
 
     // The same session in the CLI: same inputs, same X.
     let args = [
@@ -954,7 +978,7 @@ fn warnings_from_reading_the_files_are_shown_beside_the_data() {
     std::fs::write(&hand, text(&times, &synthetic.frames.base_from_gripper)).unwrap();
     let eye_times = synthetic.frames.times.clone().unwrap();
     std::fs::write(&eye, text(&eye_times, &synthetic.frames.camera_from_target)).unwrap();
-    harness.state_mut().truth = None;
+    harness.state_mut().loaded.set_truth(None);
     harness.state_mut().open(InputRole::Hand, &hand);
     harness.state_mut().open(InputRole::Eye, &eye);
     settle(&mut harness);
@@ -1019,7 +1043,7 @@ fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations
             error.contains("pairing hand.tum with far_eye.tum"),
             "{error}"
         );
-        assert!(app.data.is_none() && app.results.rows().is_empty());
+        assert!(app.loaded.data().is_none() && app.results.rows().is_empty());
         assert!(app.current().is_none() && app.shown().is_none());
     }
     // No old X beside the new names, and nothing to export.
@@ -1122,7 +1146,7 @@ fn parameters_and_readings_stay_with_their_data_set_and_the_last_one_reopens_in_
         second.state().settings.config.theta_t_deg,
         handeye::Config::default().theta_t_deg
     );
-    assert!(second.state().hand.path.is_none());
+    assert!(second.state().loaded.hand().path.is_none());
     second
         .get_by_label(&format!(
             "Reopen hand.tum + eye.tum in {}",
@@ -1324,7 +1348,7 @@ fn undo_and_redo_step_through_parameter_and_convention_changes() {
     assert_eq!(harness.state().settings.config.theta_t_deg, 30.0);
     assert_eq!(harness.state().settings.config.codebook, codebook);
     // A convention is undone with its pairing: the data are paired again.
-    let before = harness.state().data.as_ref().unwrap().id;
+    let before = harness.state().loaded.data().unwrap().id;
     let mut c = harness.state().settings.config.conventions;
     c.setup = handeye::pose::Setup::EyeToHand;
     harness.state_mut().set_conventions(c);
@@ -1336,7 +1360,7 @@ fn undo_and_redo_step_through_parameter_and_convention_changes() {
         app.settings.config.conventions.setup,
         handeye::pose::Setup::EyeInHand
     );
-    assert!(app.data.as_ref().unwrap().id > before);
+    assert!(app.loaded.data().unwrap().id > before);
     settle(&mut harness);
     assert!(harness.state().current().is_some());
 }
@@ -1614,7 +1638,7 @@ fn following_growing_files_rereads_complete_lines_and_recomputes() {
     harness.state_mut().start_follow();
     settle(&mut harness);
     let frames_before = harness.state().pairing().unwrap().paired;
-    let eye_before = harness.state().eye.stream.poses.len();
+    let eye_before = harness.state().loaded.eye().stream.poses.len();
     assert_eq!(eye_before, eye_at);
     // A line being written: half of it on disk, no newline yet. It waits.
     let next = &eye_lines[eye_at];
@@ -1630,7 +1654,7 @@ fn following_growing_files_rereads_complete_lines_and_recomputes() {
         harness.step();
         std::thread::sleep(Duration::from_millis(20));
     }
-    assert_eq!(harness.state().eye.stream.poses.len(), eye_before);
+    assert_eq!(harness.state().loaded.eye().stream.poses.len(), eye_before);
     assert!(
         harness.state().error().is_none(),
         "{:?}",
@@ -1660,18 +1684,21 @@ fn following_growing_files_rereads_complete_lines_and_recomputes() {
         })
     };
     let start = Instant::now();
-    while harness.state().eye.stream.poses.len() < eye_lines.len() {
+    while harness.state().loaded.eye().stream.poses.len() < eye_lines.len() {
         harness.step();
         assert!(
             start.elapsed() < Duration::from_secs(60),
             "the app read {} of {} eye poses",
-            harness.state().eye.stream.poses.len(),
+            harness.state().loaded.eye().stream.poses.len(),
             eye_lines.len()
         );
         std::thread::sleep(Duration::from_millis(20));
     }
     writer.join().unwrap();
-    assert_eq!(harness.state().hand.stream.poses.len(), hand_lines.len());
+    assert_eq!(
+        harness.state().loaded.hand().stream.poses.len(),
+        hand_lines.len()
+    );
     settle(&mut harness);
     let app = harness.state();
     let frames = app.pairing().unwrap().paired;

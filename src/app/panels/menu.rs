@@ -28,7 +28,8 @@ pub(crate) fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                     chosen = Some(Command::OpenByPath);
                 }
                 let mut following = app.follow.is_some();
-                let can_follow = app.hand.path.is_some() && app.eye.path.is_some();
+                let can_follow =
+                    app.loaded().hand().path.is_some() && app.loaded().eye().path.is_some();
                 if ui
                     .add_enabled(
                         can_follow || following,

@@ -173,7 +173,7 @@ fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
     if app.preparing.is_some() {
         ui.spinner();
         ui.label("reading the conventions, units and time offset, pairing…");
-    } else if app.data.is_none() {
+    } else if app.loaded().data().is_none() {
         ui.weak("no data set");
     } else if !app.results.done() {
         ui.spinner();

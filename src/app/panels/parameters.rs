@@ -23,8 +23,11 @@ pub(crate) fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             )
         };
         if ui
-            .link(&app.hand.name)
-            .on_hover_text(format!("{}\nOpen hand poses… (Ctrl+H)", full(&app.hand)))
+            .link(&app.loaded().hand().name)
+            .on_hover_text(format!(
+                "{}\nOpen hand poses… (Ctrl+H)",
+                full(app.loaded().hand())
+            ))
             .clicked()
         {
             app.dialog(Purpose::Open(InputRole::Hand));
@@ -32,20 +35,20 @@ pub(crate) fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         ui.end_row();
         ui.label("Eye");
         if ui
-            .link(&app.eye.name)
-            .on_hover_text(format!("{}\nOpen eye poses… (Ctrl+E)", full(&app.eye)))
+            .link(&app.loaded().eye().name)
+            .on_hover_text(format!(
+                "{}\nOpen eye poses… (Ctrl+E)",
+                full(app.loaded().eye())
+            ))
             .clicked()
         {
             app.dialog(Purpose::Open(InputRole::Eye));
         }
         ui.end_row();
         ui.label("Truth");
-        let truth = app
-            .truth
-            .as_ref()
-            .map_or("none (optional)".to_string(), |(_, r)| {
-                r.path.display().to_string()
-            });
+        let truth = (app.loaded().truth()).map_or("none (optional)".to_string(), |t| {
+            t.record.path.display().to_string()
+        });
         if ui
             .link(truth)
             .on_hover_text("Open ground truth… (Ctrl+T)")
@@ -78,8 +81,8 @@ pub(crate) fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     }
     if let Some(role) = app.awaiting {
         let (opened, missing) = match role {
-            InputRole::Eye => (&app.hand.name, "eye"),
-            _ => (&app.eye.name, "hand"),
+            InputRole::Eye => (&app.loaded().hand().name, "eye"),
+            _ => (&app.loaded().eye().name, "hand"),
         };
         ui.label(
             RichText::new(format!(
@@ -115,8 +118,8 @@ pub(crate) fn parameters_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         }
     });
     // The sample is on screen: the last data set is one click away.
-    if app.hand.path.is_none()
-        && app.eye.path.is_none()
+    if app.loaded().hand().path.is_none()
+        && app.loaded().eye().path.is_none()
         && let Some(last) = app.settings.recent.first().cloned()
         && ui
             .button(format!("Reopen {}", last.label()))

@@ -66,7 +66,7 @@ pub(crate) fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
 pub(crate) fn coverage_ui(app: &HandeyeApp, ui: &mut Ui) {
     ui.heading("Coverage");
     let Some(c) = app.shown() else {
-        if app.data.is_some() {
+        if app.loaded().data().is_some() {
             ui.spinner();
         } else {
             ui.weak("no data set");
@@ -186,14 +186,14 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
     // The rows compare selections by the X each gives; the final fit over every frame, which
     // brings them all to nearly one X, gets a row of its own.
     let extras = handeye::report::table_extras(rows.iter().filter_map(|r| r.1), app.shown());
-    if app.data.is_none() && app.preparing.is_some() {
+    if app.loaded().data().is_none() && app.preparing.is_some() {
         ui.horizontal(|ui| {
             ui.spinner();
             ui.weak("pairing the streams…");
         });
         return;
     }
-    if app.data.is_none() {
+    if app.loaded().data().is_none() {
         ui.weak("no result: open both files of a recording");
         return;
     }
@@ -359,7 +359,8 @@ pub(crate) fn follow_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                 ui.label(
                     RichText::new(format!(
                         "following {} and {}: {frames} frames, +{added} in the last 10 s",
-                        app.hand.name, app.eye.name
+                        app.loaded().hand().name,
+                        app.loaded().eye().name
                     ))
                     .strong(),
                 );
@@ -417,7 +418,7 @@ pub(crate) fn result_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     ui.heading(format!("Result: {name}"));
     let exportable = app.current().is_some();
     let Some(c) = app.shown() else {
-        if app.data.is_none() {
+        if app.loaded().data().is_none() {
             ui.weak("no result for these files");
         } else {
             ui.horizontal(|ui| {

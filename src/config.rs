@@ -231,6 +231,7 @@ impl Config {
         if !(lbg.perturbation.is_finite() && lbg.perturbation > 0.0 && lbg.perturbation < 1.0)
             || lbg.max_iterations > MAX_LBG_ITERATIONS
             || lbg.coarse_points_per_cell == Some(0)
+            || lbg.summary_bins_per_cell == Some(0)
         {
             return Err(InvalidParameter(format!(
                 "the LBG settings are out of range: the perturbation is a fraction above 0 and \

@@ -1026,7 +1026,7 @@ fn every_calibrate_flag_reaches_its_parameter() {
     assert_eq!(p["eval"]["movements"], 5);
     assert_eq!(p["eval"]["repetitions"], 2);
     // Each flag moves its own field away from the default, and only that field.
-    let cases: [(&[&str], &str, Value); 19] = [
+    let cases: [(&[&str], &str, Value); 20] = [
         (&["--theta-t", "12.5"], "/theta_t_deg", 12.5.into()),
         (&["--codebook", "77"], "/codebook", 77.into()),
         (
@@ -1050,6 +1050,11 @@ fn every_calibrate_flag_reaches_its_parameter() {
             0.002.into(),
         ),
         (&["--lbg-all-points"], "/lbg/coarse_threshold", Value::Null),
+        (
+            &["--lbg-all-points"],
+            "/lbg/summary_bins_per_cell",
+            Value::Null,
+        ),
         (&["--max-gap", "0.5"], "/max_gap_s", 0.5.into()),
         (&["--no-consistency"], "/consistency/enabled", false.into()),
         (

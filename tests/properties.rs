@@ -277,6 +277,7 @@ proptest! {
         let config = LbgConfig {
             coarse_points_per_cell: if all_points { None } else { LbgConfig::default().coarse_points_per_cell },
             coarse_threshold: if all_points { None } else { LbgConfig::default().coarse_threshold },
+            summary_bins_per_cell: if all_points { None } else { LbgConfig::default().summary_bins_per_cell },
             ..LbgConfig::default()
         };
         let selection = vq(&motions, codebook, metric, &config, seed);

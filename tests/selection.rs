@@ -407,3 +407,45 @@ fn selected_motions_are_found_by_their_place_among_all_pairs() {
     assert_eq!(Motions::frames_of_all(35), None);
     assert_eq!(Motions::frames_of_all(0), Some(1));
 }
+
+#[test]
+fn a_summary_of_a_million_axes_trains_codebooks_as_good_as_the_papers_training_on_every_axis() {
+    use handeye::select::lbg;
+    use rand::SeedableRng;
+    // 1,500 frames: 1.1 million motions, a minute of a 30 Hz camera.
+    let (_, all) = motions(1500, 7);
+    let candidates = all.preselect(15f64.to_radians());
+    assert!(candidates.len() > 900_000);
+    let size = 500;
+    for metric in [Metric::Hemisphere, Metric::Axial] {
+        let points = metric.prepare(&candidates.axes);
+        let train = |config: LbgConfig, seed| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            lbg(&points, size, metric, &config, &mut rng)
+        };
+        let paper = LbgConfig {
+            coarse_points_per_cell: None,
+            coarse_threshold: None,
+            summary_bins_per_cell: None,
+            ..LbgConfig::default()
+        };
+        for seed in [1, 2] {
+            let (exact, summarised) = (train(paper, seed), train(LbgConfig::default(), seed));
+            assert_eq!(summarised.vectors.len(), size);
+            assert_eq!(summarised.assignment.len(), points.len());
+            // Every axis is in its nearest cell, as after training on the axes.
+            for (k, p) in points.iter().enumerate().step_by(997) {
+                let d = |c: usize| metric.distance(p, &summarised.vectors[c]);
+                let nearest = (0..size).map(d).fold(f64::INFINITY, f64::min);
+                assert!(d(summarised.assignment[k] as usize) <= nearest + 1e-12);
+            }
+            // Measured: +1.1 % and +0.1 % (hemisphere), +1.1 % and +0.7 % (axial); which bins
+            // the axes fall in moves it by about a percent either way.
+            let ratio = summarised.mean_distortion() / exact.mean_distortion();
+            assert!(
+                ratio < 1.02,
+                "{metric:?} seed {seed}: the summary's distortion is {ratio:.4} times the paper's"
+            );
+        }
+    }
+}

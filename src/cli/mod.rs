@@ -318,7 +318,9 @@ struct MethodArgs {
     lbg_threshold: f64,
     /// Train every LBG stage on all axes to the full threshold, as the paper does (slower; by
     /// default the coarse stages use a strided sample of about 8 axes per cell and stop at a
-    /// 3 % decrease, and only the last one trains on all axes to the threshold).
+    /// 3 % decrease, and only the last one trains on all axes to the threshold; from 512 axes
+    /// per codevector on, every stage trains on a weighted summary of about 128 bins per
+    /// codevector and the codebook is then applied to every axis).
     #[arg(long)]
     lbg_all_points: bool,
     /// Keep motions whose hand and eye rotation angles or screw pitches disagree.
@@ -377,6 +379,8 @@ impl MethodArgs {
                     .then_some(handeye::select::COARSE_POINTS_PER_CELL),
                 coarse_threshold: (!self.lbg_all_points)
                     .then_some(handeye::select::COARSE_THRESHOLD),
+                summary_bins_per_cell: (!self.lbg_all_points)
+                    .then_some(handeye::select::SUMMARY_BINS_PER_CELL),
                 ..LbgConfig::default()
             },
             eval: EvalConfig {

@@ -9,7 +9,10 @@ mod temporal;
 mod vq;
 
 pub use exhaustive::{ScoredPair, best_pairs, exhaustive};
-pub use lbg::{COARSE_POINTS_PER_CELL, COARSE_THRESHOLD, Codebook, LbgConfig, Metric, lbg};
+pub use lbg::{
+    COARSE_POINTS_PER_CELL, COARSE_THRESHOLD, Codebook, LbgConfig, Metric, SUMMARY_BINS_PER_CELL,
+    lbg,
+};
 pub use temporal::temporal;
 pub use vq::{VqCell, vq};
 

@@ -11,6 +11,7 @@ use super::*;
 /// last pass (drifted by `moved`); returns the lists for the next pass and the new cells' sums.
 pub(super) fn reassign(
     points: &[Vector3<f64>],
+    weights: Weights,
     vectors: &[Vector3<f64>],
     metric: Metric,
     moved: &[f64],
@@ -48,35 +49,42 @@ pub(super) fn reassign(
             radius: lists.map_or(f64::INFINITY, |n| n.radius(k)),
         })
         .collect();
-    let tally = assign(points, states, vectors.len(), metric, |state, x| {
-        let cell = state.cell as usize;
-        // Every point is in a cell of these codevectors.
-        let own = &cells[cell];
-        let upper = metric.euclidean(x, &own.vector);
-        // Every codevector outside the cell's list is at least this far from x.
-        let outside = own.radius - upper;
-        state.rest = (state.rest - own.drift).min(own.carried_radius - upper);
-        state.upper = upper;
-        if upper <= own.half_gap {
-            return;
-        }
-        let runner_up = metric.euclidean(x, &cells[state.second as usize].vector);
-        let bound = state.rest.min(outside);
-        if upper <= runner_up && upper <= bound {
-            return;
-        }
-        if runner_up < upper && runner_up <= bound {
-            // The runner-up took the point over; the old cell becomes the runner-up.
-            *state = PointState {
-                cell: state.second,
-                second: state.cell,
-                upper: runner_up,
-                rest: bound,
-            };
-            return;
-        }
-        *state = searcher.search_near(x, cell, metric);
-    });
+    let tally = assign(
+        points,
+        weights,
+        states,
+        vectors.len(),
+        metric,
+        |state, x| {
+            let cell = state.cell as usize;
+            // Every point is in a cell of these codevectors.
+            let own = &cells[cell];
+            let upper = metric.euclidean(x, &own.vector);
+            // Every codevector outside the cell's list is at least this far from x.
+            let outside = own.radius - upper;
+            state.rest = (state.rest - own.drift).min(own.carried_radius - upper);
+            state.upper = upper;
+            if upper <= own.half_gap {
+                return;
+            }
+            let runner_up = metric.euclidean(x, &cells[state.second as usize].vector);
+            let bound = state.rest.min(outside);
+            if upper <= runner_up && upper <= bound {
+                return;
+            }
+            if runner_up < upper && runner_up <= bound {
+                // The runner-up took the point over; the old cell becomes the runner-up.
+                *state = PointState {
+                    cell: state.second,
+                    second: state.cell,
+                    upper: runner_up,
+                    rest: bound,
+                };
+                return;
+            }
+            *state = searcher.search_near(x, cell, metric);
+        },
+    );
     (searcher.into_neighbours(), tally)
 }
 

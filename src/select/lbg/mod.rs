@@ -9,10 +9,12 @@ use crate::stats::random_unit;
 
 mod bounds;
 mod search;
+mod summary;
 mod tally;
 
 use bounds::*;
 use search::*;
+pub use summary::SUMMARY_BINS_PER_CELL;
 use tally::*;
 
 /// How axes are compared.
@@ -92,6 +94,16 @@ pub struct LbgConfig {
     /// algorithm). The final stage always iterates to `threshold`.
     #[serde(default = "default_coarse_threshold")]
     pub coarse_threshold: Option<f64>,
+    /// Large sets of axes are trained on as a weighted summary of about this many bins per
+    /// codevector, with the paper's training (every stage on every bin), and the codebook is
+    /// then applied to every axis exactly (`None`: train on the axes). The paper's algorithm
+    /// on the axes (`coarse_points_per_cell: None`) never summarises.
+    #[serde(default = "default_summary")]
+    pub summary_bins_per_cell: Option<usize>,
+}
+
+fn default_summary() -> Option<usize> {
+    Some(SUMMARY_BINS_PER_CELL)
 }
 
 fn default_coarse_threshold() -> Option<f64> {
@@ -106,6 +118,7 @@ impl Default for LbgConfig {
             max_iterations: 100,
             coarse_points_per_cell: Some(COARSE_POINTS_PER_CELL),
             coarse_threshold: default_coarse_threshold(),
+            summary_bins_per_cell: default_summary(),
         }
     }
 }
@@ -153,21 +166,54 @@ pub fn lbg(
     // rayon's pool, every pass would hand its work to the pool and sleep until it is done, two
     // thread wake-ups per pass (34,000 context switches in 40 runs at 190/1100, against 4,000
     // from inside the pool); on a worker, a pass only lets the other worker take half.
-    rayon::scope(|_| train(points, size, metric, config, rng))
+    rayon::scope(|_| {
+        let summary = config
+            .summary_bins_per_cell
+            .filter(|_| config.coarse_points_per_cell.is_some())
+            .and_then(|per_cell| summary::Summary::new(points, size, per_cell, metric));
+        let Some(summary) = summary else {
+            return train(points, Weights(None), size, metric, config, rng);
+        };
+        // The paper's training, every stage on every bin: coarse stages on a strided sample
+        // of the bins (a lattice in grid order) ended up to 6 % above it on some seeds.
+        let paper = LbgConfig {
+            coarse_points_per_cell: None,
+            ..*config
+        };
+        let trained = train(
+            &summary.points,
+            Weights(Some((&summary.weights, &summary.spread))),
+            size,
+            metric,
+            &paper,
+            rng,
+        );
+        let (assignment, distances) = summary.apply(points, &trained.vectors, metric);
+        Codebook {
+            vectors: trained.vectors,
+            assignment,
+            distances,
+            iterations: trained.iterations,
+        }
+    })
 }
 
 fn train(
     points: &[Vector3<f64>],
+    weights: Weights,
     size: usize,
     metric: Metric,
     config: &LbgConfig,
     rng: &mut ChaCha8Rng,
 ) -> Codebook {
     let size = size.min(points.len()).max(1);
-    let mut vectors = vec![centroid_of_all(points, metric)];
-    // The points the current stage trains on: all of them, or every `stride`-th.
+    let mut vectors = vec![centroid_of_all(points, weights, metric)];
+    // The points the current stage trains on: all of them, or every `stride`-th (with their
+    // weights).
     let mut stride = 1;
     let mut sample: Vec<Vector3<f64>> = Vec::new();
+    let mut sample_weights: Vec<f64> = Vec::new();
+    let mut sample_spread: Vec<f64> = Vec::new();
     let mut states = full_search(points, &vectors, metric);
     let mut iterations = 0;
     // The last stage's neighbour lists, still valid for its final codebook.
@@ -184,13 +230,22 @@ fn train(
             stride = wanted;
             if stride > 1 {
                 sample = points.iter().step_by(stride).copied().collect();
+                if let Weights(Some((w, spread))) = weights {
+                    sample_weights = w.iter().step_by(stride).copied().collect();
+                    sample_spread = spread.iter().step_by(stride).copied().collect();
+                }
             }
             let working = if stride > 1 { &sample[..] } else { points };
             let searcher = Searcher::new(&vectors, metric, lists.take());
             states = search_from(working, stride, &previous, &searcher, metric);
         }
-        let working = if stride > 1 { &sample[..] } else { points };
-        let cell_distortion = cell_sums(&states, vectors.len(), metric);
+        let (working, working_weights) = if stride > 1 {
+            let w = weights.0.map(|_| (&sample_weights[..], &sample_spread[..]));
+            (&sample[..], Weights(w))
+        } else {
+            (points, weights)
+        };
+        let cell_distortion = cell_sums(&states, working_weights, vectors.len(), metric);
         let mut order: Vec<usize> = (0..vectors.len()).collect();
         order.sort_by(|&a, &b| {
             cell_distortion[b]
@@ -214,7 +269,14 @@ fn train(
             vectors.push(minus);
         }
         let searcher = Searcher::new(&vectors, metric, None);
-        let mut tally = searcher.reassign_split(working, &twins, displacement, metric, &mut states);
+        let mut tally = searcher.reassign_split(
+            working,
+            working_weights,
+            &twins,
+            displacement,
+            metric,
+            &mut states,
+        );
         let mut neighbours = searcher.into_neighbours();
         let threshold = match config.coarse_threshold {
             Some(coarse) if target < size => coarse.max(config.threshold),
@@ -243,6 +305,7 @@ fn train(
             let previous_lists = neighbours.take();
             (neighbours, tally) = reassign(
                 working,
+                working_weights,
                 &vectors,
                 metric,
                 &moved,

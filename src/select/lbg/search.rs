@@ -423,42 +423,116 @@ impl<'a> Searcher<'a> {
     pub(super) fn reassign_split(
         &self,
         points: &[Vector3<f64>],
+        weights: Weights,
         twins: &[Option<u32>],
         displacement: f64,
         metric: Metric,
         states: &mut [PointState],
     ) -> Tally {
         let (vectors, neighbours) = (self.vectors(), self.neighbours());
-        assign(points, states, vectors.len(), metric, |state, x| {
-            let (cell, second) = (state.cell, state.second);
-            let twin = |c: u32| twins.get(c as usize).copied().flatten();
-            let family = [Some(cell), twin(cell), Some(second), twin(second)];
-            let Some(mut near) = family.iter().flatten().next().and_then(|&c| {
-                Some(Nearest::new(
-                    c,
-                    metric.euclidean(x, vectors.get(c as usize)?),
-                ))
-            }) else {
-                *state = self.search_near(x, cell as usize, metric);
-                return;
+        assign(
+            points,
+            weights,
+            states,
+            vectors.len(),
+            metric,
+            |state, x| {
+                let (cell, second) = (state.cell, state.second);
+                let twin = |c: u32| twins.get(c as usize).copied().flatten();
+                let family = [Some(cell), twin(cell), Some(second), twin(second)];
+                let Some(mut near) = family.iter().flatten().next().and_then(|&c| {
+                    Some(Nearest::new(
+                        c,
+                        metric.euclidean(x, vectors.get(c as usize)?),
+                    ))
+                }) else {
+                    *state = self.search_near(x, cell as usize, metric);
+                    return;
+                };
+                for (k, &c) in family.iter().enumerate().skip(1) {
+                    let repeat = family.get(..k).is_some_and(|before| before.contains(&c));
+                    if let (Some(c), false) = (c, repeat) {
+                        near.offer(c, metric.euclidean(x, &vectors[c as usize]));
+                    }
+                }
+                let candidate = near.state(state.rest - displacement);
+                let outside = match neighbours {
+                    Some(n) => n.radius(candidate.cell as usize) - candidate.upper,
+                    None => f64::INFINITY,
+                };
+                if candidate.upper <= candidate.rest && candidate.upper <= outside {
+                    *state = candidate;
+                } else {
+                    *state = self.search_near(x, candidate.cell as usize, metric);
+                }
+            },
+        )
+    }
+
+    /// Every cell whose codevector is within `reach` of the nearest one's distance from `x`
+    /// (`d <= d_nearest + reach`), in index order: for any point within `reach / 2` of `x`,
+    /// its nearest codevector (ties to the lower index) is among them.
+    pub(super) fn candidates(
+        &self,
+        x: &Vector3<f64>,
+        reach: f64,
+        metric: Metric,
+        out: &mut Vec<u32>,
+    ) {
+        out.clear();
+        let vectors = self.vectors();
+        let tree = match self {
+            Searcher::Brute(_) => None,
+            Searcher::Tree { tree, metric, .. } => {
+                tree.get_or_init(|| build_tree(vectors, *metric)).as_deref()
+            }
+        };
+        let k = vectors.len();
+        if let Some(tree) = tree {
+            // Entries per cell in the tree: one, or ±c for the axial metric.
+            let entries = match metric {
+                Metric::Hemisphere => k,
+                Metric::Axial => 2 * k,
             };
-            for (k, &c) in family.iter().enumerate().skip(1) {
-                let repeat = family.get(..k).is_some_and(|before| before.contains(&c));
-                if let (Some(c), false) = (c, repeat) {
-                    near.offer(c, metric.euclidean(x, &vectors[c as usize]));
+            for asked in [8, 32] {
+                let asked = asked.min(entries);
+                let found = tree
+                    .query(&[x.x, x.y, x.z])
+                    .nearest_n::<SquaredEuclidean<f64>>(
+                        NonZero::new(asked).unwrap_or(NonZero::<usize>::MIN),
+                    )
+                    .execute();
+                let Some(nearest) = found.first() else {
+                    break;
+                };
+                let limit = nearest.distance.max(0.0).sqrt() + reach;
+                // Entries not returned are at least as far as the last returned one.
+                let complete = found.len() < asked
+                    || found
+                        .last()
+                        .is_some_and(|item| item.distance.max(0.0).sqrt() > limit);
+                if complete {
+                    out.extend(
+                        found
+                            .iter()
+                            .filter(|item| item.distance.max(0.0).sqrt() <= limit)
+                            .map(|item| (item.item as usize % k) as u32),
+                    );
+                    out.sort_unstable();
+                    out.dedup();
+                    return;
                 }
             }
-            let candidate = near.state(state.rest - displacement);
-            let outside = match neighbours {
-                Some(n) => n.radius(candidate.cell as usize) - candidate.upper,
-                None => f64::INFINITY,
-            };
-            if candidate.upper <= candidate.rest && candidate.upper <= outside {
-                *state = candidate;
-            } else {
-                *state = self.search_near(x, candidate.cell as usize, metric);
-            }
-        })
+        }
+        let distances: Vec<f64> = vectors.iter().map(|c| metric.euclidean(x, c)).collect();
+        let nearest = distances.iter().copied().fold(f64::INFINITY, f64::min);
+        out.extend(
+            distances
+                .iter()
+                .enumerate()
+                .filter(|(_, d)| **d <= nearest + reach)
+                .map(|(cell, _)| cell as u32),
+        );
     }
 
     pub(super) fn search(&self, x: &Vector3<f64>, metric: Metric) -> PointState {

@@ -18,12 +18,41 @@ pub(super) struct Tally {
     pub(super) total: f64,
 }
 
-/// One cell's points: how many, their sum and their distortion.
+/// One cell's points: how many, their weight, their weighted sum and their distortion.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct CellSum {
     pub(super) count: usize,
+    pub(super) weight: f64,
     pub(super) sum: Vector3<f64>,
     pub(super) distortion: f64,
+}
+
+/// The points' weights: each summarised point stands for the axes of its bin
+/// ([`super::summary`]), with its weight and the distortion of those axes about the point
+/// itself (the spread, the same for any codevector); without weights every point counts once
+/// with no spread. A weight of one multiplies exactly, so unweighted training gives the same
+/// codebook as before weights existed.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Weights<'a>(pub(super) Option<(&'a [f64], &'a [f64])>);
+
+impl<'a> Weights<'a> {
+    /// The weight of point `p`. With weights, the slices are as long as the points.
+    pub(super) fn of(&self, p: usize) -> f64 {
+        self.0.map_or(1.0, |(w, _)| w[p])
+    }
+
+    /// The spread of point `p`.
+    pub(super) fn spread(&self, p: usize) -> f64 {
+        self.0.map_or(0.0, |(_, s)| s[p])
+    }
+
+    /// The weights of the points from `start` on (a chunk of them).
+    pub(super) fn from(&self, start: usize) -> Weights<'a> {
+        Weights(
+            self.0
+                .map(|(w, s)| (&w[start.min(w.len())..], &s[start.min(s.len())..])),
+        )
+    }
 }
 
 impl Tally {
@@ -35,16 +64,23 @@ impl Tally {
         }
     }
 
-    pub(super) fn add(&mut self, x: &Vector3<f64>, state: &PointState, metric: Metric) {
+    pub(super) fn add(
+        &mut self,
+        x: &Vector3<f64>,
+        (w, spread): (f64, f64),
+        state: &PointState,
+        metric: Metric,
+    ) {
         let cell = state.cell as usize;
-        let d = metric.distortion(state.upper);
+        let d = w * metric.distortion(state.upper) + spread;
         if let Some(sum) = self.cells.get_mut(cell) {
             sum.count += 1;
-            sum.sum += x;
+            sum.weight += w;
+            sum.sum += x * w;
             sum.distortion += d;
         }
         if let Some(scatter) = self.scatters.get_mut(cell) {
-            *scatter += x * x.transpose();
+            *scatter += x * x.transpose() * w;
         }
         self.total += d;
     }
@@ -52,6 +88,7 @@ impl Tally {
     pub(super) fn merge(mut self, other: Tally) -> Tally {
         for (a, b) in self.cells.iter_mut().zip(other.cells) {
             a.count += b.count;
+            a.weight += b.weight;
             a.sum += b.sum;
             a.distortion += b.distortion;
         }
@@ -69,6 +106,7 @@ impl Tally {
 /// threads or on how rayon scheduled the work.
 pub(super) fn assign(
     points: &[Vector3<f64>],
+    weights: Weights,
     states: &mut [PointState],
     cells: usize,
     metric: Metric,
@@ -79,11 +117,13 @@ pub(super) fn assign(
     let parts: Vec<Tally> = states
         .par_chunks_mut(chunk)
         .zip(points.par_chunks(chunk))
-        .map(|(states, points)| {
+        .enumerate()
+        .map(|(c, (states, points))| {
+            let weights = weights.from(c * chunk);
             let mut tally = Tally::new(cells, metric);
-            for (state, x) in states.iter_mut().zip(points) {
+            for (p, (state, x)) in states.iter_mut().zip(points).enumerate() {
                 step(state, x);
-                tally.add(x, state, metric);
+                tally.add(x, (weights.of(p), weights.spread(p)), state, metric);
             }
             tally
         })
@@ -94,11 +134,16 @@ pub(super) fn assign(
         .unwrap_or_else(|| Tally::new(cells, metric))
 }
 
-pub(super) fn cell_sums(states: &[PointState], cells: usize, metric: Metric) -> Vec<f64> {
+pub(super) fn cell_sums(
+    states: &[PointState],
+    weights: Weights,
+    cells: usize,
+    metric: Metric,
+) -> Vec<f64> {
     let mut sums = vec![0.0; cells];
-    for s in states {
+    for (p, s) in states.iter().enumerate() {
         if let Some(sum) = sums.get_mut(s.cell as usize) {
-            *sum += metric.distortion(s.upper);
+            *sum += weights.of(p) * metric.distortion(s.upper) + weights.spread(p);
         }
     }
     sums
@@ -122,7 +167,7 @@ pub(super) fn update(
         }
         vectors[cell] = match (metric, tally.scatters.get(cell)) {
             (Metric::Axial, Some(scatter)) => principal_axis(scatter, &vectors[cell]),
-            _ => sum.sum / sum.count as f64,
+            _ => sum.sum / sum.weight,
         };
     }
     if counts.iter().all(|&c| c > 0) {
@@ -158,11 +203,26 @@ pub(super) fn update(
 }
 
 /// The centroid of all points, the codebook of size one.
-pub(super) fn centroid_of_all(points: &[Vector3<f64>], metric: Metric) -> Vector3<f64> {
+pub(super) fn centroid_of_all(
+    points: &[Vector3<f64>],
+    weights: Weights,
+    metric: Metric,
+) -> Vector3<f64> {
     match metric {
-        Metric::Hemisphere => points.iter().sum::<Vector3<f64>>() / points.len().max(1) as f64,
+        Metric::Hemisphere => {
+            let (sum, weight) = (points.iter().enumerate()).fold(
+                (Vector3::zeros(), 0.0),
+                |(sum, weight), (p, x)| {
+                    let w = weights.of(p);
+                    (sum + x * w, weight + w)
+                },
+            );
+            if weight > 0.0 { sum / weight } else { sum }
+        }
         Metric::Axial => {
-            let scatter: Matrix3<f64> = points.iter().map(|p| p * p.transpose()).sum();
+            let scatter: Matrix3<f64> = (points.iter().enumerate())
+                .map(|(p, x)| x * x.transpose() * weights.of(p))
+                .sum();
             principal_axis(&scatter, &Vector3::z())
         }
     }

@@ -10,6 +10,7 @@
 //! gap) of the candidates themselves, so they fit whatever the tracker's and the pattern's noise
 //! is and whatever the length unit; a user can fix them instead.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::motion::Motions;
@@ -109,9 +110,23 @@ impl Consistency {
     }
 }
 
-/// Median of the values (0 for none); reorders them.
-fn median(values: &mut [f64]) -> f64 {
-    crate::stats::median_in_place(values).unwrap_or(0.0)
+/// The median of the gaps at `indices` (0 for none). The gaps are f32: selecting among them
+/// and widening the one selected gives the f64 median exactly (widening keeps the order).
+fn median_gap(gaps: &[f32], indices: Option<&[usize]>) -> f64 {
+    let mut values: Vec<f32> = match indices {
+        // The indices are motions of these gaps (`tolerances_of`'s contract).
+        Some(indices) => indices
+            .par_iter()
+            .with_min_len(16_384)
+            .filter_map(|&k| gaps.get(k).copied())
+            .collect(),
+        None => gaps.to_vec(),
+    };
+    if values.is_empty() {
+        return 0.0;
+    }
+    let middle = values.len() / 2;
+    f64::from(*values.select_nth_unstable_by(middle, f32::total_cmp).1)
 }
 
 /// The tolerances for these candidates (without judging them yet). `translation_scale` is a
@@ -121,18 +136,21 @@ pub fn tolerances(
     config: &ConsistencyConfig,
     translation_scale: f64,
 ) -> Consistency {
-    let mut angles: Vec<f64> = candidates
-        .angle_gaps
-        .iter()
-        .map(|&g| f64::from(g).to_degrees())
-        .collect();
-    let mut pitches: Vec<f64> = candidates
-        .pitch_gaps
-        .iter()
-        .map(|&g| f64::from(g))
-        .collect();
-    let median_angle = median(&mut angles);
-    let median_pitch = median(&mut pitches);
+    tolerances_at(candidates, None, config, translation_scale)
+}
+
+/// [`tolerances`] for the motions at `indices` of `motions` (all of them for `None`), without
+/// copying them out first.
+pub fn tolerances_at(
+    motions: &Motions,
+    indices: Option<&[usize]>,
+    config: &ConsistencyConfig,
+    translation_scale: f64,
+) -> Consistency {
+    let (median_angle, median_pitch) = rayon::join(
+        || median_gap(&motions.angle_gaps, indices).to_degrees(),
+        || median_gap(&motions.pitch_gaps, indices),
+    );
     let auto_angle = (SIGMAS * MEDIAN_TO_SIGMA * median_angle).max(MIN_ANGLE_GAP_DEG);
     let auto_pitch = (SIGMAS * MEDIAN_TO_SIGMA * median_pitch)
         .max(MIN_PITCH_GAP_FRACTION * translation_scale)
@@ -143,23 +161,40 @@ pub fn tolerances(
         automatic: config.max_angle_gap_deg.is_none() && config.max_pitch_gap.is_none(),
         median_angle_gap_deg: median_angle,
         median_pitch_gap: median_pitch,
-        examined: candidates.len(),
+        examined: indices.map_or(motions.len(), <[usize]>::len),
         ..Consistency::default()
     }
 }
 
-/// Splits the candidates into those that pass `tolerances` (from [`tolerances`] on the same
-/// candidates) and the report with the rejections counted.
-pub fn filter(candidates: Motions, tolerances: Consistency) -> (Motions, Consistency) {
+/// Of the motions at `indices`, those that pass `tolerances` (from [`tolerances_at`] on the
+/// same indices), in order, and the report with the rejections counted.
+pub fn judge_at(
+    motions: &Motions,
+    indices: &[usize],
+    tolerances: Consistency,
+) -> (Vec<usize>, Consistency) {
     let mut report = tolerances;
-    let mut kept = Vec::with_capacity(candidates.len());
-    for k in 0..candidates.len() {
-        match report.judge(&candidates, k) {
+    let verdicts: Vec<Option<Reason>> = indices
+        .par_iter()
+        .with_min_len(16_384)
+        .map(|&k| report.judge(motions, k))
+        .collect();
+    let mut kept = Vec::with_capacity(indices.len());
+    for (&k, verdict) in indices.iter().zip(&verdicts) {
+        match verdict {
             None => kept.push(k),
             Some(Reason::Angle) => report.rejected_angle += 1,
             Some(Reason::Pitch) => report.rejected_pitch += 1,
         }
     }
+    (kept, report)
+}
+
+/// Splits the candidates into those that pass `tolerances` (from [`tolerances`] on the same
+/// candidates) and the report with the rejections counted.
+pub fn filter(candidates: Motions, tolerances: Consistency) -> (Motions, Consistency) {
+    let all: Vec<usize> = (0..candidates.len()).collect();
+    let (kept, report) = judge_at(&candidates, &all, tolerances);
     if kept.len() == candidates.len() {
         return (candidates, report);
     }

@@ -232,31 +232,66 @@ impl Motions {
 
     /// The motions whose rotation angle lies in (θt, 180°-θt) (paper section 4.1).
     pub fn preselect(&self, theta_t: f64) -> Motions {
-        let kept: Vec<usize> = (0..self.len())
-            .filter(|&k| self.passes(k, theta_t))
-            .collect();
-        self.subset(&kept)
+        self.subset(&self.preselected(theta_t))
     }
 
-    /// The motions at the given indices, in that order.
+    /// The indices of the motions [`Motions::preselect`] keeps, in order.
+    pub fn preselected(&self, theta_t: f64) -> Vec<usize> {
+        (0..self.len())
+            .into_par_iter()
+            .with_min_len(16_384)
+            .filter(|&k| self.passes(k, theta_t))
+            .collect()
+    }
+
+    /// The motions at the given indices, in that order (indices past the end are skipped).
     pub fn subset(&self, indices: &[usize]) -> Motions {
-        let mut out = Motions::with_capacity(indices.len());
-        for &k in indices {
-            if let (Some(&f), Some(&a), Some(&t), Some(&ga), Some(&gp)) = (
-                self.frames.get(k),
-                self.axes.get(k),
-                self.angles.get(k),
-                self.angle_gaps.get(k),
-                self.pitch_gaps.get(k),
-            ) {
-                out.frames.push(f);
-                out.axes.push(a);
-                out.angles.push(t);
-                out.angle_gaps.push(ga);
-                out.pitch_gaps.push(gp);
-            }
+        let len = self
+            .frames
+            .len()
+            .min(self.axes.len())
+            .min(self.angles.len())
+            .min(self.angle_gaps.len())
+            .min(self.pitch_gaps.len());
+        let in_range: Vec<usize>;
+        let indices = if indices.iter().all(|&k| k < len) {
+            indices
+        } else {
+            in_range = indices.iter().copied().filter(|&k| k < len).collect();
+            &in_range
+        };
+        // Every index is below every column's length (checked above).
+        fn gather<T: Copy + Send + Sync>(column: &[T], indices: &[usize]) -> Vec<T> {
+            indices
+                .par_iter()
+                .with_min_len(16_384)
+                .map(|&k| column[k])
+                .collect()
         }
-        out
+        let ((frames, axes), (angles, (angle_gaps, pitch_gaps))) = rayon::join(
+            || {
+                rayon::join(
+                    || gather(&self.frames, indices),
+                    || gather(&self.axes, indices),
+                )
+            },
+            || {
+                (
+                    gather(&self.angles, indices),
+                    rayon::join(
+                        || gather(&self.angle_gaps, indices),
+                        || gather(&self.pitch_gaps, indices),
+                    ),
+                )
+            },
+        );
+        Motions {
+            frames,
+            axes,
+            angles,
+            angle_gaps,
+            pitch_gaps,
+        }
     }
 }
 

@@ -270,17 +270,24 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
             ));
         }
     };
-    let motions = prepared.motions.preselect(config.theta_t());
+    // Indices until the end: one copy of the motions that stay, not one per stage.
+    let preselected = prepared.motions.preselected(config.theta_t());
     counts.relative = prepared.motions.len();
-    counts.preselected = motions.len();
-    let noise = consistency::tolerances(&motions, &config.consistency, prepared.translation_scale);
-    let (motions, report) = if config.consistency.enabled {
-        let (kept, filtered) = consistency::filter(motions, noise);
+    counts.preselected = preselected.len();
+    let noise = consistency::tolerances_at(
+        &prepared.motions,
+        Some(&preselected),
+        &config.consistency,
+        prepared.translation_scale,
+    );
+    let (kept, report) = if config.consistency.enabled {
+        let (kept, filtered) = consistency::judge_at(&prepared.motions, &preselected, noise);
         counts.inconsistent = filtered.rejected();
         (kept, Some(filtered))
     } else {
-        (motions, None)
+        (preselected, None)
     };
+    let motions = prepared.motions.subset(&kept);
     if counts.preselected >= 2 && motions.len() < 2 {
         // θt kept enough; the consistency filter took them.
         return Err(Error::TooFewConsistent {

@@ -192,7 +192,7 @@ impl Summary {
             .map(|&g| of_fine[g as usize])
             .collect();
         let bins = bins as usize;
-        let (weights, sums) = bin_of
+        let parts: Vec<(Vec<f64>, Vec<Vector3<f64>>)> = bin_of
             .par_chunks(chunk)
             .zip(points.par_chunks(chunk))
             .map(|(bin_of, points)| {
@@ -203,17 +203,19 @@ impl Summary {
                 }
                 (counts, sums)
             })
-            .reduce_with(|(mut wa, mut sa), (wb, sb)| {
-                for (a, b) in wa.iter_mut().zip(wb) {
-                    *a += b;
-                }
-                for (a, b) in sa.iter_mut().zip(sb) {
-                    *a += b;
-                }
-                (wa, sa)
-            })
-            .unwrap_or_default();
-        let mut weights = weights;
+            .collect();
+        // Added in chunk order, not by rayon's reduction (whose order depends on the threads):
+        // floating-point sums are then the same on any number of threads.
+        let mut parts = parts.into_iter();
+        let (mut weights, mut sums) = parts.next().unwrap_or_default();
+        for (counts, part) in parts {
+            for (a, b) in weights.iter_mut().zip(counts) {
+                *a += b;
+            }
+            for (a, b) in sums.iter_mut().zip(part) {
+                *a += b;
+            }
+        }
         // Hemisphere: the sum of |x - c|² over a bin is w |m - c|² plus its spread
         // w (1 - |m|²) about the mean m. Axial: the sum of 1 - x·c is w |m| (1 - m̂·c) plus
         // w (1 - |m|), so the bin trains as m̂ with weight w |m| (exact while its axes lie on
@@ -381,6 +383,26 @@ mod tests {
                 assert!((distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn the_summary_is_the_same_on_any_number_of_threads() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let axes: Vec<Vector3<f64>> = (0..300_000).map(|_| random_unit(&mut rng)).collect();
+        let points = Metric::Hemisphere.prepare(&axes);
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| Summary::new(&points, 100, 128, Metric::Hemisphere).unwrap())
+        };
+        let (one, three) = (on(1), on(3));
+        assert_eq!(one.points, three.points);
+        assert_eq!(one.weights, three.weights);
+        assert_eq!(one.spread, three.spread);
+        assert_eq!(one.bin_of, three.bin_of);
+        assert_eq!(one.radius, three.radius);
     }
 
     #[test]

@@ -235,7 +235,8 @@ impl Config {
         {
             return Err(InvalidParameter(format!(
                 "the LBG settings are out of range: the perturbation is a fraction above 0 and \
-                 below 1, at most {MAX_LBG_ITERATIONS} iterations, at least 1 point per cell"
+                 below 1, at most {MAX_LBG_ITERATIONS} iterations, at least 1 point and 1 summary bin \
+                 per cell"
             )));
         }
         if let TimeOffset::Seconds(s) = self.time_offset

@@ -114,7 +114,7 @@ impl Consistency {
 /// and widening the one selected gives the f64 median exactly (widening keeps the order).
 fn median_gap(gaps: &[f32], indices: Option<&[usize]>) -> f64 {
     let mut values: Vec<f32> = match indices {
-        // The indices are motions of these gaps (`tolerances_of`'s contract).
+        // Indices past the end have no gap and are left out.
         Some(indices) => indices
             .par_iter()
             .with_min_len(16_384)
@@ -167,7 +167,8 @@ pub fn tolerances_at(
 }
 
 /// Of the motions at `indices`, those that pass `tolerances` (from [`tolerances_at`] on the
-/// same indices), in order, and the report with the rejections counted.
+/// same indices), in order, and the report with the rejections counted. The indices are
+/// motions of `motions` (as [`Motions::preselected`] gives them).
 pub fn judge_at(
     motions: &Motions,
     indices: &[usize],

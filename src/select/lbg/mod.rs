@@ -95,8 +95,8 @@ pub struct LbgConfig {
     #[serde(default = "default_coarse_threshold")]
     pub coarse_threshold: Option<f64>,
     /// Large sets of axes are trained on as a weighted summary of about this many bins per
-    /// codevector, with the paper's training (every stage on every bin), and the codebook is
-    /// then applied to every axis exactly (`None`: train on the axes). The paper's algorithm
+    /// codevector, every stage on every bin, and the codebook is then applied to every axis
+    /// exactly (`None`: train on the axes). The paper's algorithm
     /// on the axes (`coarse_points_per_cell: None`) never summarises.
     #[serde(default = "default_summary")]
     pub summary_bins_per_cell: Option<usize>,
@@ -174,9 +174,10 @@ pub fn lbg(
         let Some(summary) = summary else {
             return train(points, Weights(None), size, metric, config, rng);
         };
-        // The paper's training, every stage on every bin: coarse stages on a strided sample
-        // of the bins (a lattice in grid order) ended up to 6 % above it on some seeds.
-        let paper = LbgConfig {
+        // Every stage on every bin (the coarse stages still stop at their own threshold):
+        // coarse stages on a strided sample of the bins (a lattice in grid order) ended up to
+        // 6 % above the paper's training on some seeds.
+        let every_bin = LbgConfig {
             coarse_points_per_cell: None,
             ..*config
         };
@@ -185,7 +186,7 @@ pub fn lbg(
             Weights(Some((&summary.weights, &summary.spread))),
             size,
             metric,
-            &paper,
+            &every_bin,
             rng,
         );
         let (assignment, distances) = summary.apply(points, &trained.vectors, metric);

@@ -483,8 +483,9 @@ impl<'a> Searcher<'a> {
         let vectors = self.vectors();
         let tree = match self {
             Searcher::Brute(_) => None,
-            Searcher::Tree { tree, metric, .. } => {
-                tree.get_or_init(|| build_tree(vectors, *metric)).as_deref()
+            // The searcher's metric is the caller's: one tree serves `search` and this.
+            Searcher::Tree { tree, .. } => {
+                tree.get_or_init(|| build_tree(vectors, metric)).as_deref()
             }
         };
         let k = vectors.len();

@@ -5,15 +5,17 @@
 //! cube-map grid (equal-angle, so bins are nearly equal in area; a bin holding more than twice
 //! its share is split down to a 0.35° grid, so dense regions get small bins), each occupied
 //! bin is one training point at its axes' mean, weighted by their count, with their spread
-//! about the mean. Lloyd iterations on the bins minimise the same distortion as on the axes,
-//! up to the axes of a bin all going to one cell, because a cell's centroid is the weighted
-//! mean of its bins' means and a bin's distortion is its mean's plus its spread.
+//! about the mean. For the hemisphere metric, Lloyd iterations on the bins minimise the same
+//! distortion as on the axes, up to the axes of a bin all going to one cell: a cell's centroid
+//! is the weighted mean of its bins' means, and a bin's distortion is its mean's plus its
+//! spread. For the axial metric the same holds to second order in a bin's size (its update,
+//! the principal axis of the cell's scatter, sees each bin as its mean direction).
 //!
-//! The trained codebook is then applied to every axis exactly: a bin whose axes are all nearer
-//! to one codevector than to any other (by its radius and the triangle inequality) gives them
-//! that cell, the rest are searched one by one. So the partition, the cell sizes and the motion
-//! chosen per cell are those of the codebook over all axes; only the codebook's training saw
-//! the summary.
+//! The trained codebook is then applied to every axis exactly: per bin, the codevectors its
+//! axes can be nearest to (within twice its radius of the nearest, by the triangle inequality),
+//! and each axis compared with those. So the partition, the cell sizes and the motion chosen
+//! per cell are those of the codebook over all axes; only the codebook's training saw the
+//! summary.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -43,7 +45,8 @@ const MIN_BINS_PER_CELL: usize = 4;
 pub(super) struct Summary {
     /// Each occupied bin's mean axis (for the axial metric normalised to a unit vector).
     pub(super) points: Vec<Vector3<f64>>,
-    /// How many axes each bin holds.
+    /// How many axes each bin holds (for the axial metric times the length of their mean,
+    /// see `on_grid`).
     pub(super) weights: Vec<f64>,
     /// The distortion of each bin's axes about its point.
     pub(super) spread: Vec<f64>,
@@ -85,8 +88,11 @@ impl Summary {
         per_cell: usize,
         metric: Metric,
     ) -> Option<Summary> {
-        let wanted = size.saturating_mul(per_cell.max(1));
-        if points.len() < wanted.saturating_mul(MIN_AXES_PER_BIN) {
+        let wanted = size.max(1).saturating_mul(per_cell.max(1));
+        // The bounds of `apply` hold for unit axes: anything else (which pre-selection never
+        // passes on) trains on the axes themselves.
+        let unit = |x: &Vector3<f64>| (x.norm_squared() - 1.0).abs() < 1e-6;
+        if points.len() < wanted.saturating_mul(MIN_AXES_PER_BIN) || !points.par_iter().all(unit) {
             return None;
         }
         // A hemisphere holds three of the six faces' area.
@@ -276,7 +282,7 @@ impl Summary {
         // Per bin, the codevectors its axes can be nearest to: any axis of the bin is within
         // r of its point (triangle inequality), so a codevector farther than the nearest by
         // more than 2r is nearer to none of them.
-        let offsets: Vec<u32>;
+        let offsets: Vec<usize>;
         let cells: Vec<u32>;
         {
             let lists: Vec<Vec<u32>> = self
@@ -284,16 +290,18 @@ impl Summary {
                 .par_iter()
                 .zip(&self.radius)
                 .map_init(Vec::new, |out, (centre, &r)| {
-                    searcher.candidates(centre, 2.0 * r, metric, out);
+                    // With room for rounding: the tree's distances and `euclidean`'s are
+                    // computed differently (and the axial one loses digits near zero).
+                    searcher.candidates(centre, 2.0 * r * (1.0 + 1e-9) + 1e-7, metric, out);
                     out.clone()
                 })
                 .collect();
             let mut starts = Vec::with_capacity(lists.len() + 1);
-            starts.push(0u32);
+            starts.push(0usize);
             let mut all = Vec::with_capacity(lists.iter().map(Vec::len).sum());
             for list in &lists {
                 all.extend_from_slice(list);
-                starts.push(all.len() as u32);
+                starts.push(all.len());
             }
             offsets = starts;
             cells = all;
@@ -305,7 +313,7 @@ impl Summary {
             .map(|(x, &b)| {
                 // Bins index the lists, and the lists hold cells of these codevectors.
                 let b = b as usize;
-                let list = &cells[offsets[b] as usize..offsets[b + 1] as usize];
+                let list = &cells[offsets[b]..offsets[b + 1]];
                 // In index order with a strict comparison: ties go to the lower index, as in
                 // a brute-force search.
                 let mut best = (0u32, f64::INFINITY);
@@ -314,6 +322,11 @@ impl Summary {
                     if d < best.1 {
                         best = (cell, d);
                     }
+                }
+                if list.is_empty() {
+                    // Not for unit axes and finite codevectors; brute force keeps it exact.
+                    let state = search(x, vectors, metric);
+                    best = (state.cell, state.upper);
                 }
                 (best.0, metric.distortion(best.1))
             })
@@ -411,10 +424,38 @@ mod tests {
         let axes: Vec<Vector3<f64>> = (0..5_000).map(|_| random_unit(&mut rng)).collect();
         let points = Metric::Hemisphere.prepare(&axes);
         assert!(Summary::new(&points, 100, 24, Metric::Hemisphere).is_none());
-        // A million axes in ten exact directions fill ten bins on any grid.
+        // 200,000 axes in ten exact directions fill ten bins on any grid.
         let directions: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
         let points: Vec<Vector3<f64>> = Metric::Hemisphere
             .prepare(&(0..200_000).map(|k| directions[k % 10]).collect::<Vec<_>>());
         assert!(Summary::new(&points, 100, 24, Metric::Hemisphere).is_none());
+        // One axis that is not a unit vector (a zero or NaN axis) and the bounds would not
+        // hold: the axes train as they are.
+        let mut points = Metric::Axial.prepare(
+            &(0..100_000)
+                .map(|_| random_unit(&mut rng))
+                .collect::<Vec<_>>(),
+        );
+        assert!(Summary::new(&points, 10, 24, Metric::Axial).is_some());
+        for odd in [Vector3::zeros(), Vector3::new(f64::NAN, 0.0, 0.0)] {
+            points[500] = odd;
+            assert!(Summary::new(&points, 10, 24, Metric::Axial).is_none());
+        }
+    }
+
+    #[test]
+    fn a_codebook_of_zero_is_one_codevector_as_without_the_summary() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let axes: Vec<Vector3<f64>> = (0..100_000).map(|_| random_unit(&mut rng)).collect();
+        let points = Metric::Hemisphere.prepare(&axes);
+        let codebook = lbg(
+            &points,
+            0,
+            Metric::Hemisphere,
+            &LbgConfig::default(),
+            &mut rng,
+        );
+        assert_eq!(codebook.vectors.len(), 1);
+        assert_eq!(codebook.assignment.len(), points.len());
     }
 }

@@ -174,19 +174,12 @@ pub fn lbg(
         let Some(summary) = summary else {
             return train(points, Weights(None), size, metric, config, rng);
         };
-        // Every stage on every bin (the coarse stages still stop at their own threshold):
-        // coarse stages on a strided sample of the bins (a lattice in grid order) ended up to
-        // 6 % above the paper's training on some seeds.
-        let every_bin = LbgConfig {
-            coarse_points_per_cell: None,
-            ..*config
-        };
         let trained = train(
             &summary.points,
             Weights(Some((&summary.weights, &summary.spread))),
             size,
             metric,
-            &every_bin,
+            config,
             rng,
         );
         let (assignment, distances) = summary.apply(points, &trained.vectors, metric);
@@ -209,12 +202,15 @@ fn train(
 ) -> Codebook {
     let size = size.min(points.len()).max(1);
     let mut vectors = vec![centroid_of_all(points, weights, metric)];
-    // The points the current stage trains on: all of them, or every `stride`-th (with their
-    // weights).
+    // The points the current stage trains on: all of them, or every `stride`-th. Weighted
+    // points are a summary already and train every stage on all of them (the coarse stages
+    // still stop at their own threshold): coarse stages on a strided sample of the bins (a
+    // lattice in grid order) ended up to 6 % above the paper's training on some seeds.
+    let per_cell = config
+        .coarse_points_per_cell
+        .filter(|_| weights.0.is_none());
     let mut stride = 1;
     let mut sample: Vec<Vector3<f64>> = Vec::new();
-    let mut sample_weights: Vec<f64> = Vec::new();
-    let mut sample_spread: Vec<f64> = Vec::new();
     let mut states = full_search(points, &vectors, metric);
     let mut iterations = 0;
     // The last stage's neighbour lists, still valid for its final codebook.
@@ -222,7 +218,7 @@ fn train(
     while vectors.len() < size && !points.is_empty() {
         let split_count = vectors.len().min(size - vectors.len());
         let target = vectors.len() + split_count;
-        let wanted = match config.coarse_points_per_cell {
+        let wanted = match per_cell {
             Some(per_cell) if target < size => (points.len() / (target * per_cell.max(1))).max(1),
             _ => 1,
         };
@@ -231,22 +227,14 @@ fn train(
             stride = wanted;
             if stride > 1 {
                 sample = points.iter().step_by(stride).copied().collect();
-                if let Weights(Some((w, spread))) = weights {
-                    sample_weights = w.iter().step_by(stride).copied().collect();
-                    sample_spread = spread.iter().step_by(stride).copied().collect();
-                }
             }
             let working = if stride > 1 { &sample[..] } else { points };
             let searcher = Searcher::new(&vectors, metric, lists.take());
             states = search_from(working, stride, &previous, &searcher, metric);
         }
-        let (working, working_weights) = if stride > 1 {
-            let w = weights.0.map(|_| (&sample_weights[..], &sample_spread[..]));
-            (&sample[..], Weights(w))
-        } else {
-            (points, weights)
-        };
-        let cell_distortion = cell_sums(&states, working_weights, vectors.len(), metric);
+        // Weighted points never train on a sample (above).
+        let working = if stride > 1 { &sample[..] } else { points };
+        let cell_distortion = cell_sums(&states, weights, vectors.len(), metric);
         let mut order: Vec<usize> = (0..vectors.len()).collect();
         order.sort_by(|&a, &b| {
             cell_distortion[b]
@@ -270,14 +258,8 @@ fn train(
             vectors.push(minus);
         }
         let searcher = Searcher::new(&vectors, metric, None);
-        let mut tally = searcher.reassign_split(
-            working,
-            working_weights,
-            &twins,
-            displacement,
-            metric,
-            &mut states,
-        );
+        let mut tally =
+            searcher.reassign_split(working, weights, &twins, displacement, metric, &mut states);
         let mut neighbours = searcher.into_neighbours();
         let threshold = match config.coarse_threshold {
             Some(coarse) if target < size => coarse.max(config.threshold),
@@ -306,7 +288,7 @@ fn train(
             let previous_lists = neighbours.take();
             (neighbours, tally) = reassign(
                 working,
-                working_weights,
+                weights,
                 &vectors,
                 metric,
                 &moved,

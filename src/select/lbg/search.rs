@@ -472,14 +472,7 @@ impl<'a> Searcher<'a> {
     /// Every cell whose codevector is within `reach` of the nearest one's distance from `x`
     /// (`d <= d_nearest + reach`), in index order: for any point within `reach / 2` of `x`,
     /// its nearest codevector (ties to the lower index) is among them.
-    pub(super) fn candidates(
-        &self,
-        x: &Vector3<f64>,
-        reach: f64,
-        metric: Metric,
-        out: &mut Vec<u32>,
-    ) {
-        out.clear();
+    pub(super) fn candidates(&self, x: &Vector3<f64>, reach: f64, metric: Metric) -> Vec<u32> {
         let vectors = self.vectors();
         let tree = match self {
             Searcher::Brute(_) => None,
@@ -513,27 +506,21 @@ impl<'a> Searcher<'a> {
                         .last()
                         .is_some_and(|item| item.distance.max(0.0).sqrt() > limit);
                 if complete {
-                    out.extend(
-                        found
-                            .iter()
-                            .filter(|item| item.distance.max(0.0).sqrt() <= limit)
-                            .map(|item| (item.item as usize % k) as u32),
-                    );
-                    out.sort_unstable();
-                    out.dedup();
-                    return;
+                    let mut cells: Vec<u32> = found
+                        .iter()
+                        .filter(|item| item.distance.max(0.0).sqrt() <= limit)
+                        .map(|item| (item.item as usize % k) as u32)
+                        .collect();
+                    cells.sort_unstable();
+                    cells.dedup();
+                    return cells;
                 }
             }
         }
-        let distances: Vec<f64> = vectors.iter().map(|c| metric.euclidean(x, c)).collect();
-        let nearest = distances.iter().copied().fold(f64::INFINITY, f64::min);
-        out.extend(
-            distances
-                .iter()
-                .enumerate()
-                .filter(|(_, d)| **d <= nearest + reach)
-                .map(|(cell, _)| cell as u32),
-        );
+        let limit = search(x, vectors, metric).upper + reach;
+        (0..k as u32)
+            .filter(|&cell| metric.euclidean(x, &vectors[cell as usize]) <= limit)
+            .collect()
     }
 
     pub(super) fn search(&self, x: &Vector3<f64>, metric: Metric) -> PointState {

@@ -282,38 +282,21 @@ impl Summary {
         // Per bin, the codevectors its axes can be nearest to: any axis of the bin is within
         // r of its point (triangle inequality), so a codevector farther than the nearest by
         // more than 2r is nearer to none of them.
-        let offsets: Vec<usize>;
-        let cells: Vec<u32>;
-        {
-            let lists: Vec<Vec<u32>> = self
-                .points
-                .par_iter()
-                .zip(&self.radius)
-                .map_init(Vec::new, |out, (centre, &r)| {
-                    // With room for rounding: the tree's distances and `euclidean`'s are
-                    // computed differently (and the axial one loses digits near zero).
-                    searcher.candidates(centre, 2.0 * r * (1.0 + 1e-9) + 1e-7, metric, out);
-                    out.clone()
-                })
-                .collect();
-            let mut starts = Vec::with_capacity(lists.len() + 1);
-            starts.push(0usize);
-            let mut all = Vec::with_capacity(lists.iter().map(Vec::len).sum());
-            for list in &lists {
-                all.extend_from_slice(list);
-                starts.push(all.len());
-            }
-            offsets = starts;
-            cells = all;
-        }
+        let lists: Vec<Vec<u32>> = self
+            .points
+            .par_iter()
+            .zip(&self.radius)
+            // With room for rounding: the tree's distances and `euclidean`'s are computed
+            // differently (and the axial one loses digits near zero).
+            .map(|(centre, &r)| searcher.candidates(centre, 2.0 * r * (1.0 + 1e-9) + 1e-7, metric))
+            .collect();
         points
             .par_iter()
             .zip(&self.bin_of)
             .with_min_len(8192)
             .map(|(x, &b)| {
                 // Bins index the lists, and the lists hold cells of these codevectors.
-                let b = b as usize;
-                let list = &cells[offsets[b]..offsets[b + 1]];
+                let list = &lists[b as usize];
                 // In index order with a strict comparison: ties go to the lower index, as in
                 // a brute-force search.
                 let mut best = (0u32, f64::INFINITY);

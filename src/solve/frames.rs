@@ -12,11 +12,8 @@
 //! not on which motions the selection's seed happened to pick; and each frame's error counts
 //! once, which is what the bootstrap's resampling needs (see [`crate::uncertainty`]).
 
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::storage::Owned;
-use nalgebra::{
-    DVector, Dyn, Isometry3, OMatrix, SMatrix, SVector, Translation3, U12, UnitQuaternion, Vector3,
-};
+use nalgebra::{Isometry3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::pose::Frames;
@@ -160,10 +157,11 @@ impl Problem<'_> {
         (part(&self.x0, 0), part(&self.c0, 6))
     }
 
-    fn residual_vector(&self, p: &SVector<f64, 12>) -> DVector<f64> {
+    #[cfg(test)]
+    fn residual_vector(&self, p: &SVector<f64, 12>) -> nalgebra::DVector<f64> {
         let (x, c) = self.transforms(p);
         let n = self.frames.len();
-        let mut out = DVector::zeros(6 * n);
+        let mut out = nalgebra::DVector::zeros(6 * n);
         for (k, ((r, t), w)) in frame_residuals(self.frames, &x, &c)
             .zip(self.weights)
             .enumerate()
@@ -178,39 +176,8 @@ impl Problem<'_> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, U12> for Problem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, U12>;
-    type ParameterStorage = Owned<f64, U12>;
-
-    fn set_params(&mut self, p: &SVector<f64, 12>) {
-        self.params = *p;
-    }
-
-    fn params(&self) -> SVector<f64, 12> {
-        self.params
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let r = self.residual_vector(&self.params);
-        r.iter().all(|v| v.is_finite()).then_some(r)
-    }
-
-    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, U12>> {
-        let rows = 6 * self.frames.len();
-        let mut jacobian =
-            OMatrix::<f64, Dyn, U12>::zeros_generic(Dyn(rows), nalgebra::Const::<12>);
-        let mut finite = true;
-        self.for_each_block(&self.params, |k, block, _| {
-            finite &= block.iter().all(|v| v.is_finite());
-            jacobian.fixed_view_mut::<6, 12>(6 * k, 0).copy_from(block);
-        });
-        finite.then_some(jacobian)
-    }
-}
-
 impl Problem<'_> {
-    /// Each frame's rows of the Jacobian and of the residuals at `p`, in frame order.
+    /// The rows of the Jacobian and of the residuals at `p` of each frame in `range`, in frame order.
     ///
     /// Analytic, to first order in the residual (the inverse Jacobians of SO(3)'s logarithm
     /// taken as the identity, which near the fit they are): with D = C⁻¹ H X E, a rotation δθ
@@ -221,6 +188,7 @@ impl Problem<'_> {
     fn for_each_block(
         &self,
         p: &SVector<f64, 12>,
+        range: std::ops::Range<usize>,
         mut visit: impl FnMut(usize, &SMatrix<f64, 6, 12>, &SVector<f64, 6>),
     ) {
         let (x, c) = self.transforms(p);
@@ -228,6 +196,7 @@ impl Problem<'_> {
         let r_x = x.rotation.to_rotation_matrix().into_inner();
         let s = self.translation_scale;
         let mut block = SMatrix::<f64, 6, 12>::zeros();
+        let skip = range.start;
         for (k, ((h, e), w)) in self
             .frames
             .base_from_gripper
@@ -235,6 +204,8 @@ impl Problem<'_> {
             .zip(&self.frames.camera_from_target)
             .zip(self.weights)
             .enumerate()
+            .skip(skip)
+            .take(range.len())
         {
             let d = c.inv_mul(&(h * x * e));
             let r_e = e.rotation.to_rotation_matrix().into_inner();
@@ -270,6 +241,10 @@ impl Problem<'_> {
     }
 }
 
+/// Frames per task of the sums over frames; a fixed size, so that the sums are added in the
+/// same order, and come out the same, on any number of threads.
+const FRAMES_PER_TASK: usize = 128;
+
 impl Problem<'_> {
     /// The normal equations JᵀJ and Jᵀr at `p`, accumulated frame by frame (no 6n × 12 matrix
     /// is built), with the sum of squared residuals.
@@ -277,28 +252,54 @@ impl Problem<'_> {
         &self,
         p: &SVector<f64, 12>,
     ) -> (SMatrix<f64, 12, 12>, SVector<f64, 12>, f64) {
-        let mut normal = SMatrix::<f64, 12, 12>::zeros();
-        let mut gradient = SVector::<f64, 12>::zeros();
-        let mut squares = 0.0;
-        self.for_each_block(p, |_, block, residual| {
-            normal += block.transpose() * block;
-            gradient += block.transpose() * residual;
-            squares += residual.norm_squared();
-        });
-        (normal, gradient, squares)
+        let tasks = self.frames.len().div_ceil(FRAMES_PER_TASK);
+        let parts: Vec<(SMatrix<f64, 12, 12>, SVector<f64, 12>, f64)> = (0..tasks)
+            .into_par_iter()
+            .map(|t| {
+                let mut normal = SMatrix::<f64, 12, 12>::zeros();
+                let mut gradient = SVector::<f64, 12>::zeros();
+                let mut squares = 0.0;
+                let range = t * FRAMES_PER_TASK..((t + 1) * FRAMES_PER_TASK).min(self.frames.len());
+                self.for_each_block(p, range, |_, block, residual| {
+                    normal += block.transpose() * block;
+                    gradient += block.transpose() * residual;
+                    squares += residual.norm_squared();
+                });
+                (normal, gradient, squares)
+            })
+            .collect();
+        parts.into_iter().fold(
+            (SMatrix::zeros(), SVector::zeros(), 0.0),
+            |(n, g, s), (pn, pg, ps)| (n + pn, g + pg, s + ps),
+        )
     }
 }
 
 /// The weighted sum of squared normalised residuals, without building them.
 fn cost(problem: &Problem<'_>, p: &SVector<f64, 12>) -> f64 {
     let (x, c) = problem.transforms(p);
-    frame_residuals(problem.frames, &x, &c)
-        .zip(problem.weights)
-        .map(|((r, t), w)| {
-            w * (r.norm_squared() / problem.rotation_scale.powi(2)
-                + t.norm_squared() / problem.translation_scale.powi(2))
+    let (h, e) = (
+        &problem.frames.base_from_gripper,
+        &problem.frames.camera_from_target,
+    );
+    let n = h.len().min(e.len()).min(problem.weights.len());
+    let parts: Vec<f64> = (0..n.div_ceil(FRAMES_PER_TASK))
+        .into_par_iter()
+        .map(|t| {
+            let range = t * FRAMES_PER_TASK..((t + 1) * FRAMES_PER_TASK).min(n);
+            h[range.clone()]
+                .iter()
+                .zip(&e[range.clone()])
+                .zip(&problem.weights[range])
+                .map(|((h, e), w)| {
+                    let (r, t) = frame_residual(h, e, &x, &c);
+                    w * (r.norm_squared() / problem.rotation_scale.powi(2)
+                        + t.norm_squared() / problem.translation_scale.powi(2))
+                })
+                .sum::<f64>()
         })
-        .sum()
+        .collect();
+    parts.into_iter().sum()
 }
 
 /// Fits X and C over every frame, starting from `start` (X from the selection's solver).
@@ -433,10 +434,7 @@ fn weighted_fit(
     };
     let before = cost(&problem, &SVector::zeros());
     let (problem, evaluations) = match minimiser {
-        Minimiser::LevenbergMarquardt => {
-            let (problem, report) = LevenbergMarquardt::new().minimize(problem);
-            (problem, report.number_of_evaluations)
-        }
+        Minimiser::LevenbergMarquardt => levenberg_marquardt(problem, before),
         Minimiser::GaussNewton => gauss_newton(problem, before),
     };
     let fitted = if cost(&problem, &problem.params) <= before {
@@ -445,6 +443,75 @@ fn weighted_fit(
         start
     };
     (fitted, evaluations)
+}
+
+/// Steps of a Levenberg-Marquardt round, at most (from a selection's X a round takes three to
+/// five).
+const MARQUARDT_STEPS: usize = 100;
+/// The first damping, relative to JᵀJ's diagonal.
+const MARQUARDT_DAMPING: f64 = 1e-3;
+
+/// Levenberg-Marquardt on the normal equations (Nielsen's damping update, Marquardt's diagonal
+/// scaling). With twelve parameters, JᵀJ (12 × 12) built frame by frame is far cheaper than
+/// the QR factorisation of the 6n × 12 Jacobian that the `levenberg-marquardt` crate does at
+/// every step: at 270 frames a fit took 28 ms with it. The residuals are divided by their
+/// scales and the parameters are scaled corrections, so squaring JᵀJ's condition costs
+/// nothing measurable (noise-free frames still give X to 1e-9).
+fn levenberg_marquardt(mut problem: Problem<'_>, mut current: f64) -> (Problem<'_>, usize) {
+    let finite = |normal: &SMatrix<f64, 12, 12>, gradient: &SVector<f64, 12>| {
+        normal.iter().all(|v| v.is_finite()) && gradient.iter().all(|v| v.is_finite())
+    };
+    let (mut normal, mut gradient, _) = problem.normal_equations(&problem.params);
+    let mut evaluations = 1;
+    if !finite(&normal, &gradient) {
+        return (problem, evaluations);
+    }
+    let mut damping = MARQUARDT_DAMPING;
+    let mut growth = 2.0;
+    for _ in 0..MARQUARDT_STEPS {
+        if !(current > 0.0 && damping.is_finite() && damping > 0.0) {
+            break;
+        }
+        let mut damped = normal;
+        for k in 0..12 {
+            // A parameter no frame constrains keeps a floor, so the system stays definite.
+            damped[(k, k)] += damping * normal[(k, k)].max(1e-12);
+        }
+        let Some(factor) = damped.cholesky() else {
+            damping *= growth;
+            growth *= 2.0;
+            continue;
+        };
+        let step = factor.solve(&-gradient);
+        if step.norm() <= 1e-12 * (1.0 + problem.params.norm()) {
+            break;
+        }
+        let trial = problem.params + step;
+        let trial_cost = cost(&problem, &trial);
+        evaluations += 1;
+        // The decrease the linear model predicts: -2 δ·g - δᵀ JᵀJ δ.
+        let predicted = -2.0 * step.dot(&gradient) - step.dot(&(normal * step));
+        let ratio = (current - trial_cost) / predicted;
+        if !(trial_cost.is_finite() && trial_cost < current && ratio > 0.0) {
+            damping *= growth;
+            growth *= 2.0;
+            continue;
+        }
+        let settled = current - trial_cost <= 1e-12 * current;
+        problem.params = trial;
+        current = trial_cost;
+        if settled {
+            break;
+        }
+        (normal, gradient, _) = problem.normal_equations(&problem.params);
+        evaluations += 1;
+        if !finite(&normal, &gradient) {
+            break;
+        }
+        damping *= (1.0 - (2.0 * ratio - 1.0).powi(3)).max(1.0 / 3.0);
+        growth = 2.0;
+    }
+    (problem, evaluations)
 }
 
 /// Damped Gauss-Newton: each step solved from the normal equations and taken only as far as it
@@ -613,7 +680,10 @@ mod tests {
             );
         let mut problem = problem_at(&s.frames, &weights, start);
         problem.params = SVector::from_iterator((0..12).map(|k| 1e-3 * (k as f64 - 5.5)));
-        let analytic = problem.jacobian().unwrap();
+        let mut analytic = nalgebra::DMatrix::<f64>::zeros(6 * 40, 12);
+        problem.for_each_block(&problem.params, 0..40, |k, block, _| {
+            analytic.fixed_view_mut::<6, 12>(6 * k, 0).copy_from(block);
+        });
         const STEP: f64 = 1e-6;
         for column in 0..12 {
             let (mut plus, mut minus) = (problem.params, problem.params);
@@ -650,5 +720,55 @@ mod tests {
         assert!((fit.x.translation.vector - s.x.translation.vector).norm() < 1e-9 * 100.0);
         assert!((fit.constant.translation.vector - s.constant.translation.vector).norm() < 1e-7);
         assert_eq!(fit.inliers, 30);
+    }
+
+    #[test]
+    fn the_fit_converges_in_few_steps_and_the_same_on_any_number_of_threads() {
+        let s = synthesize(&SynthConfig {
+            frames: 300,
+            eye_rotation_noise_deg: 0.5,
+            eye_translation_noise: 3.0,
+            outlier_fraction: 0.03,
+            ..SynthConfig::default()
+        });
+        let start = s.x
+            * Isometry3::from_parts(
+                Translation3::new(4.0, -2.0, 3.0),
+                UnitQuaternion::from_scaled_axis(Vector3::new(0.02, -0.03, 0.01)),
+            );
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| fit_frames(&s.frames, &start).unwrap())
+        };
+        let (one, three) = (on(1), on(3));
+        assert_eq!(one.x, three.x);
+        assert_eq!(one.evaluations, three.evaluations);
+        // Measured: 26 (normal equations and costs, three rounds of about four steps each).
+        assert!(one.evaluations <= 40, "{} evaluations", one.evaluations);
+        // With the weights and scales fixed, the minimiser reaches the same optimum from the
+        // truth as from the start far off: it, not the start, decides where a round ends.
+        let c = fit_constant(&s.frames, &s.x).unwrap();
+        let scales = scales(&s.frames, &s.x, &c);
+        let weights = cauchy_weights(&s.frames, &s.x, &c, scales);
+        let round = |x: Isometry3<f64>| {
+            let c = fit_constant(&s.frames, &x).unwrap();
+            let ((x, _), _) = weighted_fit(
+                &s.frames,
+                &weights,
+                (x, c),
+                scales,
+                Minimiser::LevenbergMarquardt,
+            );
+            x
+        };
+        let (far, near) = (round(start), round(s.x));
+        assert!(far.rotation.angle_to(&near.rotation) < 1e-9);
+        assert!((far.translation.vector - near.translation.vector).norm() < 1e-7);
+        // Measured 0.27° and 1.4 against the truth (0.5° and 3 of noise per frame, 3 % outliers).
+        assert!(one.x.rotation.angle_to(&s.x.rotation).to_degrees() < 0.5);
+        assert!((one.x.translation.vector - s.x.translation.vector).norm() < 3.0);
     }
 }

@@ -18,13 +18,13 @@
 //! two standard errors of it) is part of the result.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::{Config, TimeOffset};
 use crate::error::{Error, Result};
 use crate::motion::MotionPair;
 use crate::pose::{Conventions, Pairing, PoseStream, pair_streams};
-use crate::solve::{Solver, solve};
 
 /// What alignment found.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -117,10 +117,14 @@ fn period(poses: &[(f64, Isometry3<f64>)]) -> f64 {
     *d.select_nth_unstable_by(middle, f64::total_cmp).1
 }
 
-/// The pose interpolated at t (lerp, slerp), `None` outside the samples or across a gap longer
-/// than `max_step`.
-fn pose_at(poses: &[(f64, Isometry3<f64>)], t: f64, max_step: f64) -> Option<Isometry3<f64>> {
-    let after = poses.partition_point(|h| h.0 < t);
+/// The pose interpolated at t (lerp, slerp) from the samples around it, `after` being the first
+/// sample at or after t; `None` outside the samples or across a gap longer than `max_step`.
+fn interpolate(
+    poses: &[(f64, Isometry3<f64>)],
+    after: usize,
+    t: f64,
+    max_step: f64,
+) -> Option<Isometry3<f64>> {
     let (t1, p1) = *poses.get(after)?;
     if after == 0 {
         return (t1 == t).then_some(p1);
@@ -141,6 +145,31 @@ fn pose_at(poses: &[(f64, Isometry3<f64>)], t: f64, max_step: f64) -> Option<Iso
     ))
 }
 
+/// Interpolated poses at times that mostly increase: the bracketing sample is walked to from
+/// the last one instead of searched for, which the offset scan's millions of lookups need.
+struct Walk<'a> {
+    poses: &'a [(f64, Isometry3<f64>)],
+    after: usize,
+}
+
+impl Walk<'_> {
+    fn at(&mut self, t: f64, max_step: f64) -> Option<Isometry3<f64>> {
+        // Times that went back (which sorted grids never do) are searched for.
+        if self
+            .after
+            .checked_sub(1)
+            .and_then(|k| self.poses.get(k))
+            .is_some_and(|h| h.0 >= t)
+        {
+            self.after = self.poses.partition_point(|h| h.0 < t);
+        }
+        while self.poses.get(self.after).is_some_and(|h| h.0 < t) {
+            self.after += 1;
+        }
+        interpolate(self.poses, self.after, t, max_step)
+    }
+}
+
 /// Angular speed (rad/s) on `grid`, each from the poses `window` apart around the grid time:
 /// a derivative over a long baseline, so that pose jitter averages out.
 fn smoothed_speed(
@@ -149,11 +178,13 @@ fn smoothed_speed(
     window: f64,
     max_step: f64,
 ) -> Vec<Option<f64>> {
+    let (mut early, mut late) = (Walk { poses, after: 0 }, Walk { poses, after: 0 });
     grid.iter()
         .map(|&t| {
-            let a = pose_at(poses, t - 0.5 * window, max_step)?;
-            let b = pose_at(poses, t + 0.5 * window, max_step)?;
-            Some(a.rotation.angle_to(&b.rotation) / window)
+            // Both walks advance on every grid time: a missing pose must not stall either.
+            let a = early.at(t - 0.5 * window, max_step);
+            let b = late.at(t + 0.5 * window, max_step);
+            Some(a?.rotation.angle_to(&b?.rotation) / window)
         })
         .collect()
 }
@@ -210,12 +241,15 @@ fn correlation_peak(
     };
     let scan = |from: f64, to: f64, by: f64| -> Option<(f64, f64)> {
         let steps = ((to - from) / by).round() as i64;
-        (0..=steps)
+        // The lags on every core, the peak picked in order (the last of equal ones, as before).
+        let lags: Vec<(f64, f64)> = (0..=steps)
+            .into_par_iter()
             .filter_map(|k| {
                 let lag = from + k as f64 * by;
                 Some((lag, at(lag)?))
             })
-            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .collect();
+        lags.into_iter().max_by(|a, b| a.1.total_cmp(&b.1))
     };
     let (coarse, _) = scan(-max_offset_s, max_offset_s, 5e-3)?;
     scan(coarse - 5e-3, coarse + 5e-3, 5e-4)
@@ -241,28 +275,40 @@ fn motion_pairs(eye: &[(f64, Isometry3<f64>)]) -> Vec<(usize, usize)> {
     pairs
 }
 
-/// The motions (i, j) with the hand interpolated at the eye times plus `offset`, in the
-/// pipeline's conventions; pairs without a hand pose are skipped.
-fn motions_at(
+/// Each eye pose with the hand pose interpolated at its time plus `offset`, both in the
+/// pipeline's conventions; `None` where the hand stream has no pose (before or after it, or
+/// across a gap: that pose would be made up). Computed once per offset: the residual's frames
+/// and its motions (each pose in up to five) share them.
+fn paired_at(
     hand: &Timed,
     eye: &[(f64, Isometry3<f64>)],
-    pairs: &[(usize, usize)],
     offset: f64,
     conventions: &Conventions,
-) -> Vec<MotionPair> {
-    let frame = |k: usize| -> Option<(Isometry3<f64>, Isometry3<f64>)> {
-        let (t, e) = eye.get(k)?;
-        // Not across a gap in the hand stream: that pose would be made up.
-        let h = pose_at(&hand.poses, t + offset, hand.max_step)?;
-        Some((
-            conventions.hand_to_internal(h),
-            conventions.eye_to_internal(*e),
-        ))
+) -> Vec<Option<(Isometry3<f64>, Isometry3<f64>)>> {
+    let mut walk = Walk {
+        poses: &hand.poses,
+        after: 0,
     };
+    eye.iter()
+        .map(|(t, e)| {
+            let h = walk.at(t + offset, hand.max_step)?;
+            Some((
+                conventions.hand_to_internal(h),
+                conventions.eye_to_internal(*e),
+            ))
+        })
+        .collect()
+}
+
+/// The motions (i, j) of the paired poses; pairs without a hand pose are skipped.
+fn motions_at(
+    paired: &[Option<(Isometry3<f64>, Isometry3<f64>)>],
+    pairs: &[(usize, usize)],
+) -> Vec<MotionPair> {
     pairs
         .iter()
         .filter_map(|&(i, j)| {
-            let ((hi, ei), (hj, ej)) = (frame(i)?, frame(j)?);
+            let ((hi, ei), (hj, ej)) = ((*paired.get(i)?)?, (*paired.get(j)?)?);
             Some(MotionPair {
                 frames: (i as u32, j as u32),
                 gripper_j_from_gripper_i: hj.inv_mul(&hi),
@@ -287,22 +333,18 @@ fn residual(
     offset: f64,
     conventions: &Conventions,
 ) -> Option<(f64, f64)> {
-    let frames: Vec<(UnitQuaternion<f64>, UnitQuaternion<f64>)> = eye
+    let paired = paired_at(hand, eye, offset, conventions);
+    let frames: Vec<(UnitQuaternion<f64>, UnitQuaternion<f64>)> = paired
         .iter()
-        .filter_map(|(t, e)| {
-            let h = pose_at(&hand.poses, t + offset, hand.max_step)?;
-            Some((
-                conventions.hand_to_internal(h).rotation,
-                conventions.eye_to_internal(*e).rotation,
-            ))
-        })
+        .flatten()
+        .map(|(h, e)| (h.rotation, e.rotation))
         .collect();
     // Offsets that leave most of the recording without a hand pose are not comparable.
     if frames.len() * 2 < eye.len() || frames.len() < 10 {
         return None;
     }
-    let motions = motions_at(hand, eye, pairs, offset, conventions);
-    let mut x = solve(Solver::Park, &motions).ok()?.rotation;
+    let motions = motions_at(&paired, pairs);
+    let mut x = crate::solve::park_rotation(&motions).ok()?;
     let mut c = UnitQuaternion::identity();
     for _ in 0..4 {
         c = crate::solve::mean_rotation(frames.iter().map(|(h, e)| h * x * e))?;
@@ -386,7 +428,9 @@ pub fn estimate_offset(
     let mut best: Option<(f64, f64, Conventions)> = None;
     let mut scans = Vec::new();
     for conventions in readings {
+        // On every core: the offsets are independent, and the results come in order.
         let curve: Vec<(f64, f64, f64)> = (-steps..=steps)
+            .into_par_iter()
             .filter_map(|k| {
                 let offset = k as f64 * SCAN_STEP_S;
                 let (mean, error) =
@@ -410,90 +454,108 @@ pub fn estimate_offset(
     let Some((_, curve)) = scans.iter().find(|(c, _)| *c == conventions) else {
         return Err(fail("the scan lost its own reading"));
     };
-    let at = |offset: f64| residual(&hand_timed, &eye_poses, &all_pairs, offset, &conventions);
-    let cost = |offset: f64| at(offset).map_or(f64::INFINITY, |(m, _)| m);
-    let offset = golden_section(
-        (coarse - 1.5 * SCAN_STEP_S).max(-max_offset_s),
-        (coarse + 1.5 * SCAN_STEP_S).min(max_offset_s),
-        cost,
+    // The angular speeds' correlation is a second opinion, independent of the residual's
+    // minimum: both at once.
+    let (peak, refined) = rayon::join(
+        || correlation_peak(&hand_poses, &eye_poses, max_offset_s),
+        || -> Result<_> {
+            let at =
+                |offset: f64| residual(&hand_timed, &eye_poses, &all_pairs, offset, &conventions);
+            let cost = |offset: f64| at(offset).map_or(f64::INFINITY, |(m, _)| m);
+            let offset = golden_section(
+                (coarse - 1.5 * SCAN_STEP_S).max(-max_offset_s),
+                (coarse + 1.5 * SCAN_STEP_S).min(max_offset_s),
+                cost,
+            );
+            let Some((minimum, error)) = at(offset) else {
+                return Err(fail("X cannot be solved at the residual's minimum"));
+            };
+            // Sharpness: the largest rise over the window, in standard errors (both of the
+            // scan's own motions), and the offsets within two standard errors of the minimum.
+            let (scan_low, scan_error) = curve
+                .iter()
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map_or((minimum, error), |&(_, m, e)| (m, e));
+            let rise = curve
+                .iter()
+                .map(|(_, m, _)| m - scan_low)
+                .fold(0.0f64, f64::max);
+            let scan_error = scan_error.max(1e-12);
+            let error = error.max(1e-12);
+            let at_edge = (offset.abs() - max_offset_s).abs() < 2.0 * SCAN_STEP_S;
+            if rise < CLEAR_RISE * scan_error || at_edge {
+                return Err(fail(&format!(
+                    "the calibration residual has no clear minimum within ±{max_offset_s} s (it varies \
+                 by {:.3}° RMS at most, {:.1} standard errors{}): the streams may not record the same \
+                 motion, or the offset lies outside the range",
+                    ((scan_low + rise).sqrt() - scan_low.sqrt()).to_degrees(),
+                    rise / scan_error,
+                    if at_edge {
+                        ", and is lowest at the edge of the range"
+                    } else {
+                        ""
+                    }
+                )));
+            }
+            let within = |o: f64| cost(o) <= minimum + 2.0 * error;
+            // Outwards in the scan's steps to the first offset outside, then bisection.
+            let bound = |direction: f64| {
+                let mut inside = offset;
+                let mut outside = None;
+                for k in 1..=steps.saturating_mul(2) {
+                    let o = offset + direction * k as f64 * SCAN_STEP_S;
+                    if o.abs() > max_offset_s {
+                        break;
+                    }
+                    if within(o) {
+                        inside = o;
+                    } else {
+                        outside = Some(o);
+                        break;
+                    }
+                }
+                let Some(mut outside) = outside else {
+                    return inside;
+                };
+                for _ in 0..8 {
+                    let middle = 0.5 * (inside + outside);
+                    if within(middle) {
+                        inside = middle;
+                    } else {
+                        outside = middle;
+                    }
+                }
+                inside
+            };
+            let (below, above) = rayon::join(|| bound(-1.0), || bound(1.0));
+            let interval_s = [below, above];
+            // A parabola r = a + b d + c d² through the residuals within 20 ms of the minimum.
+            let samples: Vec<(f64, f64)> = (-4..=4)
+                .into_par_iter()
+                .filter_map(|k| {
+                    let d = k as f64 * 5e-3;
+                    let r = cost(offset + d);
+                    r.is_finite().then_some((d, r.sqrt().to_degrees()))
+                })
+                .collect();
+            let curvature_deg_per_s2 = parabola_curvature(&samples);
+            Ok((
+                offset,
+                interval_s,
+                curvature_deg_per_s2,
+                minimum,
+                error,
+                cost(0.0),
+            ))
+        },
     );
-    let Some((minimum, error)) = at(offset) else {
-        return Err(fail("X cannot be solved at the residual's minimum"));
-    };
-    // Sharpness: the largest rise over the window, in standard errors (both of the scan's own
-    // motions), and the offsets within two standard errors of the minimum.
-    let (scan_low, scan_error) = curve
-        .iter()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or((minimum, error), |&(_, m, e)| (m, e));
-    let rise = curve
-        .iter()
-        .map(|(_, m, _)| m - scan_low)
-        .fold(0.0f64, f64::max);
-    let scan_error = scan_error.max(1e-12);
-    let error = error.max(1e-12);
-    let at_edge = (offset.abs() - max_offset_s).abs() < 2.0 * SCAN_STEP_S;
-    if rise < CLEAR_RISE * scan_error || at_edge {
-        return Err(fail(&format!(
-            "the calibration residual has no clear minimum within ±{max_offset_s} s (it varies \
-             by {:.3}° RMS at most, {:.1} standard errors{}): the streams may not record the same \
-             motion, or the offset lies outside the range",
-            ((scan_low + rise).sqrt() - scan_low.sqrt()).to_degrees(),
-            rise / scan_error,
-            if at_edge {
-                ", and is lowest at the edge of the range"
-            } else {
-                ""
-            }
-        )));
-    }
-    let within = |o: f64| cost(o) <= minimum + 2.0 * error;
-    // Outwards in the scan's steps to the first offset outside, then bisection.
-    let bound = |direction: f64| {
-        let mut inside = offset;
-        let mut outside = None;
-        for k in 1..=steps.saturating_mul(2) {
-            let o = offset + direction * k as f64 * SCAN_STEP_S;
-            if o.abs() > max_offset_s {
-                break;
-            }
-            if within(o) {
-                inside = o;
-            } else {
-                outside = Some(o);
-                break;
-            }
-        }
-        let Some(mut outside) = outside else {
-            return inside;
-        };
-        for _ in 0..8 {
-            let middle = 0.5 * (inside + outside);
-            if within(middle) {
-                inside = middle;
-            } else {
-                outside = middle;
-            }
-        }
-        inside
-    };
-    let interval_s = [bound(-1.0), bound(1.0)];
-    // A parabola r = a + b d + c d² through the residuals within 20 ms of the minimum.
-    let samples: Vec<(f64, f64)> = (-4..=4)
-        .filter_map(|k| {
-            let d = k as f64 * 5e-3;
-            let r = cost(offset + d);
-            r.is_finite().then_some((d, r.sqrt().to_degrees()))
-        })
-        .collect();
-    let curvature_deg_per_s2 = parabola_curvature(&samples);
-    let peak = correlation_peak(&hand_poses, &eye_poses, max_offset_s);
+    let (offset, interval_s, curvature_deg_per_s2, minimum, error, at_zero) = refined?;
     Ok(TimeAlignment {
         offset_s: offset,
         interval_s,
         curvature_deg_per_s2,
         residual_deg: minimum.sqrt().to_degrees(),
-        residual_at_zero_deg: cost(0.0).sqrt().to_degrees(),
+        residual_at_zero_deg: at_zero.sqrt().to_degrees(),
         residual_error_deg: (0.5 * error / minimum.sqrt().max(1e-12)).to_degrees(),
         correlation_offset_s: peak.map(|p| p.0),
         correlation: peak.map_or(f64::NAN, |p| p.1),
@@ -518,4 +580,48 @@ fn parabola_curvature(samples: &[(f64, f64)]) -> f64 {
         .lu()
         .solve(&rhs)
         .map_or(0.0, |coefficients| 2.0 * coefficients[2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_walk_gives_the_searched_pose_whichever_way_the_times_go() {
+        // Samples every 10 ms with a 100 ms gap after the 20th, turning about z.
+        let poses: Vec<(f64, Isometry3<f64>)> = (0..40)
+            .map(|k| {
+                let t = 0.01 * k as f64 + if k >= 20 { 0.1 } else { 0.0 };
+                let pose = Isometry3::from_parts(
+                    Translation3::new(t, 2.0 * t, 0.0),
+                    UnitQuaternion::from_scaled_axis(nalgebra::Vector3::z() * t),
+                );
+                (t, pose)
+            })
+            .collect();
+        let searched = |t: f64| interpolate(&poses, poses.partition_point(|h| h.0 < t), t, 0.05);
+        // Before the samples, on one, between, in the gap, after; then backwards, then jumps.
+        let forward: Vec<f64> = (-5..60).map(|k| 0.0083 * k as f64).collect();
+        let backward: Vec<f64> = forward.iter().rev().copied().collect();
+        let jumps = [0.3, 0.0, 0.45, 0.195, 0.195, 0.5, 0.01, 0.0];
+        let mut walk = Walk {
+            poses: &poses,
+            after: 0,
+        };
+        let (mut found, mut missing) = (0, 0);
+        for &t in forward.iter().chain(&backward).chain(&jumps) {
+            let (walked, expected) = (walk.at(t, 0.05), searched(t));
+            assert_eq!(walked, expected, "at t = {t}");
+            if expected.is_some() {
+                found += 1;
+            } else {
+                missing += 1;
+            }
+        }
+        // Both kinds were seen: the gap and the ends return none.
+        assert!(
+            found > 60 && missing > 20,
+            "{found} found, {missing} missing"
+        );
+    }
 }

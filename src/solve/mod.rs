@@ -95,6 +95,22 @@ pub fn solve(solver: Solver, motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     }
 }
 
+/// The rotation of X by Park and Martin alone, with [`solve`]'s checks, for callers that need
+/// only the rotation many times over (the time-offset scan): the translation's least squares
+/// took most of Park's time.
+pub fn park_rotation(motions: &[MotionPair]) -> Result<UnitQuaternion<f64>> {
+    check_excitation(motions)?;
+    let rotation = park::rotation(motions)?;
+    if rotation.coords.iter().all(|v| v.is_finite()) {
+        Ok(rotation)
+    } else {
+        Err(Error::Degenerate(format!(
+            "the park solver produced a non-finite rotation from {} motions",
+            motions.len()
+        )))
+    }
+}
+
 /// Refuses motion sets that cannot determine X: fewer than two motions, or all rotation axes
 /// parallel.
 fn check_excitation(motions: &[MotionPair]) -> Result<()> {

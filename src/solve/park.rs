@@ -1,13 +1,23 @@
 //! Park and Martin (1994): the rotation that best maps the logarithms of the eye rotations onto
 //! those of the hand rotations, then translation by least squares.
 
-use nalgebra::{Isometry3, Matrix3, Translation3};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion};
 
 use super::{nearest_rotation, solve_translation};
 use crate::error::Result;
 use crate::motion::MotionPair;
 
 pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
+    let rotation = rotation(motions)?;
+    let translation = solve_translation(motions, &rotation)?;
+    Ok(Isometry3::from_parts(
+        Translation3::from(translation),
+        rotation,
+    ))
+}
+
+/// The rotation of X alone.
+pub(super) fn rotation(motions: &[MotionPair]) -> Result<UnitQuaternion<f64>> {
     // α = log R_A = R_X log R_B, so R_X = (MᵀM)^(-1/2) Mᵀ with M = Σ β αᵀ; that closed form is
     // the orthogonal Procrustes solution of Σ α βᵀ, computed here by SVD, which also works with
     // just two motions where MᵀM is singular.
@@ -19,10 +29,5 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
             alpha * beta.transpose()
         })
         .sum();
-    let rotation = nearest_rotation(&correlation)?;
-    let translation = solve_translation(motions, &rotation)?;
-    Ok(Isometry3::from_parts(
-        Translation3::from(translation),
-        rotation,
-    ))
+    nearest_rotation(&correlation)
 }

@@ -172,9 +172,9 @@ pub fn lbg(
             .filter(|_| config.coarse_points_per_cell.is_some())
             .and_then(|per_cell| summary::Summary::new(points, size, per_cell, metric));
         let Some(summary) = summary else {
-            return train(points, Weights(None), size, metric, config, rng);
+            return train(points, Weights(None), size, metric, config, rng).0;
         };
-        let trained = train(
+        let (trained, states) = train(
             &summary.points,
             Weights(Some((&summary.weights, &summary.spread))),
             size,
@@ -182,7 +182,7 @@ pub fn lbg(
             config,
             rng,
         );
-        let (assignment, distances) = summary.apply(points, &trained.vectors, metric);
+        let (assignment, distances) = summary.apply(points, &trained.vectors, &states, metric);
         Codebook {
             vectors: trained.vectors,
             assignment,
@@ -192,6 +192,8 @@ pub fn lbg(
     })
 }
 
+/// Trains the codebook (see [`lbg`]); with each point's final state: its cell, runner-up and
+/// bounds for the final codebook.
 fn train(
     points: &[Vector3<f64>],
     weights: Weights,
@@ -199,7 +201,7 @@ fn train(
     metric: Metric,
     config: &LbgConfig,
     rng: &mut ChaCha8Rng,
-) -> Codebook {
+) -> (Codebook, Vec<PointState>) {
     let size = size.min(points.len()).max(1);
     let mut vectors = vec![centroid_of_all(points, weights, metric)];
     // The points the current stage trains on: all of them, or every `stride`-th. Weighted
@@ -301,12 +303,13 @@ fn train(
     if stride > 1 {
         states = full_search(points, &vectors, metric);
     }
-    Codebook {
+    let codebook = Codebook {
         assignment: states.iter().map(|s| s.cell).collect(),
         distances: states.iter().map(|s| metric.distortion(s.upper)).collect(),
         vectors,
         iterations,
-    }
+    };
+    (codebook, states)
 }
 
 impl Metric {

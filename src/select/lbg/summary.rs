@@ -272,10 +272,14 @@ impl Summary {
 
     /// Every axis's nearest codevector and its distortion, exactly: what training on the axes
     /// would end with for these codevectors (up to exact ties).
+    ///
+    /// `states` are the bins' states after training on them, for these codevectors: a bin
+    /// whose state bounds every other codevector beyond the reach of its axes needs no search.
     pub(super) fn apply(
         &self,
         points: &[Vector3<f64>],
         vectors: &[Vector3<f64>],
+        states: &[PointState],
         metric: Metric,
     ) -> (Vec<u32>, Vec<f64>) {
         let searcher = Searcher::new(vectors, metric, None);
@@ -286,9 +290,28 @@ impl Summary {
             .points
             .par_iter()
             .zip(&self.radius)
-            // With room for rounding: the tree's distances and `euclidean`'s are computed
-            // differently (and the axial one loses digits near zero).
-            .map(|(centre, &r)| searcher.candidates(centre, 2.0 * r * (1.0 + 1e-9) + 1e-7, metric))
+            .enumerate()
+            .map(|(b, (centre, &r))| {
+                // With room for rounding: the tree's distances and `euclidean`'s are computed
+                // differently (and the axial one loses digits near zero).
+                let reach = 2.0 * r * (1.0 + 1e-9) + 1e-7;
+                // The training's bounds: its cell at `upper`, its runner-up, and every other
+                // codevector at least `rest` away. Most bins lie inside their cell by more
+                // than their axes' reach, and their one candidate is their cell.
+                if let Some(s) = states.get(b)
+                    && let Some(own) = vectors.get(s.cell as usize)
+                {
+                    let runner_up = match vectors.get(s.second as usize) {
+                        Some(c) if s.second != s.cell => metric.euclidean(centre, c),
+                        _ => f64::INFINITY,
+                    };
+                    let upper = metric.euclidean(centre, own);
+                    if runner_up.min(s.rest) > upper + reach {
+                        return vec![s.cell];
+                    }
+                }
+                searcher.candidates(centre, reach, metric)
+            })
             .collect();
         points
             .par_iter()
@@ -372,11 +395,16 @@ mod tests {
             }
             let vectors: Vec<Vector3<f64>> =
                 metric.prepare(&(0..100).map(|_| random_unit(&mut rng)).collect::<Vec<_>>());
-            let (cells, distances) = summary.apply(&points, &vectors, metric);
-            for (p, x) in points.iter().enumerate() {
-                let brute = search(x, &vectors, metric);
-                assert_eq!(cells[p], brute.cell, "{metric:?} axis {p}");
-                assert!((distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
+            // With the bins' states for these codevectors (most bins then need no search)
+            // and without (every bin searched), the same as brute force over the axes.
+            let states = full_search(&summary.points, &vectors, metric);
+            for states in [&states[..], &[]] {
+                let (cells, distances) = summary.apply(&points, &vectors, states, metric);
+                for (p, x) in points.iter().enumerate() {
+                    let brute = search(x, &vectors, metric);
+                    assert_eq!(cells[p], brute.cell, "{metric:?} axis {p}");
+                    assert!((distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
+                }
             }
         }
     }

@@ -4,6 +4,7 @@
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::motion::{MotionPair, Motions, Side};
@@ -18,6 +19,8 @@ const CONCENTRATED: f64 = 0.85;
 const GAP_SAMPLES: usize = 800;
 /// At most this many axes enter the gap search; more add nothing to a gap of a few degrees.
 const GAP_AXES: usize = 2000;
+/// Axes or angles per task of the sums over all candidates.
+const CHUNK: usize = 65_536;
 
 /// How good the excitation is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -69,14 +72,25 @@ pub fn coverage(
     selected: &[MotionPair],
     side: Side,
 ) -> Coverage {
-    let axes: Vec<Vector3<f64>> = candidates
+    // A million candidates at real-recording sizes: the sums run on every core without a copy
+    // of the axes, in fixed chunks added in order (the same sums on any number of threads).
+    let defined = |a: &&Vector3<f64>| a.norm() > 0.5;
+    let parts: Vec<(Matrix3<f64>, usize)> = candidates
         .axes
-        .iter()
-        .copied()
-        .filter(|a| a.norm() > 0.5)
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            chunk
+                .iter()
+                .filter(defined)
+                .fold((Matrix3::zeros(), 0), |(m, k), a| {
+                    (m + a * a.transpose(), k + 1)
+                })
+        })
         .collect();
-    let n = axes.len().max(1) as f64;
-    let scatter: Matrix3<f64> = axes.iter().map(|a| a * a.transpose()).sum::<Matrix3<f64>>() / n;
+    let (sum, count) = parts
+        .into_iter()
+        .fold((Matrix3::zeros(), 0), |(m, k), (pm, pk)| (m + pm, k + pk));
+    let scatter: Matrix3<f64> = sum / count.max(1) as f64;
     // Unit axes give a bounded scatter; a decomposition that still fails reports no coverage.
     let eigen = crate::numeric::eigen3(scatter, "axis scatter").unwrap_or(SymmetricEigen {
         eigenvectors: Matrix3::identity(),
@@ -89,14 +103,37 @@ pub fn coverage(
         let v = eigen.eigenvectors.column(k);
         [v[0], v[1], v[2]]
     });
-    let (largest_gap_deg, gap_direction) = largest_gap(&axes);
-    let mut angle_histogram = [0usize; 12];
-    for &angle in &all.angles {
-        let bin = ((angle.to_degrees() / 15.0) as usize).min(11);
-        if let Some(count) = angle_histogram.get_mut(bin) {
-            *count += 1;
-        }
-    }
+    // The gap is looked for among at most GAP_AXES of them, evenly strided.
+    let sample: Vec<Vector3<f64>> = candidates
+        .axes
+        .iter()
+        .filter(defined)
+        .step_by(count.div_ceil(GAP_AXES).max(1))
+        .copied()
+        .collect();
+    let (largest_gap_deg, gap_direction) = largest_gap(&sample);
+    let angle_histogram = all
+        .angles
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            let mut histogram = [0usize; 12];
+            for &angle in chunk {
+                let bin = ((angle.to_degrees() / 15.0) as usize).min(11);
+                if let Some(count) = histogram.get_mut(bin) {
+                    *count += 1;
+                }
+            }
+            histogram
+        })
+        .reduce(
+            || [0usize; 12],
+            |mut a, b| {
+                for (a, b) in a.iter_mut().zip(b) {
+                    *a += b;
+                }
+                a
+            },
+        );
     let mut angles: Vec<f64> = candidates.angles.clone();
     let middle = angles.len() / 2;
     let median_angle_deg = if angles.is_empty() {
@@ -119,7 +156,7 @@ pub fn coverage(
     let mut warnings = Vec::new();
     let [l1, _, l3] = scatter_eigenvalues;
     let mut verdict = Verdict::Good;
-    if axes.len() < 2 {
+    if count < 2 {
         verdict = Verdict::Poor;
         warnings
             .push("fewer than two motions with a defined rotation axis: record rotations".into());

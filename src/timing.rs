@@ -153,7 +153,12 @@ struct Walk<'a> {
 }
 
 impl Walk<'_> {
+    /// The hand stream's times are sorted (the readers sort them and refuse non-finite ones).
     fn at(&mut self, t: f64, max_step: f64) -> Option<Isometry3<f64>> {
+        // As the search: no sample is at or after a NaN time.
+        if t.is_nan() {
+            return None;
+        }
         // Times that went back (which sorted grids never do) are searched for.
         if self
             .after
@@ -181,10 +186,9 @@ fn smoothed_speed(
     let (mut early, mut late) = (Walk { poses, after: 0 }, Walk { poses, after: 0 });
     grid.iter()
         .map(|&t| {
-            // Both walks advance on every grid time: a missing pose must not stall either.
-            let a = early.at(t - 0.5 * window, max_step);
-            let b = late.at(t + 0.5 * window, max_step);
-            Some(a?.rotation.angle_to(&b?.rotation) / window)
+            let a = early.at(t - 0.5 * window, max_step)?;
+            let b = late.at(t + 0.5 * window, max_step)?;
+            Some(a.rotation.angle_to(&b.rotation) / window)
         })
         .collect()
 }
@@ -485,9 +489,9 @@ pub fn estimate_offset(
             let at_edge = (offset.abs() - max_offset_s).abs() < 2.0 * SCAN_STEP_S;
             if rise < CLEAR_RISE * scan_error || at_edge {
                 return Err(fail(&format!(
-                    "the calibration residual has no clear minimum within ±{max_offset_s} s (it varies \
-                 by {:.3}° RMS at most, {:.1} standard errors{}): the streams may not record the same \
-                 motion, or the offset lies outside the range",
+                    "the calibration residual has no clear minimum within ±{max_offset_s} s (it \
+                     varies by {:.3}° RMS at most, {:.1} standard errors{}): the streams may not \
+                     record the same motion, or the offset lies outside the range",
                     ((scan_low + rise).sqrt() - scan_low.sqrt()).to_degrees(),
                     rise / scan_error,
                     if at_edge {
@@ -603,13 +607,26 @@ mod tests {
         // Before the samples, on one, between, in the gap, after; then backwards, then jumps.
         let forward: Vec<f64> = (-5..60).map(|k| 0.0083 * k as f64).collect();
         let backward: Vec<f64> = forward.iter().rev().copied().collect();
-        let jumps = [0.3, 0.0, 0.45, 0.195, 0.195, 0.5, 0.01, 0.0];
+        // Exactly on samples going back, on both sides of the gap, and a NaN.
+        let on_samples = [
+            poses[21].0,
+            poses[20].0,
+            poses[19].0,
+            poses[20].0,
+            poses[0].0,
+        ];
+        let jumps = [0.3, 0.0, 0.45, 0.195, 0.195, 0.5, 0.01, 0.0, f64::NAN, 0.2];
         let mut walk = Walk {
             poses: &poses,
             after: 0,
         };
         let (mut found, mut missing) = (0, 0);
-        for &t in forward.iter().chain(&backward).chain(&jumps) {
+        for &t in forward
+            .iter()
+            .chain(&backward)
+            .chain(&on_samples)
+            .chain(&jumps)
+        {
             let (walked, expected) = (walk.at(t, 0.05), searched(t));
             assert_eq!(walked, expected, "at t = {t}");
             if expected.is_some() {

@@ -53,7 +53,8 @@ pub struct FrameFit {
     pub predicted_translation_std: [f64; 3],
     /// The same for the rotation, degrees.
     pub predicted_rotation_std_deg: [f64; 3],
-    /// Residual evaluations of the minimiser in all rounds.
+    /// Evaluations of the minimiser in all rounds: builds of the normal equations and of the
+    /// cost.
     pub evaluations: usize,
     /// Each frame's final weight (1 on the fit, towards 0 far off it).
     #[serde(skip)]
@@ -455,7 +456,7 @@ const MARQUARDT_DAMPING: f64 = 1e-3;
 /// scaling). With twelve parameters, JᵀJ (12 × 12) built frame by frame is far cheaper than
 /// the QR factorisation of the 6n × 12 Jacobian that the `levenberg-marquardt` crate does at
 /// every step: at 270 frames a fit took 28 ms with it. The residuals are divided by their
-/// scales and the parameters are scaled corrections, so squaring JᵀJ's condition costs
+/// scales and the parameters are scaled corrections, so squaring J's condition costs
 /// nothing measurable (noise-free frames still give X to 1e-9).
 fn levenberg_marquardt(mut problem: Problem<'_>, mut current: f64) -> (Problem<'_>, usize) {
     let finite = |normal: &SMatrix<f64, 12, 12>, gradient: &SVector<f64, 12>| {

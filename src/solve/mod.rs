@@ -95,9 +95,11 @@ pub fn solve(solver: Solver, motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     }
 }
 
-/// The rotation of X by Park and Martin alone, with [`solve`]'s checks, for callers that need
-/// only the rotation many times over (the time-offset scan): the translation's least squares
-/// took most of Park's time.
+/// The rotation of X by Park and Martin alone, with [`solve`]'s check of the rotation axes, for
+/// callers that need only the rotation many times over (the time-offset scan): the
+/// translation's least squares took most of Park's time. Unlike [`solve`] it does not refuse
+/// a hand that hardly rotates (the translation's system would be singular): the scan's
+/// residual is then high at every offset, and the scan says it has no clear minimum.
 pub fn park_rotation(motions: &[MotionPair]) -> Result<UnitQuaternion<f64>> {
     check_excitation(motions)?;
     let rotation = park::rotation(motions)?;

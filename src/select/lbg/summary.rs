@@ -410,6 +410,25 @@ mod tests {
     }
 
     #[test]
+    fn lbg_on_a_summary_assigns_every_axis_as_brute_force_does() {
+        // Through `lbg`, so that `apply` gets the states training ended with (bounds carried
+        // through drift and swaps, not fresh ones).
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            let axes: Vec<Vector3<f64>> = (0..60_000).map(|_| random_unit(&mut rng)).collect();
+            let points = metric.prepare(&axes);
+            assert!(Summary::new(&points, 40, SUMMARY_BINS_PER_CELL, metric).is_some());
+            let codebook = lbg(&points, 40, metric, &LbgConfig::default(), &mut rng);
+            assert_eq!(codebook.vectors.len(), 40);
+            for (p, x) in points.iter().enumerate() {
+                let brute = search(x, &codebook.vectors, metric);
+                assert_eq!(codebook.assignment[p], brute.cell, "{metric:?} axis {p}");
+                assert!((codebook.distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
     fn the_summary_is_the_same_on_any_number_of_threads() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let axes: Vec<Vector3<f64>> = (0..300_000).map(|_| random_unit(&mut rng)).collect();

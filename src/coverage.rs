@@ -119,8 +119,8 @@ pub fn coverage(
             let mut histogram = [0usize; 12];
             for &angle in chunk {
                 let bin = ((angle.to_degrees() / 15.0) as usize).min(11);
-                if let Some(count) = histogram.get_mut(bin) {
-                    *count += 1;
+                if let Some(slot) = histogram.get_mut(bin) {
+                    *slot += 1;
                 }
             }
             histogram

@@ -246,6 +246,13 @@ impl Problem<'_> {
 /// same order, and come out the same, on any number of threads.
 const FRAMES_PER_TASK: usize = 128;
 
+/// The frame ranges of the tasks over `n` frames, in order.
+fn tasks(n: usize) -> impl IndexedParallelIterator<Item = std::ops::Range<usize>> {
+    (0..n.div_ceil(FRAMES_PER_TASK))
+        .into_par_iter()
+        .map(move |t| t * FRAMES_PER_TASK..((t + 1) * FRAMES_PER_TASK).min(n))
+}
+
 impl Problem<'_> {
     /// The normal equations JᵀJ and Jᵀr at `p`, accumulated frame by frame (no 6n × 12 matrix
     /// is built), with the sum of squared residuals.
@@ -253,14 +260,11 @@ impl Problem<'_> {
         &self,
         p: &SVector<f64, 12>,
     ) -> (SMatrix<f64, 12, 12>, SVector<f64, 12>, f64) {
-        let tasks = self.frames.len().div_ceil(FRAMES_PER_TASK);
-        let parts: Vec<(SMatrix<f64, 12, 12>, SVector<f64, 12>, f64)> = (0..tasks)
-            .into_par_iter()
-            .map(|t| {
+        let parts: Vec<(SMatrix<f64, 12, 12>, SVector<f64, 12>, f64)> = tasks(self.frames.len())
+            .map(|range| {
                 let mut normal = SMatrix::<f64, 12, 12>::zeros();
                 let mut gradient = SVector::<f64, 12>::zeros();
                 let mut squares = 0.0;
-                let range = t * FRAMES_PER_TASK..((t + 1) * FRAMES_PER_TASK).min(self.frames.len());
                 self.for_each_block(p, range, |_, block, residual| {
                     normal += block.transpose() * block;
                     gradient += block.transpose() * residual;
@@ -284,10 +288,8 @@ fn cost(problem: &Problem<'_>, p: &SVector<f64, 12>) -> f64 {
         &problem.frames.camera_from_target,
     );
     let n = h.len().min(e.len()).min(problem.weights.len());
-    let parts: Vec<f64> = (0..n.div_ceil(FRAMES_PER_TASK))
-        .into_par_iter()
-        .map(|t| {
-            let range = t * FRAMES_PER_TASK..((t + 1) * FRAMES_PER_TASK).min(n);
+    let parts: Vec<f64> = tasks(n)
+        .map(|range| {
             h[range.clone()]
                 .iter()
                 .zip(&e[range.clone()])
@@ -434,11 +436,11 @@ fn weighted_fit(
         params: SVector::zeros(),
     };
     let before = cost(&problem, &SVector::zeros());
-    let (problem, evaluations) = match minimiser {
+    let (problem, evaluations, after) = match minimiser {
         Minimiser::LevenbergMarquardt => levenberg_marquardt(problem, before),
         Minimiser::GaussNewton => gauss_newton(problem, before),
     };
-    let fitted = if cost(&problem, &problem.params) <= before {
+    let fitted = if after <= before {
         problem.transforms(&problem.params)
     } else {
         start
@@ -458,14 +460,17 @@ const MARQUARDT_DAMPING: f64 = 1e-3;
 /// every step: at 270 frames a fit took 28 ms with it. The residuals are divided by their
 /// scales and the parameters are scaled corrections, so squaring J's condition costs
 /// nothing measurable (noise-free frames still give X to 1e-9).
-fn levenberg_marquardt(mut problem: Problem<'_>, mut current: f64) -> (Problem<'_>, usize) {
+///
+/// Both minimisers return the problem at its new parameters, the evaluations they took and
+/// the cost there (`current` is the cost at the start).
+fn levenberg_marquardt(mut problem: Problem<'_>, mut current: f64) -> (Problem<'_>, usize, f64) {
     let finite = |normal: &SMatrix<f64, 12, 12>, gradient: &SVector<f64, 12>| {
         normal.iter().all(|v| v.is_finite()) && gradient.iter().all(|v| v.is_finite())
     };
     let (mut normal, mut gradient, _) = problem.normal_equations(&problem.params);
     let mut evaluations = 1;
     if !finite(&normal, &gradient) {
-        return (problem, evaluations);
+        return (problem, evaluations, current);
     }
     let mut damping = MARQUARDT_DAMPING;
     let mut growth = 2.0;
@@ -512,12 +517,12 @@ fn levenberg_marquardt(mut problem: Problem<'_>, mut current: f64) -> (Problem<'
         damping *= (1.0 - (2.0 * ratio - 1.0).powi(3)).max(1.0 / 3.0);
         growth = 2.0;
     }
-    (problem, evaluations)
+    (problem, evaluations, current)
 }
 
 /// Damped Gauss-Newton: each step solved from the normal equations and taken only as far as it
 /// lowers the cost (halved up to ten times), until the cost settles.
-fn gauss_newton(mut problem: Problem<'_>, mut current: f64) -> (Problem<'_>, usize) {
+fn gauss_newton(mut problem: Problem<'_>, mut current: f64) -> (Problem<'_>, usize, f64) {
     let mut evaluations = 0;
     for _ in 0..GAUSS_NEWTON_STEPS {
         let (normal, gradient, _) = problem.normal_equations(&problem.params);
@@ -552,7 +557,7 @@ fn gauss_newton(mut problem: Problem<'_>, mut current: f64) -> (Problem<'_>, usi
             break;
         }
     }
-    (problem, evaluations)
+    (problem, evaluations, current)
 }
 
 /// Reweighted rounds of a refit: the full fit's weights carry the first, its own the second.

@@ -172,17 +172,11 @@ pub fn lbg(
             .filter(|_| config.coarse_points_per_cell.is_some())
             .and_then(|per_cell| summary::Summary::new(points, size, per_cell, metric));
         let Some(summary) = summary else {
-            return train(points, Weights(None), size, metric, config, rng).0;
+            return train(Set::Points(points), size, metric, config, rng).0;
         };
-        let (trained, states) = train(
-            &summary.points,
-            Weights(Some((&summary.weights, &summary.spread))),
-            size,
-            metric,
-            config,
-            rng,
-        );
-        let (assignment, distances) = summary.apply(points, &trained.vectors, &states, metric);
+        let (trained, states, lists) = train(Set::Summary(&summary), size, metric, config, rng);
+        let (assignment, distances) =
+            summary.apply(points, &trained.vectors, (&states, lists.as_ref()), metric);
         Codebook {
             vectors: trained.vectors,
             assignment,
@@ -192,50 +186,115 @@ pub fn lbg(
     })
 }
 
-/// Trains the codebook (see [`lbg`]); with each point's final state: its cell, runner-up and
-/// bounds for the final codebook.
+/// What a codebook trains on.
+#[derive(Clone, Copy)]
+enum Set<'a> {
+    /// The points themselves; the coarse stages on every n-th
+    /// (`LbgConfig::coarse_points_per_cell`).
+    Points(&'a [Vector3<f64>]),
+    /// A summary's bins; the coarse stages on its coarser levels.
+    Summary(&'a summary::Summary),
+}
+
+impl<'a> Set<'a> {
+    /// Which points a stage of `target` codevectors (of `size` in the end) trains on: for
+    /// points the stride of the sample, 1 for all; for a summary the index of its level, one
+    /// past the last for its bins.
+    fn key(self, target: usize, size: usize, config: &LbgConfig) -> usize {
+        match self {
+            Set::Points(points) => match config.coarse_points_per_cell {
+                Some(per_cell) if target < size => {
+                    (points.len() / (target * per_cell.max(1))).max(1)
+                }
+                _ => 1,
+            },
+            Set::Summary(summary) => summary
+                .levels
+                .iter()
+                .position(|level| target < size && level.up_to >= target)
+                .unwrap_or(summary.levels.len()),
+        }
+    }
+
+    /// The finest key: all points, or the summary's bins.
+    fn finest(self) -> usize {
+        match self {
+            Set::Points(_) => 1,
+            Set::Summary(summary) => summary.levels.len(),
+        }
+    }
+
+    /// The points of `key` and their weights; `sample` holds the strided points for a key
+    /// above 1.
+    fn at(self, key: usize, sample: &'a [Vector3<f64>]) -> (&'a [Vector3<f64>], Weights<'a>) {
+        match self {
+            Set::Points(points) => (if key > 1 { sample } else { points }, Weights(None)),
+            Set::Summary(summary) => match summary.levels.get(key) {
+                Some(level) => (
+                    &level.points,
+                    Weights(Some((&level.weights, &level.spread))),
+                ),
+                None => (
+                    &summary.points,
+                    Weights(Some((&summary.weights, &summary.spread))),
+                ),
+            },
+        }
+    }
+}
+
+/// Trains the codebook (see [`lbg`]); with each point's final state (its cell, runner-up and
+/// bounds) and the last neighbour lists, both for the final codebook.
 fn train(
-    points: &[Vector3<f64>],
-    weights: Weights,
+    set: Set,
     size: usize,
     metric: Metric,
     config: &LbgConfig,
     rng: &mut ChaCha8Rng,
-) -> (Codebook, Vec<PointState>) {
+) -> (Codebook, Vec<PointState>, Option<Neighbours>) {
+    let (points, _) = set.at(set.finest(), &[]);
     let size = size.min(points.len()).max(1);
-    let mut vectors = vec![centroid_of_all(points, weights, metric)];
-    // The points the current stage trains on: all of them, or every `stride`-th. Weighted
-    // points are a summary already and train every stage on all of them (the coarse stages
-    // still stop at their own threshold): coarse stages on a strided sample of the bins (a
-    // lattice in grid order) ended up to 6 % above the paper's training on some seeds.
-    let per_cell = config
-        .coarse_points_per_cell
-        .filter(|_| weights.0.is_none());
-    let mut stride = 1;
+    // The points the current stage trains on (`Set::key`). Axes start on all of them (one
+    // codevector, no search) and move to a sample; a summary starts on the level of the first
+    // stage. Coarse stages on a strided sample of the bins (a lattice in grid order) ended up
+    // to 6 % above the paper's training on some seeds, so a summary's coarse stages train on
+    // coarser summaries instead.
+    let mut key = match set {
+        Set::Points(_) => 1,
+        Set::Summary(_) => set.key(2, size, config),
+    };
     let mut sample: Vec<Vector3<f64>> = Vec::new();
-    let mut states = full_search(points, &vectors, metric);
+    let (first, first_weights) = set.at(key, &[]);
+    let mut vectors = vec![centroid_of_all(first, first_weights, metric)];
+    let mut states = full_search(first, &vectors, metric);
     let mut iterations = 0;
     // The last stage's neighbour lists, still valid for its final codebook.
     let mut lists: Option<Neighbours> = None;
     while vectors.len() < size && !points.is_empty() {
         let split_count = vectors.len().min(size - vectors.len());
         let target = vectors.len() + split_count;
-        let wanted = match per_cell {
-            Some(per_cell) if target < size => (points.len() / (target * per_cell.max(1))).max(1),
-            _ => 1,
-        };
-        if wanted != stride {
-            let previous = (std::mem::take(&mut states), stride);
-            stride = wanted;
-            if stride > 1 {
-                sample = points.iter().step_by(stride).copied().collect();
-            }
-            let working = if stride > 1 { &sample[..] } else { points };
+        let wanted = set.key(target, size, config);
+        if wanted != key {
+            let previous = std::mem::take(&mut states);
             let searcher = Searcher::new(&vectors, metric, lists.take());
-            states = search_from(working, stride, &previous, &searcher, metric);
+            states = match set {
+                Set::Points(points) => {
+                    if wanted > 1 {
+                        sample = points.iter().step_by(wanted).copied().collect();
+                    }
+                    let working = if wanted > 1 { &sample[..] } else { points };
+                    search_from(working, wanted, &(previous, key), &searcher, metric)
+                }
+                Set::Summary(summary) => {
+                    let (coarse, _) = set.at(key, &[]);
+                    let (finer, _) = set.at(wanted, &[]);
+                    let parent = summary.parents(key, wanted);
+                    search_from_parents(finer, &parent, (coarse, &previous), &searcher, metric)
+                }
+            };
+            key = wanted;
         }
-        // Weighted points never train on a sample (above).
-        let working = if stride > 1 { &sample[..] } else { points };
+        let (working, weights) = set.at(key, &sample);
         let cell_distortion = cell_sums(&states, weights, vectors.len(), metric);
         let mut order: Vec<usize> = (0..vectors.len()).collect();
         order.sort_by(|&a, &b| {
@@ -300,7 +359,7 @@ fn train(
         }
         lists = neighbours;
     }
-    if stride > 1 {
+    if key != set.finest() {
         states = full_search(points, &vectors, metric);
     }
     let codebook = Codebook {
@@ -309,7 +368,8 @@ fn train(
         vectors,
         iterations,
     };
-    (codebook, states)
+    let lists = lists.filter(|l| l.len() == codebook.vectors.len());
+    (codebook, states, lists)
 }
 
 impl Metric {

@@ -602,12 +602,6 @@ pub(super) fn search_from(
     searcher: &Searcher,
     metric: Metric,
 ) -> Vec<PointState> {
-    let (vectors, neighbours) = (searcher.vectors(), searcher.neighbours());
-    let distance = |x: &Vector3<f64>, c: u32| {
-        vectors
-            .get(c as usize)
-            .map_or(f64::INFINITY, |v| metric.euclidean(x, v))
-    };
     let chunk = 4096;
     let mut states = vec![
         PointState {
@@ -636,27 +630,7 @@ pub(super) fn search_from(
                     before = Some((x, *state));
                     continue;
                 }
-                let inherited = before.map(|(y, last): (&Vector3<f64>, PointState)| {
-                    let (a, b) = (distance(x, last.cell), distance(x, last.second));
-                    let (near, far) = if b < a {
-                        ((last.second, b), (last.cell, a))
-                    } else {
-                        ((last.cell, a), (last.second, b))
-                    };
-                    let rest = last.rest - metric.movement(x, y);
-                    let outside =
-                        neighbours.map_or(f64::INFINITY, |n| n.radius(near.0 as usize) - near.1);
-                    if near.1 <= rest && near.1 <= outside {
-                        Ok(PointState {
-                            cell: near.0,
-                            second: far.0,
-                            upper: near.1,
-                            rest,
-                        })
-                    } else {
-                        Err(near.0)
-                    }
-                });
+                let inherited = before.map(|(y, last)| inherit(x, y, last, searcher, metric));
                 *state = match inherited {
                     Some(Ok(found)) => found,
                     Some(Err(cell)) => searcher.search_near(x, cell as usize, metric),
@@ -669,6 +643,68 @@ pub(super) fn search_from(
             }
         });
     states
+}
+
+/// The state of point `x` from the state `last` of a point `y` near it for the same
+/// codevectors: its distances to `last`'s two cells, and `last`'s bound on the rest moved by
+/// the distance between the two (the triangle inequality). `Err` with the nearer cell when
+/// these do not settle it.
+pub(super) fn inherit(
+    x: &Vector3<f64>,
+    y: &Vector3<f64>,
+    last: PointState,
+    searcher: &Searcher,
+    metric: Metric,
+) -> Result<PointState, u32> {
+    let (vectors, neighbours) = (searcher.vectors(), searcher.neighbours());
+    let distance = |c: u32| {
+        vectors
+            .get(c as usize)
+            .map_or(f64::INFINITY, |v| metric.euclidean(x, v))
+    };
+    let (a, b) = (distance(last.cell), distance(last.second));
+    let (near, far) = if b < a {
+        ((last.second, b), (last.cell, a))
+    } else {
+        ((last.cell, a), (last.second, b))
+    };
+    let rest = last.rest - metric.movement(x, y);
+    let outside = neighbours.map_or(f64::INFINITY, |n| n.radius(near.0 as usize) - near.1);
+    if near.1 <= rest && near.1 <= outside {
+        Ok(PointState {
+            cell: near.0,
+            second: far.0,
+            upper: near.1,
+            rest,
+        })
+    } else {
+        Err(near.0)
+    }
+}
+
+/// The nearest codevector of every point of a finer summary, from the states of the coarser
+/// one it refines (`parent[p]`: the coarse bin holding point p's bin): each bin inherits its
+/// parent's cells and bounds, as in [`search_from`]. The result is the same as a full search.
+pub(super) fn search_from_parents(
+    points: &[Vector3<f64>],
+    parent: &[u32],
+    (coarse, states): (&[Vector3<f64>], &[PointState]),
+    searcher: &Searcher,
+    metric: Metric,
+) -> Vec<PointState> {
+    points
+        .par_iter()
+        .zip(parent)
+        .with_min_len(4096)
+        .map(|(x, &p)| {
+            let from = coarse.get(p as usize).zip(states.get(p as usize));
+            match from.map(|(y, last)| inherit(x, y, *last, searcher, metric)) {
+                Some(Ok(state)) => state,
+                Some(Err(cell)) => searcher.search_near(x, cell as usize, metric),
+                None => searcher.search(x, metric),
+            }
+        })
+        .collect()
 }
 
 /// The largest movement of the codevectors in each cell's neighbour list: how much nearer any

@@ -54,7 +54,31 @@ pub(super) struct Summary {
     pub(super) bin_of: Vec<u32>,
     /// For each bin, the largest distance of its axes from its point.
     pub(super) radius: Vec<f64>,
+    /// Coarser summaries for the splitting stages short of the final size, coarsest first.
+    pub(super) levels: Vec<Level>,
 }
+
+/// A coarser summary of the same axes, for the splitting stages short of the final size: the
+/// bins of the fine summary merged into about [`COARSE_BINS_PER_CELL`] bins per codevector of
+/// the stage, by the same rule (a bin of more than twice its share split, down to the fine
+/// summary's bins). The coarse stages only seed the next split, as the strided samples do
+/// without a summary; unlike a sample of the bins (a lattice in grid order, which trained up
+/// to 6 % worse codebooks), every axis counts, with its weight, in every stage.
+pub(super) struct Level {
+    /// The largest stage (codebook size after the split) that trains on this level.
+    pub(super) up_to: usize,
+    /// Each bin's point, weight and spread, as in [`Summary`].
+    pub(super) points: Vec<Vector3<f64>>,
+    pub(super) weights: Vec<f64>,
+    pub(super) spread: Vec<f64>,
+    /// For each bin of the fine summary, its bin here.
+    pub(super) of_bin: Vec<u32>,
+    /// For each bin here, one bin of the fine summary inside it.
+    pub(super) first: Vec<u32>,
+}
+
+/// Bins per codevector of the coarse levels.
+pub const COARSE_BINS_PER_CELL: usize = 32;
 
 /// The cube-map bin of a vector on a grid of `side` × `side` bins per face.
 fn bin(v: &Vector3<f64>, side: usize) -> usize {
@@ -77,7 +101,161 @@ fn bin(v: &Vector3<f64>, side: usize) -> usize {
     (face * side + cell(u)) * side + cell(w)
 }
 
+/// The leaves of the count pyramid from a grid of `coarse` bins a side down: a block of at
+/// most `cap` axes (or of the finest grid) is one bin. Returns each fine grid bin's leaf
+/// (`u32::MAX` for empty ones) and each leaf's first fine grid bin, leaves in a fixed order.
+fn partition(levels: &[Vec<u32>], coarse: usize, cap: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut of_fine = vec![u32::MAX; 6 * FINE * FINE];
+    let mut first = Vec::new();
+    let top = coarse.max(1).trailing_zeros();
+    // Level l of the pyramid has sides of FINE >> l.
+    let top = (FINE.trailing_zeros() - top) as usize;
+    let mut stack: Vec<(usize, usize, usize, usize)> = Vec::new();
+    for face in 0..6 {
+        for i in 0..coarse {
+            for j in 0..coarse {
+                stack.push((top, face, i, j));
+                while let Some((l, face, i, j)) = stack.pop() {
+                    let side = FINE >> l;
+                    let count = levels
+                        .get(l)
+                        .and_then(|level| level.get((face * side + i) * side + j))
+                        .map_or(0, |&c| c as usize);
+                    if count == 0 {
+                        continue;
+                    }
+                    if count <= cap || l == 0 {
+                        let block = 1 << l;
+                        let leaf = first.len() as u32;
+                        for fi in i * block..(i + 1) * block {
+                            for fj in j * block..(j + 1) * block {
+                                of_fine[(face * FINE + fi) * FINE + fj] = leaf;
+                            }
+                        }
+                        first.push(((face * FINE + i * block) * FINE + j * block) as u32);
+                    } else {
+                        for (di, dj) in [(1, 1), (1, 0), (0, 1), (0, 0)] {
+                            stack.push((l - 1, face, 2 * i + di, 2 * j + dj));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (of_fine, first)
+}
+
+/// Each bin's training point, weight and spread from its axes' count and sum.
+///
+/// Hemisphere: the sum of |x - c|² over a bin is w |m - c|² plus its spread w (1 - |m|²)
+/// about the mean m. Axial: the sum of 1 - x·c is w |m| (1 - m̂·c) plus w (1 - |m|), so the
+/// bin trains as m̂ with weight w |m| (exact while its axes lie on one side of the
+/// codevector's plane, which holds for all but far codevectors).
+fn finish(
+    sums: &[Vector3<f64>],
+    mut weights: Vec<f64>,
+    metric: Metric,
+) -> (Vec<Vector3<f64>>, Vec<f64>, Vec<f64>) {
+    let mut centres = Vec::with_capacity(sums.len());
+    let mut spread = Vec::with_capacity(sums.len());
+    for (sum, w) in sums.iter().zip(weights.iter_mut()) {
+        let mean = sum / w.max(1.0);
+        let norm = mean.norm().min(1.0);
+        match metric {
+            Metric::Hemisphere => {
+                centres.push(mean);
+                spread.push(*w * (1.0 - norm * norm));
+            }
+            Metric::Axial => {
+                centres.push(mean.try_normalize(0.0).unwrap_or(mean));
+                spread.push(*w * (1.0 - norm));
+                *w *= norm;
+            }
+        }
+    }
+    (centres, weights, spread)
+}
+
+/// The coarse levels for the splitting stages (see [`Level`]), coarsest first: the fine bins'
+/// counts and sums (`raw`) merged into the leaves of a coarser partition of the same pyramid.
+/// A stage whose level would not have at most half the bins of the next finer one trains on
+/// that finer one.
+fn coarse_levels(
+    pyramid: &[Vec<u32>],
+    first_cell: &[u32],
+    (counts, sums): (&[f64], &[Vector3<f64>]),
+    stages: &[usize],
+    faces: usize,
+    axes: usize,
+    metric: Metric,
+) -> Vec<Level> {
+    let mut levels: Vec<Level> = Vec::new();
+    let mut finer = first_cell.len();
+    for &stage in stages.iter().rev() {
+        let wanted = stage.saturating_mul(COARSE_BINS_PER_CELL).max(1);
+        let mut coarse = 1;
+        while faces * coarse * coarse < wanted && coarse < FINE {
+            coarse *= 2;
+        }
+        let cap = (2 * axes / wanted).max(1);
+        let (of_fine, first_fine) = partition(pyramid, coarse, cap);
+        let bins = first_fine.len();
+        if 2 * bins > finer {
+            // Too close to the next finer level (or the summary's own bins) to pay for its
+            // own: the stage trains on that one.
+            continue;
+        }
+        // A fine bin lies inside one leaf of any coarser partition of the same pyramid, since
+        // a block within the fine cap is within every larger cap.
+        let of_bin: Vec<u32> = first_cell
+            .iter()
+            .map(|&cell| of_fine.get(cell as usize).copied().unwrap_or(0))
+            .collect();
+        let (mut weights, mut merged) = (vec![0.0f64; bins], vec![Vector3::zeros(); bins]);
+        let mut first = vec![u32::MAX; bins];
+        for (b, &to) in of_bin.iter().enumerate() {
+            if let (Some(w), Some(m), Some(f), Some(count), Some(sum)) = (
+                weights.get_mut(to as usize),
+                merged.get_mut(to as usize),
+                first.get_mut(to as usize),
+                counts.get(b),
+                sums.get(b),
+            ) {
+                *w += count;
+                *m += sum;
+                *f = (*f).min(b as u32);
+            }
+        }
+        let (points, weights, spread) = finish(&merged, weights, metric);
+        finer = bins;
+        levels.push(Level {
+            up_to: stage,
+            points,
+            weights,
+            spread,
+            of_bin,
+            first,
+        });
+    }
+    // Built finest first; stages run coarsest first.
+    levels.reverse();
+    levels
+}
+
 impl Summary {
+    /// For each bin of level `finer` (the summary's own bins past the last level), the bin of
+    /// the coarser level `coarse` that holds it.
+    pub(super) fn parents(&self, coarse: usize, finer: usize) -> Vec<u32> {
+        let Some(coarse) = self.levels.get(coarse) else {
+            return Vec::new();
+        };
+        let bin = |fine: u32| coarse.of_bin.get(fine as usize).copied().unwrap_or(0);
+        match self.levels.get(finer) {
+            Some(level) => level.first.iter().map(|&b| bin(b)).collect(),
+            None => (0..self.points.len() as u32).map(bin).collect(),
+        }
+    }
+
     /// Summarises the axes for a codebook of `size` with about `per_cell` bins per codevector;
     /// `None` when that would not be at least [`MIN_AXES_PER_BIN`] times fewer points, or
     /// when the axes fill fewer than [`MIN_BINS_PER_CELL`] bins per codevector (a recording of
@@ -108,13 +286,28 @@ impl Summary {
             coarse *= 2;
         }
         let cap = (2 * points.len() / wanted).max(1);
-        let summary = Summary::on_grid(points, coarse, cap, metric);
+        let mut stages = Vec::new();
+        let mut target = 2;
+        while target < size {
+            stages.push(target);
+            target *= 2;
+        }
+        let summary = Summary::on_grid(points, (coarse, cap), &stages, faces, metric);
         let enough = summary.points.len() * MIN_AXES_PER_BIN <= points.len()
             && summary.points.len() >= size.saturating_mul(MIN_BINS_PER_CELL);
         enough.then_some(summary)
     }
 
-    fn on_grid(points: &[Vector3<f64>], coarse: usize, cap: usize, metric: Metric) -> Summary {
+    /// The summary on a grid of `coarse` bins a side split where a bin holds more than `cap`
+    /// axes, with a coarser level for each of the `stages` that has at least
+    /// [`COARSE_BINS_PER_CELL`] bins per codevector in `faces` faces.
+    fn on_grid(
+        points: &[Vector3<f64>],
+        (coarse, cap): (usize, usize),
+        stages: &[usize],
+        faces: usize,
+        metric: Metric,
+    ) -> Summary {
         let grid: Vec<u32> = points
             .par_iter()
             .with_min_len(8192)
@@ -140,13 +333,13 @@ impl Summary {
                 a
             })
             .unwrap_or_default();
-        // The count pyramid: level l has sides of FINE >> l; bin (face, i, j) of a level holds
-        // bins (face, 2i.., 2j..) of the level below.
-        let mut levels = vec![counts];
+        // The count pyramid, up to one bin a face: level l has sides of FINE >> l; bin
+        // (face, i, j) of a level holds bins (face, 2i.., 2j..) of the level below.
+        let mut pyramid = vec![counts];
         let mut side = FINE;
-        while side > coarse {
+        while side > 1 {
             let half = side / 2;
-            let below = &levels[levels.len() - 1];
+            let below = &pyramid[pyramid.len() - 1];
             let mut level = vec![0u32; 6 * half * half];
             for face in 0..6 {
                 for i in 0..side {
@@ -156,48 +349,18 @@ impl Summary {
                     }
                 }
             }
-            levels.push(level);
+            pyramid.push(level);
             side = half;
         }
         // Each fine bin's summary bin: a coarse bin within its cap is one bin, others split.
-        let mut of_fine = vec![u32::MAX; fine_bins];
-        let mut bins = 0u32;
-        let top = levels.len() - 1;
-        let mut stack: Vec<(usize, usize, usize, usize)> = Vec::new();
-        for face in 0..6 {
-            for i in 0..coarse {
-                for j in 0..coarse {
-                    stack.push((top, face, i, j));
-                    while let Some((l, face, i, j)) = stack.pop() {
-                        let side = FINE >> l;
-                        let count = levels[l][(face * side + i) * side + j] as usize;
-                        if count == 0 {
-                            continue;
-                        }
-                        if count <= cap || l == 0 {
-                            let block = 1 << l;
-                            for fi in i * block..(i + 1) * block {
-                                for fj in j * block..(j + 1) * block {
-                                    of_fine[(face * FINE + fi) * FINE + fj] = bins;
-                                }
-                            }
-                            bins += 1;
-                        } else {
-                            for (di, dj) in [(1, 1), (1, 0), (0, 1), (0, 0)] {
-                                stack.push((l - 1, face, 2 * i + di, 2 * j + dj));
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        let (of_fine, first_cell) = partition(&pyramid, coarse, cap);
+        let bins = first_cell.len();
         // Every occupied fine bin lies in a counted block: of_fine holds a bin for it.
         let bin_of: Vec<u32> = grid
             .par_iter()
             .with_min_len(8192)
             .map(|&g| of_fine[g as usize])
             .collect();
-        let bins = bins as usize;
         let parts: Vec<(Vec<f64>, Vec<Vector3<f64>>)> = bin_of
             .par_chunks(chunk)
             .zip(points.par_chunks(chunk))
@@ -222,27 +385,16 @@ impl Summary {
                 *a += b;
             }
         }
-        // Hemisphere: the sum of |x - c|² over a bin is w |m - c|² plus its spread
-        // w (1 - |m|²) about the mean m. Axial: the sum of 1 - x·c is w |m| (1 - m̂·c) plus
-        // w (1 - |m|), so the bin trains as m̂ with weight w |m| (exact while its axes lie on
-        // one side of the codevector's plane, which holds for all but far codevectors).
-        let mut centres = Vec::with_capacity(bins);
-        let mut spread = Vec::with_capacity(bins);
-        for (sum, w) in sums.iter().zip(weights.iter_mut()) {
-            let mean = sum / w.max(1.0);
-            let norm = mean.norm().min(1.0);
-            match metric {
-                Metric::Hemisphere => {
-                    centres.push(mean);
-                    spread.push(*w * (1.0 - norm * norm));
-                }
-                Metric::Axial => {
-                    centres.push(mean.try_normalize(0.0).unwrap_or(mean));
-                    spread.push(*w * (1.0 - norm));
-                    *w *= norm;
-                }
-            }
-        }
+        let levels = coarse_levels(
+            &pyramid,
+            &first_cell,
+            (&weights, &sums),
+            stages,
+            faces,
+            points.len(),
+            metric,
+        );
+        let (centres, weights, spread) = finish(&sums, weights, metric);
         let radius = bin_of
             .par_chunks(chunk)
             .zip(points.par_chunks(chunk))
@@ -267,6 +419,7 @@ impl Summary {
             spread,
             bin_of,
             radius,
+            levels,
         }
     }
 
@@ -275,14 +428,17 @@ impl Summary {
     ///
     /// `states` are the bins' states after training on them, for these codevectors: a bin
     /// whose state bounds every other codevector beyond the reach of its axes needs no search.
+    /// `lists`, the training's last neighbour lists for these codevectors, bound the others:
+    /// a bin well inside its cell's list needs only the list's codevectors.
     pub(super) fn apply(
         &self,
         points: &[Vector3<f64>],
         vectors: &[Vector3<f64>],
-        states: &[PointState],
+        (states, lists): (&[PointState], Option<&Neighbours>),
         metric: Metric,
     ) -> (Vec<u32>, Vec<f64>) {
         let searcher = Searcher::new(vectors, metric, None);
+        let lists = lists.filter(|n| n.len() == vectors.len());
         // Per bin, the codevectors its axes can be nearest to: any axis of the bin is within
         // r of its point (triangle inequality), so a codevector farther than the nearest by
         // more than 2r is nearer to none of them.
@@ -308,6 +464,11 @@ impl Summary {
                     let upper = metric.euclidean(centre, own);
                     if runner_up.min(s.rest) > upper + reach {
                         return vec![s.cell];
+                    }
+                    if let Some(found) = lists.and_then(|n| {
+                        within_list(centre, (s.cell, upper), reach, n, vectors, metric)
+                    }) {
+                        return found;
                     }
                 }
                 searcher.candidates(centre, reach, metric)
@@ -338,6 +499,49 @@ impl Summary {
             })
             .unzip()
     }
+}
+
+/// [`Searcher::candidates`] from cell `own`'s neighbour list, at `upper` from `centre`: every
+/// cell within `reach` of the nearest one's distance from `centre`, in index order; `None`
+/// when codevectors outside the list could be among them.
+fn within_list(
+    centre: &Vector3<f64>,
+    (own, upper): (u32, f64),
+    reach: f64,
+    neighbours: &Neighbours,
+    vectors: &[Vector3<f64>],
+    metric: Metric,
+) -> Option<Vec<u32>> {
+    let k = own as usize;
+    // The nearest is at most `upper` away, so candidates are within `limit`; every codevector
+    // outside the list is at least radius - upper away (triangle inequality).
+    let limit = upper + reach;
+    if neighbours.radius(k) - upper <= limit {
+        return None;
+    }
+    let (list, built, shrink) = neighbours.list(k);
+    let mut found = vec![(own, upper)];
+    for (&cell, &built) in list.iter().zip(built) {
+        // Sorted by the distance when built: none from here on is within the limit.
+        if built - shrink - upper > limit {
+            break;
+        }
+        if cell != own {
+            let d = metric.euclidean(centre, vectors.get(cell as usize)?);
+            if d <= limit {
+                found.push((cell, d));
+            }
+        }
+    }
+    let nearest = found.iter().map(|&(_, d)| d).fold(f64::INFINITY, f64::min);
+    let mut cells: Vec<u32> = found
+        .into_iter()
+        .filter(|&(_, d)| d <= nearest + reach)
+        .map(|(c, _)| c)
+        .collect();
+    cells.sort_unstable();
+    cells.dedup();
+    Some(cells)
 }
 
 #[cfg(test)]
@@ -398,8 +602,13 @@ mod tests {
             // With the bins' states for these codevectors (most bins then need no search)
             // and without (every bin searched), the same as brute force over the axes.
             let states = full_search(&summary.points, &vectors, metric);
-            for states in [&states[..], &[]] {
-                let (cells, distances) = summary.apply(&points, &vectors, states, metric);
+            let lists = Searcher::new(&vectors, metric, None).into_neighbours();
+            for with in [
+                (&states[..], None),
+                (&states[..], lists.as_ref()),
+                (&[], None),
+            ] {
+                let (cells, distances) = summary.apply(&points, &vectors, with, metric);
                 for (p, x) in points.iter().enumerate() {
                     let brute = search(x, &vectors, metric);
                     assert_eq!(cells[p], brute.cell, "{metric:?} axis {p}");
@@ -446,6 +655,118 @@ mod tests {
         assert_eq!(one.spread, three.spread);
         assert_eq!(one.bin_of, three.bin_of);
         assert_eq!(one.radius, three.radius);
+        assert_eq!(one.levels.len(), three.levels.len());
+        for (a, b) in one.levels.iter().zip(&three.levels) {
+            assert_eq!(a.points, b.points);
+            assert_eq!(a.weights, b.weights);
+            assert_eq!(a.of_bin, b.of_bin);
+        }
+    }
+
+    /// The coarse levels are summaries of the same axes: each bin's point, weight and spread
+    /// are its axes' mean, count and spread, so its distortion from any codevector is theirs;
+    /// every level has at most half the bins of the next finer one and enough per codevector
+    /// for the stages that train on it.
+    #[test]
+    fn coarse_levels_summarise_the_axes_for_every_splitting_stage() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        // Denser in one region, as real recordings are: the levels split there.
+        let axes: Vec<Vector3<f64>> = (0..400_000)
+            .map(|k| {
+                let a = random_unit(&mut rng);
+                if k % 3 == 0 {
+                    (Vector3::new(0.3, 0.2, 0.9) + a * 0.1).normalize()
+                } else {
+                    a
+                }
+            })
+            .collect();
+        let metric = Metric::Hemisphere;
+        let points = metric.prepare(&axes);
+        let size = 300;
+        let summary = Summary::new(&points, size, SUMMARY_BINS_PER_CELL, metric).unwrap();
+        assert!(summary.levels.len() >= 3, "{} levels", summary.levels.len());
+        let mut finer = summary.points.len();
+        for level in summary.levels.iter().rev() {
+            assert!(2 * level.points.len() <= finer);
+            assert!(level.points.len() >= level.up_to * COARSE_BINS_PER_CELL / 2);
+            assert!(level.up_to < size);
+            finer = level.points.len();
+            assert_eq!(level.of_bin.len(), summary.points.len());
+            let total: f64 = level.weights.iter().sum();
+            assert!((total - points.len() as f64).abs() < 1e-6);
+            // Mean and count of each bin's axes, directly.
+            let mut count = vec![0.0; level.points.len()];
+            let mut sum = vec![Vector3::zeros(); level.points.len()];
+            for (x, &b) in points.iter().zip(&summary.bin_of) {
+                let l = level.of_bin[b as usize] as usize;
+                count[l] += 1.0;
+                sum[l] += x;
+            }
+            for (l, point) in level.points.iter().enumerate() {
+                assert_eq!(count[l], level.weights[l]);
+                assert!((sum[l] / count[l] - point).norm() < 1e-12);
+                assert_eq!(level.of_bin[level.first[l] as usize] as usize, l);
+            }
+            let c = metric.prepare(&[random_unit(&mut rng)])[0];
+            let direct: f64 = points.iter().map(|x| metric.distance(x, &c)).sum();
+            let binned: f64 = (0..level.points.len())
+                .map(|l| level.weights[l] * metric.distance(&level.points[l], &c) + level.spread[l])
+                .sum();
+            assert!(
+                (binned - direct).abs() <= 1e-9 * direct,
+                "{binned} {direct}"
+            );
+        }
+        // Each stage short of the final size finds its level: the coarsest with room for it.
+        for stage in [2, 16, 128, 256] {
+            let level = summary.levels.iter().find(|l| l.up_to >= stage);
+            assert!(level.is_some_and(|l| l.points.len() >= stage * COARSE_BINS_PER_CELL / 2));
+        }
+    }
+
+    /// States inherited from a coarser level are what a full search finds.
+    #[test]
+    fn states_from_a_coarser_level_match_a_full_search() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let axes: Vec<Vector3<f64>> = (0..300_000).map(|_| random_unit(&mut rng)).collect();
+            let points = metric.prepare(&axes);
+            let summary = Summary::new(&points, 150, SUMMARY_BINS_PER_CELL, metric).unwrap();
+            let vectors: Vec<Vector3<f64>> =
+                metric.prepare(&(0..100).map(|_| random_unit(&mut rng)).collect::<Vec<_>>());
+            let searcher = Searcher::new(&vectors, metric, None);
+            let fine = summary.levels.len();
+            for (coarse, finer) in [(0, 1), (0, fine), (fine - 1, fine)] {
+                let at = |key: usize| {
+                    summary
+                        .levels
+                        .get(key)
+                        .map_or(&summary.points, |level| &level.points)
+                };
+                let states = full_search(at(coarse), &vectors, metric);
+                let parent = summary.parents(coarse, finer);
+                assert_eq!(parent.len(), at(finer).len());
+                let inherited = search_from_parents(
+                    at(finer),
+                    &parent,
+                    (at(coarse), &states),
+                    &searcher,
+                    metric,
+                );
+                for (x, state) in at(finer).iter().zip(&inherited) {
+                    let brute = search(x, &vectors, metric);
+                    assert_eq!(state.cell, brute.cell, "{metric:?} {coarse} -> {finer}");
+                    assert!((state.upper - brute.upper).abs() < 1e-12);
+                    // The bound on the rest holds.
+                    for (k, c) in vectors.iter().enumerate() {
+                        if k as u32 != state.cell && k as u32 != state.second {
+                            assert!(metric.euclidean(x, c) >= state.rest - 1e-12);
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::borrow::Cow;
 use std::time::Instant;
 
 use nalgebra::Isometry3;
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::{Checked, Config};
@@ -347,9 +348,11 @@ fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) ->
             ..Selection::default()
         },
     };
+    // On every core: "all motions" are a million at real-recording sizes.
     let motions: Vec<MotionPair> = selection
         .frames
-        .iter()
+        .par_iter()
+        .with_min_len(4096)
         .filter_map(|&(i, j)| MotionPair::between(frames, i as usize, j as usize))
         .collect();
     counts.used = motions.len();

@@ -15,6 +15,8 @@ use nalgebra::{
     DMatrix, Isometry3, Quaternion, SVector, Translation3, UnitDualQuaternion, UnitQuaternion,
 };
 
+use rayon::prelude::*;
+
 use super::skew;
 use crate::error::{Error, Result};
 use crate::motion::MotionPair;
@@ -63,20 +65,33 @@ fn length_scale(motions: &[MotionPair]) -> f64 {
     *lengths.select_nth_unstable_by(middle, f64::total_cmp).1
 }
 
+/// Blocks per group of the reduction: groups are reduced on every core, each to its own R, and
+/// the groups' factors then in order. The groups depend only on the number of motions, so the
+/// result is the same on any number of threads.
+const GROUP: usize = 16;
+
 /// [`system`] with translations multiplied by `scale`.
 fn system_scaled(motions: &[MotionPair], scale: f64) -> DMatrix<f64> {
     if motions.len() <= BLOCK {
         return stacked(motions, scale);
     }
-    let mut r = DMatrix::<f64>::zeros(0, 8);
-    for block in motions.chunks(BLOCK) {
-        let rows = stacked(block, scale);
+    let reduce = |r: DMatrix<f64>, rows: DMatrix<f64>| {
         let mut both = DMatrix::<f64>::zeros(r.nrows() + rows.nrows(), 8);
         both.rows_mut(0, r.nrows()).copy_from(&r);
         both.rows_mut(r.nrows(), rows.nrows()).copy_from(&rows);
-        r = both.qr().r();
-    }
-    r
+        both.qr().r()
+    };
+    let groups: Vec<DMatrix<f64>> = motions
+        .par_chunks(BLOCK * GROUP)
+        .map(|group| {
+            group
+                .chunks(BLOCK)
+                .fold(DMatrix::<f64>::zeros(0, 8), |r, block| {
+                    reduce(r, stacked(block, scale))
+                })
+        })
+        .collect();
+    groups.into_iter().fold(DMatrix::<f64>::zeros(0, 8), reduce)
 }
 
 /// The stacked 6n×8 system of the motions, translations multiplied by `scale` (a dual part is
@@ -204,15 +219,24 @@ mod tests {
     #[test]
     fn the_reduced_system_keeps_the_singular_values_and_the_solution() {
         let synthetic = synthesize(&SynthConfig {
-            frames: 90,
+            frames: 200,
             ..SynthConfig::default()
         });
-        let motions: Vec<MotionPair> = (0..90)
-            .flat_map(|i| (i + 1..90).map(move |j| (i, j)))
+        let motions: Vec<MotionPair> = (0..200)
+            .flat_map(|i| (i + 1..200).map(move |j| (i, j)))
             .filter_map(|(i, j)| MotionPair::between(&synthetic.frames, i, j))
             .collect();
-        assert!(motions.len() > 3 * BLOCK);
+        // More than one group of blocks, the last of them partial.
+        assert!(motions.len() > BLOCK * GROUP && !motions.len().is_multiple_of(BLOCK * GROUP));
         let (full, reduced) = (stacked(&motions, 1.0), system_scaled(&motions, 1.0));
+        // The groups are fixed: the same factor, to the bit, on any number of threads.
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            assert_eq!(pool.install(|| system_scaled(&motions, 1.0)), reduced);
+        }
         assert_eq!((reduced.nrows(), reduced.ncols()), (8, 8));
         let values = |m: &DMatrix<f64>| {
             let mut v: Vec<f64> = m.singular_values().iter().copied().collect();

@@ -13,6 +13,7 @@ pub mod robust;
 mod tsai;
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -122,17 +123,27 @@ fn check_excitation(motions: &[MotionPair]) -> Result<()> {
             motions.len()
         )));
     }
-    let axes: Vec<Vector3<f64>> = motions
-        .iter()
-        .map(|m| axis_angle(&m.camera_j_from_camera_i.rotation))
-        .filter(|(_, angle)| *angle > 1e-9)
-        .map(|(axis, _)| axis)
+    // The scatter of the rotating motions' axes, summed in fixed chunks added in order: the
+    // same on any number of threads.
+    let parts: Vec<(Matrix3<f64>, usize)> = motions
+        .par_chunks(4096)
+        .map(|chunk| {
+            chunk
+                .iter()
+                .map(|m| axis_angle(&m.camera_j_from_camera_i.rotation))
+                .filter(|(_, angle)| *angle > 1e-9)
+                .fold((Matrix3::zeros(), 0), |(s, n), (a, _)| {
+                    (s + a * a.transpose(), n + 1)
+                })
+        })
         .collect();
-    let spread = if axes.len() < 2 {
+    let (sum, count) = parts
+        .into_iter()
+        .fold((Matrix3::zeros(), 0), |(s, n), (t, m)| (s + t, n + m));
+    let spread = if count < 2 {
         0.0
     } else {
-        let scatter: Matrix3<f64> =
-            axes.iter().map(|a| a * a.transpose()).sum::<Matrix3<f64>>() / axes.len() as f64;
+        let scatter: Matrix3<f64> = sum / count as f64;
         let mut eigenvalues: Vec<f64> = crate::numeric::eigen3(scatter, "axis scatter")?
             .eigenvalues
             .iter()

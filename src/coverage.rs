@@ -72,6 +72,18 @@ pub fn coverage(
     selected: &[MotionPair],
     side: Side,
 ) -> Coverage {
+    coverage_with(candidates, all, selected, None, side)
+}
+
+/// [`coverage`], with the singular values of the selected motions' dual-quaternion system
+/// when the solver already has them ([`crate::solve::solve_with_values`]).
+pub fn coverage_with(
+    candidates: &Motions,
+    all: &Motions,
+    selected: &[MotionPair],
+    singular_values: Option<Vec<f64>>,
+    side: Side,
+) -> Coverage {
     // A million candidates at real-recording sizes: the sums run on every core without a copy
     // of the axes, in fixed chunks added in order (the same sums on any number of threads).
     let defined = |a: &&Vector3<f64>| a.norm() > 0.5;
@@ -144,7 +156,7 @@ pub fn coverage(
             .1
             .to_degrees()
     };
-    let singular_values = system_singular_values(selected);
+    let singular_values = singular_values.unwrap_or_else(|| system_singular_values(selected));
     let conditioning = match (singular_values.first(), singular_values.get(5)) {
         (Some(&first), Some(&sixth)) if first > 0.0 => sixth / first,
         _ => 0.0,

@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::config::{Checked, Config};
 use crate::consistency::{self, Consistency};
-use crate::coverage::{Coverage, coverage};
+use crate::coverage::{Coverage, coverage_with};
 use crate::error::{Error, Result};
 use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, truth_errors};
 use crate::motion::{MotionPair, Motions};
@@ -19,7 +19,7 @@ use crate::select::{self, Method, Selection};
 use crate::solve::frames::FrameFit;
 use crate::solve::refine::{self, Refinement};
 use crate::solve::robust::{self, Robust};
-use crate::solve::solve;
+use crate::solve::solve_with_values;
 use crate::uncertainty::{self, Uncertainty};
 
 /// Exhaustive search scores about 10⁹ pairs a second on two cores: beyond this it refuses
@@ -224,6 +224,8 @@ struct Fit {
     frame_fit: Option<FrameFit>,
     /// The selection's X (after RANSAC and refinement, before the final fit over all frames).
     selected_x: Isometry3<f64>,
+    /// The singular values of Daniilidis' system of `motions`, when the final solve built it.
+    system_values: Option<Vec<f64>>,
 }
 
 /// The motions selection chooses from, which depend on θt, the axes and the consistency
@@ -362,16 +364,17 @@ fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) ->
         distinct.dedup();
         distinct.len()
     };
-    let (x, motions, robust) = if config.robust.enabled {
+    let (x, motions, robust, system_values) = if config.robust.enabled {
         let noise = robust::Noise {
             rotation: noise.angle_sigma(),
             translation: noise.pitch_sigma(),
         };
         let (x, inliers, found) =
             robust::ransac(config.solver, &motions, &config.robust, noise, config.seed)?;
-        (x, inliers, Some(found))
+        (x, inliers, Some(found), None)
     } else {
-        (solve(config.solver, &motions)?, motions, None)
+        let (x, values) = solve_with_values(config.solver, &motions)?;
+        (x, motions, None, values)
     };
     let (x, refinement) = if config.refine {
         let (x, done) = refine::refine(&motions, &x);
@@ -393,6 +396,7 @@ fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) ->
         robust,
         refinement,
         frame_fit,
+        system_values,
     })
 }
 
@@ -418,7 +422,10 @@ fn calibrate_timed(
                 .then(|| motion_errors(frames, &fit.selected_x, &config.eval));
             (errors, selected)
         },
-        || coverage(&candidates.motions, all, &fit.motions, config.axes),
+        || {
+            let values = fit.system_values.clone();
+            coverage_with(&candidates.motions, all, &fit.motions, values, config.axes)
+        },
     );
     let mut warnings = fit.selection.warnings.clone();
     warnings.extend(fit.counts.thinned_small());

@@ -128,7 +128,13 @@ fn stacked(motions: &[MotionPair], scale: f64) -> DMatrix<f64> {
     system
 }
 
-pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
+#[cfg(test)]
+fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
+    solve_with_values(motions).map(|(x, _)| x)
+}
+
+/// X, and the system's singular values largest first.
+pub(super) fn solve_with_values(motions: &[MotionPair]) -> Result<(Isometry3<f64>, Vec<f64>)> {
     let n = motions.len();
     let length = length_scale(motions);
     let system = system_scaled(motions, 1.0 / length);
@@ -182,9 +188,14 @@ pub(super) fn solve(motions: &[MotionPair]) -> Result<Isometry3<f64>> {
     let (real, dual) = (real * (sign / scale), dual * (sign / scale));
     // t = 2 q_dual q_real*, the inverse of nalgebra's dual = ½ t q_real; back in the input's unit.
     let translation = (dual * real.conjugate() * 2.0).imag() * length;
-    Ok(Isometry3::from_parts(
-        Translation3::from(translation),
-        UnitQuaternion::from_quaternion(real),
+    let mut values: Vec<f64> = sigma.iter().copied().collect();
+    values.sort_by(|a, b| b.total_cmp(a));
+    Ok((
+        Isometry3::from_parts(
+            Translation3::from(translation),
+            UnitQuaternion::from_quaternion(real),
+        ),
+        values,
     ))
 }
 
@@ -247,8 +258,15 @@ mod tests {
         for (x, y) in a.iter().zip(&b) {
             assert!((x - y).abs() <= 1e-9 * a[0], "{a:?} vs {b:?}");
         }
+        // The singular values the solver reports are the system's, as the coverage report
+        // computes them without a solver.
+        let (x, reported) = solve_with_values(&motions).unwrap();
+        let own = values(&system(&motions));
+        assert_eq!(reported.len(), 8);
+        for (x, y) in reported.iter().zip(&own) {
+            assert!((x - y).abs() <= 1e-12 * own[0], "{reported:?} vs {own:?}");
+        }
         // The same X as from the full system, solved the way it was before the reduction.
-        let x = solve(&motions).unwrap();
         let truth = synthetic.x;
         assert!(x.rotation.angle_to(&truth.rotation) < 1e-3);
     }

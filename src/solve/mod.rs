@@ -75,18 +75,31 @@ const PARALLEL_AXES_DEG: f64 = 0.5;
 
 /// Solves `A X = X B` for X (`gripper_from_camera` for eye-in-hand).
 pub fn solve(solver: Solver, motions: &[MotionPair]) -> Result<Isometry3<f64>> {
+    solve_with_values(solver, motions).map(|(x, _)| x)
+}
+
+/// [`solve`], with the singular values of Daniilidis' system (largest first, as
+/// [`dual_quaternion_singular_values`] gives them) when that solver ran: the coverage report
+/// shows them, and at a million motions building the system twice took a third of the time.
+pub fn solve_with_values(
+    solver: Solver,
+    motions: &[MotionPair],
+) -> Result<(Isometry3<f64>, Option<Vec<f64>>)> {
     check_excitation(motions)?;
-    let x = match solver {
-        Solver::Daniilidis => daniilidis::solve(motions)?,
-        Solver::Tsai => tsai::solve(motions)?,
-        Solver::Park => park::solve(motions)?,
-        Solver::Horaud => horaud::solve(motions)?,
-        Solver::Andreff => andreff::solve(motions)?,
+    let (x, values) = match solver {
+        Solver::Daniilidis => {
+            let (x, values) = daniilidis::solve_with_values(motions)?;
+            (x, Some(values))
+        }
+        Solver::Tsai => (tsai::solve(motions)?, None),
+        Solver::Park => (park::solve(motions)?, None),
+        Solver::Horaud => (horaud::solve(motions)?, None),
+        Solver::Andreff => (andreff::solve(motions)?, None),
     };
     let finite = x.translation.vector.iter().all(|v| v.is_finite())
         && x.rotation.coords.iter().all(|v| v.is_finite());
     if finite {
-        Ok(x)
+        Ok((x, values))
     } else {
         Err(Error::Degenerate(format!(
             "the {} solver produced a non-finite result from {} motions",

@@ -193,6 +193,46 @@ pub fn calibrate_prepared(
     rayon::scope(|_| calibrate_timed(frames, Some(prepared), config, truth, Instant::now()))
 }
 
+/// [`calibrate_prepared`] for each of `methods` in turn, computing the candidates
+/// (pre-selection and the consistency filter, which the methods other than temporal order
+/// share) once: the window's table fills four rows per change of θt, and at 1,500 frames each
+/// row computed them again. `each` gets every result as it is done and returns whether to go
+/// on. A row's `seconds` then excludes candidates computed for an earlier row.
+pub fn calibrate_methods(
+    frames: &Frames,
+    prepared: &Prepared,
+    config: &Checked,
+    methods: &[Method],
+    truth: Option<&Isometry3<f64>>,
+    mut each: impl FnMut(Method, Result<Calibration>) -> bool,
+) {
+    let mut shared: Option<(Option<Cow<Prepared>>, Candidates)> = None;
+    for &method in methods {
+        let start = Instant::now();
+        let config = config.selecting(method);
+        // On a worker of rayon's pool, as `calibrate` runs; `each` runs outside it.
+        let result = rayon::scope(|_| {
+            if method == Method::Temporal {
+                return calibrate_timed(frames, Some(prepared), &config, truth, start);
+            }
+            // A failure (too few motions at this θt) is every such row's: computed again for
+            // each, as it is quick.
+            if shared.is_none() {
+                shared = prepare(frames, Some(prepared), &config).ok();
+            }
+            match &shared {
+                Some((all, candidates)) => {
+                    calibrate_on(frames, all.as_deref(), candidates, &config, truth, start)
+                }
+                None => calibrate_timed(frames, Some(prepared), &config, truth, start),
+            }
+        });
+        if !each(method, result) {
+            return;
+        }
+    }
+}
+
 /// The motions `config.select` chooses from, and all motions: `prepared` when it holds the
 /// axes of `config.axes`, computed afresh when it holds the other side's (the axes changed
 /// since) or is missing. Temporal order selects from the consecutive motions alone: it takes
@@ -408,12 +448,29 @@ fn calibrate_timed(
     start: Instant,
 ) -> Result<Calibration> {
     let (prepared, candidates) = prepare(frames, prepared, config)?;
-    let fit = fit_candidates(frames, &candidates, config)?;
+    calibrate_on(
+        frames,
+        prepared.as_deref(),
+        &candidates,
+        config,
+        truth,
+        start,
+    )
+}
+
+/// [`calibrate_timed`] on candidates already computed; `prepared` holds all motions.
+fn calibrate_on(
+    frames: &Frames,
+    prepared: Option<&Prepared>,
+    candidates: &Candidates,
+    config: &Checked,
+    truth: Option<&Isometry3<f64>>,
+    start: Instant,
+) -> Result<Calibration> {
+    let fit = fit_candidates(frames, candidates, config)?;
     let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
-    let all = prepared
-        .as_ref()
-        .map_or(&candidates.motions, |p| &p.motions);
+    let all = prepared.map_or(&candidates.motions, |p| &p.motions);
     // Independent of each other, and each a millisecond or two: one per core.
     let ((errors, selected_errors), coverage) = rayon::join(
         || {

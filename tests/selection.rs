@@ -294,6 +294,90 @@ fn counts_are_reported_per_stage() {
     assert_eq!(exhaustive.counts.used, 200);
 }
 
+/// The window's rows share their candidates: each the same as calibrating it alone, in the
+/// order asked, and no row after `each` says stop.
+#[test]
+fn methods_calibrated_together_give_what_each_gives_alone() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 60,
+        seed: 4,
+        ..SynthConfig::default()
+    });
+    let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
+    let config = Config {
+        codebook: 80,
+        ..Config::default()
+    }
+    .checked()
+    .unwrap();
+    let order = [
+        Method::Vq,
+        Method::Temporal,
+        Method::All,
+        Method::Exhaustive,
+    ];
+    let mut rows = Vec::new();
+    pipeline::calibrate_methods(
+        &synthetic.frames,
+        &prepared,
+        &config,
+        &order,
+        Some(&synthetic.x),
+        |method, result| {
+            rows.push((method, result.unwrap()));
+            true
+        },
+    );
+    assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), order);
+    for (method, together) in &rows {
+        let alone = pipeline::calibrate_prepared(
+            &synthetic.frames,
+            &prepared,
+            &config.selecting(*method),
+            Some(&synthetic.x),
+        )
+        .unwrap();
+        assert_eq!(together.method, *method);
+        assert_eq!(together.x, alone.x, "{method:?}");
+        assert_eq!(together.counts, alone.counts, "{method:?}");
+        assert_eq!(
+            together.selection.frames, alone.selection.frames,
+            "{method:?}"
+        );
+        assert_eq!(together.errors, alone.errors, "{method:?}");
+        assert_eq!(together.coverage, alone.coverage, "{method:?}");
+    }
+    // Stopping after the second row.
+    let mut seen = Vec::new();
+    pipeline::calibrate_methods(
+        &synthetic.frames,
+        &prepared,
+        &config,
+        &order,
+        None,
+        |m, _| {
+            seen.push(m);
+            seen.len() < 2
+        },
+    );
+    assert_eq!(seen, [Method::Vq, Method::Temporal]);
+    // θt leaving too few motions: every row that selects among them says so.
+    let few = synthesize(&SynthConfig {
+        frames: 30,
+        ..SynthConfig::default()
+    });
+    let prepared = Prepared::new(&few.frames, Side::Eye).unwrap();
+    let strict = config.with(|c| c.theta_t_deg = 89.9).unwrap();
+    let mut failed = Vec::new();
+    pipeline::calibrate_methods(&few.frames, &prepared, &strict, &order, None, |m, r| {
+        if r.is_err() {
+            failed.push(m);
+        }
+        true
+    });
+    assert_eq!(failed, [Method::Vq, Method::All, Method::Exhaustive]);
+}
+
 #[test]
 fn coarse_stages_on_a_sample_keep_the_codebook_as_good_as_training_on_all_points() {
     use handeye::select::lbg;

@@ -12,6 +12,7 @@ use handeye::pose::Frames;
 use handeye::select::{Method, Metric};
 use handeye::uncertainty::Uncertainty;
 use nalgebra::Isometry3;
+use rayon::prelude::*;
 
 /// A data set the worker computes on; `id` changes whenever the data change.
 #[derive(Clone)]
@@ -215,6 +216,8 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 };
                 let m = &prepared.motions;
                 let preselected = (0..m.len())
+                    .into_par_iter()
+                    .with_min_len(16_384)
                     .filter(|&k| m.passes(k, config.theta_t()))
                     .count();
                 send(Response::Motions {
@@ -236,30 +239,31 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                         order.push(method);
                     }
                 }
-                for method in order {
-                    let result = pipeline::calibrate_prepared(
-                        &data.frames,
-                        &prepared,
-                        &config.selecting(method),
-                        data.truth.as_ref(),
-                    )
-                    .map(|mut c| {
-                        if let Some(recording) = &data.recording {
-                            c.verdict = Some(handeye::verdict::judge(recording, &c));
+                // The rows other than temporal order share their candidates.
+                pipeline::calibrate_methods(
+                    &data.frames,
+                    &prepared,
+                    &config,
+                    &order,
+                    data.truth.as_ref(),
+                    |method, result| {
+                        let result = result
+                            .map(|mut c| {
+                                if let Some(recording) = &data.recording {
+                                    c.verdict = Some(handeye::verdict::judge(recording, &c));
+                                }
+                                Box::new(c)
+                            })
+                            .map_err(|e| e.to_string());
+                        // The bootstrap judges the chosen row again with its intervals.
+                        if method == config.select && config.bootstrap > 0 {
+                            chosen = result.as_ref().ok().cloned();
                         }
-                        Box::new(c)
-                    })
-                    .map_err(|e| e.to_string());
-                    // The bootstrap judges the chosen row again with its intervals.
-                    if method == config.select && config.bootstrap > 0 {
-                        chosen = result.as_ref().ok().cloned();
-                    }
-                    send(Response::Row { id, method, result });
-                    if let Some(newer) = superseded(inbox) {
-                        pending = Some(newer);
-                        break;
-                    }
-                }
+                        send(Response::Row { id, method, result });
+                        pending = superseded(inbox);
+                        pending.is_none()
+                    },
+                );
                 if pending.is_none() {
                     send(Response::Done { id });
                 }

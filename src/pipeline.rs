@@ -2,6 +2,7 @@
 //! evaluation, for one method or for all rows of Table 1.
 
 use std::borrow::Cow;
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use nalgebra::Isometry3;
@@ -130,6 +131,9 @@ pub struct Prepared {
     /// The median distance of the camera from the pattern: the length scale of the data, for
     /// tolerances that must not depend on the unit.
     pub translation_scale: f64,
+    /// Each motion's bin on vq's finest summary grid, per metric (hemisphere, axial): made
+    /// when vq first needs it, then reused by every θt, codebook size and sweep point.
+    grids: [OnceLock<Vec<u32>>; 2],
 }
 
 /// The most frames whose N(N-1)/2 relative motions are computed: 8,000 frames are 32 million
@@ -150,7 +154,29 @@ impl Prepared {
             motions: Motions::all(frames, side),
             side,
             translation_scale: translation_scale(frames),
+            grids: Default::default(),
         })
+    }
+
+    /// The fine grid's bin of each of `candidates` (motions of these frames, found by their
+    /// frame pair) for `metric`: what [`select::vq_on_grid`] takes. `None` for a pair that is
+    /// not among these motions.
+    fn grid_of(&self, candidates: &Motions, metric: select::Metric) -> Option<Vec<u32>> {
+        let slot = match metric {
+            select::Metric::Hemisphere => &self.grids[0],
+            select::Metric::Axial => &self.grids[1],
+        };
+        let grid = slot.get_or_init(|| select::fine_grid(&self.motions.axes, metric));
+        let n = Motions::frames_of_all(self.motions.len())?;
+        candidates
+            .frames
+            .par_iter()
+            .with_min_len(16_384)
+            .map(|&(i, j)| {
+                let k = Motions::index_in_all(n, i as usize, j as usize)?;
+                grid.get(k).copied()
+            })
+            .collect()
     }
 }
 
@@ -280,6 +306,8 @@ struct Candidates {
     consistency: Option<Consistency>,
     /// Noise estimates of the invariants, for RANSAC's thresholds.
     noise: Consistency,
+    /// The motions' bins on vq's finest grid for one metric ([`Prepared`]'s, kept for vq).
+    grid: Option<(select::Metric, Vec<u32>)>,
 }
 
 /// Pre-selection and the consistency filter (temporal order: the consecutive motions).
@@ -304,6 +332,7 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
                 counts,
                 consistency: None,
                 noise,
+                grid: None,
             });
         }
         (_, Some(prepared)) => prepared,
@@ -347,12 +376,29 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
             total: prepared.motions.len(),
         });
     }
+    let grid = (config.select == Method::Vq)
+        .then(|| summarised(&motions, config.codebook, config))
+        .flatten()
+        .and_then(|metric| Some((metric, prepared.grid_of(&motions, metric)?)));
     Ok(Candidates {
         motions,
         counts,
         consistency: report,
         noise,
+        grid,
     })
+}
+
+/// The metric of `config` when vq would summarise these candidates for a codebook of `size`
+/// (the summary's own test, on the count alone): then their bins on the fine grid are worth
+/// fetching.
+fn summarised(candidates: &Motions, size: usize, config: &Config) -> Option<select::Metric> {
+    let per_cell = config
+        .lbg
+        .summary_bins_per_cell
+        .filter(|_| config.lbg.coarse_points_per_cell.is_some())?;
+    let wanted = size.max(1).saturating_mul(per_cell).saturating_mul(4);
+    (candidates.len() >= wanted).then_some(config.metric)
 }
 
 /// Selection, solver, RANSAC and refinement on given candidates, for `config.select`.
@@ -362,7 +408,12 @@ fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) ->
         counts,
         consistency: report,
         noise,
+        grid,
     } = candidates;
+    let grid = grid
+        .as_ref()
+        .filter(|(metric, _)| *metric == config.metric)
+        .map(|(_, grid)| &grid[..]);
     let (mut counts, report, noise) = (*counts, *report, *noise);
     let selection = match config.select {
         Method::Temporal => select::temporal(frames.len()),
@@ -378,8 +429,9 @@ fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) ->
             }
             select::exhaustive(candidates, config.exhaustive_pairs(), config.dedup)
         }
-        Method::Vq => select::vq(
+        Method::Vq => select::vq_on_grid(
             candidates,
+            grid,
             config.codebook,
             config.metric,
             &config.lbg,
@@ -680,8 +732,13 @@ pub fn sweep_prepared(
     let mut points = Vec::with_capacity(sizes.len() * metrics.len());
     let config = config.selecting(Method::Vq);
     // The same for every point: only the codebook and the metric change.
-    let (_, shared) = prepare(frames, Some(prepared), &config)?;
+    let (_, mut shared) = prepare(frames, Some(prepared), &config)?;
+    let smallest = sizes.iter().copied().min().unwrap_or(1);
     for &metric in metrics {
+        // Every point of this metric bins the same candidates: once.
+        let metric_config = config.with(|c| c.metric = metric)?;
+        shared.grid = summarised(&shared.motions, smallest, &metric_config)
+            .and_then(|m| Some((m, prepared.grid_of(&shared.motions, m)?)));
         for &codebook in sizes {
             // The figure compares selections, so the final fit (which brings every codebook
             // size to nearly the same X) is left out.

@@ -294,6 +294,57 @@ fn counts_are_reported_per_stage() {
     assert_eq!(exhaustive.counts.used, 200);
 }
 
+/// The fine grid a data set computes once gives the selection binning the axes again gives.
+#[test]
+fn a_grid_computed_once_selects_as_binning_again_does() {
+    use handeye::select::{fine_grid, vq_on_grid};
+    let (_, all) = motions(700, 3);
+    let candidates = all.preselect(15f64.to_radians());
+    // Summarised: more than 512 axes per codevector.
+    assert!(candidates.len() > 100 * 512);
+    for metric in [Metric::Hemisphere, Metric::Axial] {
+        let config = LbgConfig::default();
+        let grid = fine_grid(&candidates.axes, metric);
+        assert_eq!(grid.len(), candidates.len());
+        let (binned, given) = (
+            vq(&candidates, 100, metric, &config, 5),
+            vq_on_grid(&candidates, Some(&grid), 100, metric, &config, 5),
+        );
+        assert_eq!(binned.frames, given.frames, "{metric:?}");
+        assert_eq!(binned.cell_of, given.cell_of, "{metric:?}");
+        // A grid shifted by one bin groups the axes into other blocks and selects
+        // differently: the grid given is used, not recomputed.
+        let bins = grid.iter().max().map_or(1, |&g| g + 1);
+        let shifted: Vec<u32> = grid.iter().map(|&g| (g + 1) % bins).collect();
+        let other = vq_on_grid(&candidates, Some(&shifted), 100, metric, &config, 5);
+        assert_ne!(other.frames, given.frames, "{metric:?}");
+    }
+    // Through the pipeline, whose data set keeps the grid of all motions and fetches the
+    // candidates' bins by their frame pairs: the selection binning the candidates gives.
+    let synthetic = synthesize(&SynthConfig {
+        frames: 700,
+        seed: 3,
+        ..SynthConfig::default()
+    });
+    let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
+    for metric in [Metric::Hemisphere, Metric::Axial] {
+        let mut config = Config {
+            codebook: 100,
+            metric,
+            seed: 5,
+            ..Config::default()
+        };
+        config.consistency.enabled = false;
+        let config = config.checked().unwrap();
+        for _ in 0..2 {
+            let piped =
+                pipeline::calibrate_prepared(&synthetic.frames, &prepared, &config, None).unwrap();
+            let direct = vq(&candidates, 100, metric, &LbgConfig::default(), 5);
+            assert_eq!(piped.selection.frames, direct.frames, "{metric:?}");
+        }
+    }
+}
+
 /// The window's rows share their candidates: each the same as calibrating it alone, in the
 /// order asked, and no row after `each` says stop.
 #[test]

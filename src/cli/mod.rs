@@ -319,8 +319,9 @@ struct MethodArgs {
     /// Train every LBG stage on all axes to the full threshold, as the paper does (slower; by
     /// default the coarse stages use a strided sample of about 8 axes per cell and stop at a
     /// 3 % decrease, and only the last one trains on all axes to the threshold; from 512 axes
-    /// per codevector on, every stage trains on a weighted summary of about 128 bins per
-    /// codevector and the codebook is then applied to every axis).
+    /// per codevector on, the last stage trains on a weighted summary of about 128 bins per
+    /// codevector, the earlier ones on coarser summaries of about 32, and the codebook is then
+    /// applied to every axis).
     #[arg(long)]
     lbg_all_points: bool,
     /// Keep motions whose hand and eye rotation angles or screw pitches disagree.

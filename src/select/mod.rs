@@ -11,10 +11,10 @@ mod vq;
 pub use exhaustive::{ScoredPair, best_pairs, exhaustive};
 pub use lbg::{
     COARSE_POINTS_PER_CELL, COARSE_THRESHOLD, Codebook, LbgConfig, Metric, SUMMARY_BINS_PER_CELL,
-    lbg,
+    fine_grid, lbg, lbg_on_grid,
 };
 pub use temporal::temporal;
-pub use vq::{VqCell, vq};
+pub use vq::{VqCell, vq, vq_on_grid};
 
 use serde::{Deserialize, Serialize};
 

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{LbgConfig, Metric, Selection, lbg};
+use super::{LbgConfig, Metric, Selection, lbg_on_grid};
 use crate::motion::Motions;
 
 /// One cell of the codebook and the motion chosen for it.
@@ -29,6 +29,19 @@ pub fn vq(
     config: &LbgConfig,
     seed: u64,
 ) -> Selection {
+    vq_on_grid(candidates, None, codebook_size, metric, config, seed)
+}
+
+/// [`vq`] with the candidates' bins on the summary's finest grid already known
+/// ([`super::fine_grid`] of their axes as `metric` prepares them): the same selection.
+pub fn vq_on_grid(
+    candidates: &Motions,
+    grid: Option<&[u32]>,
+    codebook_size: usize,
+    metric: Metric,
+    config: &LbgConfig,
+    seed: u64,
+) -> Selection {
     let mut warnings = Vec::new();
     if codebook_size > candidates.len() {
         warnings.push(format!(
@@ -40,7 +53,7 @@ pub fn vq(
     }
     let points = metric.prepare(&candidates.axes);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let codebook = lbg(&points, codebook_size, metric, config, &mut rng);
+    let codebook = lbg_on_grid(&points, grid, codebook_size, metric, config, &mut rng);
     let mut cells: Vec<VqCell> = codebook
         .vectors
         .iter()

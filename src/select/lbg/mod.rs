@@ -14,7 +14,7 @@ mod tally;
 
 use bounds::*;
 use search::*;
-pub use summary::SUMMARY_BINS_PER_CELL;
+pub use summary::{SUMMARY_BINS_PER_CELL, fine_grid};
 use tally::*;
 
 /// How axes are compared.
@@ -162,6 +162,19 @@ pub fn lbg(
     config: &LbgConfig,
     rng: &mut ChaCha8Rng,
 ) -> Codebook {
+    lbg_on_grid(points, None, size, metric, config, rng)
+}
+
+/// [`lbg`] with each point's bin on the summary's finest grid already known ([`fine_grid`]
+/// of the points): the same codebook, without binning the points again.
+pub fn lbg_on_grid(
+    points: &[Vector3<f64>],
+    grid: Option<&[u32]>,
+    size: usize,
+    metric: Metric,
+    config: &LbgConfig,
+    rng: &mut ChaCha8Rng,
+) -> Codebook {
     // A pass is a few hundred microseconds of work for both cores. From a thread outside
     // rayon's pool, every pass would hand its work to the pool and sleep until it is done, two
     // thread wake-ups per pass (34,000 context switches in 40 runs at 190/1100, against 4,000
@@ -170,7 +183,7 @@ pub fn lbg(
         let summary = config
             .summary_bins_per_cell
             .filter(|_| config.coarse_points_per_cell.is_some())
-            .and_then(|per_cell| summary::Summary::new(points, size, per_cell, metric));
+            .and_then(|per_cell| summary::Summary::new(points, grid, size, per_cell, metric));
         let Some(summary) = summary else {
             return train(Set::Points(points), size, metric, config, rng).0;
         };

@@ -80,6 +80,22 @@ pub(super) struct Level {
 /// Bins per codevector of the coarse levels.
 pub const COARSE_BINS_PER_CELL: usize = 32;
 
+/// Each axis's bin on the finest grid as `metric` prepares it ([`Metric::prepare`], without a
+/// copy of the axes), as [`Summary::new`] takes it for the prepared axes. The same every time
+/// for the same axes, so a data set computes it once.
+pub fn fine_grid(axes: &[Vector3<f64>], metric: Metric) -> Vec<u32> {
+    axes.par_iter()
+        .with_min_len(8192)
+        .map(|a| {
+            let x = match metric {
+                Metric::Hemisphere if a.z < 0.0 => -a,
+                _ => *a,
+            };
+            bin(&x, FINE) as u32
+        })
+        .collect()
+}
+
 /// The cube-map bin of a vector on a grid of `side` × `side` bins per face.
 fn bin(v: &Vector3<f64>, side: usize) -> usize {
     let a = v.abs();
@@ -260,8 +276,12 @@ impl Summary {
     /// `None` when that would not be at least [`MIN_AXES_PER_BIN`] times fewer points, or
     /// when the axes fill fewer than [`MIN_BINS_PER_CELL`] bins per codevector (a recording of
     /// few motion directions).
+    ///
+    /// `grid`, when as long as the points, is each point's bin on the finest grid
+    /// ([`fine_grid`]), computed once for a data set rather than at every call.
     pub(super) fn new(
         points: &[Vector3<f64>],
+        grid: Option<&[u32]>,
         size: usize,
         per_cell: usize,
         metric: Metric,
@@ -292,7 +312,8 @@ impl Summary {
             stages.push(target);
             target *= 2;
         }
-        let summary = Summary::on_grid(points, (coarse, cap), &stages, faces, metric);
+        let grid = grid.filter(|g| g.len() == points.len());
+        let summary = Summary::on_grid(points, grid, (coarse, cap), &stages, faces, metric);
         let enough = summary.points.len() * MIN_AXES_PER_BIN <= points.len()
             && summary.points.len() >= size.saturating_mul(MIN_BINS_PER_CELL);
         enough.then_some(summary)
@@ -303,16 +324,20 @@ impl Summary {
     /// [`COARSE_BINS_PER_CELL`] bins per codevector in `faces` faces.
     fn on_grid(
         points: &[Vector3<f64>],
+        grid: Option<&[u32]>,
         (coarse, cap): (usize, usize),
         stages: &[usize],
         faces: usize,
         metric: Metric,
     ) -> Summary {
-        let grid: Vec<u32> = points
-            .par_iter()
-            .with_min_len(8192)
-            .map(|x| bin(x, FINE) as u32)
-            .collect();
+        let own;
+        let grid = match grid {
+            Some(grid) => grid,
+            None => {
+                own = fine_grid(points, metric);
+                &own[..]
+            }
+        };
         // Counts and sums in fixed chunks added in order: the same summary on any number of
         // threads.
         let chunk = points.len().div_ceil(4).max(65_536);
@@ -570,7 +595,7 @@ mod tests {
         for metric in [Metric::Hemisphere, Metric::Axial] {
             let axes: Vec<Vector3<f64>> = (0..60_000).map(|_| random_unit(&mut rng)).collect();
             let points = metric.prepare(&axes);
-            let summary = Summary::new(&points, 100, 24, metric).unwrap();
+            let summary = Summary::new(&points, None, 100, 24, metric).unwrap();
             assert!(summary.points.len() * MIN_AXES_PER_BIN <= points.len());
             assert_eq!(summary.bin_of.len(), points.len());
             // A bin's weight, mean and spread give its axes' distortion from any codevector:
@@ -626,7 +651,7 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(5);
             let axes: Vec<Vector3<f64>> = (0..60_000).map(|_| random_unit(&mut rng)).collect();
             let points = metric.prepare(&axes);
-            assert!(Summary::new(&points, 40, SUMMARY_BINS_PER_CELL, metric).is_some());
+            assert!(Summary::new(&points, None, 40, SUMMARY_BINS_PER_CELL, metric).is_some());
             let codebook = lbg(&points, 40, metric, &LbgConfig::default(), &mut rng);
             assert_eq!(codebook.vectors.len(), 40);
             for (p, x) in points.iter().enumerate() {
@@ -647,7 +672,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            pool.install(|| Summary::new(&points, 100, 128, Metric::Hemisphere).unwrap())
+            pool.install(|| Summary::new(&points, None, 100, 128, Metric::Hemisphere).unwrap())
         };
         let (one, three) = (on(1), on(3));
         assert_eq!(one.points, three.points);
@@ -684,7 +709,7 @@ mod tests {
         let metric = Metric::Hemisphere;
         let points = metric.prepare(&axes);
         let size = 300;
-        let summary = Summary::new(&points, size, SUMMARY_BINS_PER_CELL, metric).unwrap();
+        let summary = Summary::new(&points, None, size, SUMMARY_BINS_PER_CELL, metric).unwrap();
         assert!(summary.levels.len() >= 3, "{} levels", summary.levels.len());
         let mut finer = summary.points.len();
         for level in summary.levels.iter().rev() {
@@ -732,7 +757,7 @@ mod tests {
         for metric in [Metric::Hemisphere, Metric::Axial] {
             let axes: Vec<Vector3<f64>> = (0..300_000).map(|_| random_unit(&mut rng)).collect();
             let points = metric.prepare(&axes);
-            let summary = Summary::new(&points, 150, SUMMARY_BINS_PER_CELL, metric).unwrap();
+            let summary = Summary::new(&points, None, 150, SUMMARY_BINS_PER_CELL, metric).unwrap();
             let vectors: Vec<Vector3<f64>> =
                 metric.prepare(&(0..100).map(|_| random_unit(&mut rng)).collect::<Vec<_>>());
             let searcher = Searcher::new(&vectors, metric, None);
@@ -774,12 +799,12 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let axes: Vec<Vector3<f64>> = (0..5_000).map(|_| random_unit(&mut rng)).collect();
         let points = Metric::Hemisphere.prepare(&axes);
-        assert!(Summary::new(&points, 100, 24, Metric::Hemisphere).is_none());
+        assert!(Summary::new(&points, None, 100, 24, Metric::Hemisphere).is_none());
         // 200,000 axes in ten exact directions fill ten bins on any grid.
         let directions: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
         let points: Vec<Vector3<f64>> = Metric::Hemisphere
             .prepare(&(0..200_000).map(|k| directions[k % 10]).collect::<Vec<_>>());
-        assert!(Summary::new(&points, 100, 24, Metric::Hemisphere).is_none());
+        assert!(Summary::new(&points, None, 100, 24, Metric::Hemisphere).is_none());
         // One axis that is not a unit vector (a zero or NaN axis) and the bounds would not
         // hold: the axes train as they are.
         let mut points = Metric::Axial.prepare(
@@ -787,10 +812,10 @@ mod tests {
                 .map(|_| random_unit(&mut rng))
                 .collect::<Vec<_>>(),
         );
-        assert!(Summary::new(&points, 10, 24, Metric::Axial).is_some());
+        assert!(Summary::new(&points, None, 10, 24, Metric::Axial).is_some());
         for odd in [Vector3::zeros(), Vector3::new(f64::NAN, 0.0, 0.0)] {
             points[500] = odd;
-            assert!(Summary::new(&points, 10, 24, Metric::Axial).is_none());
+            assert!(Summary::new(&points, None, 10, 24, Metric::Axial).is_none());
         }
     }
 

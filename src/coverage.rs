@@ -72,14 +72,15 @@ pub fn coverage(
     selected: &[MotionPair],
     side: Side,
 ) -> Coverage {
-    coverage_with(candidates, all, selected, None, side)
+    coverage_with(candidates, &all.angles, selected, None, side)
 }
 
-/// [`coverage`], with the singular values of the selected motions' dual-quaternion system
-/// when the solver already has them ([`crate::solve::solve_with_values`]).
+/// [`coverage`] from the rotation angles of all motions, with the singular values of the
+/// selected motions' dual-quaternion system when the solver already has them
+/// ([`crate::solve::solve_with_values`]).
 pub fn coverage_with(
     candidates: &Motions,
-    all: &Motions,
+    all_angles: &[f64],
     selected: &[MotionPair],
     singular_values: Option<Vec<f64>>,
     side: Side,
@@ -124,8 +125,7 @@ pub fn coverage_with(
         .copied()
         .collect();
     let (largest_gap_deg, gap_direction) = largest_gap(&sample);
-    let angle_histogram = all
-        .angles
+    let angle_histogram = all_angles
         .par_chunks(CHUNK)
         .map(|chunk| {
             let mut histogram = [0usize; 12];

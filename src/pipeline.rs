@@ -248,7 +248,8 @@ pub fn calibrate_methods(
             }
             match &shared {
                 Some((all, candidates)) => {
-                    calibrate_on(frames, all.as_deref(), candidates, &config, truth, start)
+                    let angles = all.as_deref().unwrap_or(prepared).motions.angles.as_slice();
+                    calibrate_on(frames, angles, candidates, &config, truth, start)
                 }
                 None => calibrate_timed(frames, Some(prepared), &config, truth, start),
             }
@@ -355,6 +356,8 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
     let (kept, report) = if config.consistency.enabled {
         let (kept, filtered) = consistency::judge_at(&prepared.motions, &preselected, noise);
         counts.inconsistent = filtered.rejected();
+        // Before the copy below: 90 MB of indices at 5,000 frames.
+        drop(preselected);
         (kept, Some(filtered))
     } else {
         (preselected, None)
@@ -500,20 +503,22 @@ fn calibrate_timed(
     start: Instant,
 ) -> Result<Calibration> {
     let (prepared, candidates) = prepare(frames, prepared, config)?;
-    calibrate_on(
-        frames,
-        prepared.as_deref(),
-        &candidates,
-        config,
-        truth,
-        start,
-    )
+    // Motions computed for this call alone are needed past the candidates only for the
+    // coverage report's angle histogram: the rest (500 MB at 5,000 frames) goes before
+    // selection starts.
+    let angles: Cow<[f64]> = match prepared {
+        Some(Cow::Owned(own)) => Cow::Owned(own.motions.angles),
+        Some(Cow::Borrowed(lent)) => Cow::Borrowed(&lent.motions.angles),
+        None => Cow::Borrowed(&candidates.motions.angles),
+    };
+    calibrate_on(frames, &angles, &candidates, config, truth, start)
 }
 
-/// [`calibrate_timed`] on candidates already computed; `prepared` holds all motions.
+/// [`calibrate_timed`] on candidates already computed; `all_angles` are the rotation angles
+/// of all motions.
 fn calibrate_on(
     frames: &Frames,
-    prepared: Option<&Prepared>,
+    all_angles: &[f64],
     candidates: &Candidates,
     config: &Checked,
     truth: Option<&Isometry3<f64>>,
@@ -522,7 +527,7 @@ fn calibrate_on(
     let fit = fit_candidates(frames, candidates, config)?;
     let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
-    let all = prepared.map_or(&candidates.motions, |p| &p.motions);
+
     // Independent of each other, and each a millisecond or two: one per core.
     let ((errors, selected_errors), coverage) = rayon::join(
         || {
@@ -533,7 +538,13 @@ fn calibrate_on(
         },
         || {
             let values = fit.system_values.clone();
-            coverage_with(&candidates.motions, all, &fit.motions, values, config.axes)
+            coverage_with(
+                &candidates.motions,
+                all_angles,
+                &fit.motions,
+                values,
+                config.axes,
+            )
         },
     );
     let mut warnings = fit.selection.warnings.clone();

@@ -244,7 +244,15 @@ pub fn calibrate_methods(
             // A failure (too few motions at this θt) is every such row's: computed again for
             // each, as it is quick.
             if shared.is_none() {
-                shared = prepare(frames, Some(prepared), &config).ok();
+                // Made as for vq when vq is among the rows, so that they carry its grid
+                // whichever row comes first.
+                let vq = methods.contains(&Method::Vq);
+                let first = if vq {
+                    config.selecting(Method::Vq)
+                } else {
+                    config.clone()
+                };
+                shared = prepare(frames, Some(prepared), &first).ok();
             }
             match &shared {
                 Some((all, candidates)) => {
@@ -743,13 +751,15 @@ pub fn sweep_prepared(
     let mut points = Vec::with_capacity(sizes.len() * metrics.len());
     let config = config.selecting(Method::Vq);
     // The same for every point: only the codebook and the metric change.
-    let (_, mut shared) = prepare(frames, Some(prepared), &config)?;
+    let (own, mut shared) = prepare(frames, Some(prepared), &config)?;
+    // The motions the candidates came from: the caller's, or the other side's made by `prepare`.
+    let source = own.as_deref().unwrap_or(prepared);
     let smallest = sizes.iter().copied().min().unwrap_or(1);
     for &metric in metrics {
         // Every point of this metric bins the same candidates: once.
         let metric_config = config.with(|c| c.metric = metric)?;
         shared.grid = summarised(&shared.motions, smallest, &metric_config)
-            .and_then(|m| Some((m, prepared.grid_of(&shared.motions, m)?)));
+            .and_then(|m| Some((m, source.grid_of(&shared.motions, m)?)));
         for &codebook in sizes {
             // The figure compares selections, so the final fit (which brings every codebook
             // size to nearly the same X) is left out.
@@ -776,4 +786,53 @@ pub fn sweep_prepared(
         }
     }
     Ok(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::Side;
+    use crate::synth::{SynthConfig, synthesize};
+
+    /// Candidates that vq will summarise carry their bins, whichever row asks first; others
+    /// do not pay for them.
+    #[test]
+    fn candidates_for_a_summarised_vq_carry_the_grid() {
+        let synthetic = synthesize(&SynthConfig {
+            frames: 700,
+            ..SynthConfig::default()
+        });
+        let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
+        let config = Config {
+            codebook: 100,
+            ..Config::default()
+        }
+        .checked()
+        .unwrap();
+        let (_, vq) = prepare(&synthetic.frames, Some(&prepared), &config).unwrap();
+        let (metric, grid) = vq.grid.as_ref().unwrap();
+        assert_eq!(*metric, config.metric);
+        assert_eq!(
+            grid,
+            &select::fine_grid(&vq.motions.axes, config.metric),
+            "the bins of these candidates"
+        );
+        let all = config.selecting(Method::All);
+        assert!(
+            prepare(&synthetic.frames, Some(&prepared), &all)
+                .unwrap()
+                .1
+                .grid
+                .is_none()
+        );
+        // A codebook too large to summarise these candidates: no grid either.
+        let large = config.with(|c| c.codebook = 1000).unwrap();
+        assert!(
+            prepare(&synthetic.frames, Some(&prepared), &large)
+                .unwrap()
+                .1
+                .grid
+                .is_none()
+        );
+    }
 }

@@ -345,6 +345,44 @@ fn a_grid_computed_once_selects_as_binning_again_does() {
     }
 }
 
+/// A sweep given the other side's motions computes this side's and bins those.
+#[test]
+fn a_sweep_given_the_other_sides_motions_selects_as_with_its_own() {
+    let synthetic = synthesize(&SynthConfig {
+        frames: 700,
+        seed: 2,
+        ..SynthConfig::default()
+    });
+    let config = Config {
+        codebook: 100,
+        ..Config::default()
+    }
+    .checked()
+    .unwrap();
+    let sweep = |side| {
+        let prepared = Prepared::new(&synthetic.frames, side).unwrap();
+        pipeline::sweep_prepared(
+            &synthetic.frames,
+            &prepared,
+            &config,
+            &[80, 100],
+            &[Metric::Hemisphere, Metric::Axial],
+            None,
+            |_| true,
+        )
+        .unwrap()
+    };
+    let (own, other) = (sweep(Side::Eye), sweep(Side::Hand));
+    assert_eq!(own.len(), 4);
+    for (a, b) in own.iter().zip(&other) {
+        assert_eq!(
+            (a.metric, a.codebook, a.used),
+            (b.metric, b.codebook, b.used)
+        );
+        assert_eq!(a.errors, b.errors, "{:?} {}", a.metric, a.codebook);
+    }
+}
+
 /// The window's rows share their candidates: each the same as calibrating it alone, in the
 /// order asked, and no row after `each` says stop.
 #[test]

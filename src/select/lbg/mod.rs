@@ -95,8 +95,9 @@ pub struct LbgConfig {
     #[serde(default = "default_coarse_threshold")]
     pub coarse_threshold: Option<f64>,
     /// Large sets of axes are trained on as a weighted summary of about this many bins per
-    /// codevector, every stage on every bin, and the codebook is then applied to every axis
-    /// exactly (`None`: train on the axes). The paper's algorithm
+    /// codevector (the splitting stages short of the final size on coarser summaries of the
+    /// same axes), and the codebook is then applied to every axis exactly (`None`: train on
+    /// the axes). The paper's algorithm
     /// on the axes (`coarse_points_per_cell: None`) never summarises.
     #[serde(default = "default_summary")]
     pub summary_bins_per_cell: Option<usize>,

@@ -692,6 +692,8 @@ pub(super) fn search_from_parents(
     searcher: &Searcher,
     metric: Metric,
 ) -> Vec<PointState> {
+    // One parent per point (`Summary::parents`): a shorter list would drop states.
+    debug_assert_eq!(parent.len(), points.len());
     points
         .par_iter()
         .zip(parent)

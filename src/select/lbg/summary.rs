@@ -193,7 +193,7 @@ fn finish(
 }
 
 /// The coarse levels for the splitting stages (see [`Level`]), coarsest first: the fine bins'
-/// counts and sums (`raw`) merged into the leaves of a coarser partition of the same pyramid.
+/// counts and sums merged into the leaves of a coarser partition of the same pyramid.
 /// A stage whose level would not have at most half the bins of the next finer one trains on
 /// that finer one.
 fn coarse_levels(
@@ -262,9 +262,8 @@ impl Summary {
     /// For each bin of level `finer` (the summary's own bins past the last level), the bin of
     /// the coarser level `coarse` that holds it.
     pub(super) fn parents(&self, coarse: usize, finer: usize) -> Vec<u32> {
-        let Some(coarse) = self.levels.get(coarse) else {
-            return Vec::new();
-        };
+        // Training only moves to finer levels, so `coarse` is one of the levels.
+        let coarse = &self.levels[coarse];
         let bin = |fine: u32| coarse.of_bin.get(fine as usize).copied().unwrap_or(0);
         match self.levels.get(finer) {
             Some(level) => level.first.iter().map(|&b| bin(b)).collect(),
@@ -312,7 +311,10 @@ impl Summary {
             stages.push(target);
             target *= 2;
         }
-        let grid = grid.filter(|g| g.len() == points.len());
+        // A grid that is not the finest grid's bins of these points is binned afresh.
+        let grid = grid.filter(|g| {
+            g.len() == points.len() && g.par_iter().all(|&b| (b as usize) < 6 * FINE * FINE)
+        });
         let summary = Summary::on_grid(points, grid, (coarse, cap), &stages, faces, metric);
         let enough = summary.points.len() * MIN_AXES_PER_BIN <= points.len()
             && summary.points.len() >= size.saturating_mul(MIN_BINS_PER_CELL);
@@ -320,8 +322,8 @@ impl Summary {
     }
 
     /// The summary on a grid of `coarse` bins a side split where a bin holds more than `cap`
-    /// axes, with a coarser level for each of the `stages` that has at least
-    /// [`COARSE_BINS_PER_CELL`] bins per codevector in `faces` faces.
+    /// axes, with coarser levels for the splitting `stages` (see [`coarse_levels`]; `faces`:
+    /// how many cube faces the axes can fill).
     fn on_grid(
         points: &[Vector3<f64>],
         grid: Option<&[u32]>,

@@ -295,6 +295,11 @@ pub struct HandeyeApp {
     gpu: bool,
     /// The wgpu adapter, for About.
     pub renderer: Option<String>,
+    /// Whether every frame is rasterised on the CPU (a software adapter such as Mesa's
+    /// llvmpipe): a frame then costs about 160 ms of the cores a calculation needs, so while one
+    /// runs the window shows progress once a second instead of animating (continuous frames
+    /// made the calculations two to three times slower).
+    pub frames_are_costly: bool,
 }
 
 impl HandeyeApp {
@@ -304,6 +309,9 @@ impl HandeyeApp {
         // Light, like the paper's Fig. 2: dark codebook dots on a pale sphere.
         cc.egui_ctx.set_theme(egui::Theme::Light);
         let gpu = cc.wgpu_render_state.as_ref().map(sphere::install).is_some();
+        let frames_are_costly = cc.wgpu_render_state.as_ref().is_some_and(|state| {
+            state.adapter.get_info().device_type == eframe::wgpu::DeviceType::Cpu
+        });
         let renderer = cc.wgpu_render_state.as_ref().map(|state| {
             let info = state.adapter.get_info();
             format!("wgpu {:?} on {}", info.backend, info.name)
@@ -357,6 +365,7 @@ impl HandeyeApp {
             dialogs: channel(),
             gpu,
             renderer,
+            frames_are_costly,
         };
         let files_given = initial.hand.is_some() || initial.eye.is_some();
         match (&initial.hand, &initial.eye) {
@@ -1235,6 +1244,23 @@ fn sample_truth() -> Option<TruthInput> {
     })
 }
 
+impl HandeyeApp {
+    /// A calculation is running: see [`busy`].
+    pub(crate) fn busy(&self, ui: &mut egui::Ui) {
+        busy(ui, self.frames_are_costly);
+    }
+}
+
+/// A calculation is running: a spinner, or where frames are costly (see
+/// `HandeyeApp::frames_are_costly`) a still mark, since a spinner asks for every frame.
+pub(crate) fn busy(ui: &mut egui::Ui, frames_are_costly: bool) {
+    if frames_are_costly {
+        ui.weak("…");
+    } else {
+        ui.spinner();
+    }
+}
+
 impl eframe::App for HandeyeApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
@@ -1261,8 +1287,10 @@ impl eframe::App for HandeyeApp {
             log.built(computing);
         }
         if computing {
-            // Keep the spinner and the elapsed time moving at 20 frames a second.
-            ctx.request_repaint_after(std::time::Duration::from_millis(50));
+            // Keep the spinner and the elapsed time moving at 20 frames a second, or the
+            // progress once a second where frames cost the calculation its cores.
+            let every = if self.frames_are_costly { 1000 } else { 50 };
+            ctx.request_repaint_after(std::time::Duration::from_millis(every));
         }
     }
 

@@ -96,7 +96,7 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             ));
         }
         if app.sweep.running() {
-            ui.spinner();
+            app.busy(ui);
             let fraction = app.sweep.done as f32 / app.sweep.total.max(1) as f32;
             ui.add(
                 egui::ProgressBar::new(fraction)

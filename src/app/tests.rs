@@ -17,6 +17,22 @@ fn harness() -> Harness<'static, HandeyeApp> {
         .build_eframe(|cc| HandeyeApp::new(cc, Initial::default()))
 }
 
+/// Where every frame is rasterised on the CPU, a running calculation shows a still mark that
+/// asks for no further frames; elsewhere the spinner, which asks for every frame.
+#[test]
+fn where_frames_are_costly_a_calculation_is_shown_without_asking_for_frames() {
+    for costly in [true, false] {
+        let mut harness = Harness::new_ui(move |ui| super::busy(ui, costly));
+        harness.step();
+        assert_eq!(harness.query_by_label("…").is_some(), costly);
+        assert_eq!(
+            harness.ctx.has_requested_repaint(),
+            !costly,
+            "costly: {costly}"
+        );
+    }
+}
+
 /// Steps the UI until every Table 1 row of the newest request is in.
 fn settle(harness: &mut Harness<'_, HandeyeApp>) {
     let start = Instant::now();

@@ -103,7 +103,7 @@ fn verdict_ui(app: &HandeyeApp, ui: &mut Ui) {
         );
         if recomputing {
             ui.horizontal(|ui| {
-                ui.spinner();
+                app.busy(ui);
                 ui.weak("of the previous settings: recomputing");
             });
         }
@@ -171,12 +171,12 @@ fn notes_ui(app: &mut HandeyeApp, ui: &mut Ui) {
 
 fn status_ui(app: &HandeyeApp, ui: &mut Ui) {
     if app.preparing.is_some() {
-        ui.spinner();
+        app.busy(ui);
         ui.label("reading the conventions, units and time offset, pairing…");
     } else if app.loaded().data().is_none() {
         ui.weak("no data set");
     } else if !app.results.done() {
-        ui.spinner();
+        app.busy(ui);
         let elapsed = app
             .results
             .started()

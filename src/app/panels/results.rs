@@ -67,7 +67,7 @@ pub(crate) fn coverage_ui(app: &HandeyeApp, ui: &mut Ui) {
     ui.heading("Coverage");
     let Some(c) = app.shown() else {
         if app.loaded().data().is_some() {
-            ui.spinner();
+            app.busy(ui);
         } else {
             ui.weak("no data set");
         }
@@ -188,7 +188,7 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
     let extras = handeye::report::table_extras(rows.iter().filter_map(|r| r.1), app.shown());
     if app.loaded().data().is_none() && app.preparing.is_some() {
         ui.horizontal(|ui| {
-            ui.spinner();
+            app.busy(ui);
             ui.weak("pairing the streams…");
         });
         return;
@@ -268,7 +268,7 @@ pub(crate) fn table_ui(app: &mut HandeyeApp, ui: &mut Ui, width: f32) {
                         .on_hover_text(window_terms(e));
                     }
                     (None, None) => {
-                        ui.spinner();
+                        app.busy(ui);
                     }
                 }
                 ui.end_row();
@@ -355,7 +355,7 @@ pub(crate) fn follow_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         .corner_radius(4.0)
         .show(ui, |ui| {
             ui.horizontal_wrapped(|ui| {
-                ui.spinner();
+                app.busy(ui);
                 ui.label(
                     RichText::new(format!(
                         "following {} and {}: {frames} frames, +{added} in the last 10 s",
@@ -422,7 +422,7 @@ pub(crate) fn result_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             ui.weak("no result for these files");
         } else {
             ui.horizontal(|ui| {
-                ui.spinner();
+                app.busy(ui);
                 ui.weak("computing…");
             });
         }
@@ -538,7 +538,7 @@ pub(crate) fn result_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             ui.ctx().copy_text(json);
         }
         if !exportable {
-            ui.spinner();
+            app.busy(ui);
         }
     });
     if let Some(command) = command {

@@ -88,21 +88,8 @@ pub fn coverage_with(
     // A million candidates at real-recording sizes: the sums run on every core without a copy
     // of the axes, in fixed chunks added in order (the same sums on any number of threads).
     let defined = |a: &&Vector3<f64>| a.norm() > 0.5;
-    let parts: Vec<(Matrix3<f64>, usize)> = candidates
-        .axes
-        .par_chunks(CHUNK)
-        .map(|chunk| {
-            chunk
-                .iter()
-                .filter(defined)
-                .fold((Matrix3::zeros(), 0), |(m, k), a| {
-                    (m + a * a.transpose(), k + 1)
-                })
-        })
-        .collect();
-    let (sum, count) = parts
-        .into_iter()
-        .fold((Matrix3::zeros(), 0), |(m, k), (pm, pk)| (m + pm, k + pk));
+    let (sum, count) =
+        crate::stats::axis_scatter(&candidates.axes, CHUNK, |a| defined(&a).then_some(*a));
     let scatter: Matrix3<f64> = sum / count.max(1) as f64;
     // Unit axes give a bounded scatter; a decomposition that still fails reports no coverage.
     let eigen = crate::numeric::eigen3(scatter, "axis scatter").unwrap_or(SymmetricEigen {

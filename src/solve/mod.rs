@@ -13,7 +13,6 @@ pub mod robust;
 mod tsai;
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -136,23 +135,11 @@ fn check_excitation(motions: &[MotionPair]) -> Result<()> {
             motions.len()
         )));
     }
-    // The scatter of the rotating motions' axes, summed in fixed chunks added in order: the
-    // same on any number of threads.
-    let parts: Vec<(Matrix3<f64>, usize)> = motions
-        .par_chunks(4096)
-        .map(|chunk| {
-            chunk
-                .iter()
-                .map(|m| axis_angle(&m.camera_j_from_camera_i.rotation))
-                .filter(|(_, angle)| *angle > 1e-9)
-                .fold((Matrix3::zeros(), 0), |(s, n), (a, _)| {
-                    (s + a * a.transpose(), n + 1)
-                })
-        })
-        .collect();
-    let (sum, count) = parts
-        .into_iter()
-        .fold((Matrix3::zeros(), 0), |(s, n), (t, m)| (s + t, n + m));
+    // The scatter of the rotating motions' axes, the same on any number of threads.
+    let (sum, count) = crate::stats::axis_scatter(motions, 4096, |m| {
+        let (axis, angle) = axis_angle(&m.camera_j_from_camera_i.rotation);
+        (angle > 1e-9).then_some(axis)
+    });
     let spread = if count < 2 {
         0.0
     } else {

@@ -387,10 +387,12 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
             total: prepared.motions.len(),
         });
     }
-    let grid = (config.select == Method::Vq)
-        .then(|| summarised(&motions, config.codebook, config))
-        .flatten()
-        .and_then(|metric| Some((metric, prepared.grid_of(&motions, metric)?)));
+    // Fetched only when vq will summarise these candidates.
+    let grid = (config.select == Method::Vq
+        && config.lbg.summarises(motions.len(), config.codebook))
+    .then(|| prepared.grid_of(&motions, config.metric))
+    .flatten()
+    .map(|grid| (config.metric, grid));
     Ok(Candidates {
         motions,
         counts,
@@ -398,18 +400,6 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
         noise,
         grid,
     })
-}
-
-/// The metric of `config` when vq would summarise these candidates for a codebook of `size`
-/// (the summary's own test, on the count alone): then their bins on the fine grid are worth
-/// fetching.
-fn summarised(candidates: &Motions, size: usize, config: &Config) -> Option<select::Metric> {
-    let per_cell = config
-        .lbg
-        .summary_bins_per_cell
-        .filter(|_| config.lbg.coarse_points_per_cell.is_some())?;
-    let wanted = size.max(1).saturating_mul(per_cell).saturating_mul(4);
-    (candidates.len() >= wanted).then_some(config.metric)
 }
 
 /// Selection, solver, RANSAC and refinement on given candidates, for `config.select`.
@@ -757,9 +747,10 @@ pub fn sweep_prepared(
     let smallest = sizes.iter().copied().min().unwrap_or(1);
     for &metric in metrics {
         // Every point of this metric bins the same candidates: once.
-        let metric_config = config.with(|c| c.metric = metric)?;
-        shared.grid = summarised(&shared.motions, smallest, &metric_config)
-            .and_then(|m| Some((m, source.grid_of(&shared.motions, m)?)));
+        shared.grid = (config.lbg.summarises(shared.motions.len(), smallest))
+            .then(|| source.grid_of(&shared.motions, metric))
+            .flatten()
+            .map(|grid| (metric, grid));
         for &codebook in sizes {
             // The figure compares selections, so the final fit (which brings every codebook
             // size to nearly the same X) is left out.

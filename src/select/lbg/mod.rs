@@ -51,11 +51,16 @@ impl Metric {
     /// The points as this metric clusters them: flipped onto z ≥ 0 for the hemisphere.
     pub fn prepare(self, axes: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
         match self {
-            Metric::Hemisphere => axes
-                .iter()
-                .map(|a| if a.z < 0.0 { -a } else { *a })
-                .collect(),
+            Metric::Hemisphere => axes.iter().map(|a| self.prepared(a)).collect(),
             Metric::Axial => axes.to_vec(),
+        }
+    }
+
+    /// One axis as [`Metric::prepare`] makes it.
+    pub fn prepared(self, axis: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            Metric::Hemisphere if axis.z < 0.0 => -axis,
+            _ => *axis,
         }
     }
 }
@@ -109,6 +114,23 @@ fn default_summary() -> Option<usize> {
 
 fn default_coarse_threshold() -> Option<f64> {
     Some(COARSE_THRESHOLD)
+}
+
+impl LbgConfig {
+    /// Bins per codevector of the summary, when this configuration summarises at all (the
+    /// paper's training on the axes never does).
+    fn summary_per_cell(&self) -> Option<usize> {
+        self.summary_bins_per_cell
+            .filter(|_| self.coarse_points_per_cell.is_some())
+    }
+
+    /// Whether `axes` axes for a codebook of `size` are many enough for [`lbg`] to train on a
+    /// summary of them (the test on their count alone: axes in too few directions are still
+    /// trained on as they are).
+    pub fn summarises(&self, axes: usize, size: usize) -> bool {
+        self.summary_per_cell()
+            .is_some_and(|per_cell| summary::enough_axes(axes, size, per_cell))
+    }
 }
 
 impl Default for LbgConfig {
@@ -182,15 +204,14 @@ pub fn lbg_on_grid(
     // from inside the pool); on a worker, a pass only lets the other worker take half.
     rayon::scope(|_| {
         let summary = config
-            .summary_bins_per_cell
-            .filter(|_| config.coarse_points_per_cell.is_some())
+            .summary_per_cell()
             .and_then(|per_cell| summary::Summary::new(points, grid, size, per_cell, metric));
         let Some(summary) = summary else {
             return train(Set::Points(points), size, metric, config, rng).0;
         };
         let (trained, states, lists) = train(Set::Summary(&summary), size, metric, config, rng);
         let (assignment, distances) =
-            summary.apply(points, &trained.vectors, (&states, lists.as_ref()), metric);
+            summary.apply(points, &trained.vectors, (&states, lists), metric);
         Codebook {
             vectors: trained.vectors,
             assignment,
@@ -382,7 +403,6 @@ fn train(
         vectors,
         iterations,
     };
-    let lists = lists.filter(|l| l.len() == codebook.vectors.len());
     (codebook, states, lists)
 }
 

@@ -469,6 +469,62 @@ impl<'a> Searcher<'a> {
         )
     }
 
+    /// [`Searcher::candidates`] for a point in or near cell `own`: from that cell's neighbour
+    /// list when the list's radius shuts out every other codevector, else through the tree.
+    pub(super) fn candidates_near(
+        &self,
+        x: &Vector3<f64>,
+        own: u32,
+        reach: f64,
+        metric: Metric,
+    ) -> Vec<u32> {
+        self.candidates_in_list(x, own, reach, metric)
+            .unwrap_or_else(|| self.candidates(x, reach, metric))
+    }
+
+    /// [`Searcher::candidates`] from cell `own`'s neighbour list; `None` when codevectors
+    /// outside the list could be among them.
+    fn candidates_in_list(
+        &self,
+        x: &Vector3<f64>,
+        own: u32,
+        reach: f64,
+        metric: Metric,
+    ) -> Option<Vec<u32>> {
+        let (vectors, neighbours) = (self.vectors(), self.neighbours()?);
+        let k = own as usize;
+        let upper = metric.euclidean(x, vectors.get(k)?);
+        // The nearest is at most `upper` away, so candidates are within `limit`; every
+        // codevector outside the list is at least radius - upper away (triangle inequality).
+        let limit = upper + reach;
+        if neighbours.radius(k) - upper <= limit {
+            return None;
+        }
+        let (list, built, shrink) = neighbours.list(k);
+        let mut found = vec![(own, upper)];
+        for (&cell, &built) in list.iter().zip(built) {
+            // Sorted by the distance when built: none from here on is within the limit.
+            if built - shrink - upper > limit {
+                break;
+            }
+            if cell != own {
+                let d = metric.euclidean(x, vectors.get(cell as usize)?);
+                if d <= limit {
+                    found.push((cell, d));
+                }
+            }
+        }
+        let nearest = found.iter().map(|&(_, d)| d).fold(f64::INFINITY, f64::min);
+        let mut cells: Vec<u32> = found
+            .into_iter()
+            .filter(|&(_, d)| d <= nearest + reach)
+            .map(|(c, _)| c)
+            .collect();
+        cells.sort_unstable();
+        cells.dedup();
+        Some(cells)
+    }
+
     /// Every cell whose codevector is within `reach` of the nearest one's distance from `x`
     /// (`d <= d_nearest + reach`), in index order: for any point within `reach / 2` of `x`,
     /// its nearest codevector (ties to the lower index) is among them.

@@ -80,19 +80,21 @@ pub(super) struct Level {
 /// Bins per codevector of the coarse levels.
 pub const COARSE_BINS_PER_CELL: usize = 32;
 
+/// Whether `axes` axes are enough to summarise for a codebook of `size` with `per_cell` bins
+/// per codevector: at least [`MIN_AXES_PER_BIN`] per bin. [`Summary::new`] may still decline
+/// axes that fill too few bins.
+pub(super) fn enough_axes(axes: usize, size: usize, per_cell: usize) -> bool {
+    let wanted = size.max(1).saturating_mul(per_cell.max(1));
+    axes >= wanted.saturating_mul(MIN_AXES_PER_BIN)
+}
+
 /// Each axis's bin on the finest grid as `metric` prepares it ([`Metric::prepare`], without a
 /// copy of the axes), as [`Summary::new`] takes it for the prepared axes. The same every time
 /// for the same axes, so a data set computes it once.
 pub fn fine_grid(axes: &[Vector3<f64>], metric: Metric) -> Vec<u32> {
     axes.par_iter()
         .with_min_len(8192)
-        .map(|a| {
-            let x = match metric {
-                Metric::Hemisphere if a.z < 0.0 => -a,
-                _ => *a,
-            };
-            bin(&x, FINE) as u32
-        })
+        .map(|a| bin(&metric.prepared(a), FINE) as u32)
         .collect()
 }
 
@@ -289,7 +291,7 @@ impl Summary {
         // The bounds of `apply` hold for unit axes: anything else (which pre-selection never
         // passes on) trains on the axes themselves.
         let unit = |x: &Vector3<f64>| (x.norm_squared() - 1.0).abs() < 1e-6;
-        if points.len() < wanted.saturating_mul(MIN_AXES_PER_BIN) || !points.par_iter().all(unit) {
+        if !enough_axes(points.len(), size, per_cell) || !points.par_iter().all(unit) {
             return None;
         }
         // A hemisphere holds three of the six faces' area.
@@ -456,16 +458,17 @@ impl Summary {
     /// `states` are the bins' states after training on them, for these codevectors: a bin
     /// whose state bounds every other codevector beyond the reach of its axes needs no search.
     /// `lists`, the training's last neighbour lists for these codevectors, bound the others:
-    /// a bin well inside its cell's list needs only the list's codevectors.
+    /// a bin well inside its cell's list needs only the list's codevectors
+    /// ([`Searcher::candidates_near`]).
     pub(super) fn apply(
         &self,
         points: &[Vector3<f64>],
         vectors: &[Vector3<f64>],
-        (states, lists): (&[PointState], Option<&Neighbours>),
+        (states, lists): (&[PointState], Option<Neighbours>),
         metric: Metric,
     ) -> (Vec<u32>, Vec<f64>) {
-        let searcher = Searcher::new(vectors, metric, None);
-        let lists = lists.filter(|n| n.len() == vectors.len());
+        // The training's lists, kept unless they went stale; the tree only if a bin needs it.
+        let searcher = Searcher::new(vectors, metric, lists);
         // Per bin, the codevectors its axes can be nearest to: any axis of the bin is within
         // r of its point (triangle inequality), so a codevector farther than the nearest by
         // more than 2r is nearer to none of them.
@@ -492,11 +495,7 @@ impl Summary {
                     if runner_up.min(s.rest) > upper + reach {
                         return vec![s.cell];
                     }
-                    if let Some(found) = lists.and_then(|n| {
-                        within_list(centre, (s.cell, upper), reach, n, vectors, metric)
-                    }) {
-                        return found;
-                    }
+                    return searcher.candidates_near(centre, s.cell, reach, metric);
                 }
                 searcher.candidates(centre, reach, metric)
             })
@@ -526,49 +525,6 @@ impl Summary {
             })
             .unzip()
     }
-}
-
-/// [`Searcher::candidates`] from cell `own`'s neighbour list, at `upper` from `centre`: every
-/// cell within `reach` of the nearest one's distance from `centre`, in index order; `None`
-/// when codevectors outside the list could be among them.
-fn within_list(
-    centre: &Vector3<f64>,
-    (own, upper): (u32, f64),
-    reach: f64,
-    neighbours: &Neighbours,
-    vectors: &[Vector3<f64>],
-    metric: Metric,
-) -> Option<Vec<u32>> {
-    let k = own as usize;
-    // The nearest is at most `upper` away, so candidates are within `limit`; every codevector
-    // outside the list is at least radius - upper away (triangle inequality).
-    let limit = upper + reach;
-    if neighbours.radius(k) - upper <= limit {
-        return None;
-    }
-    let (list, built, shrink) = neighbours.list(k);
-    let mut found = vec![(own, upper)];
-    for (&cell, &built) in list.iter().zip(built) {
-        // Sorted by the distance when built: none from here on is within the limit.
-        if built - shrink - upper > limit {
-            break;
-        }
-        if cell != own {
-            let d = metric.euclidean(centre, vectors.get(cell as usize)?);
-            if d <= limit {
-                found.push((cell, d));
-            }
-        }
-    }
-    let nearest = found.iter().map(|&(_, d)| d).fold(f64::INFINITY, f64::min);
-    let mut cells: Vec<u32> = found
-        .into_iter()
-        .filter(|&(_, d)| d <= nearest + reach)
-        .map(|(c, _)| c)
-        .collect();
-    cells.sort_unstable();
-    cells.dedup();
-    Some(cells)
 }
 
 #[cfg(test)]
@@ -629,12 +585,8 @@ mod tests {
             // With the bins' states for these codevectors (most bins then need no search)
             // and without (every bin searched), the same as brute force over the axes.
             let states = full_search(&summary.points, &vectors, metric);
-            let lists = Searcher::new(&vectors, metric, None).into_neighbours();
-            for with in [
-                (&states[..], None),
-                (&states[..], lists.as_ref()),
-                (&[], None),
-            ] {
+            let lists = || Searcher::new(&vectors, metric, None).into_neighbours();
+            for with in [(&states[..], None), (&states[..], lists()), (&[][..], None)] {
                 let (cells, distances) = summary.apply(&points, &vectors, with, metric);
                 for (p, x) in points.iter().enumerate() {
                     let brute = search(x, &vectors, metric);

@@ -193,6 +193,56 @@ fn smoothed_speed(
         .collect()
 }
 
+/// Entries of a [`SpeedTable`] at most: 64 MB, a recording of hours at the finest spacing.
+const MAX_SPEED_TABLE: f64 = 4e6;
+
+/// A smoothed angular speed ([`smoothed_speed`]) on a uniform grid, read between its points by
+/// linear interpolation.
+struct SpeedTable {
+    start: f64,
+    spacing: f64,
+    values: Vec<Option<f64>>,
+}
+
+impl SpeedTable {
+    /// The speed of `poses` over `span` (from, to), at `spacing` or coarser where the span
+    /// would need more than [`MAX_SPEED_TABLE`] entries; `None` for an empty or non-finite span.
+    fn new(
+        poses: &[(f64, Isometry3<f64>)],
+        (from, to): (f64, f64),
+        spacing: f64,
+        window: f64,
+        max_step: f64,
+    ) -> Option<SpeedTable> {
+        let length = to - from;
+        if !(length.is_finite() && length > 0.0 && spacing.is_finite() && spacing > 0.0) {
+            return None;
+        }
+        let spacing = spacing.max(length / MAX_SPEED_TABLE);
+        // At most MAX_SPEED_TABLE + 2 entries: the one past `to` too.
+        let count = (length / spacing).ceil() as usize + 2;
+        let times: Vec<f64> = (0..count).map(|k| from + k as f64 * spacing).collect();
+        Some(SpeedTable {
+            start: from,
+            spacing,
+            values: smoothed_speed(poses, &times, window, max_step),
+        })
+    }
+
+    /// The speed at t, `None` outside the table or next to a point without one.
+    fn at(&self, t: f64) -> Option<f64> {
+        let u = (t - self.start) / self.spacing;
+        if !(u >= 0.0 && u < self.values.len() as f64) {
+            return None;
+        }
+        let below = u.floor();
+        // Finite and within the table's length, checked above.
+        let k = below as usize;
+        let (a, b) = ((*self.values.get(k)?)?, (*self.values.get(k + 1)?)?);
+        Some(a + (b - a) * (u - below))
+    }
+}
+
 /// Normalised cross-correlation of two series, over the samples present in both.
 fn correlation(a: &[Option<f64>], b: &[Option<f64>]) -> Option<f64> {
     let pairs: Vec<(f64, f64)> = a
@@ -236,12 +286,22 @@ fn correlation_peak(
         .map(|k| start + k as f64 * step)
         .collect();
     let eye_speed = smoothed_speed(eye, &grid, window, max_step);
+    // Every lag reads the hand's speed at the grid times shifted: tabulated once over all the
+    // times the lags reach, finer than the hand's samples (the speed bends only where the
+    // window's ends cross a sample), and read by linear interpolation. Slerping afresh for
+    // each of the 422 lags took 136 ms of the 240 ms of the estimate at 1,500 frames, this
+    // 25 ms; on five real-like recordings the peak stayed on its 0.5 ms step in four and moved
+    // by one step in the fifth (with a quarter of the spacing, in two).
+    let hand_speed = SpeedTable::new(
+        hand,
+        (start - max_offset_s, end + max_offset_s),
+        (step.min(hand_period) / 16.0).max(1e-5),
+        window,
+        max_step,
+    )?;
     let at = |lag: f64| {
-        let shifted: Vec<f64> = grid.iter().map(|t| t + lag).collect();
-        correlation(
-            &eye_speed,
-            &smoothed_speed(hand, &shifted, window, max_step),
-        )
+        let shifted: Vec<Option<f64>> = grid.iter().map(|t| hand_speed.at(t + lag)).collect();
+        correlation(&eye_speed, &shifted)
     };
     let scan = |from: f64, to: f64, by: f64| -> Option<(f64, f64)> {
         let steps = ((to - from) / by).round() as i64;
@@ -640,5 +700,60 @@ mod tests {
             found > 60 && missing > 20,
             "{found} found, {missing} missing"
         );
+    }
+
+    #[test]
+    fn the_speed_table_reads_the_smoothed_speed_between_its_points() {
+        // Samples every 10 ms turning by t² about z (speed 2t), with a 150 ms gap at 0.4 s.
+        let poses: Vec<(f64, Isometry3<f64>)> = (0..80)
+            .map(|k| 0.01 * k as f64 + if k >= 40 { 0.15 } else { 0.0 })
+            .map(|t| {
+                let turn = UnitQuaternion::from_scaled_axis(nalgebra::Vector3::z() * t * t);
+                (t, Isometry3::from_parts(Translation3::identity(), turn))
+            })
+            .collect();
+        let (window, max_step, spacing) = (0.05, 0.05, 0.01 / 16.0);
+        let Some(table) = SpeedTable::new(&poses, (-0.2, 1.2), spacing, window, max_step) else {
+            panic!("a finite span makes a table");
+        };
+        let direct = |t: f64| smoothed_speed(&poses, &[t], window, max_step)[0];
+        let (mut compared, mut edges) = (0, 0);
+        for k in 0..=4000 {
+            let t = -0.3 + k as f64 * 0.000_377;
+            match (table.at(t), direct(t)) {
+                (Some(read), Some(exact)) => {
+                    // Linear between points 0.625 ms apart: the speed's slope (2 rad/s²)
+                    // times half a spacing would be 6e-4 for the nearest point.
+                    assert!(
+                        (read - exact).abs() < 1e-4,
+                        "at {t}: {read} against {exact}"
+                    );
+                    compared += 1;
+                }
+                (None, None) => {}
+                // Only within one spacing of where the speed starts or stops.
+                (read, exact) => {
+                    let near = [t - spacing, t + spacing].map(|u| direct(u).is_some());
+                    assert!(near[0] != near[1], "at {t}: {read:?} against {exact:?}");
+                    edges += 1;
+                }
+            }
+        }
+        assert!(
+            compared > 1500 && edges < 10,
+            "{compared} compared, {edges} edges"
+        );
+        // Outside the table: none, and no table for an empty or endless span.
+        assert_eq!(
+            (table.at(-0.21), table.at(1.3), table.at(f64::NAN)),
+            (None, None, None)
+        );
+        assert!(SpeedTable::new(&poses, (1.0, 1.0), spacing, window, max_step).is_none());
+        assert!(SpeedTable::new(&poses, (0.0, f64::INFINITY), spacing, window, max_step).is_none());
+        // A span of hours is tabulated coarser, within the bound.
+        let Some(long) = SpeedTable::new(&poses, (0.0, 1e5), spacing, window, max_step) else {
+            panic!("a long span makes a table");
+        };
+        assert!(long.values.len() as f64 <= MAX_SPEED_TABLE + 2.0);
     }
 }

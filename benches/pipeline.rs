@@ -13,6 +13,10 @@ use handeye::pipeline::calibrate;
 use handeye::select::{LbgConfig, Method, Metric, vq};
 use handeye::synth::{SynthConfig, synthesize};
 
+// The binary's allocator, so that the benchmarks time what the command and the app run.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn frames(n: usize, seed: u64) -> handeye::pose::Frames {
     synthesize(&SynthConfig {
         frames: n,

@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::motion::{MotionPair, Motions, Side};
+use crate::motion::{MotionPair, Motions, Picked, Side};
 
 /// Smallest scatter eigenvalue (of 1/3 for axes spread evenly) below which coverage is weak,
 /// and below which it is poor.
@@ -78,8 +78,8 @@ pub fn coverage(
 /// [`coverage`] from the rotation angles of all motions, with the singular values of the
 /// selected motions' dual-quaternion system when the solver already has them
 /// ([`crate::solve::solve_with_values`]).
-pub fn coverage_with(
-    candidates: &Motions,
+pub fn coverage_with<'a>(
+    candidates: impl Into<Picked<'a>>,
     all_angles: &[f64],
     selected: &[MotionPair],
     singular_values: Option<Vec<f64>>,
@@ -87,9 +87,15 @@ pub fn coverage_with(
 ) -> Coverage {
     // A million candidates at real-recording sizes: the sums run on every core without a copy
     // of the axes, in fixed chunks added in order (the same sums on any number of threads).
+    let candidates: Picked = candidates.into();
     let defined = |a: &&Vector3<f64>| a.norm() > 0.5;
-    let (sum, count) =
-        crate::stats::axis_scatter(&candidates.axes, CHUNK, |a| defined(&a).then_some(*a));
+    // Picked ones in chunks of the picked, so the sums are those of a copy of them.
+    let (sum, count) = match candidates.parts() {
+        (all, None) => crate::stats::axis_scatter(&all.axes, CHUNK, |a| defined(&a).then_some(*a)),
+        (all, Some(indices)) => crate::stats::axis_scatter(indices, CHUNK, |&k| {
+            all.axes.get(k).filter(defined).copied()
+        }),
+    };
     let scatter: Matrix3<f64> = sum / count.max(1) as f64;
     // Unit axes give a bounded scatter; a decomposition that still fails reports no coverage.
     let eigen = crate::numeric::eigen3(scatter, "axis scatter").unwrap_or(SymmetricEigen {
@@ -105,8 +111,7 @@ pub fn coverage_with(
     });
     // The gap is looked for among at most GAP_AXES of them, evenly strided.
     let sample: Vec<Vector3<f64>> = candidates
-        .axes
-        .iter()
+        .axes()
         .filter(defined)
         .step_by(count.div_ceil(GAP_AXES).max(1))
         .copied()
@@ -133,7 +138,7 @@ pub fn coverage_with(
                 a
             },
         );
-    let mut angles: Vec<f64> = candidates.angles.clone();
+    let mut angles: Vec<f64> = candidates.gather(|m| &m.angles, |&a| a);
     let middle = angles.len() / 2;
     let median_angle_deg = if angles.is_empty() {
         0.0

@@ -66,6 +66,100 @@ pub struct Motions {
     pub pitch_gaps: Vec<f32>,
 }
 
+/// Motions of a larger set picked by index and read in place: what selection chooses from,
+/// without a copy (at 5,000 frames the candidates' copy of the motions was 550 MB).
+#[derive(Debug, Clone, Copy)]
+pub struct Picked<'a> {
+    all: &'a Motions,
+    /// Indices into `all`, in order; `None`: all of them.
+    indices: Option<&'a [usize]>,
+}
+
+impl<'a> From<&'a Motions> for Picked<'a> {
+    fn from(all: &'a Motions) -> Picked<'a> {
+        Picked { all, indices: None }
+    }
+}
+
+impl<'a> Picked<'a> {
+    /// The motions of `all` at `indices`, in that order; an index past its end reads as a
+    /// missing motion.
+    pub fn new(all: &'a Motions, indices: &'a [usize]) -> Picked<'a> {
+        Picked {
+            all,
+            indices: Some(indices),
+        }
+    }
+
+    /// How many were picked.
+    pub fn len(&self) -> usize {
+        self.indices.map_or(self.all.len(), <[usize]>::len)
+    }
+
+    /// Whether none were.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The set they were picked from, and their indices in it (`None`: all of them).
+    pub fn parts(&self) -> (&'a Motions, Option<&'a [usize]>) {
+        (self.all, self.indices)
+    }
+
+    /// The index in the whole set of the k-th picked motion.
+    fn index(&self, k: usize) -> Option<usize> {
+        match self.indices {
+            None => (k < self.all.len()).then_some(k),
+            Some(indices) => indices.get(k).copied(),
+        }
+    }
+
+    /// The frame pair of the k-th picked motion.
+    pub fn frames(&self, k: usize) -> Option<(u32, u32)> {
+        self.all.frames.get(self.index(k)?).copied()
+    }
+
+    /// The rotation axis of the k-th picked motion.
+    pub fn axis(&self, k: usize) -> Option<&'a Vector3<f64>> {
+        self.all.axes.get(self.index(k)?)
+    }
+
+    /// The rotation angle of the k-th picked motion.
+    pub fn angle(&self, k: usize) -> Option<f64> {
+        self.all.angles.get(self.index(k)?).copied()
+    }
+
+    /// The picked motions' axes in order (missing ones skipped).
+    pub fn axes(&self) -> impl Iterator<Item = &'a Vector3<f64>> + '_ {
+        (0..self.len()).filter_map(|k| self.axis(k))
+    }
+
+    /// `f` of every picked column value, gathered in order on every core (missing ones
+    /// skipped).
+    pub fn gather<T: Copy + Sync + 'a, U: Send>(
+        &self,
+        column: impl Fn(&'a Motions) -> &'a [T],
+        f: impl Fn(&T) -> U + Sync + Send,
+    ) -> Vec<U> {
+        let values = column(self.all);
+        match self.indices {
+            None => values.par_iter().with_min_len(16_384).map(f).collect(),
+            // Indexed, so collected in place without a list of pieces: every index is below
+            // the column's length (checked first).
+            Some(indices) if indices.iter().all(|&k| k < values.len()) => indices
+                .par_iter()
+                .with_min_len(16_384)
+                .map(|&k| f(&values[k]))
+                .collect(),
+            Some(indices) => indices
+                .par_iter()
+                .with_min_len(16_384)
+                .filter_map(|&k| values.get(k).map(&f))
+                .collect(),
+        }
+    }
+}
+
 /// The hand-eye invariants of one motion: how far its hand and eye rotation angles and screw
 /// pitches disagree. `A = X B X⁻¹` makes both zero for any X.
 pub fn invariant_gaps(pair: &MotionPair) -> (f64, f64) {

@@ -14,7 +14,7 @@ use crate::consistency::{self, Consistency};
 use crate::coverage::{Coverage, coverage_with};
 use crate::error::{Error, Result};
 use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, truth_errors};
-use crate::motion::{MotionPair, Motions};
+use crate::motion::{MotionPair, Motions, Picked};
 use crate::pose::Frames;
 use crate::select::{self, Method, Selection};
 use crate::solve::frames::FrameFit;
@@ -161,22 +161,30 @@ impl Prepared {
     /// The fine grid's bin of each of `candidates` (motions of these frames, found by their
     /// frame pair) for `metric`: what [`select::vq_on_grid`] takes. `None` for a pair that is
     /// not among these motions.
-    fn grid_of(&self, candidates: &Motions, metric: select::Metric) -> Option<Vec<u32>> {
+    fn grid_of(&self, candidates: Picked, metric: select::Metric) -> Option<Vec<u32>> {
         let slot = match metric {
             select::Metric::Hemisphere => &self.grids[0],
             select::Metric::Axial => &self.grids[1],
         };
         let grid = slot.get_or_init(|| select::fine_grid(&self.motions.axes, metric));
         let n = Motions::frames_of_all(self.motions.len())?;
-        candidates
-            .frames
-            .par_iter()
-            .with_min_len(16_384)
-            .map(|&(i, j)| {
-                let k = Motions::index_in_all(n, i as usize, j as usize)?;
-                grid.get(k).copied()
-            })
-            .collect()
+        let bin = |&(i, j): &(u32, u32)| {
+            let k = Motions::index_in_all(n, i as usize, j as usize)?;
+            grid.get(k).copied()
+        };
+        match candidates.parts() {
+            (all, None) => all
+                .frames
+                .par_iter()
+                .with_min_len(16_384)
+                .map(bin)
+                .collect(),
+            (all, Some(indices)) => indices
+                .par_iter()
+                .with_min_len(16_384)
+                .map(|&k| all.frames.get(k).and_then(bin))
+                .collect(),
+        }
     }
 }
 
@@ -256,8 +264,8 @@ pub fn calibrate_methods(
             }
             match &shared {
                 Some((all, candidates)) => {
-                    let angles = all.as_deref().unwrap_or(prepared).motions.angles.as_slice();
-                    calibrate_on(frames, angles, candidates, &config, truth, start)
+                    let source = &all.as_deref().unwrap_or(prepared).motions;
+                    calibrate_on(frames, Some(source), candidates, &config, truth, start)
                 }
                 None => calibrate_timed(frames, Some(prepared), &config, truth, start),
             }
@@ -308,7 +316,7 @@ struct Fit {
 /// once and lends them to every point.
 struct Candidates {
     /// Motions left after pre-selection and the consistency filter (temporal: consecutive).
-    motions: Motions,
+    pool: Pool,
     /// Frames, relative, pre-selected and inconsistent counts.
     counts: Counts,
     /// The filter's report, when it ran.
@@ -317,6 +325,41 @@ struct Candidates {
     noise: Consistency,
     /// The motions' bins on vq's finest grid for one metric ([`Prepared`]'s, kept for vq).
     grid: Option<(select::Metric, Vec<u32>)>,
+}
+
+/// Which motions the candidates are.
+enum Pool {
+    /// Temporal order's consecutive motions, made for it.
+    Consecutive(Motions),
+    /// The indices of the prepared motions that stay: read in place, not copied.
+    Kept(Vec<usize>),
+}
+
+/// No motions: what kept indices read without the motions they index (which no caller does).
+static NO_MOTIONS: Motions = Motions {
+    frames: Vec::new(),
+    axes: Vec::new(),
+    angles: Vec::new(),
+    angle_gaps: Vec::new(),
+    pitch_gaps: Vec::new(),
+};
+
+impl Candidates {
+    /// The candidates as motions: kept ones read in `all`, the prepared motions they were
+    /// kept from.
+    fn picked<'a>(&'a self, all: Option<&'a Motions>) -> Picked<'a> {
+        match &self.pool {
+            Pool::Consecutive(motions) => motions.into(),
+            Pool::Kept(indices) => Picked::new(all.unwrap_or(&NO_MOTIONS), indices),
+        }
+    }
+
+    fn len(&self) -> usize {
+        match &self.pool {
+            Pool::Consecutive(motions) => motions.len(),
+            Pool::Kept(indices) => indices.len(),
+        }
+    }
 }
 
 /// Pre-selection and the consistency filter (temporal order: the consecutive motions).
@@ -337,7 +380,7 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
                 translation_scale(frames),
             );
             return Ok(Candidates {
-                motions: consecutive,
+                pool: Pool::Consecutive(consecutive),
                 counts,
                 consistency: None,
                 noise,
@@ -370,31 +413,29 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
     } else {
         (preselected, None)
     };
-    let motions = prepared.motions.subset(&kept);
-    if counts.preselected >= 2 && motions.len() < 2 {
+    if counts.preselected >= 2 && kept.len() < 2 {
         // θt kept enough; the consistency filter took them.
         return Err(Error::TooFewConsistent {
             preselected: counts.preselected,
-            kept: motions.len(),
+            kept: kept.len(),
             angle_deg: noise.angle_tolerance_deg,
             pitch: noise.pitch_tolerance,
         });
     }
-    if motions.len() < 2 {
+    if kept.len() < 2 {
         return Err(Error::TooFewMotions {
             theta_t_deg: config.theta_t_deg,
-            kept: motions.len(),
+            kept: kept.len(),
             total: prepared.motions.len(),
         });
     }
     // Fetched only when vq will summarise these candidates.
-    let grid = (config.select == Method::Vq
-        && config.lbg.summarises(motions.len(), config.codebook))
-    .then(|| prepared.grid_of(&motions, config.metric))
-    .flatten()
-    .map(|grid| (config.metric, grid));
+    let grid = (config.select == Method::Vq && config.lbg.summarises(kept.len(), config.codebook))
+        .then(|| prepared.grid_of(Picked::new(&prepared.motions, &kept), config.metric))
+        .flatten()
+        .map(|grid| (config.metric, grid));
     Ok(Candidates {
-        motions,
+        pool: Pool::Kept(kept),
         counts,
         consistency: report,
         noise,
@@ -402,15 +443,22 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
     })
 }
 
-/// Selection, solver, RANSAC and refinement on given candidates, for `config.select`.
-fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) -> Result<Fit> {
+/// Selection, solver, RANSAC and refinement on given candidates, for `config.select`, read
+/// as `picked` ([`Candidates::picked`]).
+fn fit_candidates(
+    frames: &Frames,
+    picked: Picked,
+    candidates: &Candidates,
+    config: &Checked,
+) -> Result<Fit> {
     let Candidates {
-        motions: candidates,
         counts,
         consistency: report,
         noise,
         grid,
+        ..
     } = candidates;
+    let candidates = picked;
     let grid = grid
         .as_ref()
         .filter(|(metric, _)| *metric == config.metric)
@@ -439,7 +487,7 @@ fn fit_candidates(frames: &Frames, candidates: &Candidates, config: &Checked) ->
             config.seed,
         ),
         Method::All => Selection {
-            frames: candidates.frames.clone(),
+            frames: candidates.gather(|m| &m.frames, |&f| f),
             ..Selection::default()
         },
     };
@@ -500,29 +548,35 @@ fn calibrate_timed(
     truth: Option<&Isometry3<f64>>,
     start: Instant,
 ) -> Result<Calibration> {
-    let (prepared, candidates) = prepare(frames, prepared, config)?;
-    // Motions computed for this call alone are needed past the candidates only for the
-    // coverage report's angle histogram: the rest (500 MB at 5,000 frames) goes before
-    // selection starts.
-    let angles: Cow<[f64]> = match prepared {
-        Some(Cow::Owned(own)) => Cow::Owned(own.motions.angles),
-        Some(Cow::Borrowed(lent)) => Cow::Borrowed(&lent.motions.angles),
-        None => Cow::Borrowed(&candidates.motions.angles),
-    };
-    calibrate_on(frames, &angles, &candidates, config, truth, start)
+    let (mut prepared, candidates) = prepare(frames, prepared, config)?;
+    // The candidates read motions computed for this call alone in place; the invariants'
+    // gaps (100 MB at 5,000 frames) were only for the consistency filter.
+    if let Some(Cow::Owned(own)) = prepared.as_mut() {
+        own.motions.angle_gaps = Vec::new();
+        own.motions.pitch_gaps = Vec::new();
+    }
+    let source = prepared.as_deref().map(|p| &p.motions);
+    calibrate_on(frames, source, &candidates, config, truth, start)
 }
 
-/// [`calibrate_timed`] on candidates already computed; `all_angles` are the rotation angles
-/// of all motions.
+/// [`calibrate_timed`] on candidates already computed from the motions `source` (none for
+/// temporal order without them).
 fn calibrate_on(
     frames: &Frames,
-    all_angles: &[f64],
+    source: Option<&Motions>,
     candidates: &Candidates,
     config: &Checked,
     truth: Option<&Isometry3<f64>>,
     start: Instant,
 ) -> Result<Calibration> {
-    let fit = fit_candidates(frames, candidates, config)?;
+    let picked = candidates.picked(source);
+    // The coverage report's angle histogram is over all motions.
+    let all_angles: &[f64] = match (source, &candidates.pool) {
+        (Some(all), _) => &all.angles,
+        (None, Pool::Consecutive(consecutive)) => &consecutive.angles,
+        (None, Pool::Kept(_)) => &[],
+    };
+    let fit = fit_candidates(frames, picked, candidates, config)?;
     let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
 
@@ -536,13 +590,7 @@ fn calibrate_on(
         },
         || {
             let values = fit.system_values.clone();
-            coverage_with(
-                &candidates.motions,
-                all_angles,
-                &fit.motions,
-                values,
-                config.axes,
-            )
+            coverage_with(picked, all_angles, &fit.motions, values, config.axes)
         },
     );
     let mut warnings = fit.selection.warnings.clone();
@@ -633,8 +681,9 @@ pub fn bootstrap(
                         Error::Degenerate("the fit over the resampled frames failed".into())
                     });
                 }
-                let (_, candidates) = prepare(&resampled, None, config)?;
-                fit_candidates(&resampled, &candidates, config).map(|f| f.x)
+                let (own, candidates) = prepare(&resampled, None, config)?;
+                let picked = candidates.picked(own.as_deref().map(|p| &p.motions));
+                fit_candidates(&resampled, picked, &candidates, config).map(|f| f.x)
             })
             .collect();
         for result in batch {
@@ -747,8 +796,8 @@ pub fn sweep_prepared(
     let smallest = sizes.iter().copied().min().unwrap_or(1);
     for &metric in metrics {
         // Every point of this metric bins the same candidates: once.
-        shared.grid = (config.lbg.summarises(shared.motions.len(), smallest))
-            .then(|| source.grid_of(&shared.motions, metric))
+        shared.grid = (config.lbg.summarises(shared.len(), smallest))
+            .then(|| source.grid_of(shared.picked(Some(&source.motions)), metric))
             .flatten()
             .map(|grid| (metric, grid));
         for &codebook in sizes {
@@ -761,7 +810,12 @@ pub fn sweep_prepared(
             })?;
             // Not `calibrate`: a sweep point needs the errors but not the coverage report.
             let start = Instant::now();
-            let fit = fit_candidates(frames, &shared, &config)?;
+            let fit = fit_candidates(
+                frames,
+                shared.picked(Some(&source.motions)),
+                &shared,
+                &config,
+            )?;
             let seconds = start.elapsed().as_secs_f64();
             points.push(SweepPoint {
                 metric,
@@ -805,7 +859,13 @@ mod tests {
         assert_eq!(*metric, config.metric);
         assert_eq!(
             grid,
-            &select::fine_grid(&vq.motions.axes, config.metric),
+            &select::fine_grid(
+                &vq.picked(Some(&prepared.motions))
+                    .axes()
+                    .copied()
+                    .collect::<Vec<_>>(),
+                config.metric
+            ),
             "the bins of these candidates"
         );
         let all = config.selecting(Method::All);

@@ -622,3 +622,70 @@ fn a_summary_of_a_million_axes_trains_codebooks_as_good_as_the_papers_training_o
         }
     }
 }
+
+/// Candidates read in place among all motions select, pair and report as their copy does:
+/// the pipeline no longer copies them.
+#[test]
+fn motions_picked_in_place_select_as_their_copy() {
+    use handeye::coverage::coverage_with;
+    use handeye::motion::{MotionPair, Picked};
+    use handeye::select::vq_on_grid;
+    let (frames, all) = motions(120, 4);
+    // Every third motion that passes θt, so the picked ones are scattered through all.
+    let indices: Vec<usize> = all
+        .preselected(15f64.to_radians())
+        .into_iter()
+        .step_by(3)
+        .collect();
+    let copy = all.subset(&indices);
+    let picked = Picked::new(&all, &indices);
+    assert_eq!((picked.len(), copy.len()), (indices.len(), indices.len()));
+    for metric in [Metric::Hemisphere, Metric::Axial] {
+        let config = LbgConfig::default();
+        let (a, b) = (
+            vq(&copy, 150, metric, &config, 2),
+            vq_on_grid(picked, None, 150, metric, &config, 2),
+        );
+        assert_eq!(a.frames, b.frames, "{metric:?}");
+        assert_eq!(a.cell_of, b.cell_of, "{metric:?}");
+        assert_eq!(a.cells, b.cells, "{metric:?}");
+    }
+    assert_eq!(
+        exhaustive(&copy, 80, true).frames,
+        exhaustive(picked, 80, true).frames
+    );
+    let selected: Vec<MotionPair> = copy
+        .frames
+        .iter()
+        .take(40)
+        .filter_map(|&(i, j)| MotionPair::between(&frames, i as usize, j as usize))
+        .collect();
+    let (a, b) = (
+        coverage_with(&copy, &all.angles, &selected, None, Side::Eye),
+        coverage_with(picked, &all.angles, &selected, None, Side::Eye),
+    );
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    // Reading through the wrong indices selects differently: the indices are used.
+    let shifted: Vec<usize> = indices.iter().map(|&k| k + 1).collect();
+    let other = vq_on_grid(
+        Picked::new(&all, &shifted),
+        None,
+        150,
+        Metric::Hemisphere,
+        &LbgConfig::default(),
+        2,
+    );
+    assert_ne!(
+        other.frames,
+        vq(&copy, 150, Metric::Hemisphere, &LbgConfig::default(), 2).frames
+    );
+    // An index past the end reads as missing, as `subset` skips it.
+    let past = [0, all.len() + 5, 2];
+    let picked = Picked::new(&all, &past);
+    assert_eq!(
+        picked.gather(|m| &m.frames, |&f| f),
+        all.subset(&past).frames
+    );
+    assert_eq!(picked.frames(1), None);
+    assert_eq!(picked.frames(2), all.frames.get(2).copied());
+}

@@ -11,7 +11,7 @@ use std::collections::BinaryHeap;
 use rayon::prelude::*;
 
 use super::Selection;
-use crate::motion::Motions;
+use crate::motion::Picked;
 
 /// A pair of candidate motions (indices into the candidates) with its score |r_i·r_j|.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,14 +44,15 @@ impl PartialOrd for ScoredPair {
 }
 
 /// The `k` best-scored pairs of candidate motions, best first.
-pub fn best_pairs(candidates: &Motions, k: usize) -> Vec<ScoredPair> {
+pub fn best_pairs<'a>(candidates: impl Into<Picked<'a>>, k: usize) -> Vec<ScoredPair> {
     if k == 0 {
         return Vec::new();
     }
-    let m = candidates.len();
-    let xs: Vec<f64> = candidates.axes.iter().map(|a| a.x).collect();
-    let ys: Vec<f64> = candidates.axes.iter().map(|a| a.y).collect();
-    let zs: Vec<f64> = candidates.axes.iter().map(|a| a.z).collect();
+    let candidates: Picked = candidates.into();
+    let xs: Vec<f64> = candidates.axes().map(|a| a.x).collect();
+    let ys: Vec<f64> = candidates.axes().map(|a| a.y).collect();
+    let zs: Vec<f64> = candidates.axes().map(|a| a.z).collect();
+    let m = xs.len();
     let heap = (0..m)
         .into_par_iter()
         .fold(
@@ -95,7 +96,8 @@ pub fn best_pairs(candidates: &Motions, k: usize) -> Vec<ScoredPair> {
 
 /// Exhaustive selection: both motions of each of the best `k` pairs, duplicates included as
 /// in the paper's reference \[8\] unless `dedup`.
-pub fn exhaustive(candidates: &Motions, k: usize, dedup: bool) -> Selection {
+pub fn exhaustive<'a>(candidates: impl Into<Picked<'a>>, k: usize, dedup: bool) -> Selection {
+    let candidates: Picked = candidates.into();
     let pairs = best_pairs(candidates, k);
     let mut used = vec![false; candidates.len()];
     let mut frames = Vec::with_capacity(2 * pairs.len());
@@ -104,7 +106,7 @@ pub fn exhaustive(candidates: &Motions, k: usize, dedup: bool) -> Selection {
             if dedup && std::mem::replace(&mut used[index], true) {
                 continue;
             }
-            if let Some(&f) = candidates.frames.get(index) {
+            if let Some(f) = candidates.frames(index) {
                 frames.push(f);
             }
         }

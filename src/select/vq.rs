@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{LbgConfig, Metric, Selection, lbg_on_grid};
-use crate::motion::Motions;
+use crate::motion::{Motions, Picked};
 
 /// One cell of the codebook and the motion chosen for it.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,15 +33,17 @@ pub fn vq(
 }
 
 /// [`vq`] with the candidates' bins on the summary's finest grid already known
-/// ([`super::fine_grid`] of their axes as `metric` prepares them): the same selection.
-pub fn vq_on_grid(
-    candidates: &Motions,
+/// ([`super::fine_grid`] of their axes as `metric` prepares them): the same selection. The
+/// candidates may be picked from a larger set in place.
+pub fn vq_on_grid<'a>(
+    candidates: impl Into<Picked<'a>>,
     grid: Option<&[u32]>,
     codebook_size: usize,
     metric: Metric,
     config: &LbgConfig,
     seed: u64,
 ) -> Selection {
+    let candidates: Picked = candidates.into();
     let mut warnings = Vec::new();
     if codebook_size > candidates.len() {
         warnings.push(format!(
@@ -51,7 +53,7 @@ pub fn vq_on_grid(
             candidates.len()
         ));
     }
-    let points = metric.prepare(&candidates.axes);
+    let points = candidates.gather(|m| &m.axes, |a| metric.prepared(a));
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let codebook = lbg_on_grid(&points, grid, codebook_size, metric, config, &mut rng);
     let mut cells: Vec<VqCell> = codebook
@@ -83,11 +85,11 @@ pub fn vq_on_grid(
     for cell in &mut cells {
         cell.motion = cell
             .chosen
-            .and_then(|p| Some((*candidates.frames.get(p)?, *candidates.angles.get(p)?)));
+            .and_then(|p| Some((candidates.frames(p)?, candidates.angle(p)?)));
     }
     let frames = cells
         .iter()
-        .filter_map(|c| c.chosen.and_then(|p| candidates.frames.get(p).copied()))
+        .filter_map(|c| c.chosen.and_then(|p| candidates.frames(p)))
         .collect();
     Selection {
         frames,

@@ -115,11 +115,9 @@ impl Consistency {
 fn median_gap(gaps: &[f32], indices: Option<&[usize]>) -> f64 {
     let mut values: Vec<f32> = match indices {
         // Indices past the end have no gap and are left out.
-        Some(indices) => indices
-            .par_iter()
-            .with_min_len(16_384)
-            .filter_map(|&k| gaps.get(k).copied())
-            .collect(),
+        Some(indices) => crate::stats::filter_map_exact(indices.len(), |i| {
+            indices.get(i).and_then(|&k| gaps.get(k)).copied()
+        }),
         None => gaps.to_vec(),
     };
     if values.is_empty() {

@@ -331,11 +331,7 @@ impl Motions {
 
     /// The indices of the motions [`Motions::preselect`] keeps, in order.
     pub fn preselected(&self, theta_t: f64) -> Vec<usize> {
-        (0..self.len())
-            .into_par_iter()
-            .with_min_len(16_384)
-            .filter(|&k| self.passes(k, theta_t))
-            .collect()
+        crate::stats::filter_map_exact(self.len(), |k| self.passes(k, theta_t).then_some(k))
     }
 
     /// The motions at the given indices, in that order (indices past the end are skipped).

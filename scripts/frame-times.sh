@@ -51,7 +51,8 @@ echo "recording: $frames eye frames"
 cat "$work/idle.txt"
 # Column 1: interval between frames; 2: time the app spent building the frame; 3: whether a
 # calculation ran; 4: eframe's CPU time of the previous frame (building, tessellating and
-# submitting; the rest of the interval is the GPU, here Mesa's software one).
+# submitting; the rest of the interval is the GPU, here Mesa's software one); 5: the Table 1
+# rows of the current request on screen.
 for busy in 1 0; do
   for column in 1 2 4; do
     awk -F, -v c=$column -v b=$busy 'NR > 1 && $3 == b { print $c }' "$log" | sort -n >"$work/sel.txt"
@@ -63,4 +64,10 @@ for busy in 1 0; do
   done
 done
 awk -F, 'NR > 1 && $3 == 1 { busy += $1 } END { printf "time spent calculating (summed frame intervals): %.1f s\n", busy / 1000 }' "$log"
+# Each stretch of calculation (the opening, then each θt change): how long until the first
+# Table 1 row of the new request was on screen (vq comes first), and until the stretch ended.
+awk -F, 'function report() { printf "calculation: first row after %.2f s, all done after %.2f s\n", first / 1000, t / 1000 }
+  NR > 1 { if ($3 == 1) { if (!run) { run = 1; t = 0; first = -1 } t += $1; if ($5 > 0 && first < 0) first = t }
+  else if (run) { run = 0; report() } }
+  END { if (run) report() }' "$log"
 cp "$log" target/frame-times.csv

@@ -1100,9 +1100,10 @@ fn applied_words(recording: &handeye::recording::Recording, reading: &Reading) -
 pub struct FrameLog {
     path: PathBuf,
     last: Option<Instant>,
-    /// Interval since the previous frame, time spent building this one (ms), calculating, and
-    /// eframe's CPU time of the previous frame (building, tessellating, rendering; ms).
-    frames: Vec<(f64, f64, bool, f64)>,
+    /// Interval since the previous frame, time spent building this one (ms), calculating,
+    /// eframe's CPU time of the previous frame (building, tessellating, rendering; ms), and how
+    /// many Table 1 rows of the current request are on screen.
+    frames: Vec<(f64, f64, bool, f64, usize)>,
     started: Option<Instant>,
     previous_cpu_ms: f64,
 }
@@ -1128,7 +1129,7 @@ impl FrameLog {
         self.last = self.last.or(Some(now));
     }
 
-    fn built(&mut self, computing: bool) {
+    fn built(&mut self, computing: bool, rows: usize) {
         let now = Instant::now();
         if let (Some(last), Some(started)) = (self.last, self.started)
             && self.frames.len() < Self::MAX_FRAMES
@@ -1139,16 +1140,18 @@ impl FrameLog {
                 ms(now.duration_since(started)),
                 computing,
                 self.previous_cpu_ms,
+                rows,
             ));
         }
         self.last = self.started;
     }
 
     fn write(&self) {
-        let mut text = String::from("interval_ms,build_ms,computing,previous_frame_cpu_ms\n");
-        for (interval, build, computing, cpu) in &self.frames {
+        let mut text =
+            String::from("interval_ms,build_ms,computing,previous_frame_cpu_ms,fresh_rows\n");
+        for (interval, build, computing, cpu, rows) in &self.frames {
             text.push_str(&format!(
-                "{interval:.3},{build:.3},{},{cpu:.3}\n",
+                "{interval:.3},{build:.3},{},{cpu:.3},{rows}\n",
                 u8::from(*computing)
             ));
         }
@@ -1284,7 +1287,7 @@ impl eframe::App for HandeyeApp {
         }
         let computing = !self.results.done() || self.sweep.running() || self.preparing.is_some();
         if let Some(log) = &mut self.frame_log {
-            log.built(computing);
+            log.built(computing, self.results.fresh().len());
         }
         if computing {
             // Keep the spinner and the elapsed time moving at 20 frames a second, or the

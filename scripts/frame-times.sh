@@ -65,9 +65,12 @@ for busy in 1 0; do
 done
 awk -F, 'NR > 1 && $3 == 1 { busy += $1 } END { printf "time spent calculating (summed frame intervals): %.1f s\n", busy / 1000 }' "$log"
 # Each stretch of calculation (the opening, then each θt change): how long until the first
-# Table 1 row of the new request was on screen (vq comes first), and until the stretch ended.
-awk -F, 'function report() { printf "calculation: first row after %.2f s, all done after %.2f s\n", first / 1000, t / 1000 }
-  NR > 1 { if ($3 == 1) { if (!run) { run = 1; t = 0; first = -1 } t += $1; if ($5 > 0 && first < 0) first = t }
+# Table 1 row of the new request was on screen (vq comes first), and until the stretch ended,
+# counted from the stretch's first frame (its own interval is idle time before the request).
+awk -F, 'function report() {
+    if (first < 0) printf "calculation: no row, done after %.2f s\n", t / 1000
+    else printf "calculation: first row after %.2f s, all done after %.2f s\n", first / 1000, t / 1000 }
+  NR > 1 { if ($3 == 1) { if (!run) { run = 1; t = 0; first = -1 } else t += $1; if ($5 > 0 && first < 0) first = t }
   else if (run) { run = 0; report() } }
   END { if (run) report() }' "$log"
 cp "$log" target/frame-times.csv

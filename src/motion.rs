@@ -82,13 +82,15 @@ impl<'a> From<&'a Motions> for Picked<'a> {
 }
 
 impl<'a> Picked<'a> {
-    /// The motions of `all` at `indices`, in that order; an index past its end reads as a
-    /// missing motion.
-    pub fn new(all: &'a Motions, indices: &'a [usize]) -> Picked<'a> {
-        Picked {
+    /// The motions of `all` at `indices`, in that order; `None` when an index is past the end
+    /// of the frames, axes or angles (what selection reads: every picked motion then has all
+    /// three).
+    pub fn new(all: &'a Motions, indices: &'a [usize]) -> Option<Picked<'a>> {
+        let len = all.frames.len().min(all.axes.len()).min(all.angles.len());
+        indices.iter().all(|&k| k < len).then_some(Picked {
             all,
             indices: Some(indices),
-        }
+        })
     }
 
     /// How many were picked.
@@ -129,13 +131,13 @@ impl<'a> Picked<'a> {
         self.all.angles.get(self.index(k)?).copied()
     }
 
-    /// The picked motions' axes in order (missing ones skipped).
+    /// The picked motions' axes in order.
     pub fn axes(&self) -> impl Iterator<Item = &'a Vector3<f64>> + '_ {
         (0..self.len()).filter_map(|k| self.axis(k))
     }
 
-    /// `f` of every picked column value, gathered in order on every core (missing ones
-    /// skipped).
+    /// `f` of every picked motion's value in `column` (the frames, axes or angles, which `new`
+    /// checked; of a shorter column the values there are), gathered in order on every core.
     pub fn gather<T: Copy + Sync + 'a, U: Send>(
         &self,
         column: impl Fn(&'a Motions) -> &'a [T],

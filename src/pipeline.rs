@@ -335,22 +335,20 @@ enum Pool {
     Kept(Vec<usize>),
 }
 
-/// No motions: what kept indices read without the motions they index (which no caller does).
-static NO_MOTIONS: Motions = Motions {
-    frames: Vec::new(),
-    axes: Vec::new(),
-    angles: Vec::new(),
-    angle_gaps: Vec::new(),
-    pitch_gaps: Vec::new(),
-};
-
 impl Candidates {
     /// The candidates as motions: kept ones read in `all`, the prepared motions they were
-    /// kept from.
-    fn picked<'a>(&'a self, all: Option<&'a Motions>) -> Picked<'a> {
-        match &self.pool {
-            Pool::Consecutive(motions) => motions.into(),
-            Pool::Kept(indices) => Picked::new(all.unwrap_or(&NO_MOTIONS), indices),
+    /// kept from (an error without them, or when they are not those motions).
+    fn picked<'a>(&'a self, all: Option<&'a Motions>) -> Result<Picked<'a>> {
+        match (&self.pool, all) {
+            (Pool::Consecutive(motions), _) => Ok(motions.into()),
+            (Pool::Kept(indices), Some(all)) => Picked::new(all, indices).ok_or_else(|| {
+                Error::InvalidParameter(
+                    "the candidates index motions that are not the ones given".into(),
+                )
+            }),
+            (Pool::Kept(_), None) => Err(Error::InvalidParameter(
+                "the candidates need the motions they were kept from".into(),
+            )),
         }
     }
 
@@ -394,7 +392,7 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
             ));
         }
     };
-    // Indices until the end: one copy of the motions that stay, not one per stage.
+    // Indices until the end: the motions that stay are read through them, never copied.
     let preselected = prepared.motions.preselected(config.theta_t());
     counts.relative = prepared.motions.len();
     counts.preselected = preselected.len();
@@ -407,7 +405,7 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
     let (kept, report) = if config.consistency.enabled {
         let (kept, filtered) = consistency::judge_at(&prepared.motions, &preselected, noise);
         counts.inconsistent = filtered.rejected();
-        // Before the copy below: 90 MB of indices at 5,000 frames.
+        // Before vq's copy of the axes: 90 MB of indices at 5,000 frames.
         drop(preselected);
         (kept, Some(filtered))
     } else {
@@ -431,8 +429,9 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
     }
     // Fetched only when vq will summarise these candidates.
     let grid = (config.select == Method::Vq && config.lbg.summarises(kept.len(), config.codebook))
-        .then(|| prepared.grid_of(Picked::new(&prepared.motions, &kept), config.metric))
+        .then(|| Picked::new(&prepared.motions, &kept))
         .flatten()
+        .and_then(|picked| prepared.grid_of(picked, config.metric))
         .map(|grid| (config.metric, grid));
     Ok(Candidates {
         pool: Pool::Kept(kept),
@@ -443,11 +442,11 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
     })
 }
 
-/// Selection, solver, RANSAC and refinement on given candidates, for `config.select`, read
-/// as `picked` ([`Candidates::picked`]).
+/// Selection, solver, RANSAC and refinement on given candidates, for `config.select`;
+/// `source` holds the motions they were kept from ([`Candidates::picked`]).
 fn fit_candidates(
     frames: &Frames,
-    picked: Picked,
+    source: Option<&Motions>,
     candidates: &Candidates,
     config: &Checked,
 ) -> Result<Fit> {
@@ -458,7 +457,7 @@ fn fit_candidates(
         grid,
         ..
     } = candidates;
-    let candidates = picked;
+    let candidates = candidates.picked(source)?;
     let grid = grid
         .as_ref()
         .filter(|(metric, _)| *metric == config.metric)
@@ -549,14 +548,20 @@ fn calibrate_timed(
     start: Instant,
 ) -> Result<Calibration> {
     let (mut prepared, candidates) = prepare(frames, prepared, config)?;
-    // The candidates read motions computed for this call alone in place; the invariants'
-    // gaps (100 MB at 5,000 frames) were only for the consistency filter.
+    shed(&mut prepared);
+    let source = prepared.as_deref().map(|p| &p.motions);
+    calibrate_on(frames, source, &candidates, config, truth, start)
+}
+
+/// Frees what motions computed for one calibration alone no longer need once its candidates
+/// are made (which read the rest in place): the invariants' gaps, only for the consistency
+/// filter, and the fine grids, whose bins the candidates carry; 150 MB at 5,000 frames.
+fn shed(prepared: &mut Option<Cow<Prepared>>) {
     if let Some(Cow::Owned(own)) = prepared.as_mut() {
         own.motions.angle_gaps = Vec::new();
         own.motions.pitch_gaps = Vec::new();
+        own.grids = Default::default();
     }
-    let source = prepared.as_deref().map(|p| &p.motions);
-    calibrate_on(frames, source, &candidates, config, truth, start)
 }
 
 /// [`calibrate_timed`] on candidates already computed from the motions `source` (none for
@@ -569,14 +574,14 @@ fn calibrate_on(
     truth: Option<&Isometry3<f64>>,
     start: Instant,
 ) -> Result<Calibration> {
-    let picked = candidates.picked(source);
+    let picked = candidates.picked(source)?;
     // The coverage report's angle histogram is over all motions.
     let all_angles: &[f64] = match (source, &candidates.pool) {
         (Some(all), _) => &all.angles,
         (None, Pool::Consecutive(consecutive)) => &consecutive.angles,
         (None, Pool::Kept(_)) => &[],
     };
-    let fit = fit_candidates(frames, picked, candidates, config)?;
+    let fit = fit_candidates(frames, source, candidates, config)?;
     let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
 
@@ -681,9 +686,15 @@ pub fn bootstrap(
                         Error::Degenerate("the fit over the resampled frames failed".into())
                     });
                 }
-                let (own, candidates) = prepare(&resampled, None, config)?;
-                let picked = candidates.picked(own.as_deref().map(|p| &p.motions));
-                fit_candidates(&resampled, picked, &candidates, config).map(|f| f.x)
+                let (mut own, candidates) = prepare(&resampled, None, config)?;
+                shed(&mut own);
+                fit_candidates(
+                    &resampled,
+                    own.as_deref().map(|p| &p.motions),
+                    &candidates,
+                    config,
+                )
+                .map(|f| f.x)
             })
             .collect();
         for result in batch {
@@ -797,8 +808,9 @@ pub fn sweep_prepared(
     for &metric in metrics {
         // Every point of this metric bins the same candidates: once.
         shared.grid = (config.lbg.summarises(shared.len(), smallest))
-            .then(|| source.grid_of(shared.picked(Some(&source.motions)), metric))
+            .then(|| shared.picked(Some(&source.motions)).ok())
             .flatten()
+            .and_then(|picked| source.grid_of(picked, metric))
             .map(|grid| (metric, grid));
         for &codebook in sizes {
             // The figure compares selections, so the final fit (which brings every codebook
@@ -810,12 +822,7 @@ pub fn sweep_prepared(
             })?;
             // Not `calibrate`: a sweep point needs the errors but not the coverage report.
             let start = Instant::now();
-            let fit = fit_candidates(
-                frames,
-                shared.picked(Some(&source.motions)),
-                &shared,
-                &config,
-            )?;
+            let fit = fit_candidates(frames, Some(&source.motions), &shared, &config)?;
             let seconds = start.elapsed().as_secs_f64();
             points.push(SweepPoint {
                 metric,
@@ -839,6 +846,36 @@ mod tests {
     use crate::motion::Side;
     use crate::synth::{SynthConfig, synthesize};
 
+    /// Kept candidates read the motions they were kept from, and refuse to read without them
+    /// or through motions their indices do not fit.
+    #[test]
+    fn kept_candidates_need_their_motions() {
+        let synthetic = synthesize(&SynthConfig {
+            frames: 60,
+            ..SynthConfig::default()
+        });
+        let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
+        let config = Config::default().checked().unwrap();
+        let (_, kept) = prepare(&synthetic.frames, Some(&prepared), &config).unwrap();
+        let picked = kept.picked(Some(&prepared.motions)).unwrap();
+        assert_eq!(
+            picked.len(),
+            kept.counts.preselected - kept.counts.inconsistent
+        );
+        assert!(kept.picked(None).is_err());
+        let shorter = synthesize(&SynthConfig {
+            frames: 30,
+            ..SynthConfig::default()
+        });
+        let fewer = Prepared::new(&shorter.frames, Side::Eye).unwrap();
+        assert!(kept.picked(Some(&fewer.motions)).is_err());
+        assert!(fit_candidates(&synthetic.frames, None, &kept, &config).is_err());
+        // Temporal order's candidates are their own motions.
+        let temporal = config.selecting(Method::Temporal);
+        let (_, own) = prepare(&synthetic.frames, None, &temporal).unwrap();
+        assert_eq!(own.picked(None).unwrap().len(), 59);
+    }
+
     /// Candidates that vq will summarise carry their bins, whichever row asks first; others
     /// do not pay for them.
     #[test]
@@ -861,6 +898,7 @@ mod tests {
             grid,
             &select::fine_grid(
                 &vq.picked(Some(&prepared.motions))
+                    .unwrap()
                     .axes()
                     .copied()
                     .collect::<Vec<_>>(),

@@ -23,8 +23,8 @@ const FILTER_CHUNK: usize = 16_384;
 /// `f` of every item of `0..len` that gives a value, in order, on every core into one vector
 /// of exactly their number. Rayon's collect of a filter gathers growing pieces and joins them:
 /// at 5,000 frames the pre-selected indices (92 MB) took 260 MB on the way. `f` runs twice per
-/// item (to count, then to fill), so it should be cheap; the result is the same on any number
-/// of threads.
+/// item (to count, then to fill), so it should be cheap, and must give the same answer both
+/// times; the result is the same on any number of threads.
 pub(crate) fn filter_map_exact<T: Send + Copy + Default>(
     len: usize,
     f: impl Fn(usize) -> Option<T> + Sync,

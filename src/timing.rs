@@ -291,10 +291,11 @@ fn correlation_peak(
     // window's ends cross a sample), and read by linear interpolation. Slerping afresh for
     // each of the 422 lags took 136 ms of the 240 ms of the estimate at 1,500 frames, this
     // 25 ms; on five real-like recordings the peak stayed on its 0.5 ms step in four and moved
-    // by one step in the fifth (with a quarter of the spacing, in two).
+    // by one step in the fifth (tabulated at 1/4 of the hand's period: in two).
     let hand_speed = SpeedTable::new(
         hand,
-        (start - max_offset_s, end + max_offset_s),
+        // The coarse scan's last lag can pass the range by half a step, the fine scan by one more.
+        (start - max_offset_s - 0.01, end + max_offset_s + 0.01),
         (step.min(hand_period) / 16.0).max(1e-5),
         window,
         max_step,

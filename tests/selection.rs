@@ -638,7 +638,9 @@ fn motions_picked_in_place_select_as_their_copy() {
         .step_by(3)
         .collect();
     let copy = all.subset(&indices);
-    let picked = Picked::new(&all, &indices);
+    let Some(picked) = Picked::new(&all, &indices) else {
+        panic!("indices of these motions are accepted");
+    };
     assert_eq!((picked.len(), copy.len()), (indices.len(), indices.len()));
     for metric in [Metric::Hemisphere, Metric::Axial] {
         let config = LbgConfig::default();
@@ -668,7 +670,7 @@ fn motions_picked_in_place_select_as_their_copy() {
     // Reading through the wrong indices selects differently: the indices are used.
     let shifted: Vec<usize> = indices.iter().map(|&k| k + 1).collect();
     let other = vq_on_grid(
-        Picked::new(&all, &shifted),
+        Picked::new(&all, &shifted).unwrap(),
         None,
         150,
         Metric::Hemisphere,
@@ -679,13 +681,15 @@ fn motions_picked_in_place_select_as_their_copy() {
         other.frames,
         vq(&copy, 150, Metric::Hemisphere, &LbgConfig::default(), 2).frames
     );
-    // An index past the end reads as missing, as `subset` skips it.
-    let past = [0, all.len() + 5, 2];
-    let picked = Picked::new(&all, &past);
+    // An index past the end is refused: every motion picked is there.
+    assert!(Picked::new(&all, &[0, all.len(), 2]).is_none());
+    let ends = [2, all.len() - 1];
+    let Some(last) = Picked::new(&all, &ends) else {
+        panic!("the last motion is there");
+    };
+    assert_eq!(last.gather(|m| &m.frames, |&f| f), all.subset(&ends).frames);
     assert_eq!(
-        picked.gather(|m| &m.frames, |&f| f),
-        all.subset(&past).frames
+        (last.frames(1), last.frames(2)),
+        (all.frames.last().copied(), None)
     );
-    assert_eq!(picked.frames(1), None);
-    assert_eq!(picked.frames(2), all.frames.get(2).copied());
 }

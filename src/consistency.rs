@@ -164,6 +164,35 @@ pub fn tolerances_at(
     }
 }
 
+/// [`judge_at`] keeping the motions that pass in `indices` itself: no second vector of
+/// indices (92 MB at 5,000 frames).
+pub fn judge_in_place(
+    motions: &Motions,
+    indices: &mut Vec<usize>,
+    tolerances: Consistency,
+) -> Consistency {
+    let mut report = tolerances;
+    let verdicts: Vec<Option<Reason>> = indices
+        .par_iter()
+        .with_min_len(16_384)
+        .map(|&k| report.judge(motions, k))
+        .collect();
+    let mut verdict = verdicts.iter();
+    indices.retain(|_| match verdict.next() {
+        Some(Some(Reason::Angle)) => {
+            report.rejected_angle += 1;
+            false
+        }
+        Some(Some(Reason::Pitch)) => {
+            report.rejected_pitch += 1;
+            false
+        }
+        _ => true,
+    });
+    indices.shrink_to_fit();
+    report
+}
+
 /// Of the motions at `indices`, those that pass `tolerances` (from [`tolerances_at`] on the
 /// same indices), in order, and the report with the rejections counted. The indices are
 /// motions of `motions` (as [`Motions::preselected`] gives them).
@@ -172,20 +201,8 @@ pub fn judge_at(
     indices: &[usize],
     tolerances: Consistency,
 ) -> (Vec<usize>, Consistency) {
-    let mut report = tolerances;
-    let verdicts: Vec<Option<Reason>> = indices
-        .par_iter()
-        .with_min_len(16_384)
-        .map(|&k| report.judge(motions, k))
-        .collect();
-    let mut kept = Vec::with_capacity(indices.len());
-    for (&k, verdict) in indices.iter().zip(&verdicts) {
-        match verdict {
-            None => kept.push(k),
-            Some(Reason::Angle) => report.rejected_angle += 1,
-            Some(Reason::Pitch) => report.rejected_pitch += 1,
-        }
-    }
+    let mut kept = indices.to_vec();
+    let report = judge_in_place(motions, &mut kept, tolerances);
     (kept, report)
 }
 

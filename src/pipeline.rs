@@ -393,7 +393,7 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
         }
     };
     // Indices until the end: the motions that stay are read through them, never copied.
-    let preselected = prepared.motions.preselected(config.theta_t());
+    let mut preselected = prepared.motions.preselected(config.theta_t());
     counts.relative = prepared.motions.len();
     counts.preselected = preselected.len();
     let noise = consistency::tolerances_at(
@@ -403,11 +403,10 @@ fn candidates(frames: &Frames, prepared: Option<&Prepared>, config: &Config) -> 
         prepared.translation_scale,
     );
     let (kept, report) = if config.consistency.enabled {
-        let (kept, filtered) = consistency::judge_at(&prepared.motions, &preselected, noise);
+        // The indices that pass stay where they were: no second vector of them.
+        let filtered = consistency::judge_in_place(&prepared.motions, &mut preselected, noise);
         counts.inconsistent = filtered.rejected();
-        // Before vq's copy of the axes: 90 MB of indices at 5,000 frames.
-        drop(preselected);
-        (kept, Some(filtered))
+        (preselected, Some(filtered))
     } else {
         (preselected, None)
     };

@@ -104,6 +104,28 @@ fn motions_through_a_corrupted_pose_are_rejected_and_the_rest_kept() {
     let (kept, filtered) = consistency::filter(candidates.clone(), report);
     assert_eq!(filtered.rejected(), bad_rejected);
     assert_eq!(kept.len(), candidates.len() - bad_rejected);
+
+    // Judged in place among all motions, as the pipeline does: the same motions stay, in
+    // order, with the same counts.
+    let preselected = prepared.motions.preselected(15f64.to_radians());
+    let passing: Vec<usize> = preselected
+        .iter()
+        .copied()
+        .filter(|&k| report.judge(&prepared.motions, k).is_none())
+        .collect();
+    let mut in_place = preselected.clone();
+    let report_in_place = consistency::judge_in_place(&prepared.motions, &mut in_place, report);
+    assert_eq!(in_place, passing);
+    assert_eq!(report_in_place.rejected(), bad_rejected);
+    assert_eq!(
+        report_in_place.rejected_angle + report_in_place.rejected_pitch,
+        preselected.len() - passing.len()
+    );
+    assert_eq!(prepared.motions.subset(&in_place), kept);
+    assert_eq!(
+        consistency::judge_at(&prepared.motions, &preselected, report),
+        (passing, report_in_place)
+    );
 }
 
 #[test]

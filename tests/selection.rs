@@ -693,3 +693,35 @@ fn motions_picked_in_place_select_as_their_copy() {
         (all.frames.last().copied(), None)
     );
 }
+
+/// vq reads a million axes in place for its summary, flipping each on the way: the codebook
+/// and partition are those of LBG on a flipped copy of them, with and without a summary.
+#[test]
+fn vq_trains_on_the_axes_in_place_as_on_their_copy() {
+    use handeye::select::lbg;
+    use rand::SeedableRng;
+    let (_, all) = motions(700, 6);
+    let candidates = all.preselect(15f64.to_radians());
+    for codebook in [100, 500] {
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let config = LbgConfig::default();
+            // 100 codevectors summarise these 200,000 axes, 500 do not.
+            assert_eq!(
+                config.summarises(candidates.len(), codebook),
+                codebook == 100
+            );
+            let selection = vq(&candidates, codebook, metric, &config, 9);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+            let copy = lbg(
+                &metric.prepare(&candidates.axes),
+                codebook,
+                metric,
+                &config,
+                &mut rng,
+            );
+            assert_eq!(selection.cell_of, copy.assignment, "{metric:?} {codebook}");
+            let vectors: Vec<_> = selection.cells.iter().map(|c| c.codevector).collect();
+            assert_eq!(vectors, copy.vectors, "{metric:?} {codebook}");
+        }
+    }
+}

@@ -5,7 +5,8 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{LbgConfig, Metric, Selection, lbg_on_grid};
+use super::lbg::{PointSource, lbg_on_source};
+use super::{LbgConfig, Metric, Selection};
 use crate::motion::{Motions, Picked};
 
 /// One cell of the codebook and the motion chosen for it.
@@ -19,6 +20,27 @@ pub struct VqCell {
     pub chosen: Option<usize>,
     /// That motion's frame pair (i, j) and rotation angle in radians.
     pub motion: Option<((u32, u32), f64)>,
+}
+
+/// The candidates' axes as `metric` prepares them, read in place: a summary of a million
+/// axes then needs no flipped copy of them (276 MB at 5,000 frames).
+struct PreparedAxes<'a> {
+    candidates: Picked<'a>,
+    metric: Metric,
+}
+
+impl PointSource for PreparedAxes<'_> {
+    fn len(&self) -> usize {
+        self.candidates.len()
+    }
+
+    fn at(&self, k: usize) -> Vector3<f64> {
+        // Every picked motion has an axis (`Picked::new`); a zero one would keep the axes
+        // from being summarised.
+        self.candidates
+            .axis(k)
+            .map_or_else(Vector3::zeros, |a| self.metric.prepared(a))
+    }
 }
 
 /// Selects at most `codebook_size` motions, each used once, one per non-empty cell.
@@ -53,9 +75,9 @@ pub fn vq_on_grid<'a>(
             candidates.len()
         ));
     }
-    let points = candidates.gather(|m| &m.axes, |a| metric.prepared(a));
+    let points = PreparedAxes { candidates, metric };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let codebook = lbg_on_grid(&points, grid, codebook_size, metric, config, &mut rng);
+    let codebook = lbg_on_source(&points, grid, codebook_size, metric, config, &mut rng);
     let mut cells: Vec<VqCell> = codebook
         .vectors
         .iter()

@@ -5,6 +5,8 @@ use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use rayon::prelude::*;
+
 use crate::stats::random_unit;
 
 mod bounds;
@@ -188,10 +190,51 @@ pub fn lbg(
     lbg_on_grid(points, None, size, metric, config, rng)
 }
 
+/// Points that LBG reads where they are: a slice, or axes read in place and prepared for the
+/// metric on the way ([`crate::select::vq_on_grid`]'s candidates), so that large sets need no
+/// copy when they train on a summary.
+pub(crate) trait PointSource: Sync {
+    /// How many points.
+    fn len(&self) -> usize;
+    /// Point k, for k below `len`.
+    fn at(&self, k: usize) -> Vector3<f64>;
+    /// The points as a slice, when they are one.
+    fn as_slice(&self) -> Option<&[Vector3<f64>]> {
+        None
+    }
+}
+
+impl PointSource for [Vector3<f64>] {
+    fn len(&self) -> usize {
+        <[Vector3<f64>]>::len(self)
+    }
+
+    fn at(&self, k: usize) -> Vector3<f64> {
+        self[k]
+    }
+
+    fn as_slice(&self) -> Option<&[Vector3<f64>]> {
+        Some(self)
+    }
+}
+
 /// [`lbg`] with each point's bin on the summary's finest grid already known ([`fine_grid`]
 /// of the points): the same codebook, without binning the points again.
 pub fn lbg_on_grid(
     points: &[Vector3<f64>],
+    grid: Option<&[u32]>,
+    size: usize,
+    metric: Metric,
+    config: &LbgConfig,
+    rng: &mut ChaCha8Rng,
+) -> Codebook {
+    lbg_on_source(points, grid, size, metric, config, rng)
+}
+
+/// [`lbg_on_grid`] on points read through `source`: a summary reads them in place, training
+/// on the points themselves gathers them first.
+pub(crate) fn lbg_on_source<S: PointSource + ?Sized>(
+    source: &S,
     grid: Option<&[u32]>,
     size: usize,
     metric: Metric,
@@ -205,13 +248,21 @@ pub fn lbg_on_grid(
     rayon::scope(|_| {
         let summary = config
             .summary_per_cell()
-            .and_then(|per_cell| summary::Summary::new(points, grid, size, per_cell, metric));
+            .and_then(|per_cell| summary::Summary::new(source, grid, size, per_cell, metric));
         let Some(summary) = summary else {
-            return train(Set::Points(points), size, metric, config, rng).0;
+            if let Some(points) = source.as_slice() {
+                return train(Set::Points(points), size, metric, config, rng).0;
+            }
+            let points: Vec<Vector3<f64>> = (0..source.len())
+                .into_par_iter()
+                .with_min_len(8192)
+                .map(|k| source.at(k))
+                .collect();
+            return train(Set::Points(&points), size, metric, config, rng).0;
         };
         let (trained, states, lists) = train(Set::Summary(&summary), size, metric, config, rng);
         let (assignment, distances) =
-            summary.apply(points, &trained.vectors, (&states, lists), metric);
+            summary.apply(source, &trained.vectors, (&states, lists), metric);
         Codebook {
             vectors: trained.vectors,
             assignment,

@@ -280,8 +280,8 @@ impl Summary {
     ///
     /// `grid`, when as long as the points, is each point's bin on the finest grid
     /// ([`fine_grid`]), computed once for a data set rather than at every call.
-    pub(super) fn new(
-        points: &[Vector3<f64>],
+    pub(super) fn new<S: PointSource + ?Sized>(
+        points: &S,
         grid: Option<&[u32]>,
         size: usize,
         per_cell: usize,
@@ -291,7 +291,12 @@ impl Summary {
         // The bounds of `apply` hold for unit axes: anything else (which pre-selection never
         // passes on) trains on the axes themselves.
         let unit = |x: &Vector3<f64>| (x.norm_squared() - 1.0).abs() < 1e-6;
-        if !enough_axes(points.len(), size, per_cell) || !points.par_iter().all(unit) {
+        if !enough_axes(points.len(), size, per_cell)
+            || !(0..points.len())
+                .into_par_iter()
+                .with_min_len(8192)
+                .all(|k| unit(&points.at(k)))
+        {
             return None;
         }
         // A hemisphere holds three of the six faces' area.
@@ -326,8 +331,8 @@ impl Summary {
     /// The summary on a grid of `coarse` bins a side split where a bin holds more than `cap`
     /// axes, with coarser levels for the splitting `stages` (see [`coarse_levels`]; `faces`:
     /// how many cube faces the axes can fill).
-    fn on_grid(
-        points: &[Vector3<f64>],
+    fn on_grid<S: PointSource + ?Sized>(
+        points: &S,
         grid: Option<&[u32]>,
         (coarse, cap): (usize, usize),
         stages: &[usize],
@@ -338,7 +343,11 @@ impl Summary {
         let grid = match grid {
             Some(grid) => grid,
             None => {
-                own = fine_grid(points, metric);
+                own = (0..points.len())
+                    .into_par_iter()
+                    .with_min_len(8192)
+                    .map(|k| bin(&metric.prepared(&points.at(k)), FINE) as u32)
+                    .collect::<Vec<u32>>();
                 &own[..]
             }
         };
@@ -390,14 +399,15 @@ impl Summary {
             .with_min_len(8192)
             .map(|&g| of_fine[g as usize])
             .collect();
+        // The points of chunk c are c * chunk.. in order, as a slice's chunks would be.
         let parts: Vec<(Vec<f64>, Vec<Vector3<f64>>)> = bin_of
             .par_chunks(chunk)
-            .zip(points.par_chunks(chunk))
-            .map(|(bin_of, points)| {
+            .enumerate()
+            .map(|(c, bin_of)| {
                 let (mut counts, mut sums) = (vec![0.0f64; bins], vec![Vector3::zeros(); bins]);
-                for (&b, x) in bin_of.iter().zip(points) {
+                for (i, &b) in bin_of.iter().enumerate() {
                     counts[b as usize] += 1.0;
-                    sums[b as usize] += x;
+                    sums[b as usize] += points.at(c * chunk + i);
                 }
                 (counts, sums)
             })
@@ -426,12 +436,12 @@ impl Summary {
         let (centres, weights, spread) = finish(&sums, weights, metric);
         let radius = bin_of
             .par_chunks(chunk)
-            .zip(points.par_chunks(chunk))
-            .map(|(bins, points)| {
+            .enumerate()
+            .map(|(c, bins)| {
                 let mut radius = vec![0.0f64; centres.len()];
-                for (&b, x) in bins.iter().zip(points) {
+                for (i, &b) in bins.iter().enumerate() {
                     let r = &mut radius[b as usize];
-                    *r = r.max((x - centres[b as usize]).norm());
+                    *r = r.max((points.at(c * chunk + i) - centres[b as usize]).norm());
                 }
                 radius
             })
@@ -460,9 +470,9 @@ impl Summary {
     /// `lists`, the training's last neighbour lists for these codevectors, bound the others:
     /// a bin well inside its cell's list needs only the list's codevectors
     /// ([`Searcher::candidates_near`]).
-    pub(super) fn apply(
+    pub(super) fn apply<S: PointSource + ?Sized>(
         &self,
-        points: &[Vector3<f64>],
+        points: &S,
         vectors: &[Vector3<f64>],
         (states, lists): (&[PointState], Option<Neighbours>),
         metric: Metric,
@@ -500,11 +510,12 @@ impl Summary {
                 searcher.candidates(centre, reach, metric)
             })
             .collect();
-        points
+        self.bin_of
             .par_iter()
-            .zip(&self.bin_of)
+            .enumerate()
             .with_min_len(8192)
-            .map(|(x, &b)| {
+            .map(|(k, &b)| {
+                let x = &points.at(k);
                 // Bins index the lists, and the lists hold cells of these codevectors.
                 let list = &lists[b as usize];
                 // In index order with a strict comparison: ties go to the lower index, as in
@@ -553,7 +564,7 @@ mod tests {
         for metric in [Metric::Hemisphere, Metric::Axial] {
             let axes: Vec<Vector3<f64>> = (0..60_000).map(|_| random_unit(&mut rng)).collect();
             let points = metric.prepare(&axes);
-            let summary = Summary::new(&points, None, 100, 24, metric).unwrap();
+            let summary = Summary::new(&points[..], None, 100, 24, metric).unwrap();
             assert!(summary.points.len() * MIN_AXES_PER_BIN <= points.len());
             assert_eq!(summary.bin_of.len(), points.len());
             // A bin's weight, mean and spread give its axes' distortion from any codevector:
@@ -587,7 +598,7 @@ mod tests {
             let states = full_search(&summary.points, &vectors, metric);
             let lists = || Searcher::new(&vectors, metric, None).into_neighbours();
             for with in [(&states[..], None), (&states[..], lists()), (&[][..], None)] {
-                let (cells, distances) = summary.apply(&points, &vectors, with, metric);
+                let (cells, distances) = summary.apply(&points[..], &vectors, with, metric);
                 for (p, x) in points.iter().enumerate() {
                     let brute = search(x, &vectors, metric);
                     assert_eq!(cells[p], brute.cell, "{metric:?} axis {p}");
@@ -605,7 +616,7 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(5);
             let axes: Vec<Vector3<f64>> = (0..60_000).map(|_| random_unit(&mut rng)).collect();
             let points = metric.prepare(&axes);
-            assert!(Summary::new(&points, None, 40, SUMMARY_BINS_PER_CELL, metric).is_some());
+            assert!(Summary::new(&points[..], None, 40, SUMMARY_BINS_PER_CELL, metric).is_some());
             let codebook = lbg(&points, 40, metric, &LbgConfig::default(), &mut rng);
             assert_eq!(codebook.vectors.len(), 40);
             for (p, x) in points.iter().enumerate() {
@@ -626,7 +637,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            pool.install(|| Summary::new(&points, None, 100, 128, Metric::Hemisphere).unwrap())
+            pool.install(|| Summary::new(&points[..], None, 100, 128, Metric::Hemisphere).unwrap())
         };
         let (one, three) = (on(1), on(3));
         assert_eq!(one.points, three.points);
@@ -663,7 +674,7 @@ mod tests {
         let metric = Metric::Hemisphere;
         let points = metric.prepare(&axes);
         let size = 300;
-        let summary = Summary::new(&points, None, size, SUMMARY_BINS_PER_CELL, metric).unwrap();
+        let summary = Summary::new(&points[..], None, size, SUMMARY_BINS_PER_CELL, metric).unwrap();
         assert!(summary.levels.len() >= 3, "{} levels", summary.levels.len());
         let mut finer = summary.points.len();
         for level in summary.levels.iter().rev() {
@@ -711,7 +722,8 @@ mod tests {
         for metric in [Metric::Hemisphere, Metric::Axial] {
             let axes: Vec<Vector3<f64>> = (0..300_000).map(|_| random_unit(&mut rng)).collect();
             let points = metric.prepare(&axes);
-            let summary = Summary::new(&points, None, 150, SUMMARY_BINS_PER_CELL, metric).unwrap();
+            let summary =
+                Summary::new(&points[..], None, 150, SUMMARY_BINS_PER_CELL, metric).unwrap();
             let vectors: Vec<Vector3<f64>> =
                 metric.prepare(&(0..100).map(|_| random_unit(&mut rng)).collect::<Vec<_>>());
             let searcher = Searcher::new(&vectors, metric, None);
@@ -753,12 +765,12 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let axes: Vec<Vector3<f64>> = (0..5_000).map(|_| random_unit(&mut rng)).collect();
         let points = Metric::Hemisphere.prepare(&axes);
-        assert!(Summary::new(&points, None, 100, 24, Metric::Hemisphere).is_none());
+        assert!(Summary::new(&points[..], None, 100, 24, Metric::Hemisphere).is_none());
         // 200,000 axes in ten exact directions fill ten bins on any grid.
         let directions: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
         let points: Vec<Vector3<f64>> = Metric::Hemisphere
             .prepare(&(0..200_000).map(|k| directions[k % 10]).collect::<Vec<_>>());
-        assert!(Summary::new(&points, None, 100, 24, Metric::Hemisphere).is_none());
+        assert!(Summary::new(&points[..], None, 100, 24, Metric::Hemisphere).is_none());
         // One axis that is not a unit vector (a zero or NaN axis) and the bounds would not
         // hold: the axes train as they are.
         let mut points = Metric::Axial.prepare(
@@ -766,10 +778,10 @@ mod tests {
                 .map(|_| random_unit(&mut rng))
                 .collect::<Vec<_>>(),
         );
-        assert!(Summary::new(&points, None, 10, 24, Metric::Axial).is_some());
+        assert!(Summary::new(&points[..], None, 10, 24, Metric::Axial).is_some());
         for odd in [Vector3::zeros(), Vector3::new(f64::NAN, 0.0, 0.0)] {
             points[500] = odd;
-            assert!(Summary::new(&points, None, 10, 24, Metric::Axial).is_none());
+            assert!(Summary::new(&points[..], None, 10, 24, Metric::Axial).is_none());
         }
     }
 

@@ -177,6 +177,7 @@ pub fn judge_in_place(
         .with_min_len(16_384)
         .map(|&k| report.judge(motions, k))
         .collect();
+    debug_assert_eq!(verdicts.len(), indices.len());
     let mut verdict = verdicts.iter();
     indices.retain(|_| match verdict.next() {
         Some(Some(Reason::Angle)) => {

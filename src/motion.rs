@@ -93,9 +93,16 @@ impl<'a> Picked<'a> {
         })
     }
 
-    /// How many were picked.
+    /// How many were picked (of a whole set, the motions with a frame pair, axis and angle).
     pub fn len(&self) -> usize {
-        self.indices.map_or(self.all.len(), <[usize]>::len)
+        let all = || {
+            self.all
+                .frames
+                .len()
+                .min(self.all.axes.len())
+                .min(self.all.angles.len())
+        };
+        self.indices.map_or_else(all, <[usize]>::len)
     }
 
     /// Whether none were.
@@ -111,7 +118,7 @@ impl<'a> Picked<'a> {
     /// The index in the whole set of the k-th picked motion.
     fn index(&self, k: usize) -> Option<usize> {
         match self.indices {
-            None => (k < self.all.len()).then_some(k),
+            None => (k < self.len()).then_some(k),
             Some(indices) => indices.get(k).copied(),
         }
     }

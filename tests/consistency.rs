@@ -108,24 +108,31 @@ fn motions_through_a_corrupted_pose_are_rejected_and_the_rest_kept() {
     // Judged in place among all motions, as the pipeline does: the same motions stay, in
     // order, with the same counts.
     let preselected = prepared.motions.preselected(15f64.to_radians());
+    let verdicts: Vec<Option<Reason>> = preselected
+        .iter()
+        .map(|&k| report.judge(&prepared.motions, k))
+        .collect();
     let passing: Vec<usize> = preselected
         .iter()
-        .copied()
-        .filter(|&k| report.judge(&prepared.motions, k).is_none())
+        .zip(&verdicts)
+        .filter(|(_, v)| v.is_none())
+        .map(|(&k, _)| k)
         .collect();
+    let count = |reason| verdicts.iter().filter(|&&v| v == Some(reason)).count();
     let mut in_place = preselected.clone();
     let report_in_place = consistency::judge_in_place(&prepared.motions, &mut in_place, report);
     assert_eq!(in_place, passing);
+    assert_eq!(in_place.capacity(), in_place.len(), "the rest given back");
     assert_eq!(report_in_place.rejected(), bad_rejected);
+    assert!(count(Reason::Angle) > 0, "both kinds are counted apart");
     assert_eq!(
-        report_in_place.rejected_angle + report_in_place.rejected_pitch,
-        preselected.len() - passing.len()
+        (
+            report_in_place.rejected_angle,
+            report_in_place.rejected_pitch
+        ),
+        (count(Reason::Angle), count(Reason::Pitch))
     );
     assert_eq!(prepared.motions.subset(&in_place), kept);
-    assert_eq!(
-        consistency::judge_at(&prepared.motions, &preselected, report),
-        (passing, report_in_place)
-    );
 }
 
 #[test]

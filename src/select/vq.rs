@@ -35,11 +35,11 @@ impl PointSource for PreparedAxes<'_> {
     }
 
     fn at(&self, k: usize) -> Vector3<f64> {
-        // Every picked motion has an axis (`Picked::new`); a zero one would keep the axes
-        // from being summarised.
-        self.candidates
-            .axis(k)
-            .map_or_else(Vector3::zeros, |a| self.metric.prepared(a))
+        // Every motion below `len` has an axis (`Picked::new` checks the indices, a whole set
+        // counts only the motions with one); a zero would keep the axes from being summarised.
+        let axis = self.candidates.axis(k);
+        debug_assert!(axis.is_some(), "motion {k} of {} has no axis", self.len());
+        axis.map_or_else(Vector3::zeros, |a| self.metric.prepared(a))
     }
 }
 

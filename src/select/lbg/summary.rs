@@ -477,6 +477,8 @@ impl Summary {
         (states, lists): (&[PointState], Option<Neighbours>),
         metric: Metric,
     ) -> (Vec<u32>, Vec<f64>) {
+        // The summary is of these points: one bin per point.
+        debug_assert_eq!(self.bin_of.len(), points.len());
         // The training's lists, kept unless they went stale; the tree only if a bin needs it.
         let searcher = Searcher::new(vectors, metric, lists);
         // Per bin, the codevectors its axes can be nearest to: any axis of the bin is within

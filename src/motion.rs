@@ -86,23 +86,22 @@ impl<'a> Picked<'a> {
     /// of the frames, axes or angles (what selection reads: every picked motion then has all
     /// three).
     pub fn new(all: &'a Motions, indices: &'a [usize]) -> Option<Picked<'a>> {
-        let len = all.frames.len().min(all.axes.len()).min(all.angles.len());
+        let len = Picked::readable(all);
         indices.iter().all(|&k| k < len).then_some(Picked {
             all,
             indices: Some(indices),
         })
     }
 
+    /// How many motions of `all` have a frame pair, an axis and an angle.
+    fn readable(all: &Motions) -> usize {
+        all.frames.len().min(all.axes.len()).min(all.angles.len())
+    }
+
     /// How many were picked (of a whole set, the motions with a frame pair, axis and angle).
     pub fn len(&self) -> usize {
-        let all = || {
-            self.all
-                .frames
-                .len()
-                .min(self.all.axes.len())
-                .min(self.all.angles.len())
-        };
-        self.indices.map_or_else(all, <[usize]>::len)
+        self.indices
+            .map_or_else(|| Picked::readable(self.all), <[usize]>::len)
     }
 
     /// Whether none were.

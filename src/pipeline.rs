@@ -449,6 +449,17 @@ fn fit_candidates(
     candidates: &Candidates,
     config: &Checked,
 ) -> Result<Fit> {
+    fit_picked(frames, candidates.picked(source)?, candidates, config)
+}
+
+/// [`fit_candidates`] on the candidates already read as `picked` (checked once by
+/// [`Candidates::picked`] for every fit that reads them).
+fn fit_picked(
+    frames: &Frames,
+    picked: Picked,
+    candidates: &Candidates,
+    config: &Checked,
+) -> Result<Fit> {
     let Candidates {
         counts,
         consistency: report,
@@ -456,7 +467,7 @@ fn fit_candidates(
         grid,
         ..
     } = candidates;
-    let candidates = candidates.picked(source)?;
+    let candidates = picked;
     let grid = grid
         .as_ref()
         .filter(|(metric, _)| *metric == config.metric)
@@ -580,7 +591,7 @@ fn calibrate_on(
         (None, Pool::Consecutive(consecutive)) => &consecutive.angles,
         (None, Pool::Kept(_)) => &[],
     };
-    let fit = fit_candidates(frames, source, candidates, config)?;
+    let fit = fit_picked(frames, picked, candidates, config)?;
     let x = fit.x;
     let seconds = start.elapsed().as_secs_f64();
 
@@ -806,11 +817,15 @@ pub fn sweep_prepared(
     let smallest = sizes.iter().copied().min().unwrap_or(1);
     for &metric in metrics {
         // Every point of this metric bins the same candidates: once.
-        shared.grid = (config.lbg.summarises(shared.len(), smallest))
-            .then(|| shared.picked(Some(&source.motions)).ok())
-            .flatten()
-            .and_then(|picked| source.grid_of(picked, metric))
-            .map(|grid| (metric, grid));
+        let grid = {
+            let picked = shared.picked(Some(&source.motions))?;
+            (config.lbg.summarises(shared.len(), smallest))
+                .then(|| source.grid_of(picked, metric))
+                .flatten()
+                .map(|grid| (metric, grid))
+        };
+        shared.grid = grid;
+        let picked = shared.picked(Some(&source.motions))?;
         for &codebook in sizes {
             // The figure compares selections, so the final fit (which brings every codebook
             // size to nearly the same X) is left out.
@@ -821,7 +836,7 @@ pub fn sweep_prepared(
             })?;
             // Not `calibrate`: a sweep point needs the errors but not the coverage report.
             let start = Instant::now();
-            let fit = fit_candidates(frames, Some(&source.motions), &shared, &config)?;
+            let fit = fit_picked(frames, picked, &shared, &config)?;
             let seconds = start.elapsed().as_secs_f64();
             points.push(SweepPoint {
                 metric,
@@ -845,33 +860,35 @@ mod tests {
     use crate::motion::Side;
     use crate::synth::{SynthConfig, synthesize};
 
+    /// A synthetic recording of `frames` frames and its motions.
+    fn recording(frames: usize) -> (Frames, Prepared) {
+        let synthetic = synthesize(&SynthConfig {
+            frames,
+            ..SynthConfig::default()
+        });
+        let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
+        (synthetic.frames, prepared)
+    }
+
     /// Kept candidates read the motions they were kept from, and refuse to read without them
     /// or through motions their indices do not fit.
     #[test]
     fn kept_candidates_need_their_motions() {
-        let synthetic = synthesize(&SynthConfig {
-            frames: 60,
-            ..SynthConfig::default()
-        });
-        let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
+        let (frames, prepared) = recording(60);
         let config = Config::default().checked().unwrap();
-        let (_, kept) = prepare(&synthetic.frames, Some(&prepared), &config).unwrap();
+        let (_, kept) = prepare(&frames, Some(&prepared), &config).unwrap();
         let picked = kept.picked(Some(&prepared.motions)).unwrap();
         assert_eq!(
             picked.len(),
             kept.counts.preselected - kept.counts.inconsistent
         );
         assert!(kept.picked(None).is_err());
-        let shorter = synthesize(&SynthConfig {
-            frames: 30,
-            ..SynthConfig::default()
-        });
-        let fewer = Prepared::new(&shorter.frames, Side::Eye).unwrap();
+        let (_, fewer) = recording(30);
         assert!(kept.picked(Some(&fewer.motions)).is_err());
-        assert!(fit_candidates(&synthetic.frames, None, &kept, &config).is_err());
+        assert!(fit_candidates(&frames, None, &kept, &config).is_err());
         // Temporal order's candidates are their own motions.
         let temporal = config.selecting(Method::Temporal);
-        let (_, own) = prepare(&synthetic.frames, None, &temporal).unwrap();
+        let (_, own) = prepare(&frames, None, &temporal).unwrap();
         assert_eq!(own.picked(None).unwrap().len(), 59);
     }
 
@@ -879,18 +896,14 @@ mod tests {
     /// do not pay for them.
     #[test]
     fn candidates_for_a_summarised_vq_carry_the_grid() {
-        let synthetic = synthesize(&SynthConfig {
-            frames: 700,
-            ..SynthConfig::default()
-        });
-        let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
+        let (frames, prepared) = recording(700);
         let config = Config {
             codebook: 100,
             ..Config::default()
         }
         .checked()
         .unwrap();
-        let (_, vq) = prepare(&synthetic.frames, Some(&prepared), &config).unwrap();
+        let (_, vq) = prepare(&frames, Some(&prepared), &config).unwrap();
         let (metric, grid) = vq.grid.as_ref().unwrap();
         assert_eq!(*metric, config.metric);
         assert_eq!(
@@ -907,7 +920,7 @@ mod tests {
         );
         let all = config.selecting(Method::All);
         assert!(
-            prepare(&synthetic.frames, Some(&prepared), &all)
+            prepare(&frames, Some(&prepared), &all)
                 .unwrap()
                 .1
                 .grid
@@ -916,7 +929,7 @@ mod tests {
         // A codebook too large to summarise these candidates: no grid either.
         let large = config.with(|c| c.codebook = 1000).unwrap();
         assert!(
-            prepare(&synthetic.frames, Some(&prepared), &large)
+            prepare(&frames, Some(&prepared), &large)
                 .unwrap()
                 .1
                 .grid

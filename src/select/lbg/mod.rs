@@ -3,9 +3,8 @@
 
 use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
-
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::stats::random_unit;
 

@@ -92,9 +92,15 @@ pub(super) fn enough_axes(axes: usize, size: usize, per_cell: usize) -> bool {
 /// copy of the axes), as [`Summary::new`] takes it for the prepared axes. The same every time
 /// for the same axes, so a data set computes it once.
 pub fn fine_grid(axes: &[Vector3<f64>], metric: Metric) -> Vec<u32> {
-    axes.par_iter()
+    fine_grid_of(axes, metric)
+}
+
+/// [`fine_grid`] of points read through a [`PointSource`].
+fn fine_grid_of<S: PointSource + ?Sized>(points: &S, metric: Metric) -> Vec<u32> {
+    (0..points.len())
+        .into_par_iter()
         .with_min_len(8192)
-        .map(|a| bin(&metric.prepared(a), FINE) as u32)
+        .map(|k| bin(&metric.prepared(&points.at(k)), FINE) as u32)
         .collect()
 }
 
@@ -343,11 +349,7 @@ impl Summary {
         let grid = match grid {
             Some(grid) => grid,
             None => {
-                own = (0..points.len())
-                    .into_par_iter()
-                    .with_min_len(8192)
-                    .map(|k| bin(&metric.prepared(&points.at(k)), FINE) as u32)
-                    .collect::<Vec<u32>>();
+                own = fine_grid_of(points, metric);
                 &own[..]
             }
         };

@@ -291,7 +291,7 @@ fn correlation_peak(
     // window's ends cross a sample), and read by linear interpolation. Slerping afresh for
     // each of the 422 lags took 136 ms of the 240 ms of the estimate at 1,500 frames, this
     // 25 ms; on five real-like recordings the peak stayed on its 0.5 ms step in four and moved
-    // by one step in the fifth (tabulated at 1/4 of the hand's period: in two).
+    // by one step in the fifth (at 1/4 of the hand's period it moved on the first one tried).
     let hand_speed = SpeedTable::new(
         hand,
         // The coarse scan's last lag can pass the range by half a step, the fine scan by one more.

@@ -300,6 +300,10 @@ pub struct HandeyeApp {
     /// runs the window shows progress once a second instead of animating (continuous frames
     /// made the calculations two to three times slower).
     pub frames_are_costly: bool,
+    /// How many pairings were started: each reads, detects and aligns the whole recording.
+    pub pairings: u64,
+    /// When the last frame started (see [`HandeyeApp::pace`]).
+    last_frame: Option<Instant>,
 }
 
 impl HandeyeApp {
@@ -322,7 +326,7 @@ impl HandeyeApp {
             .unwrap_or_default();
         let wake = |ctx: &egui::Context| {
             let ctx = ctx.clone();
-            move || ctx.request_repaint()
+            move || wake_for(&ctx, frames_are_costly)
         };
         let mut app = HandeyeApp {
             settings,
@@ -366,6 +370,8 @@ impl HandeyeApp {
             gpu,
             renderer,
             frames_are_costly,
+            pairings: 0,
+            last_frame: None,
         };
         let files_given = initial.hand.is_some() || initial.eye.is_some();
         match (&initial.hand, &initial.eye) {
@@ -405,7 +411,11 @@ impl HandeyeApp {
                 }
             }
         }
-        app.repair();
+        // Files given on the command line are already being paired: pairing them again would
+        // take the cores while the first pairing's result is thrown away.
+        if app.preparing.is_none() {
+            app.repair();
+        }
         app
     }
 
@@ -698,6 +708,7 @@ impl HandeyeApp {
             reading: self.settings.reading,
         };
         self.preparing = Some(job.job);
+        self.pairings += 1;
         let (hand, eye) = (
             self.loaded.hand().stream.clone(),
             self.loaded.eye().stream.clone(),
@@ -705,6 +716,7 @@ impl HandeyeApp {
         let config = self.settings.config.clone();
         let tx = self.prepared.0.clone();
         let ctx = self.ctx.clone();
+        let costly = self.frames_are_costly;
         // Reading the poses' conventions, the units and the time offset of a long recording
         // takes seconds: off the UI thread, like every calculation.
         let spawned = std::thread::Builder::new()
@@ -717,7 +729,7 @@ impl HandeyeApp {
                 let result = std::panic::catch_unwind(run)
                     .unwrap_or_else(|_| Err(crashed("a panic while pairing")));
                 let _ = tx.send((job, result));
-                ctx.request_repaint();
+                wake_for(&ctx, costly);
             });
         if let Err(e) = spawned {
             self.preparing = None;
@@ -1101,11 +1113,13 @@ pub struct FrameLog {
     path: PathBuf,
     last: Option<Instant>,
     /// Interval since the previous frame, time spent building this one (ms), calculating,
-    /// eframe's CPU time of the previous frame (building, tessellating, rendering; ms), and how
-    /// many Table 1 rows of the current request are on screen.
+    /// eframe's CPU time of the previous frame (building, tessellating, rendering; ms, without
+    /// its pacing wait), and how many Table 1 rows of the current request are on screen.
     frames: Vec<(f64, f64, bool, f64, usize)>,
     started: Option<Instant>,
     previous_cpu_ms: f64,
+    /// How long this frame waited to be paced: eframe counts it in the frame's CPU time.
+    waited_ms: f64,
 }
 
 impl FrameLog {
@@ -1119,11 +1133,14 @@ impl FrameLog {
             frames: Vec::new(),
             started: None,
             previous_cpu_ms: f64::NAN,
+            waited_ms: 0.0,
         }
     }
 
-    fn frame(&mut self, previous_cpu_s: Option<f32>) {
-        self.previous_cpu_ms = previous_cpu_s.map_or(f64::NAN, |s| f64::from(s) * 1e3);
+    fn frame(&mut self, previous_cpu_s: Option<f32>, waited: std::time::Duration) {
+        self.previous_cpu_ms =
+            previous_cpu_s.map_or(f64::NAN, |s| f64::from(s) * 1e3 - self.waited_ms);
+        self.waited_ms = waited.as_secs_f64() * 1e3;
         let now = Instant::now();
         self.started = Some(now);
         self.last = self.last.or(Some(now));
@@ -1254,6 +1271,67 @@ impl HandeyeApp {
     }
 }
 
+/// Where frames are costly, frames that no input asked for start at least this far apart while
+/// a calculation runs.
+const COSTLY_FRAME_SPACING: std::time::Duration = std::time::Duration::from_millis(250);
+
+impl HandeyeApp {
+    /// Whether a calculation runs: a pairing, the rows of a data set not all in, or a sweep.
+    /// Without a data set (one file open, the other awaited) nothing is calculating.
+    fn computing(&self) -> bool {
+        self.preparing.is_some()
+            || self.sweep.running()
+            || (self.loaded.data().is_some() && !self.results.done())
+    }
+
+    /// Spaces the frames that no input asked for while a calculation runs, where frames are
+    /// costly. egui asks for the next frame itself whenever the layout changes (new widgets, a
+    /// grid's or a scroll area's new size), and a frame that changes the layout again asks for
+    /// another: on a software adapter, opening a 1,500-frame recording drew 20 frames before
+    /// its first row, back to back, 70-100 ms of both cores each. Waiting here leaves the
+    /// cores to the calculation; a frame with input is drawn at once. Returns the wait.
+    fn pace(&mut self, ctx: &egui::Context) -> std::time::Duration {
+        let asked = ctx.input(|i| !i.raw.events.is_empty() || i.pointer.any_down());
+        let since = self.last_frame.map(|last| last.elapsed());
+        let wait = pacing(self.frames_are_costly, self.computing(), asked, since);
+        if let Some(wait) = wait {
+            std::thread::sleep(wait);
+        }
+        self.last_frame = Some(Instant::now());
+        wait.unwrap_or_default()
+    }
+}
+
+/// How long a frame waits (see [`HandeyeApp::pace`]), `since` the last frame started.
+fn pacing(
+    frames_are_costly: bool,
+    computing: bool,
+    asked: bool,
+    since: Option<std::time::Duration>,
+) -> Option<std::time::Duration> {
+    if !frames_are_costly || !computing || asked {
+        return None;
+    }
+    COSTLY_FRAME_SPACING
+        .checked_sub(since?)
+        .filter(|wait| !wait.is_zero())
+}
+
+/// How long news from a calculation waits for the frame that shows it where frames are costly:
+/// news arriving meanwhile shares that frame.
+const COSTLY_WAKE: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// Wakes the window for news from a calculation thread. An immediate request costs egui two
+/// frames; where frames are costly (a software adapter: 70-100 ms of both cores each at
+/// 1280 × 720) a short delay costs one, shared by all the news of that interval.
+fn wake_for(ctx: &egui::Context, frames_are_costly: bool) {
+    if frames_are_costly {
+        ctx.request_repaint_after(COSTLY_WAKE);
+    } else {
+        ctx.request_repaint();
+    }
+}
+
 /// A calculation is running: a spinner, or where frames are costly (see
 /// `HandeyeApp::frames_are_costly`) a still mark, since a spinner asks for every frame.
 pub(crate) fn busy(ui: &mut egui::Ui, frames_are_costly: bool) {
@@ -1267,8 +1345,9 @@ pub(crate) fn busy(ui: &mut egui::Ui, frames_are_costly: bool) {
 impl eframe::App for HandeyeApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        let waited = self.pace(&ctx);
         if let Some(log) = &mut self.frame_log {
-            log.frame(frame.info().cpu_usage);
+            log.frame(frame.info().cpu_usage, waited);
         }
         self.receive();
         self.dropped(&ctx);
@@ -1285,7 +1364,7 @@ impl eframe::App for HandeyeApp {
         if let Some(again) = self.follow_tick() {
             ctx.request_repaint_after(again);
         }
-        let computing = !self.results.done() || self.sweep.running() || self.preparing.is_some();
+        let computing = self.computing();
         if let Some(log) = &mut self.frame_log {
             log.built(computing, self.results.fresh().len());
         }

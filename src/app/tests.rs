@@ -33,6 +33,85 @@ fn where_frames_are_costly_a_calculation_is_shown_without_asking_for_frames() {
     }
 }
 
+/// Files given on the command line are paired once: a second pairing of the same files took
+/// the cores while the first one's result was thrown away.
+#[test]
+fn files_given_at_start_are_paired_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
+    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
+    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    let mut harness = Harness::builder()
+        .with_size([1400.0, 900.0])
+        .build_eframe(move |cc| {
+            HandeyeApp::new(
+                cc,
+                Initial {
+                    hand: Some(hand),
+                    eye: Some(eye),
+                    ..Initial::default()
+                },
+            )
+        });
+    settle(&mut harness);
+    let app = harness.state();
+    assert_eq!(app.pairings, 1);
+    assert_eq!(app.pairing().map(|p| p.paired), Some(108));
+    assert!(app.loaded.hand().path.is_some() && app.loaded.eye().path.is_some());
+    // The sample alone is paired once too.
+    let mut sample = self::harness();
+    settle(&mut sample);
+    assert_eq!(sample.state().pairings, 1);
+}
+
+/// Where frames are costly, news from a calculation asks for a frame after a short delay (one
+/// frame for all the news meanwhile); elsewhere at once.
+#[test]
+fn where_frames_are_costly_news_waits_briefly_for_its_frame() {
+    for costly in [true, false] {
+        let ctx = egui::Context::default();
+        let delays = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let seen = delays.clone();
+        ctx.set_request_repaint_callback(move |info| seen.lock().unwrap().push(info.delay));
+        super::wake_for(&ctx, costly);
+        let expected = if costly {
+            super::COSTLY_WAKE
+        } else {
+            Duration::ZERO
+        };
+        assert_eq!(*delays.lock().unwrap(), vec![expected], "costly: {costly}");
+    }
+}
+
+/// Where frames are costly, frames that no input asked for are spaced while a calculation runs;
+/// input, an idle window or a cheap renderer are never made to wait.
+#[test]
+fn where_frames_are_costly_frames_without_input_are_paced_while_calculating() {
+    let spacing = super::COSTLY_FRAME_SPACING;
+    let early = Duration::from_millis(40);
+    let wait = |costly, computing, asked, since| super::pacing(costly, computing, asked, since);
+    assert_eq!(wait(true, true, false, Some(early)), Some(spacing - early));
+    assert_eq!(wait(true, true, false, Some(spacing)), None);
+    assert_eq!(wait(true, true, false, None), None);
+    assert_eq!(wait(true, true, true, Some(early)), None);
+    assert_eq!(wait(true, false, false, Some(early)), None);
+    assert_eq!(wait(false, true, false, Some(early)), None);
+    // The app waits on its own frames: a frame right after one while the sample is computed.
+    let mut harness = harness();
+    harness.step();
+    let app = harness.state_mut();
+    app.frames_are_costly = true;
+    let ctx = app.ctx.clone();
+    assert!(app.computing());
+    app.last_frame = Some(std::time::Instant::now());
+    let waited = app.pace(&ctx);
+    assert!(
+        waited > spacing / 2 && waited <= spacing,
+        "waited {waited:?}"
+    );
+    settle(&mut harness);
+}
+
 /// Steps the UI until every Table 1 row of the newest request is in.
 fn settle(harness: &mut Harness<'_, HandeyeApp>) {
     let start = Instant::now();
@@ -1047,6 +1126,8 @@ fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations
         assert_eq!(app.awaiting, Some(InputRole::Eye));
         assert!(app.error().is_none(), "{:?}", app.error());
         assert!(app.current().is_none() && app.shown().is_none());
+        // Waiting for the user is not calculating: no progress mark, no paced frames.
+        assert!(!app.computing());
     }
     harness.get_by_label_contains("now open the eye poses of the same recording");
     harness.state_mut().open(InputRole::Eye, &far);
@@ -1061,6 +1142,7 @@ fn a_failed_pairing_clears_the_result_and_an_export_never_mixes_two_computations
         );
         assert!(app.loaded.data().is_none() && app.results.rows().is_empty());
         assert!(app.current().is_none() && app.shown().is_none());
+        assert!(!app.computing());
     }
     // No old X beside the new names, and nothing to export.
     assert!(

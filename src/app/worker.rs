@@ -96,15 +96,17 @@ pub enum Response {
     Crashed { message: String },
 }
 
-/// Sets up the threads every calculation of the window runs on (rayon's global pool): one core
-/// fewer than the machine has (at least one), at a lower priority, so that the window keeps
-/// drawing while they work. Called once, before the window opens; the command line keeps every
-/// core.
+/// Sets up the threads every calculation of the window runs on (rayon's global pool): one per
+/// core, at a lower priority, so that the window's threads take a core whenever they draw.
+/// Called once, before the window opens; the command line runs at normal priority.
 pub fn configure_threads() {
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    // One core fewer left the second core idle between frames once they were paced: with both,
+    // opening a 1,500-frame recording showed its first row after 0.75 s instead of 1.25 s on
+    // 2 cores and a software adapter, for frame intervals as before (docs/PERFORMANCE.md).
     // Already built (a second window in one process): the first set-up stands.
     let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(cores.saturating_sub(1).max(1))
+        .num_threads(cores)
         .thread_name(|k| format!("handeye-calc-{k}"))
         .start_handler(|_| lower_priority())
         .build_global();

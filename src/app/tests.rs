@@ -12,9 +12,22 @@ use super::{HandeyeApp, Initial};
 use handeye::input::InputRole;
 
 fn harness() -> Harness<'static, HandeyeApp> {
+    harness_with(Initial::default())
+}
+
+/// The app as `handeye gui` starts it with `initial`.
+fn harness_with(initial: Initial) -> Harness<'static, HandeyeApp> {
     Harness::builder()
         .with_size([1400.0, 900.0])
-        .build_eframe(|cc| HandeyeApp::new(cc, Initial::default()))
+        .build_eframe(move |cc| HandeyeApp::new(cc, initial))
+}
+
+/// The sample's hand and eye poses as files in `dir`.
+fn sample_files(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let (hand, eye) = (dir.join("hand.tum"), dir.join("eye.tum"));
+    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
+    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    (hand, eye)
 }
 
 /// Where every frame is rasterised on the CPU, a running calculation shows a still mark that
@@ -38,21 +51,12 @@ fn where_frames_are_costly_a_calculation_is_shown_without_asking_for_frames() {
 #[test]
 fn files_given_at_start_are_paired_once() {
     let dir = tempfile::tempdir().unwrap();
-    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
-    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
-    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
-    let mut harness = Harness::builder()
-        .with_size([1400.0, 900.0])
-        .build_eframe(move |cc| {
-            HandeyeApp::new(
-                cc,
-                Initial {
-                    hand: Some(hand),
-                    eye: Some(eye),
-                    ..Initial::default()
-                },
-            )
-        });
+    let (hand, eye) = sample_files(dir.path());
+    let mut harness = harness_with(Initial {
+        hand: Some(hand),
+        eye: Some(eye),
+        ..Initial::default()
+    });
     settle(&mut harness);
     let app = harness.state();
     assert_eq!(app.pairings, 1);
@@ -235,9 +239,7 @@ fn codebook_size_k_puts_k_entries_on_the_sphere() {
 #[test]
 fn export_writes_the_same_json_as_the_cli() {
     let dir = tempfile::tempdir().unwrap();
-    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
-    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
-    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    let (hand, eye) = sample_files(dir.path());
     let mut harness = harness();
     harness.state_mut().loaded.set_truth(None);
     harness.state_mut().open(InputRole::Hand, &hand);
@@ -844,9 +846,7 @@ fn opening_a_recording_drops_the_samples_truth() {
 
 /// The sample written to files, opened, with parameters that differ from the defaults.
 fn open_sample_files(harness: &mut Harness<'_, HandeyeApp>, dir: &std::path::Path) {
-    let (hand, eye) = (dir.join("hand.tum"), dir.join("eye.tum"));
-    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
-    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    let (hand, eye) = sample_files(dir);
     harness.state_mut().open(InputRole::Hand, &hand);
     harness.state_mut().open(InputRole::Eye, &eye);
     harness.state_mut().settings.config.codebook = 180;
@@ -1319,9 +1319,7 @@ fn an_error_goes_when_the_input_it_was_about_is_replaced() {
 fn without_a_file_dialog_a_typed_path_opens_and_exports() {
     use super::prompt::Purpose;
     let dir = tempfile::tempdir().unwrap();
-    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
-    std::fs::write(&hand, super::SAMPLE_HAND).unwrap();
-    std::fs::write(&eye, super::SAMPLE_EYE).unwrap();
+    let (hand, eye) = sample_files(dir.path());
     let mut harness = harness();
     settle(&mut harness);
     // A dialog that came back at once never opened: the path field comes up, saying why.

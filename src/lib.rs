@@ -30,6 +30,7 @@ pub mod coverage;
 pub mod detect;
 pub mod error;
 pub mod evaluate;
+pub mod export;
 pub mod fuzzing;
 pub mod input;
 pub mod motion;

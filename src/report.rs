@@ -351,6 +351,8 @@ pub enum OutputKind {
     SweepCsv,
     /// The sweep's plot, PNG or SVG.
     Plot,
+    /// X in a robot's format (`calibrate --export`).
+    Export,
 }
 
 /// Refuses to replace an existing file that is not handeye's output of this kind: an output
@@ -385,6 +387,10 @@ pub fn refuse_foreign(path: &Path, kind: OutputKind) -> Result<()> {
             head.starts_with(b"\x89PNG")
                 || String::from_utf8_lossy(&head[..head.len().min(4096)]).contains("<svg")
         }
+        // Every exported file says what it holds in its first lines.
+        OutputKind::Export => {
+            String::from_utf8_lossy(&head[..head.len().min(4096)]).contains(crate::export::MARK)
+        }
     };
     if ours {
         return Ok(());
@@ -398,6 +404,7 @@ pub fn refuse_foreign(path: &Path, kind: OutputKind) -> Result<()> {
                 OutputKind::Result => "result JSON",
                 OutputKind::Session => "session",
                 OutputKind::SweepCsv => "sweep CSV",
+                OutputKind::Export => "exported X",
                 OutputKind::Plot => "plot",
             }
         ),

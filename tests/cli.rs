@@ -1088,3 +1088,107 @@ fn every_calibrate_flag_reaches_its_parameter() {
     let json = run(&["--every", "2"]);
     assert_eq!(json["counts"]["frames"], 30, "{}", json["counts"]);
 }
+
+/// `--export` writes X for robots beside the JSON: the same X, in metres, between the frames
+/// named; a bad format, file or frame name fails before any pose is read; a file that is not
+/// an export of handeye's is not replaced.
+#[test]
+fn calibrate_exports_x_for_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 40);
+    let (out, urdf) = (dir.path().join("r.json"), dir.path().join("joint.urdf"));
+    let base = [
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--codebook",
+        "100",
+        "--quiet",
+    ];
+    let urdf_arg = format!("urdf:{}", urdf.display());
+    let printed = ok(&[
+        &base[..],
+        &[
+            "--out",
+            out.to_str().unwrap(),
+            "--export",
+            &urdf_arg,
+            "--export",
+            "moveit",
+            "--parent-frame",
+            "tool0",
+            "--child-frame",
+            "camera_link",
+        ],
+    ]
+    .concat());
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(json["units"]["translation"], "mm");
+    let x = matrix(&json["gripper_from_camera"]);
+    // With --quiet, stdout is the printed export alone: a TransformStamped in metres.
+    let doc = yaml_rust2::YamlLoader::load_from_str(&printed)
+        .unwrap()
+        .remove(0);
+    assert_eq!(
+        doc["header"]["frame_id"].as_str(),
+        Some("tool0"),
+        "{printed}"
+    );
+    assert_eq!(doc["child_frame_id"].as_str(), Some("camera_link"));
+    let t = &doc["transform"]["translation"];
+    for (k, axis) in [(3, "x"), (7, "y"), (11, "z")] {
+        let metres = t[axis].as_f64().unwrap();
+        assert!(
+            (metres * 1e3 - x[k]).abs() < 1e-9,
+            "{axis}: {metres} m, {} mm",
+            x[k]
+        );
+    }
+    let joint = std::fs::read_to_string(&urdf).unwrap();
+    assert!(joint.contains("<parent link=\"tool0\"/>"), "{joint}");
+    // Writing it again replaces handeye's own export.
+    ok(&[&base[..], &["--export", urdf_arg.as_str()]].concat());
+    // Another file of that name is not replaced.
+    let notes = dir.path().join("notes.txt");
+    std::fs::write(&notes, "my notes").unwrap();
+    let notes_arg = format!("opencv:{}", notes.display());
+    let failed = handeye(&[&base[..], &["--export", notes_arg.as_str()]].concat());
+    assert!(!failed.status.success());
+    let error = String::from_utf8_lossy(&failed.stderr);
+    assert!(
+        error.contains("notes.txt") && error.contains("not a"),
+        "{error}"
+    );
+    assert_eq!(std::fs::read_to_string(&notes).unwrap(), "my notes");
+    // Mistakes are named before the (missing) poses are read.
+    for (args, expected) in [
+        (
+            &["--export", "rviz"][..],
+            "not a format: one of ros2-static",
+        ),
+        (&["--export", "urdf:"][..], "no file name after the colon"),
+        (
+            &["--export", "urdf", "--parent-frame", "tool 0"][..],
+            "--parent-frame \"tool 0\"",
+        ),
+        (
+            &["--export", "urdf", "--child-frame", "gripper"][..],
+            "both \"gripper\"",
+        ),
+    ] {
+        let missing = [
+            "calibrate",
+            "--hand",
+            "no-such-hand.csv",
+            "--eye",
+            "no-such-eye.csv",
+        ];
+        let failed = handeye(&[&missing[..], args].concat());
+        assert!(!failed.status.success(), "{args:?}");
+        let error = String::from_utf8_lossy(&failed.stderr);
+        assert!(error.contains(expected), "{args:?}: {error}");
+        assert!(!error.contains("no-such-hand"), "{args:?}: {error}");
+    }
+}

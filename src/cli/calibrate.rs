@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use handeye::export::{self, Format, FrameNames, Target};
+use handeye::report::{OutputKind, refuse_foreign};
 use handeye::select::{Method, Metric};
 use handeye::{pipeline, report};
 
@@ -26,10 +28,51 @@ pub struct Args {
     /// Write the result JSON here.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Also write X for a robot: ros2-static (a static_transform_publisher command),
+    /// ros2-launch (a Python launch file), urdf (a fixed joint), easy-handeye2 (its .calib
+    /// YAML), opencv (FileStorage YAML) or moveit (a TransformStamped in YAML); FORMAT:FILE
+    /// writes a file, FORMAT alone prints it. May be given more than once.
+    #[arg(long, value_name = "FORMAT[:FILE]", value_parser = parse_export)]
+    export: Vec<(Format, Option<PathBuf>)>,
+    /// The frame X maps into, as the exported files name it (default: gripper, or base when
+    /// the camera is fixed).
+    #[arg(long, value_name = "FRAME")]
+    parent_frame: Option<String>,
+    /// The frame X maps from, as the exported files name it (default: camera).
+    #[arg(long, value_name = "FRAME")]
+    child_frame: Option<String>,
     /// Resample the frames this many times and report standard deviations and 95% intervals
     /// of X (200 is a good start; 0: no bootstrap).
     #[arg(long, default_value_t = 0, value_name = "N", value_parser = parse_whole::<usize>, allow_negative_numbers = true)]
     bootstrap: usize,
+}
+
+/// `FORMAT` or `FORMAT:FILE`, split at the first colon (a Windows path keeps its own).
+fn parse_export(text: &str) -> std::result::Result<(Format, Option<PathBuf>), String> {
+    let (name, file) = match text.split_once(':') {
+        Some((name, file)) => (name, Some(file)),
+        None => (text, None),
+    };
+    let format = Format::ALL
+        .into_iter()
+        .find(|f| f.name() == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = Format::ALL.iter().map(|f| f.name()).collect();
+            format!("{name:?} is not a format: one of {}", names.join(", "))
+        })?;
+    match file {
+        Some("") => Err(format!("{text:?}: no file name after the colon")),
+        file => Ok((format, file.map(PathBuf::from))),
+    }
+}
+
+/// The frames the exported files name: the user's, or X's own names.
+fn export_frames(args: &Args, setup: handeye::pose::Setup) -> Result<FrameNames> {
+    let default = FrameNames::default_for(setup);
+    Ok(FrameNames::new(
+        args.parent_frame.as_deref().unwrap_or(&default.parent),
+        args.child_frame.as_deref().unwrap_or(&default.child),
+    )?)
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -38,22 +81,57 @@ pub fn run(args: Args) -> Result<()> {
         .config(&args.input, args.codebook, Some(args.metric), args.select);
     config.bootstrap = args.bootstrap;
     config.validate()?;
-    if let (Some(out), Some(session)) = (&args.out, &args.input.session) {
-        handeye::session::refuse_same_outputs(&[("--out", out), ("--session", session)])?;
+    // Frame names are checked before anything is read (with the declared setup's defaults;
+    // the names are settled once the setup is known).
+    export_frames(&args, config.conventions.setup)?;
+    let export_files: Vec<&PathBuf> = args.export.iter().filter_map(|(_, f)| f.as_ref()).collect();
+    let mut outputs: Vec<(&str, &std::path::Path)> = Vec::new();
+    outputs.extend(args.out.iter().map(|o| ("--out", o.as_path())));
+    outputs.extend(
+        args.input
+            .session
+            .iter()
+            .map(|s| ("--session", s.as_path())),
+    );
+    outputs.extend(export_files.iter().map(|f| ("--export", f.as_path())));
+    if outputs.len() > 1 {
+        handeye::session::refuse_same_outputs(&outputs)?;
     }
     // Before the calculation: an output that cannot be written should not cost its time. The
     // session is an output only when the inputs are given; alone, it is read.
     let input = &args.input;
     let saving = input.hand.is_some() || input.eye.is_some() || input.samples.is_some();
     let session_out = input.session.iter().filter(|_| saving);
-    for out in args.out.iter().chain(session_out.clone()) {
+    for out in args
+        .out
+        .iter()
+        .chain(session_out.clone())
+        .chain(export_files.iter().copied())
+    {
         handeye::report::check_output(out)?;
     }
     let loaded = load(&args.input, &mut config)?;
-    for out in args.out.iter().chain(&args.input.session) {
+    for out in args
+        .out
+        .iter()
+        .chain(&args.input.session)
+        .chain(export_files.iter().copied())
+    {
         handeye::session::refuse_inputs(out, loaded.input_paths())?;
     }
-    use handeye::report::{OutputKind, refuse_foreign};
+    for out in &export_files {
+        refuse_foreign(out, OutputKind::Export)?;
+    }
+    let frames = export_frames(&args, config.conventions.setup)?;
+    let target = Target {
+        setup: config.conventions.setup,
+        unit: loaded.recording.units.length,
+        frames,
+    };
+    // A ROS file needs metres: a recording of unknown unit is refused before it is computed.
+    for (format, _) in &args.export {
+        export::check(*format, &target)?;
+    }
     if let Some(out) = &args.out {
         refuse_foreign(out, OutputKind::Result)?;
     }
@@ -108,6 +186,18 @@ pub fn run(args: Args) -> Result<()> {
         report::write_atomic(out, text.as_bytes())?;
         if !args.input.quiet {
             sayln!("wrote {}", out.display());
+        }
+    }
+    for (format, file) in &args.export {
+        let text = export::write(*format, &calibration.x, &target)?;
+        match file {
+            Some(file) => {
+                report::write_atomic(file, text.as_bytes())?;
+                if !args.input.quiet {
+                    sayln!("wrote {} ({})", file.display(), format.name());
+                }
+            }
+            None => say!("{text}"),
         }
     }
     match (&loaded.opened, &args.input.session) {

@@ -1,0 +1,312 @@
+//! X in the files robots load: a ROS 2 `static_transform_publisher` command and launch file, a
+//! URDF joint, easy_handeye2's calibration file, OpenCV FileStorage YAML and a
+//! TransformStamped in YAML. Each names the parent and child frames the user gives; ROS
+//! formats are in metres, so they need the poses' length unit.
+
+use nalgebra::{Isometry3, Matrix4};
+
+use crate::error::{Error, Result};
+use crate::pose::Setup;
+
+/// A file format X can be written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// `ros2 run tf2_ros static_transform_publisher …` with ROS 2's named arguments.
+    Ros2Static,
+    /// A Python launch file starting that publisher (what MoveIt 2's calibration writes).
+    Ros2Launch,
+    /// A URDF fixed `<joint>` with `<origin xyz rpy>`.
+    Urdf,
+    /// easy_handeye2's `.calib` YAML.
+    EasyHandeye2,
+    /// OpenCV FileStorage YAML: the 4 × 4 matrix, its rotation and translation.
+    Opencv,
+    /// geometry_msgs/TransformStamped in YAML, as `ros2 topic echo` prints it.
+    Moveit,
+}
+
+impl Format {
+    /// Every format, in the order they are offered.
+    pub const ALL: [Format; 6] = [
+        Format::Ros2Static,
+        Format::Ros2Launch,
+        Format::Urdf,
+        Format::EasyHandeye2,
+        Format::Opencv,
+        Format::Moveit,
+    ];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Ros2Static => "ros2-static",
+            Format::Ros2Launch => "ros2-launch",
+            Format::Urdf => "urdf",
+            Format::EasyHandeye2 => "easy-handeye2",
+            Format::Opencv => "opencv",
+            Format::Moveit => "moveit",
+        }
+    }
+
+    /// Whether the format holds metres (every ROS one); OpenCV's keeps the poses' unit.
+    pub fn in_metres(self) -> bool {
+        self != Format::Opencv
+    }
+}
+
+/// Every exported file names what it holds with this, in its first lines: how handeye knows
+/// its own exports when asked to replace a file.
+pub const MARK: &str = "(handeye's ";
+
+/// The longest frame name taken: tf's names are short paths.
+pub const MAX_FRAME_NAME: usize = 256;
+
+/// The frames X maps between: `parent_from_child` is X.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FrameNames {
+    pub parent: String,
+    pub child: String,
+}
+
+impl FrameNames {
+    /// The names, checked: they go into shell commands, Python, XML and YAML unquoted by their
+    /// readers, so only tf's characters (letters, digits, `_`, `-`, `.`, `/`) are taken.
+    pub fn new(parent: &str, child: &str) -> Result<FrameNames> {
+        for (flag, name) in [("--parent-frame", parent), ("--child-frame", child)] {
+            let allowed = |c: char| c.is_ascii_alphanumeric() || "_-./".contains(c);
+            if name.is_empty() || name.len() > MAX_FRAME_NAME || !name.chars().all(allowed) {
+                return Err(Error::InvalidParameter(format!(
+                    "{flag} {name:?}: a frame name is 1 to {MAX_FRAME_NAME} letters, digits, \
+                     '_', '-', '.' or '/'"
+                )));
+            }
+        }
+        if parent == child {
+            return Err(Error::InvalidParameter(format!(
+                "--parent-frame and --child-frame are both {parent:?}: X maps between two \
+                 different frames"
+            )));
+        }
+        Ok(FrameNames {
+            parent: parent.to_string(),
+            child: child.to_string(),
+        })
+    }
+
+    /// The frames X maps between when the user names none: the tool's own names for X
+    /// (`gripper_from_camera`, `base_from_camera`).
+    pub fn default_for(setup: Setup) -> FrameNames {
+        let parent = match setup {
+            Setup::EyeInHand => "gripper",
+            Setup::EyeToHand => "base",
+        };
+        FrameNames {
+            parent: parent.into(),
+            child: "camera".into(),
+        }
+    }
+}
+
+/// What a writer needs besides X.
+#[derive(Debug, Clone)]
+pub struct Target {
+    pub setup: Setup,
+    /// The poses' length unit ("m", "mm"), `None` when unknown.
+    pub unit: Option<&'static str>,
+    pub frames: FrameNames,
+}
+
+/// Metres per unit of the poses.
+fn metres_per(unit: Option<&str>, format: Format) -> Result<f64> {
+    match unit {
+        Some("m") => Ok(1.0),
+        Some("mm") => Ok(1e-3),
+        other => Err(Error::InvalidParameter(format!(
+            "{} files hold metres, and the poses' length unit is {}: give --hand-units and \
+             --eye-units",
+            format.name(),
+            other.map_or("not known".to_string(), |u| format!("{u:?}"))
+        ))),
+    }
+}
+
+/// A number as every reader takes it as a float: the shortest decimal that reads back to the
+/// same f64, never in exponent form (PyYAML reads `1e-07` as a string) and always with a point
+/// (rclpy refuses an integer where a message field is a float).
+fn number(v: f64) -> String {
+    let text = format!("{v}");
+    if text.contains('.') {
+        text
+    } else {
+        format!("{text}.0")
+    }
+}
+
+/// Whether X can be written in `format` for `target`: a ROS format needs the poses' unit.
+pub fn check(format: Format, target: &Target) -> Result<()> {
+    if format.in_metres() {
+        metres_per(target.unit, format)?;
+    }
+    Ok(())
+}
+
+/// X written in `format`. `x` is `parent_from_child`, in the poses' unit.
+pub fn write(format: Format, x: &Isometry3<f64>, target: &Target) -> Result<String> {
+    check(format, target)?;
+    let scale = if format.in_metres() {
+        metres_per(target.unit, format)?
+    } else {
+        1.0
+    };
+    let t = (x.translation.vector * scale).map(number);
+    let q = x.rotation.into_inner().coords.map(number);
+    let (parent, child) = (&target.frames.parent, &target.frames.child);
+    let unit = if format.in_metres() {
+        "m"
+    } else {
+        target.unit.unwrap_or("the poses' unit")
+    };
+    let about = format!(
+        "{parent}_from_{child} {MARK}{}), translation in {unit}",
+        target.setup.result_name()
+    );
+    let arguments = [
+        ("--x", &t.x),
+        ("--y", &t.y),
+        ("--z", &t.z),
+        ("--qx", &q.x),
+        ("--qy", &q.y),
+        ("--qz", &q.z),
+        ("--qw", &q.w),
+        ("--frame-id", parent),
+        ("--child-frame-id", child),
+    ];
+    let transform = |indent: &str| {
+        vec![
+            format!("{indent}translation:"),
+            format!("{indent}  x: {}", t.x),
+            format!("{indent}  y: {}", t.y),
+            format!("{indent}  z: {}", t.z),
+            format!("{indent}rotation:"),
+            format!("{indent}  x: {}", q.x),
+            format!("{indent}  y: {}", q.y),
+            format!("{indent}  z: {}", q.z),
+            format!("{indent}  w: {}", q.w),
+        ]
+    };
+    let lines: Vec<String> = match format {
+        Format::Ros2Static => {
+            let mut line = String::from("ros2 run tf2_ros static_transform_publisher");
+            for (flag, value) in arguments {
+                line.push_str(&format!(" {flag} {value}"));
+            }
+            vec![format!("# {about}"), line]
+        }
+        Format::Ros2Launch => {
+            let mut lines = vec![
+                format!("\"\"\"Publishes the hand-eye calibration: {about}.\"\"\""),
+                "from launch import LaunchDescription".into(),
+                "from launch_ros.actions import Node".into(),
+                String::new(),
+                String::new(),
+                "def generate_launch_description():".into(),
+                "    return LaunchDescription([".into(),
+                "        Node(".into(),
+                "            package=\"tf2_ros\",".into(),
+                "            executable=\"static_transform_publisher\",".into(),
+                "            name=\"handeye_static_transform\",".into(),
+                "            arguments=[".into(),
+            ];
+            for (flag, value) in arguments {
+                lines.push(format!("                \"{flag}\", \"{value}\","));
+            }
+            lines.extend(["            ],", "        ),", "    ])"].map(String::from));
+            lines
+        }
+        Format::Urdf => {
+            let (roll, pitch, yaw) = x.rotation.euler_angles();
+            let [roll, pitch, yaw] = [roll, pitch, yaw].map(number);
+            vec![
+                format!(
+                    "<!-- {about}; rpy: roll about x, then pitch about y, then yaw about z, fixed axes -->"
+                ),
+                format!("<joint name=\"{parent}_to_{child}\" type=\"fixed\">"),
+                format!("  <parent link=\"{parent}\"/>"),
+                format!("  <child link=\"{child}\"/>"),
+                format!(
+                    "  <origin xyz=\"{} {} {}\" rpy=\"{roll} {pitch} {yaw}\"/>",
+                    t.x, t.y, t.z
+                ),
+                "</joint>".into(),
+            ]
+        }
+        Format::EasyHandeye2 => {
+            // easy_handeye2 publishes the transform from the effector (eye-in-hand) or the
+            // robot's base (eye-on-base) to the tracking system's base, the camera; it reads
+            // the other two frames only while sampling.
+            let (kind, base, effector) = match target.setup {
+                Setup::EyeInHand => ("eye_in_hand", "base_link", parent.as_str()),
+                Setup::EyeToHand => ("eye_on_base", parent.as_str(), "tool0"),
+            };
+            let mut lines = vec![
+                format!("# {about}"),
+                "parameters:".into(),
+                "  name: handeye".into(),
+                format!("  calibration_type: {kind}"),
+                format!("  robot_base_frame: {base}"),
+                format!("  robot_effector_frame: {effector}"),
+                format!("  tracking_base_frame: {child}"),
+                "  tracking_marker_frame: marker".into(),
+                "  freehand_robot_movement: true".into(),
+                "  move_group_namespace: /".into(),
+                "  move_group: manipulator".into(),
+                "transform:".into(),
+            ];
+            lines.extend(transform("  "));
+            lines
+        }
+        Format::Opencv => {
+            let m: Matrix4<f64> = x.to_homogeneous();
+            let matrix = |rows: usize, cols: usize, value: &dyn Fn(usize, usize) -> String| {
+                let data: Vec<String> = (0..rows)
+                    .flat_map(|i| (0..cols).map(move |j| (i, j)))
+                    .map(|(i, j)| value(i, j))
+                    .collect();
+                [
+                    format!("   rows: {rows}"),
+                    format!("   cols: {cols}"),
+                    "   dt: d".into(),
+                    format!("   data: [ {} ]", data.join(", ")),
+                ]
+            };
+            let mut lines = vec![
+                "%YAML:1.0".into(),
+                "---".into(),
+                format!("# {about}"),
+                // Frame names may hold '/' and '.', which FileStorage's keys may not.
+                format!("parent_frame: \"{parent}\""),
+                format!("child_frame: \"{child}\""),
+                format!("{}: !!opencv-matrix", target.setup.result_name()),
+            ];
+            lines.extend(matrix(4, 4, &|i, j| number(m[(i, j)])));
+            lines.push("rotation: !!opencv-matrix".into());
+            lines.extend(matrix(3, 3, &|i, j| number(m[(i, j)])));
+            lines.push("translation: !!opencv-matrix".into());
+            lines.extend(matrix(3, 1, &|i, _| number(m[(i, 3)])));
+            lines.push(format!("translation_unit: \"{unit}\""));
+            lines
+        }
+        Format::Moveit => {
+            let mut lines = vec![
+                format!("# {about}"),
+                "header:".into(),
+                format!("  frame_id: {parent}"),
+                format!("child_frame_id: {child}"),
+                "transform:".into(),
+            ];
+            lines.extend(transform("  "));
+            lines
+        }
+    };
+    Ok(lines.join("\n") + "\n")
+}

@@ -48,6 +48,30 @@ impl Format {
         }
     }
 
+    /// What the format is, in a few words.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Format::Ros2Static => "a ROS 2 static_transform_publisher command",
+            Format::Ros2Launch => "a ROS 2 Python launch file publishing X",
+            Format::Urdf => "a URDF fixed joint with <origin xyz rpy>",
+            Format::EasyHandeye2 => "easy_handeye2's calibration file",
+            Format::Opencv => "OpenCV FileStorage YAML",
+            Format::Moveit => "a TransformStamped in YAML",
+        }
+    }
+
+    /// A file name for it.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            Format::Ros2Static => "handeye_tf.sh",
+            Format::Ros2Launch => "handeye_tf.launch.py",
+            Format::Urdf => "handeye_joint.urdf",
+            Format::EasyHandeye2 => "handeye.calib",
+            Format::Opencv => "handeye_opencv.yml",
+            Format::Moveit => "handeye_tf.yaml",
+        }
+    }
+
     /// Whether the format holds metres (every ROS one); OpenCV's keeps the poses' unit.
     pub fn in_metres(self) -> bool {
         self != Format::Opencv
@@ -72,19 +96,22 @@ impl FrameNames {
     /// The names, checked: they go into shell commands, Python, XML and YAML unquoted by their
     /// readers, so only tf's characters (letters, digits, `_`, `-`, `.`, `/`) are taken.
     pub fn new(parent: &str, child: &str) -> Result<FrameNames> {
-        for (flag, name) in [("--parent-frame", parent), ("--child-frame", child)] {
+        for (which, flag, name) in [
+            ("parent", "--parent-frame", parent),
+            ("child", "--child-frame", child),
+        ] {
             let allowed = |c: char| c.is_ascii_alphanumeric() || "_-./".contains(c);
             if name.is_empty() || name.len() > MAX_FRAME_NAME || !name.chars().all(allowed) {
                 return Err(Error::InvalidParameter(format!(
-                    "{flag} {name:?}: a frame name is 1 to {MAX_FRAME_NAME} letters, digits, \
-                     '_', '-', '.' or '/'"
+                    "the {which} frame {name:?} ({flag}): a frame name is 1 to {MAX_FRAME_NAME} \
+                     letters, digits, '_', '-', '.' or '/'"
                 )));
             }
         }
         if parent == child {
             return Err(Error::InvalidParameter(format!(
-                "--parent-frame and --child-frame are both {parent:?}: X maps between two \
-                 different frames"
+                "the parent and child frames (--parent-frame, --child-frame) are both \
+                 {parent:?}: X maps between two different frames"
             )));
         }
         Ok(FrameNames {

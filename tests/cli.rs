@@ -1171,7 +1171,7 @@ fn calibrate_exports_x_for_robots() {
         (&["--export", "urdf:"][..], "no file name after the colon"),
         (
             &["--export", "urdf", "--parent-frame", "tool 0"][..],
-            "--parent-frame \"tool 0\"",
+            "\"tool 0\" (--parent-frame)",
         ),
         (
             &["--export", "urdf", "--child-frame", "gripper"][..],

@@ -292,7 +292,7 @@ fn frame_names_are_tf_names() {
         ("tool0", "<camera>", "--child-frame"),
         ("tool0", "ca$(rm)", "--child-frame"),
         (long.as_str(), "camera", "--parent-frame"),
-        ("tool0", "tool0", "--parent-frame and --child-frame"),
+        ("tool0", "tool0", "--parent-frame, --child-frame"),
     ] {
         let error = FrameNames::new(parent, child).unwrap_err().to_string();
         assert!(error.contains(flag), "{parent:?} {child:?}: {error}");

@@ -26,6 +26,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 use handeye::Config;
+use handeye::export::FrameNames;
 use handeye::input::{InputFile, InputRole, InputText, Reading, StreamInput, TruthInput};
 use handeye::pipeline::Calibration;
 use handeye::pose::{self, Conventions, Pairing, PoseStream};
@@ -121,6 +122,34 @@ pub struct Settings {
     #[serde(rename = "recent_sets")]
     pub recent: Vec<RecentSet>,
     pub camera: OrbitCamera,
+    /// The frames File ▸ Export X for a robot names; empty: X's own (gripper or base, camera).
+    #[serde(default)]
+    pub robot_frames: RobotFrames,
+}
+
+/// The parent and child frame names of the robot exports, as typed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RobotFrames {
+    pub parent: String,
+    pub child: String,
+}
+
+impl RobotFrames {
+    /// The names to write for `setup`: the typed ones, X's own where none is typed.
+    pub fn names(&self, setup: handeye::pose::Setup) -> handeye::error::Result<FrameNames> {
+        let default = FrameNames::default_for(setup);
+        let typed = |t: &str, d: String| {
+            if t.trim().is_empty() {
+                d
+            } else {
+                t.trim().to_string()
+            }
+        };
+        FrameNames::new(
+            &typed(&self.parent, default.parent),
+            &typed(&self.child, default.child),
+        )
+    }
 }
 
 impl Default for Settings {
@@ -132,6 +161,7 @@ impl Default for Settings {
             colour_by_cluster: false,
             recent: Vec::new(),
             camera: OrbitCamera::default(),
+            robot_frames: RobotFrames::default(),
         }
     }
 }
@@ -904,6 +934,7 @@ impl HandeyeApp {
         match purpose {
             Purpose::Open(role) => self.open(role, path),
             Purpose::Export => self.export(path),
+            Purpose::ExportFor(format) => self.export_for(format, path),
             Purpose::OpenSession => self.open_session(path),
             Purpose::SaveSession => self.save_session(path),
         }
@@ -948,6 +979,44 @@ impl HandeyeApp {
         }
     }
 
+    /// Writes X in a robot's format, as `handeye calibrate --export FORMAT:FILE` does, between
+    /// the frames typed in the menu (X's own where none is typed), atomically.
+    pub fn export_for(&mut self, format: handeye::export::Format, path: &Path) {
+        let (Some(calibration), Some((data, config))) = (self.current(), self.results.request())
+        else {
+            self.fail(
+                About::Export,
+                "nothing to export yet: there is no result for the settings on screen".into(),
+            );
+            return;
+        };
+        let setup = config.conventions.setup;
+        let frames = match self.settings.robot_frames.names(setup) {
+            Ok(frames) => frames,
+            Err(e) => {
+                self.fail(About::Export, e.to_string());
+                return;
+            }
+        };
+        let target = handeye::export::Target {
+            setup,
+            unit: data.recording.as_ref().and_then(|r| r.units.length),
+            frames,
+        };
+        let inputs: Vec<PathBuf> = data.inputs.iter().map(|i| i.path.clone()).collect();
+        let written = handeye::session::refuse_inputs(path, inputs.iter().map(|p| p.as_path()))
+            .and_then(|()| report::refuse_foreign(path, report::OutputKind::Export))
+            .and_then(|()| handeye::export::write(format, &calibration.x, &target))
+            .and_then(|text| report::write_atomic(path, text.as_bytes()));
+        match written {
+            Ok(()) => {
+                self.clear_problems(About::Export);
+                self.status = Some(format!("exported {} ({})", path.display(), format.name()));
+            }
+            Err(e) => self.fail(About::Export, e.to_string()),
+        }
+    }
+
     /// Opens a file dialog on its own thread; when none can open, the path field comes up.
     pub fn dialog(&mut self, purpose: prompt::Purpose) {
         use prompt::Purpose;
@@ -973,6 +1042,7 @@ impl HandeyeApp {
                     .set_file_name("handeye-result.json")
                     .add_filter("JSON", &["json"])
                     .save_file(),
+                Purpose::ExportFor(format) => dialog.set_file_name(format.file_name()).save_file(),
                 Purpose::SaveSession => dialog
                     .set_file_name("handeye.session.json")
                     .add_filter("handeye session", &["json"])

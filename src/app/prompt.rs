@@ -18,6 +18,8 @@ pub const NO_DIALOG_WITHIN: Duration = Duration::from_millis(700);
 pub enum Purpose {
     Open(InputRole),
     Export,
+    /// X in a robot's format (`calibrate --export`).
+    ExportFor(handeye::export::Format),
     OpenSession,
     SaveSession,
 }
@@ -30,14 +32,18 @@ impl Purpose {
             Purpose::Open(InputRole::Eye) => "Open eye poses",
             Purpose::Open(InputRole::Truth) => "Open ground truth",
             Purpose::Export => "Export result",
+            Purpose::ExportFor(_) => "Export X for a robot",
             Purpose::OpenSession => "Open session",
             Purpose::SaveSession => "Save session",
         }
     }
 
     /// Whether the path names a file to write (it need not exist).
-    fn writes(self) -> bool {
-        matches!(self, Purpose::Export | Purpose::SaveSession)
+    pub(crate) fn writes(self) -> bool {
+        matches!(
+            self,
+            Purpose::Export | Purpose::ExportFor(_) | Purpose::SaveSession
+        )
     }
 }
 
@@ -77,6 +83,7 @@ impl PathPrompt {
             .or_else(|| std::env::current_dir().ok());
         let name = match purpose {
             Purpose::Export => "handeye-result.json",
+            Purpose::ExportFor(format) => format.file_name(),
             Purpose::SaveSession => "handeye.session.json",
             _ => "",
         };

@@ -1929,3 +1929,59 @@ fn a_truth_in_millimetres_is_compared_in_the_recordings_metres() {
         .unwrap();
     assert!(percent < 2.0, "{}", json["truth_errors"]);
 }
+
+/// File ▸ Export X for a robot writes what `calibrate --export` writes: X in metres between the
+/// default frames; a file that is not an export of handeye's is kept.
+#[test]
+fn x_is_exported_for_a_robot_as_the_command_line_writes_it() {
+    use handeye::export::Format;
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = harness();
+    settle(&mut harness);
+    let path = dir.path().join("tf.yaml");
+    harness.state_mut().export_for(Format::Moveit, &path);
+    let app = harness.state();
+    assert!(app.error().is_none(), "{:?}", app.error());
+    let x = app.current().unwrap().x;
+    let metres_per = match app.loaded.recording().and_then(|r| r.units.length) {
+        Some("mm") => 1e-3,
+        Some("m") => 1.0,
+        other => panic!("the sample's unit is {other:?}"),
+    };
+    let text = std::fs::read_to_string(&path).unwrap();
+    let doc = yaml_rust2::YamlLoader::load_from_str(&text)
+        .unwrap()
+        .remove(0);
+    assert_eq!(doc["header"]["frame_id"].as_str(), Some("gripper"));
+    assert_eq!(doc["child_frame_id"].as_str(), Some("camera"));
+    let t = &doc["transform"]["translation"];
+    for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+        let read = t[axis].as_f64().unwrap();
+        assert!(
+            (read - x.translation.vector[k] * metres_per).abs() < 1e-12,
+            "{axis}"
+        );
+    }
+    // The frames typed in the menu, X's own where none is typed; a bad name is said and nothing
+    // is written.
+    harness.state_mut().settings.robot_frames.parent = " tool0 ".into();
+    harness.state_mut().export_for(Format::Urdf, &path);
+    let joint = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        joint.contains("<parent link=\"tool0\"/>") && joint.contains("<child link=\"camera\"/>")
+    );
+    harness.state_mut().settings.robot_frames.child = "my camera".into();
+    harness.state_mut().export_for(Format::Moveit, &path);
+    let error = harness.state().error().unwrap().to_string();
+    assert!(error.contains("the child frame \"my camera\""), "{error}");
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), joint);
+    harness.state_mut().settings.robot_frames = Default::default();
+    // The path prompt offers the format's own file name.
+    assert!(super::prompt::Purpose::ExportFor(Format::Urdf).writes());
+    let notes = dir.path().join("notes.txt");
+    std::fs::write(&notes, "mine").unwrap();
+    harness.state_mut().export_for(Format::Urdf, &notes);
+    let error = harness.state().error().unwrap().to_string();
+    assert!(error.contains("notes.txt"), "{error}");
+    assert_eq!(std::fs::read_to_string(&notes).unwrap(), "mine");
+}

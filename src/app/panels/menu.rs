@@ -70,6 +70,50 @@ pub(crate) fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                         chosen = Some(command);
                     }
                 }
+                ui.add_enabled_ui(exportable, |ui| {
+                    // A click into a frame name must not close the menu.
+                    let config = egui::containers::menu::MenuConfig::new()
+                        .close_behavior(egui::PopupCloseBehavior::CloseOnClickOutside);
+                    let button = egui::containers::menu::SubMenuButton::new("Export X for a robot");
+                    button.config(config).ui(ui, |ui| {
+                        // Room for the frame names beside their labels.
+                        ui.set_min_width(300.0);
+                        let default = handeye::export::FrameNames::default_for(
+                            app.settings.config.conventions.setup,
+                        );
+                        let frames = &mut app.settings.robot_frames;
+                        egui::Grid::new("robot frames").show(ui, |ui| {
+                            for (label, typed, hint) in [
+                                ("parent frame", &mut frames.parent, default.parent),
+                                ("child frame", &mut frames.child, default.child),
+                            ] {
+                                ui.label(label);
+                                // A menu offers a new widget little width on its first frame.
+                                ui.add_sized(
+                                    [180.0, 20.0],
+                                    egui::TextEdit::singleline(typed).hint_text(hint),
+                                );
+                                ui.end_row();
+                            }
+                        });
+                        ui.separator();
+                        for format in handeye::export::Format::ALL {
+                            if ui
+                                .button(format.name())
+                                .on_hover_text(format!(
+                                    "{}, X mapping the child frame into the parent, as \
+                                     `handeye calibrate --export {}`",
+                                    format.describe(),
+                                    format.name()
+                                ))
+                                .clicked()
+                            {
+                                app.dialog(Purpose::ExportFor(format));
+                                ui.close();
+                            }
+                        }
+                    });
+                });
                 ui.separator();
                 if ui.button("Open session…").clicked() {
                     app.dialog(Purpose::OpenSession);

@@ -82,36 +82,44 @@ impl Format {
 /// its own exports when asked to replace a file.
 pub const MARK: &str = "(handeye's ";
 
+/// Exports are a few hundred bytes; a longer file is something else.
+const MAX_EXPORT_BYTES: usize = 4096;
+
+/// Whether `bytes` are a whole export of handeye's: short, with [`MARK`] in the first three
+/// lines. A robot's URDF with an exported joint pasted into it is not one, and is not replaced.
+pub fn is_export(bytes: &[u8]) -> bool {
+    bytes.len() <= MAX_EXPORT_BYTES
+        && String::from_utf8_lossy(bytes)
+            .lines()
+            .take(3)
+            .any(|line| line.contains(MARK))
+}
+
 /// The longest frame name taken: tf's names are short paths.
 pub const MAX_FRAME_NAME: usize = 256;
 
 /// The frames X maps between: `parent_from_child` is X.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FrameNames {
+    /// The frame X maps into.
     pub parent: String,
+    /// The frame X maps from.
     pub child: String,
 }
 
 impl FrameNames {
-    /// The names, checked: they go into shell commands, Python, XML and YAML unquoted by their
-    /// readers, so only tf's characters (letters, digits, `_`, `-`, `.`, `/`) are taken.
+    /// The names, checked: they go into shell commands, Python, XML and YAML, so only tf2's
+    /// names are taken: ASCII letters, digits, `_`, `-` and `.` in segments joined by `/`, the
+    /// first starting with a letter, digit or `_` (tf2 refuses a leading `/`; a leading `-`
+    /// would be read as an option), no segment `.` or `..`, and no `--` (an XML comment cannot
+    /// hold it).
     pub fn new(parent: &str, child: &str) -> Result<FrameNames> {
-        for (which, flag, name) in [
-            ("parent", "--parent-frame", parent),
-            ("child", "--child-frame", child),
-        ] {
-            let allowed = |c: char| c.is_ascii_alphanumeric() || "_-./".contains(c);
-            if name.is_empty() || name.len() > MAX_FRAME_NAME || !name.chars().all(allowed) {
-                return Err(Error::InvalidParameter(format!(
-                    "the {which} frame {name:?} ({flag}): a frame name is 1 to {MAX_FRAME_NAME} \
-                     letters, digits, '_', '-', '.' or '/'"
-                )));
-            }
-        }
+        check_name("parent", parent)?;
+        check_name("child", child)?;
         if parent == child {
             return Err(Error::InvalidParameter(format!(
-                "the parent and child frames (--parent-frame, --child-frame) are both \
-                 {parent:?}: X maps between two different frames"
+                "the parent and child frames are both {parent:?}: X maps between two different \
+                 frames"
             )));
         }
         Ok(FrameNames {
@@ -134,20 +142,60 @@ impl FrameNames {
     }
 }
 
+/// Checks one frame name (`which`: "parent" or "child"), as [`FrameNames::new`] does.
+pub fn check_name(which: &str, name: &str) -> Result<()> {
+    match frame_name_problem(name) {
+        Some(problem) => Err(Error::InvalidParameter(format!(
+            "the {which} frame {name:?}: {problem}; a frame name is ASCII letters, digits, '_', \
+             '-' and '.', in parts joined by '/', such as tool0 or robot1/camera_link"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// What is wrong with a frame name, if anything (see [`FrameNames::new`]).
+fn frame_name_problem(name: &str) -> Option<String> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || "_-./".contains(c);
+    if name.is_empty() {
+        return Some("it is empty".into());
+    }
+    if name.len() > MAX_FRAME_NAME {
+        return Some(format!("it is longer than {MAX_FRAME_NAME} characters"));
+    }
+    if let Some(c) = name.chars().find(|&c| !allowed(c)) {
+        return Some(format!("{c:?} is not allowed"));
+    }
+    if !name.starts_with(|c: char| c.is_ascii_alphanumeric() || c == '_') {
+        return Some("it must start with a letter, a digit or '_'".into());
+    }
+    if name.contains("--") {
+        return Some("it holds \"--\"".into());
+    }
+    if name
+        .split('/')
+        .any(|part| part.is_empty() || part == "." || part == "..")
+    {
+        return Some("a part between '/' is empty, \".\" or \"..\"".into());
+    }
+    None
+}
+
 /// What a writer needs besides X.
 #[derive(Debug, Clone)]
 pub struct Target {
+    /// Where the camera is, which decides what X is (`Setup::result_name`).
     pub setup: Setup,
     /// The poses' length unit ("m", "mm"), `None` when unknown.
     pub unit: Option<&'static str>,
+    /// The frames the file names.
     pub frames: FrameNames,
 }
 
-/// Metres per unit of the poses.
-fn metres_per(unit: Option<&str>, format: Format) -> Result<f64> {
+/// The poses' units per metre.
+fn per_metre(unit: Option<&str>, format: Format) -> Result<f64> {
     match unit {
         Some("m") => Ok(1.0),
-        Some("mm") => Ok(1e-3),
+        Some("mm") => Ok(1000.0),
         other => Err(Error::InvalidParameter(format!(
             "{} files hold metres, and the poses' length unit is {}: give --hand-units and \
              --eye-units",
@@ -172,7 +220,7 @@ fn number(v: f64) -> String {
 /// Whether X can be written in `format` for `target`: a ROS format needs the poses' unit.
 pub fn check(format: Format, target: &Target) -> Result<()> {
     if format.in_metres() {
-        metres_per(target.unit, format)?;
+        per_metre(target.unit, format)?;
     }
     Ok(())
 }
@@ -180,12 +228,21 @@ pub fn check(format: Format, target: &Target) -> Result<()> {
 /// X written in `format`. `x` is `parent_from_child`, in the poses' unit.
 pub fn write(format: Format, x: &Isometry3<f64>, target: &Target) -> Result<String> {
     check(format, target)?;
-    let scale = if format.in_metres() {
-        metres_per(target.unit, format)?
+    let finite = x.translation.vector.iter().all(|v| v.is_finite())
+        && x.rotation.coords.iter().all(|v| v.is_finite());
+    if !finite {
+        return Err(Error::InvalidParameter(
+            "X is not finite: there is nothing to export".into(),
+        ));
+    }
+    // Divided rather than multiplied by 1e-3, which is not exact: 95.28907 mm is then written
+    // 0.09528907 m, not 0.09528907000000001.
+    let divisor = if format.in_metres() {
+        per_metre(target.unit, format)?
     } else {
         1.0
     };
-    let t = (x.translation.vector * scale).map(number);
+    let t = (x.translation.vector / divisor).map(number);
     let q = x.rotation.into_inner().coords.map(number);
     let (parent, child) = (&target.frames.parent, &target.frames.child);
     let unit = if format.in_metres() {
@@ -271,19 +328,28 @@ pub fn write(format: Format, x: &Isometry3<f64>, target: &Target) -> Result<Stri
             // easy_handeye2 publishes the transform from the effector (eye-in-hand) or the
             // robot's base (eye-on-base) to the tracking system's base, the camera; it reads
             // the other two frames only while sampling.
-            let (kind, base, effector) = match target.setup {
-                Setup::EyeInHand => ("eye_in_hand", "base_link", parent.as_str()),
-                Setup::EyeToHand => ("eye_on_base", parent.as_str(), "tool0"),
+            let (kind, base, effector, placeholder) = match target.setup {
+                Setup::EyeInHand => ("eye_in_hand", "base", parent.as_str(), "robot_base_frame"),
+                Setup::EyeToHand => (
+                    "eye_on_base",
+                    parent.as_str(),
+                    "gripper",
+                    "robot_effector_frame",
+                ),
             };
             let mut lines = vec![
                 format!("# {about}"),
+                format!(
+                    "# {placeholder} and tracking_marker_frame are placeholders: easy_handeye2 \
+                     reads them only while sampling"
+                ),
                 "parameters:".into(),
                 "  name: handeye".into(),
                 format!("  calibration_type: {kind}"),
-                format!("  robot_base_frame: {base}"),
-                format!("  robot_effector_frame: {effector}"),
-                format!("  tracking_base_frame: {child}"),
-                "  tracking_marker_frame: marker".into(),
+                format!("  robot_base_frame: \"{base}\""),
+                format!("  robot_effector_frame: \"{effector}\""),
+                format!("  tracking_base_frame: \"{child}\""),
+                "  tracking_marker_frame: \"marker\"".into(),
                 "  freehand_robot_movement: true".into(),
                 "  move_group_namespace: /".into(),
                 "  move_group: manipulator".into(),
@@ -327,8 +393,8 @@ pub fn write(format: Format, x: &Isometry3<f64>, target: &Target) -> Result<Stri
             let mut lines = vec![
                 format!("# {about}"),
                 "header:".into(),
-                format!("  frame_id: {parent}"),
-                format!("child_frame_id: {child}"),
+                format!("  frame_id: \"{parent}\""),
+                format!("child_frame_id: \"{child}\""),
                 "transform:".into(),
             ];
             lines.extend(transform("  "));

@@ -388,9 +388,7 @@ pub fn refuse_foreign(path: &Path, kind: OutputKind) -> Result<()> {
                 || String::from_utf8_lossy(&head[..head.len().min(4096)]).contains("<svg")
         }
         // Every exported file says what it holds in its first lines.
-        OutputKind::Export => {
-            String::from_utf8_lossy(&head[..head.len().min(4096)]).contains(crate::export::MARK)
-        }
+        OutputKind::Export => crate::export::is_export(&head),
     };
     if ours {
         return Ok(());
@@ -404,7 +402,7 @@ pub fn refuse_foreign(path: &Path, kind: OutputKind) -> Result<()> {
                 OutputKind::Result => "result JSON",
                 OutputKind::Session => "session",
                 OutputKind::SweepCsv => "sweep CSV",
-                OutputKind::Export => "exported X",
+                OutputKind::Export => "robot export",
                 OutputKind::Plot => "plot",
             }
         ),

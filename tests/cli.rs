@@ -1171,11 +1171,7 @@ fn calibrate_exports_x_for_robots() {
         (&["--export", "urdf:"][..], "no file name after the colon"),
         (
             &["--export", "urdf", "--parent-frame", "tool 0"][..],
-            "\"tool 0\" (--parent-frame)",
-        ),
-        (
-            &["--export", "urdf", "--child-frame", "gripper"][..],
-            "both \"gripper\"",
+            "--parent-frame: invalid parameter: the parent frame \"tool 0\"",
         ),
     ] {
         let missing = [
@@ -1191,4 +1187,84 @@ fn calibrate_exports_x_for_robots() {
         assert!(error.contains(expected), "{args:?}: {error}");
         assert!(!error.contains("no-such-hand"), "{args:?}: {error}");
     }
+    // The default parent is known once the setup is: here gripper, which the child cannot be.
+    let same = handeye(&[&base[..], &["--export", "urdf", "--child-frame", "gripper"]].concat());
+    assert!(!same.status.success());
+    let error = String::from_utf8_lossy(&same.stderr);
+    assert!(error.contains("both \"gripper\""), "{error}");
+}
+
+/// Two printed exports would run into one another; an X the verdict doubts or rejects is said on
+/// stderr even with --quiet, since a robot will move by it.
+#[test]
+fn exports_print_alone_and_a_bad_verdict_is_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 40);
+    let base = ["calibrate", "--hand", &hand, "--eye", &eye, "--quiet"];
+    let two = [&base[..], &["--export", "moveit", "--export", "urdf"]].concat();
+    let failed = handeye(&two);
+    assert!(!failed.status.success());
+    let error = String::from_utf8_lossy(&failed.stderr);
+    assert!(
+        error.contains("more than one --export without a file"),
+        "{error}"
+    );
+    // The hand poses declared in metres though they are in mm: the verdict is wrong.
+    let wrong = [&base[..], &["--hand-units", "m", "--export", "moveit"]].concat();
+    let out = handeye(&wrong);
+    assert!(out.status.success());
+    let error = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        error.contains("warning: exporting X for a robot with verdict: wrong"),
+        "{error}"
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("child_frame_id"));
+}
+
+/// A printed export without --quiet still has standard output to itself, the summary going to
+/// standard error; frame names need an export; a ROS file of unknown unit is refused before
+/// anything is computed.
+#[test]
+fn a_printed_export_owns_standard_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 40);
+    let base = [
+        "calibrate",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--codebook",
+        "100",
+    ];
+    let out = handeye(&[&base[..], &["--export", "ros2-static"]].concat());
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 2, "{stdout}");
+    assert!(lines[1].starts_with("ros2 run tf2_ros static_transform_publisher"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("verdict:"));
+    let lonely = handeye(&[&base[..], &["--parent-frame", "tool0"]].concat());
+    assert_eq!(lonely.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&lonely.stderr).contains("--export"));
+    // Scaled so far that no unit fits: metres cannot be written.
+    let scaled = [
+        "--hand-scale",
+        "1000",
+        "--eye-scale",
+        "1000",
+        "--export",
+        "urdf",
+    ];
+    let unknown = handeye(&[&base[..], &scaled[..]].concat());
+    assert!(!unknown.status.success());
+    let error = String::from_utf8_lossy(&unknown.stderr);
+    assert!(
+        error.contains("urdf files hold metres") && error.contains("--hand-units"),
+        "{error}"
+    );
+    assert!(
+        !error.contains("verdict"),
+        "computed before refusing: {error}"
+    );
 }

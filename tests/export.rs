@@ -2,7 +2,7 @@
 //! in metres for the ROS formats; URDF's rpy is checked against its own convention (fixed axes
 //! x, y, z: R = Rz(yaw) Ry(pitch) Rx(roll)), not only by a round trip.
 
-use handeye::export::{Format, FrameNames, Target, write};
+use handeye::export::{Format, FrameNames, Target, is_export, write};
 use handeye::pose::Setup;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use yaml_rust2::{Yaml, YamlLoader};
@@ -281,18 +281,33 @@ fn metres_come_from_a_known_unit_and_every_number_is_a_float() {
 
 #[test]
 fn frame_names_are_tf_names() {
-    for good in ["base_link", "robot1/tool0", "camera.optical-frame"] {
+    for good in [
+        "base_link",
+        "robot1/tool0",
+        "camera.optical-frame",
+        "_x",
+        "0",
+    ] {
         assert!(FrameNames::new(good, "camera").is_ok(), "{good}");
     }
     let long = "a".repeat(257);
     for (parent, child, flag) in [
-        ("", "camera", "--parent-frame"),
-        ("tool 0", "camera", "--parent-frame"),
-        ("tool0", "cam\"era", "--child-frame"),
-        ("tool0", "<camera>", "--child-frame"),
-        ("tool0", "ca$(rm)", "--child-frame"),
-        (long.as_str(), "camera", "--parent-frame"),
-        ("tool0", "tool0", "--parent-frame, --child-frame"),
+        ("", "camera", "the parent frame \"\": it is empty"),
+        ("tool 0", "camera", "the parent frame"),
+        ("tool0", "cam\"era", "the child frame"),
+        ("tool0", "<camera>", "the child frame"),
+        ("tool0", "ca$(rm)", "the child frame"),
+        // tf2 refuses a leading '/'; a leading '-' is an option to the publisher.
+        ("/camera", "camera", "must start with"),
+        ("-x", "camera", "must start with"),
+        ("tool0", "--ros-args", "must start with"),
+        ("tool0", "a--b", "holds \"--\""),
+        ("tool0", "camera/", "a part between '/'"),
+        ("tool0", "a//b", "a part between '/'"),
+        ("tool0", "a/../b", "a part between '/'"),
+        ("tool0", "kamera_ü", "'ü' is not allowed"),
+        (long.as_str(), "camera", "longer than 256"),
+        ("tool0", "tool0", "both \"tool0\""),
     ] {
         let error = FrameNames::new(parent, child).unwrap_err().to_string();
         assert!(error.contains(flag), "{parent:?} {child:?}: {error}");
@@ -301,4 +316,48 @@ fn frame_names_are_tf_names() {
         FrameNames::default_for(Setup::EyeToHand),
         FrameNames::new("base", "camera").unwrap()
     );
+}
+
+/// Names YAML would read as numbers, booleans or null stay names: they are quoted.
+#[test]
+fn frame_names_stay_strings_in_yaml() {
+    for child in ["true", "1.5", "null", "0x1F", "no"] {
+        let target = Target {
+            setup: Setup::EyeInHand,
+            unit: Some("mm"),
+            frames: FrameNames::new("0", child).unwrap(),
+        };
+        let moveit = yaml(&write(Format::Moveit, &x_in_mm(), &target).unwrap());
+        assert_eq!(moveit["child_frame_id"].as_str(), Some(child));
+        assert_eq!(moveit["header"]["frame_id"].as_str(), Some("0"));
+        let calib = yaml(&write(Format::EasyHandeye2, &x_in_mm(), &target).unwrap());
+        assert_eq!(
+            calib["parameters"]["tracking_base_frame"].as_str(),
+            Some(child)
+        );
+        assert_eq!(
+            calib["parameters"]["robot_effector_frame"].as_str(),
+            Some("0")
+        );
+    }
+}
+
+/// Only a whole export is one of handeye's: a robot's URDF with an exported joint pasted into
+/// it is the user's file.
+#[test]
+fn only_a_whole_export_is_replaced() {
+    for format in Format::ALL {
+        let text = written(format);
+        assert!(is_export(text.as_bytes()), "{}", format.name());
+    }
+    let joint = written(Format::Urdf);
+    let robot = format!(
+        "<robot name=\"arm\">\n  <link name=\"base\"/>\n  <link name=\"tool0\"/>\n{joint}</robot>\n"
+    );
+    assert!(!is_export(robot.as_bytes()));
+    let long = format!("{joint}{}", "<!-- more -->\n".repeat(400));
+    assert!(!is_export(long.as_bytes()));
+    assert!(!is_export(
+        b"my notes\nabout the arm\nand the camera\n(handeye's x)\n"
+    ));
 }

@@ -406,8 +406,10 @@ impl HandeyeApp {
         let files_given = initial.hand.is_some() || initial.eye.is_some();
         match (&initial.hand, &initial.eye) {
             (Some(hand), Some(eye)) => {
-                app.open_set(hand, eye, initial.truth.as_deref());
-                if initial.follow {
+                if !initial.follow {
+                    app.open_set(hand, eye, initial.truth.as_deref());
+                } else if app.load_set(hand, eye, initial.truth.as_deref()) {
+                    // Following reads the files again as they are and pairs them: once.
                     app.start_follow();
                 }
             }
@@ -982,6 +984,7 @@ impl HandeyeApp {
     /// Writes X in a robot's format, as `handeye calibrate --export FORMAT:FILE` does, between
     /// the frames typed in the menu (X's own where none is typed), atomically.
     pub fn export_for(&mut self, format: handeye::export::Format, path: &Path) {
+        self.clear_problems(About::Export);
         let (Some(calibration), Some((data, config))) = (self.current(), self.results.request())
         else {
             self.fail(
@@ -990,7 +993,28 @@ impl HandeyeApp {
             );
             return;
         };
-        let setup = config.conventions.setup;
+        let (x, setup) = (calibration.x, config.conventions.setup);
+        let unit = data.recording.as_ref().map(|r| r.units);
+        let inputs: Vec<PathBuf> = data.inputs.iter().map(|i| i.path.clone()).collect();
+        if format.in_metres() && unit.is_none_or(|u| u.length.is_none()) {
+            // The command line's advice names its flags: here it is said in the window's terms.
+            let seen = unit.map_or(String::new(), |u| {
+                format!(
+                    " (the camera sees the pattern from {:.3} in the poses' unit)",
+                    u.camera_distance
+                )
+            });
+            self.fail(
+                About::Export,
+                format!(
+                    "{} files hold metres, and this recording's length unit was not \
+                     detected{seen}: export opencv, which keeps the poses' unit, or calibrate \
+                     on the command line with the units declared (hand-units and eye-units)",
+                    format.name()
+                ),
+            );
+            return;
+        }
         let frames = match self.settings.robot_frames.names(setup) {
             Ok(frames) => frames,
             Err(e) => {
@@ -1000,17 +1024,15 @@ impl HandeyeApp {
         };
         let target = handeye::export::Target {
             setup,
-            unit: data.recording.as_ref().and_then(|r| r.units.length),
+            unit: unit.and_then(|u| u.length),
             frames,
         };
-        let inputs: Vec<PathBuf> = data.inputs.iter().map(|i| i.path.clone()).collect();
         let written = handeye::session::refuse_inputs(path, inputs.iter().map(|p| p.as_path()))
             .and_then(|()| report::refuse_foreign(path, report::OutputKind::Export))
-            .and_then(|()| handeye::export::write(format, &calibration.x, &target))
+            .and_then(|()| handeye::export::write(format, &x, &target))
             .and_then(|text| report::write_atomic(path, text.as_bytes()));
         match written {
             Ok(()) => {
-                self.clear_problems(About::Export);
                 self.status = Some(format!("exported {} ({})", path.display(), format.name()));
             }
             Err(e) => self.fail(About::Export, e.to_string()),
@@ -1346,11 +1368,13 @@ impl HandeyeApp {
 const COSTLY_FRAME_SPACING: std::time::Duration = std::time::Duration::from_millis(250);
 
 impl HandeyeApp {
-    /// Whether a calculation runs: a pairing, the rows of a data set not all in, or a sweep.
-    /// Without a data set (one file open, the other awaited) nothing is calculating.
+    /// Whether a calculation runs: a pairing, the rows of a data set not all in, their
+    /// bootstrap (which runs after the rows are done), or a sweep. Without a data set (one file
+    /// open, the other awaited) nothing is calculating.
     fn computing(&self) -> bool {
         self.preparing.is_some()
             || self.sweep.running()
+            || self.results.bootstrap_progress().is_some()
             || (self.loaded.data().is_some() && !self.results.done())
     }
 
@@ -1361,6 +1385,11 @@ impl HandeyeApp {
     /// its first row, back to back, 70-100 ms of both cores each. Waiting here leaves the
     /// cores to the calculation; a frame with input is drawn at once. Returns the wait.
     fn pace(&mut self, ctx: &egui::Context) -> std::time::Duration {
+        // A second pass of the same frame (egui reruns one when the layout asks for it) has
+        // handed its input to the first: it is never made to wait.
+        if ctx.current_pass_index() > 0 {
+            return std::time::Duration::ZERO;
+        }
         let asked = ctx.input(|i| !i.raw.events.is_empty() || i.pointer.any_down());
         let since = self.last_frame.map(|last| last.elapsed());
         let wait = pacing(self.frames_are_costly, self.computing(), asked, since);

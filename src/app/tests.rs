@@ -62,10 +62,21 @@ fn files_given_at_start_are_paired_once() {
     assert_eq!(app.pairings, 1);
     assert_eq!(app.pairing().map(|p| p.paired), Some(108));
     assert!(app.loaded.hand().path.is_some() && app.loaded.eye().path.is_some());
-    // The sample alone is paired once too.
+    // The sample alone is paired once too, and followed files.
     let mut sample = self::harness();
     settle(&mut sample);
     assert_eq!(sample.state().pairings, 1);
+    let (hand, eye) = (dir.path().join("hand.tum"), dir.path().join("eye.tum"));
+    let mut followed = harness_with(Initial {
+        hand: Some(hand),
+        eye: Some(eye),
+        follow: true,
+        ..Initial::default()
+    });
+    settle(&mut followed);
+    assert_eq!(followed.state().pairings, 1);
+    assert!(followed.state().follow.is_some());
+    assert_eq!(followed.state().pairing().map(|p| p.paired), Some(108));
 }
 
 /// Where frames are costly, news from a calculation asks for a frame after a short delay (one
@@ -1977,7 +1988,14 @@ fn x_is_exported_for_a_robot_as_the_command_line_writes_it() {
     assert_eq!(std::fs::read_to_string(&path).unwrap(), joint);
     harness.state_mut().settings.robot_frames = Default::default();
     // The path prompt offers the format's own file name.
-    assert!(super::prompt::Purpose::ExportFor(Format::Urdf).writes());
+    let purpose = super::prompt::Purpose::ExportFor(Format::Urdf);
+    assert!(purpose.writes());
+    let prompt = super::prompt::PathPrompt::new(purpose, harness.state());
+    assert!(
+        prompt.text.ends_with("handeye_joint.urdf"),
+        "{}",
+        prompt.text
+    );
     let notes = dir.path().join("notes.txt");
     std::fs::write(&notes, "mine").unwrap();
     harness.state_mut().export_for(Format::Urdf, &notes);

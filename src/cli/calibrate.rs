@@ -31,15 +31,17 @@ pub struct Args {
     /// Also write X for a robot: ros2-static (a static_transform_publisher command),
     /// ros2-launch (a Python launch file), urdf (a fixed joint), easy-handeye2 (its .calib
     /// YAML), opencv (FileStorage YAML) or moveit (a TransformStamped in YAML); FORMAT:FILE
-    /// writes a file, FORMAT alone prints it. May be given more than once.
+    /// writes a file, FORMAT alone prints it (with --quiet, alone on standard output). May be
+    /// given more than once, with at most one printed.
     #[arg(long, value_name = "FORMAT[:FILE]", value_parser = parse_export)]
     export: Vec<(Format, Option<PathBuf>)>,
     /// The frame X maps into, as the exported files name it (default: gripper, or base when
     /// the camera is fixed).
-    #[arg(long, value_name = "FRAME")]
+    #[arg(long, value_name = "FRAME", requires = "export")]
     parent_frame: Option<String>,
-    /// The frame X maps from, as the exported files name it (default: camera).
-    #[arg(long, value_name = "FRAME")]
+    /// The frame X maps from, as the exported files name it (default: camera): the frame the
+    /// eye poses are in, usually the camera's optical frame.
+    #[arg(long, value_name = "FRAME", requires = "export")]
     child_frame: Option<String>,
     /// Resample the frames this many times and report standard deviations and 95% intervals
     /// of X (200 is a good start; 0: no bootstrap).
@@ -69,10 +71,11 @@ fn parse_export(text: &str) -> std::result::Result<(Format, Option<PathBuf>), St
 /// The frames the exported files name: the user's, or X's own names.
 fn export_frames(args: &Args, setup: handeye::pose::Setup) -> Result<FrameNames> {
     let default = FrameNames::default_for(setup);
-    Ok(FrameNames::new(
+    FrameNames::new(
         args.parent_frame.as_deref().unwrap_or(&default.parent),
         args.child_frame.as_deref().unwrap_or(&default.child),
-    )?)
+    )
+    .context("--parent-frame and --child-frame")
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -81,9 +84,25 @@ pub fn run(args: Args) -> Result<()> {
         .config(&args.input, args.codebook, Some(args.metric), args.select);
     config.bootstrap = args.bootstrap;
     config.validate()?;
-    // Frame names are checked before anything is read (with the declared setup's defaults;
-    // the names are settled once the setup is known).
-    export_frames(&args, config.conventions.setup)?;
+    // The names given are checked before anything is read; the pair once the setup, and with
+    // it the default parent, is known.
+    for (which, name) in [("parent", &args.parent_frame), ("child", &args.child_frame)] {
+        if let Some(name) = name {
+            export::check_name(which, name).with_context(|| format!("--{which}-frame"))?;
+        }
+    }
+    if args
+        .export
+        .iter()
+        .filter(|(_, file)| file.is_none())
+        .count()
+        > 1
+    {
+        anyhow::bail!(
+            "more than one --export without a file: printed together they would run into one \
+             another; give all but one a file (FORMAT:FILE)"
+        );
+    }
     let export_files: Vec<&PathBuf> = args.export.iter().filter_map(|(_, f)| f.as_ref()).collect();
     let mut outputs: Vec<(&str, &std::path::Path)> = Vec::new();
     outputs.extend(args.out.iter().map(|o| ("--out", o.as_path())));
@@ -154,14 +173,29 @@ pub fn run(args: Args) -> Result<()> {
         bar.finish_and_clear();
     }
     calibration.verdict = Some(handeye::verdict::judge(&loaded.recording, &calibration));
+    // A printed export is standard output's alone, so that it can be piped: what would be
+    // printed beside it goes to standard error.
+    let printed = args.export.iter().any(|(_, file)| file.is_none());
+    macro_rules! tell {
+        ($($arg:tt)*) => {
+            if printed {
+                note!($($arg)*);
+            } else {
+                sayln!($($arg)*);
+            }
+        };
+    }
     if !args.input.quiet {
         for warning in &calibration.warnings {
             note!("warning: {warning}");
         }
-        say!(
-            "{}",
-            report::summary(&calibration, &config, Some(&loaded.recording))
-        );
+        let summary = report::summary(&calibration, &config, Some(&loaded.recording));
+        if printed {
+            use std::io::Write as _;
+            let _ = write!(std::io::stderr(), "{summary}");
+        } else {
+            say!("{summary}");
+        }
     }
     let json = report::result_json(
         &calibration,
@@ -185,8 +219,20 @@ pub fn run(args: Args) -> Result<()> {
         let text = serde_json::to_string_pretty(&json)?;
         report::write_atomic(out, text.as_bytes())?;
         if !args.input.quiet {
-            sayln!("wrote {}", out.display());
+            tell!("wrote {}", out.display());
         }
+    }
+    // X goes into a robot from these files: a verdict other than good is said even when
+    // nothing else is.
+    if let Some(verdict) = calibration
+        .verdict
+        .as_ref()
+        .filter(|v| !args.export.is_empty() && v.level != handeye::verdict::Level::Good)
+    {
+        note!(
+            "warning: exporting X for a robot with {}: check it before a robot moves by it",
+            verdict.line()
+        );
     }
     for (format, file) in &args.export {
         let text = export::write(*format, &calibration.x, &target)?;
@@ -194,7 +240,7 @@ pub fn run(args: Args) -> Result<()> {
             Some(file) => {
                 report::write_atomic(file, text.as_bytes())?;
                 if !args.input.quiet {
-                    sayln!("wrote {} ({})", file.display(), format.name());
+                    tell!("wrote {} ({})", file.display(), format.name());
                 }
             }
             None => say!("{text}"),
@@ -204,7 +250,7 @@ pub fn run(args: Args) -> Result<()> {
         (Some(opened), _) => {
             if !args.input.quiet {
                 let unit = loaded.recording.units.name();
-                sayln!("{}", compared_with_session(opened, &calibration.x, unit));
+                tell!("{}", compared_with_session(opened, &calibration.x, unit));
             }
         }
         (None, Some(path)) => {
@@ -216,7 +262,7 @@ pub fn run(args: Args) -> Result<()> {
             );
             session.save(path)?;
             if !args.input.quiet {
-                sayln!("saved the session to {}", path.display());
+                tell!("saved the session to {}", path.display());
             }
         }
         (None, None) => {}

@@ -180,6 +180,17 @@ fn frame_name_problem(name: &str) -> Option<String> {
     None
 }
 
+/// The launch file's node name: one per frame pair, so that two exported launch files run side by
+/// side; ROS node names hold only letters, digits and '_'.
+fn node_name(parent: &str, child: &str) -> String {
+    let plain = |name: &str| -> String {
+        name.chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect()
+    };
+    format!("handeye_{}_to_{}", plain(parent), plain(child))
+}
+
 /// What a writer needs besides X.
 #[derive(Debug, Clone)]
 pub struct Target {
@@ -298,7 +309,7 @@ pub fn write(format: Format, x: &Isometry3<f64>, target: &Target) -> Result<Stri
                 "        Node(".into(),
                 "            package=\"tf2_ros\",".into(),
                 "            executable=\"static_transform_publisher\",".into(),
-                "            name=\"handeye_static_transform\",".into(),
+                format!("            name=\"{}\",", node_name(parent, child)),
                 "            arguments=[".into(),
             ];
             for (flag, value) in arguments {

@@ -126,6 +126,20 @@ fn the_launch_file_starts_that_publisher_with_the_same_arguments() {
     let text = written(Format::Ros2Launch);
     assert!(text.contains("def generate_launch_description():"));
     assert!(text.contains("executable=\"static_transform_publisher\""));
+    // One node per frame pair, in the letters ROS takes for a node name.
+    assert!(
+        text.contains("name=\"handeye_tool0_to_camera_color_optical_frame\""),
+        "{text}"
+    );
+    let target = Target {
+        frames: FrameNames::new("robot1/tool0", "cam.optical-frame").unwrap(),
+        ..target(Setup::EyeInHand, Some("mm"))
+    };
+    let other = write(Format::Ros2Launch, &x_in_mm(), &target).unwrap();
+    assert!(
+        other.contains("name=\"handeye_robot1_tool0_to_cam_optical_frame\""),
+        "{other}"
+    );
     let list = &text[text.find("arguments=[").unwrap()..];
     let list = &list[..list.find(']').unwrap()];
     // The quoted strings of the list, in order.

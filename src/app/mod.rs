@@ -334,6 +334,9 @@ pub struct HandeyeApp {
     pub pairings: u64,
     /// When the last frame started (see [`HandeyeApp::pace`]).
     last_frame: Option<Instant>,
+    /// Set by the calculation threads when they send something: a frame that shows news is
+    /// never paced.
+    news: Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl HandeyeApp {
@@ -354,9 +357,13 @@ impl HandeyeApp {
             .storage
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
             .unwrap_or_default();
+        let news = Arc::new(std::sync::atomic::AtomicBool::new(false));
         let wake = |ctx: &egui::Context| {
-            let ctx = ctx.clone();
-            move || wake_for(&ctx, frames_are_costly)
+            let (ctx, news) = (ctx.clone(), news.clone());
+            move || {
+                news.store(true, std::sync::atomic::Ordering::Release);
+                wake_for(&ctx, frames_are_costly)
+            }
         };
         let mut app = HandeyeApp {
             settings,
@@ -402,6 +409,7 @@ impl HandeyeApp {
             frames_are_costly,
             pairings: 0,
             last_frame: None,
+            news,
         };
         let files_given = initial.hand.is_some() || initial.eye.is_some();
         match (&initial.hand, &initial.eye) {
@@ -749,6 +757,7 @@ impl HandeyeApp {
         let tx = self.prepared.0.clone();
         let ctx = self.ctx.clone();
         let costly = self.frames_are_costly;
+        let news = self.news.clone();
         // Reading the poses' conventions, the units and the time offset of a long recording
         // takes seconds: off the UI thread, like every calculation.
         let spawned = std::thread::Builder::new()
@@ -761,6 +770,7 @@ impl HandeyeApp {
                 let result = std::panic::catch_unwind(run)
                     .unwrap_or_else(|_| Err(crashed("a panic while pairing")));
                 let _ = tx.send((job, result));
+                news.store(true, std::sync::atomic::Ordering::Release);
                 wake_for(&ctx, costly);
             });
         if let Err(e) = spawned {
@@ -1363,9 +1373,12 @@ impl HandeyeApp {
     }
 }
 
-/// Where frames are costly, frames that no input asked for start at least this far apart while
-/// a calculation runs.
-const COSTLY_FRAME_SPACING: std::time::Duration = std::time::Duration::from_millis(250);
+/// Where frames are costly, frames that neither input nor news asked for start at least this far
+/// apart while a calculation runs: they only let egui's layout settle.
+const COSTLY_FRAME_SPACING: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// How often a paced frame looks for news while it waits.
+const NEWS_POLL: std::time::Duration = std::time::Duration::from_millis(10);
 
 impl HandeyeApp {
     /// Whether a calculation runs: a pairing, the rows of a data set not all in, their
@@ -1383,21 +1396,36 @@ impl HandeyeApp {
     /// grid's or a scroll area's new size), and a frame that changes the layout again asks for
     /// another: on a software adapter, opening a 1,500-frame recording drew 20 frames before
     /// its first row, back to back, 70-100 ms of both cores each. Waiting here leaves the
-    /// cores to the calculation; a frame with input is drawn at once. Returns the wait.
+    /// cores to the calculation; a frame with input or with news from a calculation is drawn
+    /// at once, and news arriving during the wait ends it. Returns the wait.
     fn pace(&mut self, ctx: &egui::Context) -> std::time::Duration {
         // A second pass of the same frame (egui reruns one when the layout asks for it) has
         // handed its input to the first: it is never made to wait.
         if ctx.current_pass_index() > 0 {
             return std::time::Duration::ZERO;
         }
+        use std::sync::atomic::Ordering;
+        let start = Instant::now();
         let asked = ctx.input(|i| !i.raw.events.is_empty() || i.pointer.any_down());
+        let news = self.news.swap(false, Ordering::AcqRel);
         let since = self.last_frame.map(|last| last.elapsed());
-        let wait = pacing(self.frames_are_costly, self.computing(), asked, since);
-        if let Some(wait) = wait {
-            std::thread::sleep(wait);
+        if let Some(wait) = pacing(
+            self.frames_are_costly,
+            self.computing(),
+            asked || news,
+            since,
+        ) {
+            let until = start + wait;
+            while !self.news.swap(false, Ordering::AcqRel) {
+                let now = Instant::now();
+                if now >= until {
+                    break;
+                }
+                std::thread::sleep((until - now).min(NEWS_POLL));
+            }
         }
         self.last_frame = Some(Instant::now());
-        wait.unwrap_or_default()
+        start.elapsed()
     }
 }
 

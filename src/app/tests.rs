@@ -111,19 +111,39 @@ fn where_frames_are_costly_frames_without_input_are_paced_while_calculating() {
     assert_eq!(wait(true, true, true, Some(early)), None);
     assert_eq!(wait(true, false, false, Some(early)), None);
     assert_eq!(wait(false, true, false, Some(early)), None);
-    // The app waits on its own frames: a frame right after one while the sample is computed.
+    // The app waits on its own frames: a frame right after one while a pairing runs (one that
+    // never answers, so that no news comes but the test's own).
     let mut harness = harness();
-    harness.step();
+    settle(&mut harness);
     let app = harness.state_mut();
     app.frames_are_costly = true;
+    app.preparing = Some(u64::MAX);
     let ctx = app.ctx.clone();
     assert!(app.computing());
+    app.news.store(false, std::sync::atomic::Ordering::Release);
     app.last_frame = Some(std::time::Instant::now());
     let waited = app.pace(&ctx);
     assert!(
-        waited > spacing / 2 && waited <= spacing,
+        waited > spacing / 2 && waited <= spacing + Duration::from_millis(20),
         "waited {waited:?}"
     );
+    // News from a calculation is shown at once, and news arriving during a wait ends it.
+    use std::sync::atomic::Ordering;
+    app.news.store(true, Ordering::Release);
+    assert!(app.pace(&ctx) < spacing / 4);
+    let news = app.news.clone();
+    let sender = std::thread::spawn(move || {
+        std::thread::sleep(spacing / 5);
+        news.store(true, Ordering::Release);
+    });
+    let waited = app.pace(&ctx);
+    sender.join().unwrap();
+    assert!(
+        waited >= spacing / 5 && waited < spacing / 2,
+        "waited {waited:?}"
+    );
+    app.preparing = None;
+    app.frames_are_costly = false;
     settle(&mut harness);
 }
 

@@ -47,6 +47,10 @@ pub struct SessionReading {
     pub eye: ReadOptions,
     /// Every k-th paired frame was kept (1: all).
     pub every: usize,
+    /// The length unit the user declared for both streams ("mm" or "m"), which reopening
+    /// takes again rather than detecting it anew; absent when none was declared.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub declared_unit: Option<String>,
 }
 
 impl SessionReading {
@@ -56,6 +60,24 @@ impl SessionReading {
             hand: reading.for_role(Role::Hand),
             eye: reading.for_role(Role::Eye),
             every,
+            declared_unit: None,
+        }
+    }
+
+    /// The same reading with the length unit the user declared, if any.
+    pub fn declaring(self, unit: Option<&str>) -> SessionReading {
+        SessionReading {
+            declared_unit: unit.map(str::to_string),
+            ..self
+        }
+    }
+
+    /// The declared unit as handeye names it (see [`SessionReading::validate`]).
+    pub fn declared(&self) -> Option<&'static str> {
+        match self.declared_unit.as_deref() {
+            Some("mm") => Some("mm"),
+            Some("m") => Some("m"),
+            _ => None,
         }
     }
 
@@ -74,6 +96,15 @@ impl SessionReading {
     pub fn validate(&self) -> std::result::Result<(), String> {
         if self.every == 0 {
             return Err("\"every\" is 0: keep every 1st frame (1) or more".into());
+        }
+        if let Some(unit) = self
+            .declared_unit
+            .as_deref()
+            .filter(|u| !["mm", "m"].contains(u))
+        {
+            return Err(format!(
+                "\"declared_unit\" is {unit:?}: handeye declares \"mm\" or \"m\", or nothing"
+            ));
         }
         for (role, options) in [("hand", &self.hand), ("eye", &self.eye)] {
             options

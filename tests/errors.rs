@@ -1055,6 +1055,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
                 hand: ReadOptions::default(),
                 eye: ReadOptions::default(),
                 every: 1,
+                declared_unit: None,
             };
             handeye::session::Session::new(&inputs, reading, &Config::default(), None)
                 .to_json()
@@ -1072,6 +1073,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
                 },
                 eye: ReadOptions::default(),
                 every: 1,
+                declared_unit: None,
             };
             let session = handeye::session::Session::new(&[], reading, &Config::default(), None);
             handeye::session::Session::from_json(&session.to_json().unwrap(), Path::new("s.json"))

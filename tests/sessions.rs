@@ -44,6 +44,7 @@ fn session_of(dir: &Path) -> Session {
         hand: Default::default(),
         eye: Default::default(),
         every: 1,
+        declared_unit: None,
     };
     let config = Config {
         theta_t_deg: 20.0,
@@ -176,8 +177,12 @@ fn a_session_with_parameters_out_of_range_is_refused() {
 fn a_session_whose_reading_means_nothing_is_refused() {
     let dir = recording();
     type Edit = fn(&mut Session);
-    let edits: [(Edit, &str); 5] = [
+    let edits: [(Edit, &str); 6] = [
         (|s| s.reading.every = 0, "\"every\" is 0"),
+        (
+            |s| s.reading.declared_unit = Some("cm".into()),
+            "\"declared_unit\" is \"cm\"",
+        ),
         (
             |s| s.reading.hand.scale = 0.0,
             "the hand reading: the scale 0 is not a factor",
@@ -412,4 +417,77 @@ fn a_session_whose_streams_are_read_otherwise_than_by_scale_is_refused() {
         error.contains("the hand and eye readings differ in more than their scale"),
         "{error}"
     );
+}
+
+/// Units declared when a session was saved are declared again when it is reopened, not
+/// detected anew: the result's unit is "given" both times.
+#[test]
+fn a_session_keeps_the_declared_units() {
+    let dir = recording();
+    let unit_source = |json: &str| -> String {
+        let value: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(json)).unwrap()).unwrap();
+        value["units"]["translation_source"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    let saved = handeye(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--hand-units",
+            "mm",
+            "--eye-units",
+            "mm",
+            "--codebook",
+            "100",
+            "--session",
+            "s.json",
+            "--out",
+            "first.json",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    assert!(saved.status.success(), "{}", text(&saved));
+    assert_eq!(unit_source("first.json"), "given");
+    let session: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(session["reading"]["declared_unit"], "mm");
+    let reopened = handeye(
+        &[
+            "calibrate",
+            "--session",
+            "s.json",
+            "--out",
+            "again.json",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    assert!(reopened.status.success(), "{}", text(&reopened));
+    assert_eq!(unit_source("again.json"), "given");
+    // Without declared units the session says nothing of them, and the unit is detected.
+    let plain = handeye(
+        &[
+            "calibrate",
+            "--hand",
+            "hand.tum",
+            "--eye",
+            "eye.tum",
+            "--codebook",
+            "100",
+            "--session",
+            "p.json",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    assert!(plain.status.success(), "{}", text(&plain));
+    let session = std::fs::read_to_string(dir.path().join("p.json")).unwrap();
+    assert!(!session.contains("declared_unit"), "{session}");
 }

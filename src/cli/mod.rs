@@ -642,7 +642,7 @@ impl Sources {
         let interpretation = Interpretation {
             declared: Declared::all(config.conventions),
             mode: Mode::Given,
-            declared_unit: None,
+            declared_unit: session.reading.declared(),
             fix_units: false,
             every: session.reading.every,
         };
@@ -715,7 +715,8 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let reading = handeye::session::SessionReading::new(
         &recording.reading(&sources.reading),
         sources.interpretation.every,
-    );
+    )
+    .declaring(sources.interpretation.declared_unit);
     let truth = match sources.truth.as_deref() {
         Some(path) => {
             let truth = InputText::read(path)

@@ -337,6 +337,9 @@ pub struct HandeyeApp {
     /// Set by the calculation threads when they send something: a frame that shows news is
     /// never paced.
     news: Arc<std::sync::atomic::AtomicBool>,
+    /// The length unit a session declared for its files (`calibrate --hand-units … --eye-units
+    /// …`), taken as given rather than detected; `None` for files opened otherwise.
+    pub declared_unit: Option<&'static str>,
 }
 
 impl HandeyeApp {
@@ -410,6 +413,7 @@ impl HandeyeApp {
             pairings: 0,
             last_frame: None,
             news,
+            declared_unit: None,
         };
         let files_given = initial.hand.is_some() || initial.eye.is_some();
         match (&initial.hand, &initial.eye) {
@@ -488,6 +492,8 @@ impl HandeyeApp {
     /// Loads a file for a role and pairs the streams again; on failure the current data stay
     /// and the error is shown until that input changes.
     pub fn open(&mut self, role: InputRole, path: &Path) {
+        // Other files: a unit a session declared for the old ones is not theirs.
+        self.declared_unit = None;
         if self.load(role, path, true) {
             self.repair();
         }
@@ -570,6 +576,7 @@ impl HandeyeApp {
     }
 
     fn load_set(&mut self, hand: &Path, eye: &Path, truth: Option<&Path>) -> bool {
+        self.declared_unit = None;
         let mut read = self.load(InputRole::Hand, hand, true);
         if eye != hand {
             read &= self.load(InputRole::Eye, eye, true);
@@ -718,8 +725,10 @@ impl HandeyeApp {
         let how = handeye::recording::Interpretation {
             declared: self.loaded.declared().0,
             mode: self.loaded.declared().1,
-            declared_unit: None,
-            fix_units: reading.hand_scale == 1.0 && reading.eye_scale == 1.0,
+            declared_unit: self.declared_unit,
+            fix_units: self.declared_unit.is_none()
+                && reading.hand_scale == 1.0
+                && reading.eye_scale == 1.0,
             every: 1,
         };
         let job = self.id();

@@ -115,7 +115,7 @@ impl HandeyeApp {
         // A unit fix of the recording is part of how the files were read.
         let reading = (self.loaded.recording())
             .map_or(self.settings.reading, |r| r.reading(&self.settings.reading));
-        let reading = SessionReading::new(&reading, 1);
+        let reading = SessionReading::new(&reading, 1).declaring(self.declared_unit);
         // The result with the inputs and parameters it was computed from.
         let result =
             self.current()
@@ -208,7 +208,8 @@ impl HandeyeApp {
             self.load(role, check.path(), true);
         }
         self.notes = notes;
-        // The session's reading is the one it calibrated with.
+        // The session's reading is the one it calibrated with, in the unit it declared.
+        self.declared_unit = session.reading.declared();
         self.loaded.declare((
             handeye::detect::Declared::all(session.config.conventions),
             handeye::detect::Mode::Given,

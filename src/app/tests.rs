@@ -2023,3 +2023,33 @@ fn x_is_exported_for_a_robot_as_the_command_line_writes_it() {
     assert!(error.contains("notes.txt"), "{error}");
     assert_eq!(std::fs::read_to_string(&notes).unwrap(), "mine");
 }
+
+/// A session's declared length unit is declared again when the window opens it (and saved with
+/// it again); other files opened afterwards have theirs detected.
+#[test]
+fn a_sessions_declared_unit_is_kept_by_the_window() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut first = harness();
+    open_sample_files(&mut first, dir.path());
+    let path = dir.path().join("s.session.json");
+    first.state_mut().save_session(&path);
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert!(json["reading"].get("declared_unit").is_none());
+    json["reading"]["declared_unit"] = "mm".into();
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    let mut second = harness();
+    settle(&mut second);
+    second.state_mut().open_session(&path);
+    settle(&mut second);
+    let app = second.state();
+    assert!(app.error().is_none(), "{:?}", app.error());
+    assert_eq!(app.declared_unit, Some("mm"));
+    let units = app.loaded.recording().unwrap().units;
+    assert_eq!(units.source, handeye::recording::UnitSource::Given);
+    assert_eq!(units.length, Some("mm"));
+    assert_eq!(app.session().reading.declared_unit.as_deref(), Some("mm"));
+    let (hand, _) = sample_files(dir.path());
+    second.state_mut().open(InputRole::Hand, &hand);
+    assert_eq!(second.state().declared_unit, None);
+}

@@ -238,7 +238,6 @@ pub fn check(format: Format, target: &Target) -> Result<()> {
 
 /// X written in `format`. `x` is `parent_from_child`, in the poses' unit.
 pub fn write(format: Format, x: &Isometry3<f64>, target: &Target) -> Result<String> {
-    check(format, target)?;
     let finite = x.translation.vector.iter().all(|v| v.is_finite())
         && x.rotation.coords.iter().all(|v| v.is_finite());
     if !finite {

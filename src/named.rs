@@ -3,6 +3,7 @@
 //! exactly these and turns a name back into the choice without a mirror type of its own.
 
 use crate::detect::Mode;
+use crate::export::Format as ExportFormat;
 use crate::motion::Side;
 use crate::pose::{AngleUnit, EyeConvention, Format, HandConvention, QuatOrder, Setup};
 use crate::select::{Method, Metric};
@@ -42,6 +43,7 @@ named_by_method! {
     HandConvention: &[HandConvention::BaseFromGripper, HandConvention::GripperFromBase],
     EyeConvention: &[EyeConvention::CameraFromTarget, EyeConvention::TargetFromCamera],
     Setup: &[Setup::EyeInHand, Setup::EyeToHand],
+    ExportFormat: &ExportFormat::ALL,
 }
 
 /// Choices named only here.
@@ -90,5 +92,6 @@ mod tests {
         round_trips::<Mode>(2);
         round_trips::<QuatOrder>(2);
         round_trips::<AngleUnit>(2);
+        round_trips::<ExportFormat>(ExportFormat::ALL.len());
     }
 }

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use handeye::export::{self, Format, FrameNames, Target};
+use handeye::named::Named;
 use handeye::report::{OutputKind, refuse_foreign};
 use handeye::select::{Method, Metric};
 use handeye::{pipeline, report};
@@ -55,13 +56,10 @@ fn parse_export(text: &str) -> std::result::Result<(Format, Option<PathBuf>), St
         Some((name, file)) => (name, Some(file)),
         None => (text, None),
     };
-    let format = Format::ALL
-        .into_iter()
-        .find(|f| f.name() == name)
-        .ok_or_else(|| {
-            let names: Vec<&str> = Format::ALL.iter().map(|f| f.name()).collect();
-            format!("{name:?} is not a format: one of {}", names.join(", "))
-        })?;
+    let format = Format::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Format::CHOICES.iter().map(|f| f.name()).collect();
+        format!("{name:?} is not a format: one of {}", names.join(", "))
+    })?;
     match file {
         Some("") => Err(format!("{text:?}: no file name after the colon")),
         file => Ok((format, file.map(PathBuf::from))),

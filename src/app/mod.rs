@@ -361,12 +361,14 @@ impl HandeyeApp {
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
             .unwrap_or_default();
         let news = Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let wake = |ctx: &egui::Context| {
-            let (ctx, news) = (ctx.clone(), news.clone());
-            move || {
-                news.store(true, std::sync::atomic::Ordering::Release);
-                wake_for(&ctx, frames_are_costly)
-            }
+        let waker = Waker {
+            ctx: cc.egui_ctx.clone(),
+            news: news.clone(),
+            frames_are_costly,
+        };
+        let wake = |waker: &Waker| {
+            let waker = waker.clone();
+            move || waker.wake()
         };
         let mut app = HandeyeApp {
             settings,
@@ -404,8 +406,8 @@ impl HandeyeApp {
             points_key: None,
             requested: None,
             next_id: 1,
-            worker: Worker::start(wake(&cc.egui_ctx)),
-            sweep_worker: Worker::start(wake(&cc.egui_ctx)),
+            worker: Worker::start(wake(&waker)),
+            sweep_worker: Worker::start(wake(&waker)),
             dialogs: channel(),
             gpu,
             renderer,
@@ -764,9 +766,7 @@ impl HandeyeApp {
         );
         let config = self.settings.config.clone();
         let tx = self.prepared.0.clone();
-        let ctx = self.ctx.clone();
-        let costly = self.frames_are_costly;
-        let news = self.news.clone();
+        let waker = self.waker();
         // Reading the poses' conventions, the units and the time offset of a long recording
         // takes seconds: off the UI thread, like every calculation.
         let spawned = std::thread::Builder::new()
@@ -779,8 +779,7 @@ impl HandeyeApp {
                 let result = std::panic::catch_unwind(run)
                     .unwrap_or_else(|_| Err(crashed("a panic while pairing")));
                 let _ = tx.send((job, result));
-                news.store(true, std::sync::atomic::Ordering::Release);
-                wake_for(&ctx, costly);
+                waker.wake();
             });
         if let Err(e) = spawned {
             self.preparing = None;
@@ -980,21 +979,31 @@ impl HandeyeApp {
         let json =
             report::result_json(calibration, config, &data.inputs, data.recording.as_deref());
         let inputs: Vec<PathBuf> = data.inputs.iter().map(|i| i.path.clone()).collect();
-        if let Err(e) = handeye::session::refuse_inputs(path, inputs.iter().map(|p| p.as_path()))
-            .and_then(|()| report::refuse_foreign(path, report::OutputKind::Result))
-        {
-            self.fail(About::Export, e.to_string());
-            return;
-        }
-        let written = serde_json::to_string_pretty(&json)
-            .map_err(|e| e.to_string())
-            .and_then(|text| {
-                report::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())
-            });
+        let text = serde_json::to_string_pretty(&json).map_err(|e| e.to_string());
+        let done = format!("exported {}", path.display());
+        self.write_export(path, &inputs, report::OutputKind::Result, text, done);
+    }
+
+    /// Writes an export of the current result atomically, never over one of its `inputs` nor
+    /// over a file that is not handeye's own output of this `kind`, and says how it went.
+    fn write_export(
+        &mut self,
+        path: &Path,
+        inputs: &[PathBuf],
+        kind: report::OutputKind,
+        text: Result<String, String>,
+        done: String,
+    ) {
+        let written = text.and_then(|text| {
+            handeye::session::refuse_inputs(path, inputs.iter().map(|p| p.as_path()))
+                .and_then(|()| report::refuse_foreign(path, kind))
+                .and_then(|()| report::write_atomic(path, text.as_bytes()))
+                .map_err(|e| e.to_string())
+        });
         match written {
             Ok(()) => {
                 self.clear_problems(About::Export);
-                self.status = Some(format!("exported {}", path.display()));
+                self.status = Some(done);
             }
             Err(e) => self.fail(About::Export, e),
         }
@@ -1015,7 +1024,19 @@ impl HandeyeApp {
         let (x, setup) = (calibration.x, config.conventions.setup);
         let unit = data.recording.as_ref().map(|r| r.units);
         let inputs: Vec<PathBuf> = data.inputs.iter().map(|i| i.path.clone()).collect();
-        if format.in_metres() && unit.is_none_or(|u| u.length.is_none()) {
+        let frames = match self.settings.robot_frames.names(setup) {
+            Ok(frames) => frames,
+            Err(e) => {
+                self.fail(About::Export, e.to_string());
+                return;
+            }
+        };
+        let target = handeye::export::Target {
+            setup,
+            unit: unit.and_then(|u| u.length),
+            frames,
+        };
+        if handeye::export::check(format, &target).is_err() {
             // The command line's advice names its flags: here it is said in the window's terms.
             let seen = unit.map_or(String::new(), |u| {
                 format!(
@@ -1034,28 +1055,9 @@ impl HandeyeApp {
             );
             return;
         }
-        let frames = match self.settings.robot_frames.names(setup) {
-            Ok(frames) => frames,
-            Err(e) => {
-                self.fail(About::Export, e.to_string());
-                return;
-            }
-        };
-        let target = handeye::export::Target {
-            setup,
-            unit: unit.and_then(|u| u.length),
-            frames,
-        };
-        let written = handeye::session::refuse_inputs(path, inputs.iter().map(|p| p.as_path()))
-            .and_then(|()| report::refuse_foreign(path, report::OutputKind::Export))
-            .and_then(|()| handeye::export::write(format, &x, &target))
-            .and_then(|text| report::write_atomic(path, text.as_bytes()));
-        match written {
-            Ok(()) => {
-                self.status = Some(format!("exported {} ({})", path.display(), format.name()));
-            }
-            Err(e) => self.fail(About::Export, e.to_string()),
-        }
+        let text = handeye::export::write(format, &x, &target).map_err(|e| e.to_string());
+        let done = format!("exported {} ({})", path.display(), format.name());
+        self.write_export(path, &inputs, report::OutputKind::Export, text, done);
     }
 
     /// Opens a file dialog on its own thread; when none can open, the path field comes up.
@@ -1451,6 +1453,33 @@ fn pacing(
     COSTLY_FRAME_SPACING
         .checked_sub(since?)
         .filter(|wait| !wait.is_zero())
+}
+
+/// How a calculation thread tells the window it sent something: news for the pacing, and a
+/// frame to show it.
+#[derive(Clone)]
+struct Waker {
+    ctx: egui::Context,
+    news: Arc<std::sync::atomic::AtomicBool>,
+    frames_are_costly: bool,
+}
+
+impl Waker {
+    fn wake(&self) {
+        self.news.store(true, std::sync::atomic::Ordering::Release);
+        wake_for(&self.ctx, self.frames_are_costly);
+    }
+}
+
+impl HandeyeApp {
+    /// The waker of this window's calculation threads.
+    fn waker(&self) -> Waker {
+        Waker {
+            ctx: self.ctx.clone(),
+            news: self.news.clone(),
+            frames_are_costly: self.frames_are_costly,
+        }
+    }
 }
 
 /// How long news from a calculation waits for the frame that shows it where frames are costly:

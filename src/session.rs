@@ -74,11 +74,9 @@ impl SessionReading {
 
     /// The declared unit as handeye names it (see [`SessionReading::validate`]).
     pub fn declared(&self) -> Option<&'static str> {
-        match self.declared_unit.as_deref() {
-            Some("mm") => Some("mm"),
-            Some("m") => Some("m"),
-            _ => None,
-        }
+        self.declared_unit
+            .as_deref()
+            .and_then(crate::pose::length_unit)
     }
 
     /// How both streams are read: the hand's options (the two differ only in their scale,
@@ -100,7 +98,7 @@ impl SessionReading {
         if let Some(unit) = self
             .declared_unit
             .as_deref()
-            .filter(|u| !["mm", "m"].contains(u))
+            .filter(|u| crate::pose::length_unit(u).is_none())
         {
             return Err(format!(
                 "\"declared_unit\" is {unit:?}: handeye declares \"mm\" or \"m\", or nothing"

@@ -19,7 +19,9 @@ pub use text::{
     PoseStream, QuatOrder, ReadOptions, Role, SCALE_LIMITS, StampedPose, check_scale, printable,
     read_bounded, read_bounded_to, read_text_file, text_from_bytes,
 };
-pub use truth::{parse_truth, parse_truth_and_unit, read_truth, truth_from_json, truth_in_unit};
+pub use truth::{
+    length_unit, parse_truth, parse_truth_and_unit, read_truth, truth_from_json, truth_in_unit,
+};
 pub use write::{write_poses, write_samples};
 
 use nalgebra::Isometry3;

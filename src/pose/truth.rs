@@ -42,16 +42,21 @@ pub fn parse_truth_and_unit(
     }
     let value: Value = serde_json::from_str(text)
         .map_err(|e| json_error(format!("line {}: not valid JSON: {e}", e.line())))?;
-    let unit = match value
+    let unit = value
         .get("units")
         .and_then(|u| u.get("translation"))
         .and_then(Value::as_str)
-    {
-        Some("mm") => Some("mm"),
-        Some("m") => Some("m"),
-        _ => None,
-    };
+        .and_then(length_unit);
     Ok((truth_from_json(&value, path, setup)?, unit))
+}
+
+/// A length unit handeye converts between, by its name: "mm" or "m".
+pub fn length_unit(name: &str) -> Option<&'static str> {
+    match name {
+        "mm" => Some("mm"),
+        "m" => Some("m"),
+        _ => None,
+    }
 }
 
 /// The truth in the recording's length unit when it states another (a truth in mm against a

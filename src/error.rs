@@ -244,6 +244,14 @@ pub enum Error {
     /// A parameter is out of its range.
     #[error("invalid parameter: {0}")]
     InvalidParameter(String),
+    /// A ROS 2 bag that cannot be read, or does not hold what was asked of it.
+    #[error("{}: {message}", path.display())]
+    Bag {
+        /// The bag (its folder or its file).
+        path: PathBuf,
+        /// What is wrong and what to do.
+        message: String,
+    },
     /// A ground-truth or result JSON file that does not have the expected shape.
     #[error("{path}: {message}")]
     Json {

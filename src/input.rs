@@ -103,9 +103,10 @@ impl InputFile {
 /// The hex SHA-256 of a file's content, or for a directory of the names and contents of its
 /// files in name order.
 pub fn sha256_of(path: &Path) -> Result<String> {
+    let mut hasher = Sha256::new();
     if !path.is_dir() {
-        // Bounded like every read: a session naming `/dev/zero` must not hang.
-        return Ok(hex(&Sha256::digest(pose::read_bounded(path)?)));
+        hash_file(&mut hasher, path)?;
+        return Ok(hex(&hasher.finalize()));
     }
     let mut files: Vec<PathBuf> = std::fs::read_dir(path)
         .map_err(|source| Error::Io {
@@ -116,16 +117,40 @@ pub fn sha256_of(path: &Path) -> Result<String> {
         .filter(|p| p.is_file())
         .collect();
     files.sort();
-    let mut hasher = Sha256::new();
     for file in &files {
         hasher.update(
             file.file_name()
                 .map(|n| n.as_encoded_bytes())
                 .unwrap_or_default(),
         );
-        hasher.update(pose::read_bounded(file)?);
+        hash_file(&mut hasher, file)?;
     }
     Ok(hex(&hasher.finalize()))
+}
+
+/// Adds a file's content to a hash: a regular file streamed whole, whatever its size (a ROS 2
+/// bag has gigabytes), anything else bounded like every read, so that a session naming
+/// `/dev/zero` does not hang.
+fn hash_file(hasher: &mut Sha256, path: &Path) -> Result<()> {
+    use std::io::Read as _;
+    if !path.is_file() {
+        hasher.update(pose::read_bounded(path)?);
+        return Ok(());
+    }
+    let io = |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let mut buffer = vec![0u8; 1 << 20];
+    loop {
+        match file.read(&mut buffer) {
+            Ok(0) => return Ok(()),
+            Ok(n) => hasher.update(buffer.get(..n).unwrap_or_default()),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(io(e)),
+        }
+    }
 }
 
 fn hex(bytes: &[u8]) -> String {
@@ -217,6 +242,14 @@ pub struct InputText {
 impl InputText {
     /// Reads a file (or hashes a directory of ViSP pose files).
     pub fn read(path: &Path) -> Result<InputText> {
+        // Only a regular file or a folder is looked into: a pipe gives its bytes once.
+        if (path.is_file() || path.is_dir()) && crate::bag::storage_of(path).is_some() {
+            return Err(Error::Parse {
+                path: path.to_path_buf(),
+                line: 0,
+                message: pose::BAG_AS_TEXT.into(),
+            });
+        }
         if path.is_dir() {
             return Ok(InputText {
                 path: path.to_path_buf(),

@@ -24,6 +24,7 @@
 //!
 //! Every transform is named `a_from_b`: it maps coordinates in frame b into frame a.
 
+pub mod bag;
 pub mod config;
 pub mod consistency;
 pub mod coverage;

@@ -51,6 +51,10 @@ pub struct SessionReading {
     /// takes again rather than detecting it anew; absent when none was declared.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub declared_unit: Option<String>,
+    /// Where the streams were read in a ROS 2 bag, when the input is one (both inputs are then
+    /// the bag).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bag: Option<crate::bag::BagSources>,
 }
 
 impl SessionReading {
@@ -61,7 +65,13 @@ impl SessionReading {
             eye: reading.for_role(Role::Eye),
             every,
             declared_unit: None,
+            bag: None,
         }
+    }
+
+    /// The same reading from a ROS 2 bag's streams.
+    pub fn from_bag(self, bag: Option<crate::bag::BagSources>) -> SessionReading {
+        SessionReading { bag, ..self }
     }
 
     /// The same reading with the length unit the user declared, if any.
@@ -117,6 +127,9 @@ impl SessionReading {
                         reads both streams with the same format, quaternion order and angles"
                     .into(),
             );
+        }
+        if let Some(bag) = &self.bag {
+            bag.validate()?;
         }
         Ok(())
     }

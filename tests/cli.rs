@@ -1268,3 +1268,129 @@ fn a_printed_export_owns_standard_output() {
         "computed before refusing: {error}"
     );
 }
+
+fn bag_fixture(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/bags")
+        .join(name)
+        .to_str()
+        .unwrap()
+        .to_string()
+}
+
+#[test]
+fn a_ros2_bag_calibrates_to_its_truth_names_its_frames_and_reopens_as_a_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(bag_fixture("source/truth.json")).unwrap())
+            .unwrap();
+    let mut expected = matrix(&truth["gripper_from_camera"]);
+    // The truth is in mm, a bag in metres: the translation column scales.
+    for k in [3, 7, 11] {
+        expected[k] /= 1000.0;
+    }
+    for (bag, eye) in [
+        ("robot_mcap", ["--eye-tf", "camera_optical_frame:target"]),
+        ("robot_sqlite", ["--eye-topic", "/aruco/pose"]),
+    ] {
+        let out = dir.path().join(format!("{bag}.json"));
+        let session = dir.path().join(format!("{bag}.session.json"));
+        let bag = bag_fixture(bag);
+        let printed = ok(&[
+            "calibrate",
+            "--bag",
+            &bag,
+            "--hand-tf",
+            "base_link:tool0",
+            eye[0],
+            eye[1],
+            "--out",
+            out.to_str().unwrap(),
+            "--session",
+            session.to_str().unwrap(),
+            "--export",
+            "ros2-static",
+            "-q",
+        ]);
+        // X's frames are the bag's: the flange the hand was read to and the camera's frame.
+        assert!(
+            printed.contains("--frame-id tool0 --child-frame-id camera_optical_frame"),
+            "{printed}"
+        );
+        let result: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let x = matrix(&result["gripper_from_camera"]);
+        for (got, want) in x.iter().zip(&expected) {
+            assert!((got - want).abs() < 1e-9, "{got} against {want}");
+        }
+        // Metres are declared by the bag, not guessed.
+        let summary = String::from_utf8(
+            handeye(&["calibrate", "--session", session.to_str().unwrap()]).stderr,
+        )
+        .unwrap();
+        assert!(summary.contains("opened session"), "{summary}");
+        let reopened = ok(&["calibrate", "--session", session.to_str().unwrap()]);
+        assert!(reopened.contains("gripper_from_camera"), "{reopened}");
+        let saved: Value =
+            serde_json::from_str(&std::fs::read_to_string(&session).unwrap()).unwrap();
+        assert_eq!(saved["reading"]["declared_unit"], "m");
+        assert_eq!(
+            saved["reading"]["bag"]["hand"]["tf"]["child"], "tool0",
+            "{saved}"
+        );
+    }
+}
+
+#[test]
+fn bag_info_lists_topics_and_frame_pairs_and_a_command_that_runs() {
+    let bag = bag_fixture("robot_mcap");
+    let info = ok(&["bag", "info", &bag]);
+    for expected in [
+        "mcap, 1 file",
+        "421 messages over 2.40 s",
+        "/aruco/pose",
+        "geometry_msgs/msg/PoseStamped",
+        "25.0 Hz  pose",
+        "link_6 → tool0",
+        "static",
+        "base_link → link_3",
+    ] {
+        assert!(info.contains(expected), "{expected:?} missing from\n{info}");
+    }
+    let command = info
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("handeye "))
+        .unwrap();
+    let args: Vec<&str> = command.split_whitespace().collect();
+    assert_eq!(
+        args,
+        [
+            "calibrate",
+            "--bag",
+            &bag,
+            "--hand-tf",
+            "base_link:tool0",
+            "--eye-topic",
+            "/aruco/pose"
+        ]
+    );
+    assert!(ok(&args).contains("gripper_from_camera"));
+    // A bag without its stream flags, and stream flags without a bag, are usage errors.
+    let out = handeye(&["calibrate", "--bag", &bag, "--hand-tf", "base_link:tool0"]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("--eye-tf PARENT:CHILD or --eye-topic"), "{e}");
+    let out = handeye(&["calibrate", "--hand-tf", "a:b", "--eye-topic", "/x"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = handeye(&[
+        "calibrate",
+        "--bag",
+        &bag,
+        "--hand-tf",
+        "tool0",
+        "--eye-topic",
+        "/x",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("PARENT:CHILD"), "{e}");
+}

@@ -1056,6 +1056,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
                 eye: ReadOptions::default(),
                 every: 1,
                 declared_unit: None,
+                bag: None,
             };
             handeye::session::Session::new(&inputs, reading, &Config::default(), None)
                 .to_json()
@@ -1074,6 +1075,7 @@ fn cases() -> BTreeMap<&'static str, Case> {
                 eye: ReadOptions::default(),
                 every: 1,
                 declared_unit: None,
+                bag: None,
             };
             let session = handeye::session::Session::new(&[], reading, &Config::default(), None);
             handeye::session::Session::from_json(&session.to_json().unwrap(), Path::new("s.json"))

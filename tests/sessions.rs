@@ -45,6 +45,7 @@ fn session_of(dir: &Path) -> Session {
         eye: Default::default(),
         every: 1,
         declared_unit: None,
+        bag: None,
     };
     let config = Config {
         theta_t_deg: 20.0,

@@ -66,9 +66,17 @@ fn parse_export(text: &str) -> std::result::Result<(Format, Option<PathBuf>), St
     }
 }
 
-/// The frames the exported files name: the user's, or X's own names.
-fn export_frames(args: &Args, setup: handeye::pose::Setup) -> Result<FrameNames> {
-    let default = FrameNames::default_for(setup);
+/// The frames the exported files name: the user's, else a bag's (the frames its streams were
+/// read between), else X's own names.
+fn export_frames(
+    args: &Args,
+    conventions: &handeye::pose::Conventions,
+    bag: Option<&handeye::bag::StreamFrames>,
+) -> Result<FrameNames> {
+    let default = bag
+        .and_then(|frames| frames.x_frames(conventions))
+        .and_then(|(parent, child)| FrameNames::new(&parent, &child).ok())
+        .unwrap_or_else(|| FrameNames::default_for(conventions.setup));
     FrameNames::new(
         args.parent_frame.as_deref().unwrap_or(&default.parent),
         args.child_frame.as_deref().unwrap_or(&default.child),
@@ -117,7 +125,10 @@ pub fn run(args: Args) -> Result<()> {
     // Before the calculation: an output that cannot be written should not cost its time. The
     // session is an output only when the inputs are given; alone, it is read.
     let input = &args.input;
-    let saving = input.hand.is_some() || input.eye.is_some() || input.samples.is_some();
+    let saving = input.hand.is_some()
+        || input.eye.is_some()
+        || input.samples.is_some()
+        || input.bag.is_some();
     let session_out = input.session.iter().filter(|_| saving);
     for out in args
         .out
@@ -139,7 +150,7 @@ pub fn run(args: Args) -> Result<()> {
     for out in &export_files {
         refuse_foreign(out, OutputKind::Export)?;
     }
-    let frames = export_frames(&args, config.conventions.setup)?;
+    let frames = export_frames(&args, &config.conventions, loaded.bag_frames.as_ref())?;
     let target = Target {
         setup: config.conventions.setup,
         unit: loaded.recording.units.length,

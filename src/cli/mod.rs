@@ -23,6 +23,7 @@ macro_rules! sayln {
     };
 }
 
+mod bag;
 mod calibrate;
 mod plot;
 mod sweep;
@@ -77,6 +78,8 @@ enum Command {
     Sweep(sweep::Args),
     /// Write a synthetic hand-held sequence with a known X.
     Synth(synth::Args),
+    /// ROS 2 bags: `bag info BAG` lists topics, rates and tf frame pairs.
+    Bag(bag::Args),
     /// Open the app (the default with no arguments), optionally with files.
     #[cfg(feature = "gui")]
     Gui(GuiArgs),
@@ -97,13 +100,18 @@ struct GuiArgs {
     /// Follow the hand and eye files as they are written (File ▸ Follow files).
     #[arg(long, requires_all = ["hand", "eye"])]
     follow: bool,
+    /// A ROS 2 bag to open (its folder, or the .mcap or .db3 file): it opens to the picker
+    /// of its frame pairs and topics.
+    #[arg(long, value_name = "BAG", conflicts_with_all = ["hand", "eye", "follow"])]
+    bag: Option<PathBuf>,
 }
 
 /// Opens the window; returns when it is closed.
 #[cfg(feature = "gui")]
 fn gui(args: GuiArgs) -> Result<()> {
     crate::app::launch(crate::app::Launch {
-        hand: args.hand,
+        // The bag's picker reads both streams; opened as the hand, it opens to the picker.
+        hand: args.hand.or(args.bag),
         eye: args.eye,
         truth: args.truth,
         follow: args.follow,
@@ -175,6 +183,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Some(Command::Table(args)) => table::run(args),
         Some(Command::Sweep(args)) => sweep::run(args),
         Some(Command::Synth(args)) => synth::run(args),
+        Some(Command::Bag(args)) => bag::run(args),
         #[cfg(feature = "gui")]
         Some(Command::Gui(args)) => gui(args),
         #[cfg(feature = "gui")]
@@ -206,11 +215,33 @@ impl UnitArg {
 #[derive(clap::Args)]
 struct InputArgs {
     /// Hand poses (robot or tracker): a file, or a directory of ViSP pose files.
-    #[arg(long, value_name = "FILE", required_unless_present_any = ["samples", "session"])]
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["samples", "session", "bag"])]
     hand: Option<PathBuf>,
     /// Eye poses (camera against the calibration pattern): a file or a ViSP directory.
-    #[arg(long, value_name = "FILE", required_unless_present_any = ["samples", "session"])]
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["samples", "session", "bag"])]
     eye: Option<PathBuf>,
+    /// A ROS 2 bag (the folder `ros2 bag record` made, or its .mcap or .db3 file), MCAP or
+    /// SQLite: the hand and eye poses are read from it as --hand-tf or --hand-topic and
+    /// --eye-tf or --eye-topic say, stamped by their message headers, in metres.
+    #[arg(long, value_name = "BAG", conflicts_with_all = ["hand", "eye", "samples"])]
+    bag: Option<PathBuf>,
+    /// From a bag: the hand poses as the transform between two tf frames, PARENT:CHILD (the
+    /// pose of CHILD in PARENT, such as base_link:tool0), composed along the tf tree at each
+    /// stamp with /tf_static applied.
+    #[arg(long, value_name = "PARENT:CHILD", value_parser = parse_tf, requires = "bag", conflicts_with = "hand_topic")]
+    hand_tf: Option<handeye::bag::Source>,
+    /// From a bag: the hand poses from a topic of PoseStamped, PoseWithCovarianceStamped,
+    /// TransformStamped or Odometry (an optical tracker's pose topic).
+    #[arg(long, value_name = "TOPIC", requires = "bag")]
+    hand_topic: Option<String>,
+    /// From a bag: the eye poses as the transform between two tf frames, PARENT:CHILD (such
+    /// as camera_optical_frame:target, the pattern in the camera).
+    #[arg(long, value_name = "PARENT:CHILD", value_parser = parse_tf, requires = "bag", conflicts_with = "eye_topic")]
+    eye_tf: Option<handeye::bag::Source>,
+    /// From a bag: the eye poses from a topic of poses (a marker detector's, such as
+    /// /aruco/pose).
+    #[arg(long, value_name = "TOPIC", requires = "bag")]
+    eye_topic: Option<String>,
     /// A session file. With --hand/--eye (or --samples), `calibrate` saves the session there:
     /// inputs with SHA-256, reading options, parameters, result. Alone, the inputs, reading
     /// options and parameters come from the session (parameter flags are then ignored), and
@@ -439,6 +470,49 @@ impl InputArgs {
         }
     }
 
+    /// The bag and the streams in it, from `--bag` and its stream flags.
+    fn bag_sources(&self) -> Result<Sources> {
+        let Some(bag) = &self.bag else {
+            anyhow::bail!("give --bag");
+        };
+        let pick = |tf: &Option<handeye::bag::Source>, topic: &Option<String>, role: &str| match (
+            tf, topic,
+        ) {
+            (Some(tf), _) => Ok(tf.clone()),
+            (None, Some(topic)) => Ok(handeye::bag::Source::Topic(topic.clone())),
+            (None, None) => Err(anyhow::anyhow!(
+                "--bag needs the {role} stream: --{role}-tf PARENT:CHILD or --{role}-topic \
+                     TOPIC (`handeye bag info {}` lists the frames and topics)",
+                bag.display()
+            )),
+        };
+        let sources = handeye::bag::BagSources {
+            hand: pick(&self.hand_tf, &self.hand_topic, "hand")?,
+            eye: pick(&self.eye_tf, &self.eye_topic, "eye")?,
+        };
+        sources.validate().map_err(anyhow::Error::msg)?;
+        let mut interpretation = self.interpretation(self.every as usize);
+        // ROS gives lengths in metres (REP 103): declared, so not guessed, unless the flags
+        // say otherwise.
+        let scaled = self.hand_units.is_some()
+            || self.eye_units.is_some()
+            || self.hand_scale != 1.0
+            || self.eye_scale != 1.0;
+        if !scaled {
+            interpretation.declared_unit = Some("m");
+            interpretation.fix_units = false;
+        }
+        Ok(Sources {
+            hand: bag.clone(),
+            eye: bag.clone(),
+            truth: self.truth.clone(),
+            reading: self.reading(),
+            interpretation,
+            opened: None,
+            bag: Some(sources),
+        })
+    }
+
     /// The hand and eye paths (the samples file twice when given).
     fn paths(&self) -> Result<(&Path, &Path)> {
         match (&self.samples, &self.hand, &self.eye) {
@@ -504,6 +578,10 @@ fn parse_scale(text: &str) -> std::result::Result<f64, String> {
     }
 }
 
+fn parse_tf(text: &str) -> std::result::Result<handeye::bag::Source, String> {
+    handeye::bag::Source::tf(text)
+}
+
 fn parse_format(text: &str) -> std::result::Result<Format, String> {
     Format::ALL
         .into_iter()
@@ -546,6 +624,8 @@ struct Loaded {
     recording: Recording,
     truth: Option<Isometry3<f64>>,
     inputs: Vec<InputFile>,
+    /// The frames a bag's streams were read between, from which exports name X's frames.
+    bag_frames: Option<handeye::bag::StreamFrames>,
 }
 
 /// Where the inputs are and how to read them: from the flags, or from an opened session.
@@ -556,13 +636,20 @@ struct Sources {
     reading: Reading,
     interpretation: Interpretation,
     opened: Option<handeye::session::Session>,
+    /// The streams in the bag, when the input is a ROS 2 bag (`hand` and `eye` are then the
+    /// bag).
+    bag: Option<handeye::bag::BagSources>,
 }
 
 impl Sources {
     fn new(input: &InputArgs, config: &mut Config) -> Result<Sources> {
-        let given = input.hand.is_some() || input.eye.is_some() || input.samples.is_some();
+        let given = input.hand.is_some()
+            || input.eye.is_some()
+            || input.samples.is_some()
+            || input.bag.is_some();
         match (&input.session, given) {
             (Some(path), false) => Sources::from_session(path, input.quiet, config),
+            _ if input.bag.is_some() => input.bag_sources(),
             _ => {
                 let (hand, eye) = input.paths()?;
                 let every = input.every as usize;
@@ -573,6 +660,7 @@ impl Sources {
                     reading: input.reading(),
                     interpretation: input.interpretation(every),
                     opened: None,
+                    bag: None,
                 })
             }
         }
@@ -652,6 +740,7 @@ impl Sources {
             truth: find(InputRole::Truth),
             reading: session.reading.reading(),
             interpretation,
+            bag: session.reading.bag.clone(),
             opened: Some(session),
         })
     }
@@ -677,20 +766,31 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
     let (hand_path, eye_path) = (sources.hand.as_path(), sources.eye.as_path());
     // Each file is read once, and a file of both streams once for both: a pipe gives its
     // content only once.
-    let hand_text = InputText::read(hand_path).context("reading the hand poses")?;
-    let eye_text = if hand_path == eye_path {
-        None
-    } else {
-        Some(InputText::read(eye_path).context("reading the eye poses")?)
+    let mut bag_frames = None;
+    let (hand, eye) = match &sources.bag {
+        Some(streams) => {
+            let (hand, eye, frames) = read_bag(hand_path, streams, &sources.reading, input.quiet)?;
+            bag_frames = Some(frames);
+            (hand, eye)
+        }
+        None => {
+            let hand_text = InputText::read(hand_path).context("reading the hand poses")?;
+            let eye_text = if hand_path == eye_path {
+                None
+            } else {
+                Some(InputText::read(eye_path).context("reading the eye poses")?)
+            };
+            let hand = hand_text
+                .stream(pose::Role::Hand, &sources.reading)
+                .context("reading the hand poses")?;
+            let eye = eye_text
+                .as_ref()
+                .unwrap_or(&hand_text)
+                .stream(pose::Role::Eye, &sources.reading)
+                .context("reading the eye poses")?;
+            (hand, eye)
+        }
     };
-    let hand = hand_text
-        .stream(pose::Role::Hand, &sources.reading)
-        .context("reading the hand poses")?;
-    let eye = eye_text
-        .as_ref()
-        .unwrap_or(&hand_text)
-        .stream(pose::Role::Eye, &sources.reading)
-        .context("reading the eye poses")?;
     let (hand_count, eye_count) = (hand.stream.poses.len(), eye.stream.poses.len());
     // What the readers noticed often explains why pairing fails (an angle unit): said first.
     let read_warnings: Vec<String> = (hand.stream.warnings.iter())
@@ -716,7 +816,8 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         &recording.reading(&sources.reading),
         sources.interpretation.every,
     )
-    .declaring(sources.interpretation.declared_unit);
+    .declaring(sources.interpretation.declared_unit)
+    .from_bag(sources.bag.clone());
     let truth = match sources.truth.as_deref() {
         Some(path) => {
             let truth = InputText::read(path)
@@ -766,7 +867,68 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         recording,
         truth,
         inputs,
+        bag_frames,
     })
+}
+
+/// Bags smaller than this are read without a progress bar.
+const BAG_PROGRESS_BYTES: u64 = 64 << 20;
+
+/// Reads the hand and eye streams from a ROS 2 bag, hashing its files meanwhile for the
+/// records, with a progress bar.
+fn read_bag(
+    path: &Path,
+    streams: &handeye::bag::BagSources,
+    reading: &Reading,
+    quiet: bool,
+) -> Result<(
+    handeye::input::StreamInput,
+    handeye::input::StreamInput,
+    handeye::bag::StreamFrames,
+)> {
+    let bag = handeye::bag::Bag::open(path).context("opening the bag")?;
+    // A small bag is read before a bar would be seen.
+    let bar = progress(
+        100,
+        quiet || bag.bytes() < BAG_PROGRESS_BYTES,
+        "reading the bag",
+    );
+    let (read, sha256) = std::thread::scope(|scope| {
+        let hashing = scope.spawn(|| handeye::input::sha256_of(path));
+        let read = bag.read(&streams.hand, &streams.eye, &mut |done, total| {
+            bar.set_position(done * 100 / total.max(1))
+        });
+        (read, hashing.join())
+    });
+    bar.finish_and_clear();
+    let read = read.context("reading the bag")?;
+    let sha256 = sha256
+        .map_err(|_| anyhow::anyhow!("hashing the bag failed"))?
+        .context("hashing the bag")?;
+    let scaled = |mut stream: pose::PoseStream, scale: f64| {
+        if scale != 1.0 {
+            for p in &mut stream.poses {
+                p.pose.translation.vector *= scale;
+            }
+        }
+        stream
+    };
+    let record = |role| InputFile {
+        role,
+        path: path.to_path_buf(),
+        sha256: sha256.clone(),
+    };
+    Ok((
+        handeye::input::StreamInput {
+            stream: scaled(read.hand, reading.hand_scale),
+            record: record(InputRole::Hand),
+        },
+        handeye::input::StreamInput {
+            stream: scaled(read.eye, reading.eye_scale),
+            record: record(InputRole::Eye),
+        },
+        read.frames,
+    ))
 }
 
 fn display(path: &Path) -> String {

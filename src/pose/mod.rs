@@ -12,8 +12,10 @@ mod yaml;
 
 pub(crate) use matrix::isometry_from_rows;
 pub(crate) use pair::check_time_units;
-pub use pair::{Frames, Pairing, PairingMethod, pair_streams};
+pub use pair::{Frames, Pairing, PairingMethod, interpolate_pose, pair_streams};
+pub(crate) use read::BAG_AS_TEXT;
 pub use read::{parse_file_text, parse_poses, parse_poses_with, read_poses, read_poses_with};
+pub(crate) use text::finish;
 pub use text::{
     AngleUnit, Format, MAX_FILE_BYTES, MAX_ROTATION_VECTOR, MAX_TIMESTAMP, MAX_TRANSLATION,
     PoseStream, QuatOrder, ReadOptions, Role, SCALE_LIMITS, StampedPose, check_scale, printable,

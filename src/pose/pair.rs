@@ -364,6 +364,17 @@ fn pair_by_key<'e>(
     (pairs, warning)
 }
 
+/// The pose a fraction `s` of the way from `a` to `b`: translation linear, rotation by slerp
+/// (`a`'s rotation where the two are opposite and slerp has no single answer).
+pub fn interpolate_pose(a: &Isometry3<f64>, b: &Isometry3<f64>, s: f64) -> Isometry3<f64> {
+    let translation = a.translation.vector.lerp(&b.translation.vector, s);
+    let rotation = a
+        .rotation
+        .try_slerp(&b.rotation, s, 1e-12)
+        .unwrap_or(a.rotation);
+    Isometry3::from_parts(Translation3::from(translation), rotation)
+}
+
 /// For each eye pose, the hand pose interpolated at its time (linear translation, slerp).
 fn interpolate<'e>(
     hand: &PoseStream,
@@ -395,20 +406,7 @@ fn interpolate<'e>(
             continue;
         }
         let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
-        let translation = h0
-            .pose
-            .translation
-            .vector
-            .lerp(&h1.pose.translation.vector, s);
-        let rotation = h0
-            .pose
-            .rotation
-            .try_slerp(&h1.pose.rotation, s, 1e-12)
-            .unwrap_or(h0.pose.rotation);
-        pairs.push((
-            Isometry3::from_parts(Translation3::from(translation), rotation),
-            eye_pose,
-        ));
+        pairs.push((interpolate_pose(&h0.pose, &h1.pose, s), eye_pose));
     }
     if pairs.is_empty() {
         let eye_times: Vec<f64> = eye.poses.iter().filter_map(|p| p.time).collect();

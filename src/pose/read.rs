@@ -145,9 +145,15 @@ pub fn parse_poses_with(text: &str, path: &Path, options: &ReadOptions) -> Resul
         Format::Opencv | Format::Moveit | Format::EasyHandeye | Format::Visp => {
             (super::yaml::parse(text, path, format, options)?, Vec::new())
         }
+        Format::Rosbag2 => return Err(parse_error(path, 0, BAG_AS_TEXT.into())),
     };
     finish(path, format, poses, warnings, options.scale)
 }
+
+/// What a ROS 2 bag given as a pose file is told.
+pub(crate) const BAG_AS_TEXT: &str = "is a ROS 2 bag, not a pose file: give it as --bag with \
+    --hand-tf PARENT:CHILD (or --hand-topic) and --eye-tf or --eye-topic (`handeye bag info` \
+    lists its frames and topics); in the window, File ▸ Open ROS 2 bag…";
 
 /// TUM and headerless CSV lines.
 fn parse_lines(

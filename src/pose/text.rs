@@ -64,6 +64,8 @@ pub enum Format {
     EasyHandeye,
     /// ViSP's vpPoseVector YAML (translation, then θu), one pose per document or file.
     Visp,
+    /// A stream read from a ROS 2 bag (`handeye::bag`), not a text format: `--bag` reads it.
+    Rosbag2,
 }
 
 impl Format {
@@ -90,6 +92,7 @@ impl Format {
             Format::Moveit => "moveit",
             Format::EasyHandeye => "easy-handeye",
             Format::Visp => "visp",
+            Format::Rosbag2 => "ros2-bag",
         }
     }
 

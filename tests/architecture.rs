@@ -97,6 +97,7 @@ fn only_loading_and_pairing_write_the_data_set_on_screen() {
     let app = src().join("app");
     let writers = [
         "mod.rs",
+        "bag.rs",
         "loaded.rs",
         "follow.rs",
         "session.rs",

@@ -19,6 +19,7 @@ pub enum Command {
     OpenHand,
     OpenEye,
     OpenTruth,
+    OpenBag,
     OpenByPath,
     Export,
     ExportToPath,
@@ -40,12 +41,13 @@ pub enum Field {
 impl Command {
     /// Every command, the shifted shortcuts before their unshifted ones (egui matches Ctrl+S
     /// also when Shift is held).
-    pub const ALL: [Command; 12] = [
+    pub const ALL: [Command; 13] = [
         Command::ExportToPath,
         Command::Redo,
         Command::OpenHand,
         Command::OpenEye,
         Command::OpenTruth,
+        Command::OpenBag,
         Command::OpenByPath,
         Command::Export,
         Command::Undo,
@@ -62,6 +64,7 @@ impl Command {
             Command::OpenHand => (ctrl, Key::H),
             Command::OpenEye => (ctrl, Key::E),
             Command::OpenTruth => (ctrl, Key::T),
+            Command::OpenBag => (ctrl, Key::B),
             Command::OpenByPath => (ctrl, Key::L),
             Command::Export => (ctrl, Key::S),
             Command::ExportToPath => (shifted, Key::S),
@@ -85,6 +88,7 @@ impl Command {
             Command::OpenHand => "Open hand poses…",
             Command::OpenEye => "Open eye poses…",
             Command::OpenTruth => "Open ground truth…",
+            Command::OpenBag => "Open ROS 2 bag…",
             Command::OpenByPath => "Open by path…",
             Command::Export => "Export result…",
             Command::ExportToPath => "Export to path…",

@@ -3,6 +3,7 @@
 //! paper's Table 1 and Fig. 3/4, and exports the result JSON. It computes no calibration itself:
 //! every number comes from the library through [`worker`].
 
+mod bag;
 pub mod follow;
 mod help;
 mod history;
@@ -135,9 +136,8 @@ pub struct RobotFrames {
 }
 
 impl RobotFrames {
-    /// The names to write for `setup`: the typed ones, X's own where none is typed.
-    pub fn names(&self, setup: handeye::pose::Setup) -> handeye::error::Result<FrameNames> {
-        let default = FrameNames::default_for(setup);
+    /// The names to write: the typed ones, `default` where none is typed.
+    pub fn names(&self, default: FrameNames) -> handeye::error::Result<FrameNames> {
         let typed = |t: &str, d: String| {
             if t.trim().is_empty() {
                 d
@@ -340,6 +340,14 @@ pub struct HandeyeApp {
     /// The length unit a session declared for its files (`calibrate --hand-units … --eye-units
     /// …`), taken as given rather than detected; `None` for files opened otherwise.
     pub declared_unit: Option<&'static str>,
+    /// A ROS 2 bag being opened: its picker, until the streams are read or it is closed.
+    bag_picker: Option<bag::BagPicker>,
+    /// Where the inputs were read in a bag, when they came from one (a session saves it).
+    bag_sources: Option<handeye::bag::BagSources>,
+    /// The frames the bag's streams were read between.
+    bag_frames: Option<handeye::bag::StreamFrames>,
+    /// The streams a session opened from a bag names, for the picker that reads them.
+    session_bag: Option<handeye::bag::BagSources>,
 }
 
 impl HandeyeApp {
@@ -416,6 +424,10 @@ impl HandeyeApp {
             last_frame: None,
             news,
             declared_unit: None,
+            bag_picker: None,
+            bag_sources: None,
+            bag_frames: None,
+            session_bag: None,
         };
         let files_given = initial.hand.is_some() || initial.eye.is_some();
         match (&initial.hand, &initial.eye) {
@@ -504,6 +516,14 @@ impl HandeyeApp {
     /// Reads a file into a role without pairing; true when it was read. A `fresh` file is new
     /// data: its conventions are detected afresh and its history starts.
     fn load(&mut self, role: InputRole, path: &Path, fresh: bool) -> bool {
+        // A bag holds both streams, chosen in its picker, which reads them on a thread.
+        if role != InputRole::Truth && handeye::bag::storage_of(path).is_some() {
+            if self.bag_picker.as_ref().is_none_or(|p| p.path != path) {
+                let preset = self.session_bag.take();
+                self.open_bag_with(path, preset);
+            }
+            return false;
+        }
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -549,6 +569,8 @@ impl HandeyeApp {
                     self.loaded.set_stream(other_stream(stream), other);
                 }
                 if fresh {
+                    self.bag_sources = None;
+                    self.bag_frames = None;
                     self.loaded.declare(Default::default());
                     self.history.clear();
                     self.fresh_clocks = true;
@@ -630,7 +652,13 @@ impl HandeyeApp {
             ),
         ];
         for (role, path) in paths {
-            if let Some(path) = path {
+            // A bag's streams do not depend on the text readers' options.
+            let from_bag = |input: &Input| input.stream.format == pose::Format::Rosbag2;
+            let in_bag = match role {
+                InputRole::Eye => from_bag(self.loaded.eye()),
+                _ => from_bag(self.loaded.hand()),
+            };
+            if let Some(path) = path.filter(|_| !in_bag) {
                 self.load(role, &path, false);
             }
         }
@@ -953,6 +981,7 @@ impl HandeyeApp {
         use prompt::Purpose;
         match purpose {
             Purpose::Open(role) => self.open(role, path),
+            Purpose::OpenBag => self.open_bag(path),
             Purpose::Export => self.export(path),
             Purpose::ExportFor(format) => self.export_for(format, path),
             Purpose::OpenSession => self.open_session(path),
@@ -1009,8 +1038,17 @@ impl HandeyeApp {
         }
     }
 
+    /// The frame names an export writes where none is typed: the frames a bag's streams were
+    /// read between, else X's own names.
+    pub fn frame_defaults(&self, conventions: &handeye::pose::Conventions) -> FrameNames {
+        (self.bag_frames.as_ref())
+            .and_then(|f| f.x_frames(conventions))
+            .and_then(|(parent, child)| FrameNames::new(&parent, &child).ok())
+            .unwrap_or_else(|| FrameNames::default_for(conventions.setup))
+    }
+
     /// Writes X in a robot's format, as `handeye calibrate --export FORMAT:FILE` does, between
-    /// the frames typed in the menu (X's own where none is typed), atomically.
+    /// the frames typed in the menu (where none is typed, a bag's frames or X's own), atomically.
     pub fn export_for(&mut self, format: handeye::export::Format, path: &Path) {
         self.clear_problems(About::Export);
         let (Some(calibration), Some((data, config))) = (self.current(), self.results.request())
@@ -1024,13 +1062,14 @@ impl HandeyeApp {
         let (x, setup) = (calibration.x, config.conventions.setup);
         let unit = data.recording.as_ref().map(|r| r.units);
         let inputs: Vec<PathBuf> = data.inputs.iter().map(|i| i.path.clone()).collect();
-        let frames = match self.settings.robot_frames.names(setup) {
-            Ok(frames) => frames,
-            Err(e) => {
-                self.fail(About::Export, e.to_string());
-                return;
-            }
-        };
+        let frames =
+            match (self.settings.robot_frames).names(self.frame_defaults(&config.conventions)) {
+                Ok(frames) => frames,
+                Err(e) => {
+                    self.fail(About::Export, e.to_string());
+                    return;
+                }
+            };
         let target = handeye::export::Target {
             setup,
             unit: unit.and_then(|u| u.length),
@@ -1080,6 +1119,9 @@ impl HandeyeApp {
             let dialog = rfd::FileDialog::new().set_title(purpose.title());
             let answer = match purpose {
                 Purpose::Open(_) => dialog.pick_file(),
+                // A rosbag2 recording is a folder (its .mcap or .db3 file alone opens too,
+                // through Open hand poses or the path field).
+                Purpose::OpenBag => dialog.pick_folder(),
                 Purpose::OpenSession => dialog.add_filter("handeye session", &["json"]).pick_file(),
                 Purpose::Export => dialog
                     .set_file_name("handeye-result.json")
@@ -1176,6 +1218,7 @@ impl HandeyeApp {
             Command::OpenHand => self.dialog(Purpose::Open(InputRole::Hand)),
             Command::OpenEye => self.dialog(Purpose::Open(InputRole::Eye)),
             Command::OpenTruth => self.dialog(Purpose::Open(InputRole::Truth)),
+            Command::OpenBag => self.dialog(Purpose::OpenBag),
             Command::OpenByPath => {
                 let role = self.awaiting.unwrap_or(InputRole::Hand);
                 self.prompt = Some(prompt::PathPrompt::new(Purpose::Open(role), self));
@@ -1397,6 +1440,7 @@ impl HandeyeApp {
     /// open, the other awaited) nothing is calculating.
     fn computing(&self) -> bool {
         self.preparing.is_some()
+            || self.bag_picker.as_ref().is_some_and(|p| p.busy())
             || self.sweep.running()
             || self.results.bootstrap_progress().is_some()
             || (self.loaded.data().is_some() && !self.results.done())

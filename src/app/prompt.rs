@@ -17,6 +17,8 @@ pub const NO_DIALOG_WITHIN: Duration = Duration::from_millis(700);
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Purpose {
     Open(InputRole),
+    /// A ROS 2 bag: its folder, or its .mcap or .db3 file.
+    OpenBag,
     Export,
     /// X in a robot's format (`calibrate --export`).
     ExportFor(handeye::export::Format),
@@ -31,6 +33,7 @@ impl Purpose {
             Purpose::Open(InputRole::Hand) => "Open hand poses",
             Purpose::Open(InputRole::Eye) => "Open eye poses",
             Purpose::Open(InputRole::Truth) => "Open ground truth",
+            Purpose::OpenBag => "Open ROS 2 bag",
             Purpose::Export => "Export result",
             Purpose::ExportFor(_) => "Export X for a robot",
             Purpose::OpenSession => "Open session",
@@ -144,7 +147,14 @@ fn problem(purpose: Purpose, path: &Path) -> Option<&'static str> {
             .is_some_and(|p| !p.is_dir())
             .then_some("the folder does not exist");
     }
-    if path.is_dir() {
+    if purpose == Purpose::OpenBag {
+        return (handeye::bag::storage_of(path).is_none()).then_some(
+            "no ROS 2 bag here: give the folder ros2 bag record made, or its .mcap or .db3 file",
+        );
+    }
+    if path.is_dir() && handeye::bag::storage_of(path).is_some() {
+        None
+    } else if path.is_dir() {
         Some("this is a folder: add the file name")
     } else if !path.exists() {
         Some("no such file")

@@ -115,7 +115,9 @@ impl HandeyeApp {
         // A unit fix of the recording is part of how the files were read.
         let reading = (self.loaded.recording())
             .map_or(self.settings.reading, |r| r.reading(&self.settings.reading));
-        let reading = SessionReading::new(&reading, 1).declaring(self.declared_unit);
+        let reading = SessionReading::new(&reading, 1)
+            .declaring(self.declared_unit)
+            .from_bag(self.bag_sources.clone());
         // The result with the inputs and parameters it was computed from.
         let result =
             self.current()
@@ -181,6 +183,8 @@ impl HandeyeApp {
             }
         }
         self.loaded.set_truth(None);
+        // A session of a bag: the bag's picker reads the streams it names.
+        self.session_bag = session.reading.bag.clone();
         // Every input is read before the pairing: pairing one new file with the other's old
         // one would only make an error about a combination nobody asked for.
         for check in session.check_inputs(path) {

@@ -2053,3 +2053,106 @@ fn a_sessions_declared_unit_is_kept_by_the_window() {
     second.state_mut().open(InputRole::Hand, &hand);
     assert_eq!(second.state().declared_unit, None);
 }
+
+/// Steps the UI until the bag picker has its listing (or is gone), or its streams are read.
+fn bag_settled(harness: &mut Harness<'_, HandeyeApp>) {
+    let start = Instant::now();
+    harness.step();
+    while harness
+        .state()
+        .bag_picker
+        .as_ref()
+        .is_some_and(|p| p.busy())
+    {
+        harness.step();
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the bag was not read"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    harness.run_steps(2);
+}
+
+/// File ▸ Open ROS 2 bag: the picker lists the bag and proposes its robot chain and its pose
+/// topic; reading them calibrates in metres with the truth's X, the export names the bag's
+/// frames, and a session saved from it reads the same streams again when reopened.
+#[test]
+fn a_ros2_bag_opens_to_its_picker_and_calibrates_from_the_chosen_streams() {
+    let bag =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bags/robot_mcap");
+    let mut harness = harness();
+    settle(&mut harness);
+    // Given as a hand file, a bag opens to its picker too.
+    harness.state_mut().open(InputRole::Hand, &bag);
+    bag_settled(&mut harness);
+    let picker = harness.state().bag_picker.as_ref().unwrap();
+    assert_eq!(picker.info().unwrap().messages(), 421);
+    assert!(picker.hand.tf);
+    assert_eq!(
+        (picker.hand.parent.as_str(), picker.hand.child.as_str()),
+        ("base_link", "tool0")
+    );
+    assert!(!picker.eye.tf);
+    assert_eq!(picker.eye.topic, "/aruco/pose");
+    harness.get_by_label("Read and calibrate").click();
+    bag_settled(&mut harness);
+    settle(&mut harness);
+    let app = harness.state();
+    assert!(app.bag_picker.is_none());
+    assert!(app.error().is_none(), "{:?}", app.error());
+    assert_eq!(app.loaded.hand().stream.poses.len(), 60);
+    assert_eq!(app.loaded.hand().name, "robot_mcap (tf base_link → tool0)");
+    assert_eq!(app.loaded.eye().name, "robot_mcap (topic /aruco/pose)");
+    let units = app.loaded.recording().unwrap().units;
+    assert_eq!(
+        (units.length, units.source),
+        (Some("m"), handeye::recording::UnitSource::Given)
+    );
+    let truth: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(bag.with_file_name("source/truth.json")).unwrap(),
+    )
+    .unwrap();
+    let x = app.current().unwrap().x.to_homogeneous();
+    for r in 0..3 {
+        for c in 0..4 {
+            let mut want = truth["gripper_from_camera"]["matrix"][r][c]
+                .as_f64()
+                .unwrap();
+            if c == 3 {
+                want /= 1000.0;
+            }
+            assert!((x[(r, c)] - want).abs() < 1e-9, "({r}, {c})");
+        }
+    }
+    // Untyped frame names are the bag's.
+    let dir = tempfile::tempdir().unwrap();
+    let tf = dir.path().join("tf.sh");
+    harness
+        .state_mut()
+        .export_for(handeye::export::Format::Ros2Static, &tf);
+    let command = std::fs::read_to_string(&tf).unwrap();
+    assert!(
+        command.contains("--frame-id tool0 --child-frame-id camera_optical_frame"),
+        "{command}"
+    );
+    // A session keeps the bag's streams and reads them again.
+    let session = dir.path().join("bag.session.json");
+    harness.state_mut().save_session(&session);
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&session).unwrap()).unwrap();
+    assert_eq!(
+        saved["reading"]["bag"]["eye"]["topic"], "/aruco/pose",
+        "{saved}"
+    );
+    let mut reopened = super::tests::harness();
+    settle(&mut reopened);
+    reopened.state_mut().open_session(&session);
+    bag_settled(&mut reopened);
+    settle(&mut reopened);
+    let app = reopened.state();
+    assert!(app.error().is_none(), "{:?}", app.error());
+    assert_eq!(app.loaded.eye().name, "robot_mcap (topic /aruco/pose)");
+    let again = app.current().unwrap().x.to_homogeneous();
+    assert!((again - x).abs().max() < 1e-12);
+}

@@ -19,7 +19,12 @@ pub(crate) fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
     egui::Panel::top("menu").show(ui, |ui| {
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
-                for command in [Command::OpenHand, Command::OpenEye, Command::OpenTruth] {
+                for command in [
+                    Command::OpenHand,
+                    Command::OpenEye,
+                    Command::OpenTruth,
+                    Command::OpenBag,
+                ] {
                     if item(ui, command, true) {
                         chosen = Some(command);
                     }
@@ -78,9 +83,12 @@ pub(crate) fn menu_ui(app: &mut HandeyeApp, ui: &mut Ui) {
                     button.config(config).ui(ui, |ui| {
                         // Room for the frame names beside their labels.
                         ui.set_min_width(300.0);
-                        let default = handeye::export::FrameNames::default_for(
-                            app.settings.config.conventions.setup,
-                        );
+                        let conventions = app
+                            .results
+                            .request()
+                            .as_ref()
+                            .map_or(app.settings.config.conventions, |(_, c)| c.conventions);
+                        let default = app.frame_defaults(&conventions);
                         let frames = &mut app.settings.robot_frames;
                         egui::Grid::new("robot frames").show(ui, |ui| {
                             for (label, typed, hint) in [

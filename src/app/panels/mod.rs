@@ -63,6 +63,7 @@ pub fn ui(app: &mut HandeyeApp, ui: &mut Ui) {
     }
     let ctx = ui.ctx().clone();
     super::prompt::prompt_ui(app, &ctx);
+    super::bag::bag_ui(app, &ctx);
     super::help::help_ui(app, &ctx);
     egui::CentralPanel::default().show(ui, |ui| {
         ui.horizontal(|ui| {

@@ -16,7 +16,16 @@ use serde::Serialize;
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-const SECONDS: f64 = 37.0;
+/// Seconds recorded: 37 (1 GB) under `cargo bench`; 1 when `cargo test --all-targets` runs
+/// the bench once as a test (criterion's test mode, without `--bench`), so that a test run
+/// does not write gigabytes.
+fn seconds() -> f64 {
+    if std::env::args().any(|a| a == "--bench") {
+        37.0
+    } else {
+        1.0
+    }
+}
 const IMAGE_BYTES: usize = 640 * 480 * 3;
 
 #[derive(Serialize)]
@@ -120,7 +129,7 @@ fn messages() -> impl Iterator<Item = (usize, u64, Vec<u8>)> {
     let start = 1_700_000_000.0;
     let mut noise = 0x2545_f491_4f6c_dd1du64;
     let mut image = vec![0u8; IMAGE_BYTES];
-    let tf = (0..(SECONDS * 100.0) as usize).map(move |k| {
+    let tf = (0..(seconds() * 100.0) as usize).map(move |k| {
         let t = start + k as f64 * 0.01;
         let message = TfMessage {
             transforms: vec![
@@ -148,7 +157,7 @@ fn messages() -> impl Iterator<Item = (usize, u64, Vec<u8>)> {
         };
         (t, 1usize, cdr(&message))
     });
-    let camera = (0..(SECONDS * 30.0) as usize).flat_map(move |k| {
+    let camera = (0..(seconds() * 30.0) as usize).flat_map(move |k| {
         let t = start + k as f64 / 30.0;
         let pose = PoseStamped {
             header: header(t, "camera_optical_frame"),
@@ -301,11 +310,9 @@ fn read(c: &mut Criterion) {
         child: "tool0".into(),
     };
     let eye = Source::Topic("/aruco/pose".into());
-    for (name, write) in [
-        ("robot_1gb.mcap", write_mcap as fn(&Path)),
-        ("robot_1gb.db3", write_sqlite),
-    ] {
-        let path = bag(name, write);
+    for (storage, write) in [("mcap", write_mcap as fn(&Path)), ("db3", write_sqlite)] {
+        let name = format!("robot_{}s.{storage}", seconds());
+        let path = bag(&name, write);
         let bag = Bag::open(&path).unwrap();
         let messages = bag.info(&mut |_, _| {}).unwrap().messages();
         // Messages walked per second (every message of the bag, the images skipped).
@@ -313,7 +320,7 @@ fn read(c: &mut Criterion) {
         group.bench_function(format!("read tf and a pose topic, {name}"), |b| {
             b.iter(|| {
                 let read = bag.read(&hand, &eye, &mut |_, _| {}).unwrap();
-                assert_eq!(read.eye.poses.len(), (SECONDS * 30.0) as usize);
+                assert_eq!(read.eye.poses.len(), (seconds() * 30.0) as usize);
                 read
             })
         });

@@ -4,6 +4,8 @@
 //! in metres, declared (ROS's unit), then paired once.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
 
 use egui::{Color32, RichText};
@@ -90,12 +92,19 @@ pub struct BagPicker {
     pub problem: Option<String>,
     /// The streams a session named: chosen, and read as soon as the listing is in.
     preset: Option<BagSources>,
+    /// How far the thread has read, in thousandths (a large bag takes seconds).
+    progress: Arc<AtomicU64>,
 }
 
 impl BagPicker {
     /// Whether the picker waits for a thread.
     pub fn busy(&self) -> bool {
         !matches!(self.state, State::Ready(..))
+    }
+
+    /// How far the running thread has read, 0 to 1.
+    pub fn done(&self) -> f32 {
+        self.progress.load(Ordering::Relaxed) as f32 / 1000.0
     }
 
     /// The bag's listing, once read.
@@ -125,8 +134,12 @@ impl HandeyeApp {
         };
         let (tx, rx) = channel();
         let waker = self.waker();
+        let progress = Arc::new(AtomicU64::new(0));
+        let done = progress.clone();
         std::thread::spawn(move || {
-            let info = bag.info(&mut |_, _| {}).map_err(|e| e.to_string());
+            let info = bag
+                .info(&mut |read, total| done.store(read * 1000 / total.max(1), Ordering::Relaxed))
+                .map_err(|e| e.to_string());
             let _ = tx.send(info.map(|info| (bag, info)));
             waker.wake();
         });
@@ -137,6 +150,7 @@ impl HandeyeApp {
             eye: Choice::default(),
             problem: None,
             preset,
+            progress,
         });
     }
 
@@ -163,10 +177,14 @@ impl HandeyeApp {
         let (tx, rx) = channel();
         let waker = self.waker();
         let reader = bag.clone();
+        picker.progress.store(0, Ordering::Relaxed);
+        let done = picker.progress.clone();
         std::thread::spawn(move || {
             let (read, sha) = std::thread::scope(|scope| {
                 let hashing = scope.spawn(|| handeye::input::sha256_of(&reader.path));
-                let read = reader.read(&sources.hand, &sources.eye, &mut |_, _| {});
+                let read = reader.read(&sources.hand, &sources.eye, &mut |read, total| {
+                    done.store(read * 1000 / total.max(1), Ordering::Relaxed)
+                });
                 (read, hashing.join())
             });
             let answer = match (read, sha) {
@@ -307,7 +325,10 @@ pub fn bag_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
             let Some(info) = picker.info().cloned() else {
                 ui.horizontal(|ui| {
                     ui.spinner();
-                    ui.label("reading its topics and tf…");
+                    ui.label(format!(
+                        "reading its topics and tf… {:.0} %",
+                        100.0 * picker.done()
+                    ));
                 });
                 return;
             };
@@ -360,7 +381,10 @@ pub fn bag_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
                 }
                 if busy {
                     ui.spinner();
-                    ui.label("reading the streams…");
+                    ui.label(format!(
+                        "reading the streams… {:.0} %",
+                        100.0 * picker.done()
+                    ));
                 }
             });
             ui.separator();

@@ -2088,6 +2088,7 @@ fn a_ros2_bag_opens_to_its_picker_and_calibrates_from_the_chosen_streams() {
     bag_settled(&mut harness);
     let picker = harness.state().bag_picker.as_ref().unwrap();
     assert_eq!(picker.info().unwrap().messages(), 421);
+    assert_eq!(picker.done(), 1.0);
     assert!(picker.hand.tf);
     assert_eq!(
         (picker.hand.parent.as_str(), picker.hand.child.as_str()),

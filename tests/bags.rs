@@ -299,6 +299,44 @@ fn what_is_no_bag_is_refused_and_a_bag_given_as_poses_is_pointed_to_bag() {
     .unwrap();
     let e = Bag::open(&compressed).unwrap_err().to_string();
     assert!(e.contains("ros2 bag decompress"), "{e}");
+    // rosbag2 itself writes the mode in capitals.
+    std::fs::write(
+        compressed.join("metadata.yaml"),
+        "rosbag2_bagfile_information:\n  compression_mode: MESSAGE\n  storage_identifier: mcap\n",
+    )
+    .unwrap();
+    let e = Bag::open(&compressed).unwrap_err().to_string();
+    assert!(e.contains("compression_mode message"), "{e}");
+    // A split bag copied in part: the file that is there is read, the missing one named.
+    let split = dir.path().join("split");
+    std::fs::create_dir(&split).unwrap();
+    std::fs::copy(
+        fixture("robot_mcap/robot_mcap.mcap"),
+        split.join("split_0.mcap"),
+    )
+    .unwrap();
+    std::fs::write(
+        split.join("metadata.yaml"),
+        "rosbag2_bagfile_information:\n  relative_file_paths:\n  - split_0.mcap\n  - \
+         split_1.mcap\n  storage_identifier: mcap\n",
+    )
+    .unwrap();
+    let info = Bag::open(&split).unwrap().info(&mut |_, _| {}).unwrap();
+    assert_eq!(info.messages(), 421);
+    assert!(
+        info.warnings
+            .iter()
+            .any(|w| w.contains("split_1.mcap, which is not there"))
+    );
+    // A FIFO named like a bag is not opened (it would block until a writer came).
+    #[cfg(unix)]
+    {
+        let fifo = dir.path().join("pipe.mcap");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            assert!(Bag::open(&fifo).is_err());
+        }
+    }
     for path in [
         fixture("robot_mcap"),
         fixture("robot_sqlite/robot_sqlite.db3"),

@@ -87,6 +87,35 @@ fn invalid(config: Config) -> String {
 
 const TUM: &str = "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n";
 
+/// An MCAP file of `count` PoseStamped messages on `/pose`, of the type name and encoding
+/// given, CDR little endian as ROS 2 writes them.
+fn write_mcap(path: &Path, type_name: &str, encoding: &str, count: u32) {
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut writer = mcap::Writer::new(file).unwrap();
+    let schema = writer.add_schema(type_name, "ros2msg", b"").unwrap();
+    let channel = writer
+        .add_channel(schema, "/pose", encoding, &Default::default())
+        .unwrap();
+    for k in 0..count {
+        let mut data = vec![0u8, 1, 0, 0];
+        data.extend((1_700_000_000 + k as i32).to_le_bytes());
+        data.extend(0u32.to_le_bytes());
+        data.extend(4u32.to_le_bytes());
+        data.extend(b"cam\0");
+        for v in [0.1 * k as f64, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0] {
+            data.extend(v.to_le_bytes());
+        }
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: k,
+            log_time: u64::from(k),
+            publish_time: u64::from(k),
+        };
+        writer.write_to_known_channel(&header, &data).unwrap();
+    }
+    writer.finish().unwrap();
+}
+
 /// Provokes one error in a scratch directory and returns its message.
 type Case = Box<dyn Fn(&Path) -> String>;
 
@@ -1083,6 +1112,152 @@ fn cases() -> BTreeMap<&'static str, Case> {
                 .to_string()
         }),
     );
+    // ROS 2 bags (tests/fixtures/bags, written by rosbags).
+    let bags = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bags");
+    let mcap = bags.join("robot_mcap");
+    let tf = |parent: &str, child: &str| handeye::bag::Source::Tf {
+        parent: parent.into(),
+        child: child.into(),
+    };
+    let topic = |name: &str| handeye::bag::Source::Topic(name.into());
+    let read = {
+        let mcap = mcap.clone();
+        move |hand: handeye::bag::Source, eye: handeye::bag::Source| {
+            handeye::bag::Bag::open(&mcap)
+                .unwrap()
+                .read(&hand, &eye, &mut |_, _| {})
+                .unwrap_err()
+                .to_string()
+        }
+    };
+    add(
+        "bag/not-a-bag",
+        Box::new(|d| {
+            let path = d.join("poses.mcap");
+            std::fs::write(&path, TUM).unwrap();
+            handeye::bag::Bag::open(&path).unwrap_err().to_string()
+        }),
+    );
+    add(
+        "bag/empty-folder",
+        Box::new(|d| handeye::bag::Bag::open(d).unwrap_err().to_string()),
+    );
+    add(
+        "bag/compressed",
+        Box::new(|d| {
+            std::fs::write(
+                d.join("metadata.yaml"),
+                "rosbag2_bagfile_information:\n  compression_mode: FILE\n",
+            )
+            .unwrap();
+            handeye::bag::Bag::open(d).unwrap_err().to_string()
+        }),
+    );
+    {
+        let mcap = mcap.clone();
+        add(
+            "bag/given-as-poses",
+            Box::new(move |_| {
+                handeye::input::InputText::read(&mcap)
+                    .unwrap_err()
+                    .to_string()
+            }),
+        );
+    }
+    {
+        let mcap = mcap.clone();
+        add(
+            "bag/no-stream",
+            Box::new(move |d| {
+                let mcap = mcap.to_str().unwrap();
+                cli(
+                    &["calibrate", "--bag", mcap, "--hand-tf", "base_link:tool0"],
+                    d,
+                )
+            }),
+        );
+    }
+    // Streams the fixture cannot give, each with what it has.
+    for (id, hand, eye) in [
+        (
+            "bag/no-frame",
+            tf("base_link", "tool9"),
+            topic("/aruco/pose"),
+        ),
+        (
+            "bag/separate-trees",
+            tf("base_link", "target"),
+            topic("/aruco/pose"),
+        ),
+        (
+            "bag/static-chain",
+            tf("world", "base_link"),
+            topic("/aruco/pose"),
+        ),
+        ("bag/no-topic", tf("base_link", "tool0"), topic("/nope")),
+        (
+            "bag/not-a-pose",
+            tf("base_link", "tool0"),
+            topic("/camera/image"),
+        ),
+        ("bag/tf-as-topic", tf("base_link", "tool0"), topic("/tf")),
+    ] {
+        let read = read.clone();
+        add(id, Box::new(move |_| read(hand.clone(), eye.clone())));
+    }
+    add(
+        "bag/two-parents",
+        Box::new(|_| {
+            let mut tree = handeye::bag::tf::TfTree::default();
+            let pose = Isometry3::identity();
+            tree.add("base", "tool0", 0.0, pose, false).unwrap();
+            tree.add("odom", "tool0", 0.1, pose, false).unwrap();
+            tree.lookup("base", "tool0").unwrap_err()
+        }),
+    );
+    add(
+        "bag/too-many-frames",
+        Box::new(|_| {
+            let mut tree = handeye::bag::tf::TfTree::default();
+            let pose = Isometry3::identity();
+            (0..=handeye::bag::tf::MAX_TF_FRAMES)
+                .find_map(|k| tree.add("base", &format!("f{k}"), 0.0, pose, true).err())
+                .unwrap()
+        }),
+    );
+    add(
+        "bag/too-many-transforms",
+        Box::new(|_| {
+            let mut tree = handeye::bag::tf::TfTree::default();
+            let pose = Isometry3::identity();
+            (0..=handeye::bag::tf::MAX_TF_SAMPLES)
+                .find_map(|k| tree.add("base", "tool0", k as f64, pose, false).err())
+                .unwrap()
+        }),
+    );
+    // Small MCAP files of /pose: two poses, and five in ROS 1's encoding.
+    for (id, type_name, encoding, count) in [
+        (
+            "bag/too-few-poses",
+            "geometry_msgs/msg/PoseStamped",
+            "cdr",
+            2,
+        ),
+        ("bag/not-cdr", "geometry_msgs/PoseStamped", "ros1", 5),
+    ] {
+        add(
+            id,
+            Box::new(move |d| {
+                let path = d.join("poses.mcap");
+                write_mcap(&path, type_name, encoding, count);
+                handeye::bag::Bag::open(&path)
+                    .unwrap()
+                    .read(&topic("/pose"), &topic("/pose"), &mut |_, _| {})
+                    .unwrap_err()
+                    .to_string()
+            }),
+        );
+    }
     add(
         "cli/usage",
         Box::new(|d| cli(&["calibrate", "--hand", "h", "--eye", "e", "--bogus"], d)),

@@ -125,7 +125,7 @@ impl TopicInfo {
 
     /// Whether handeye reads poses from it (as a stream or as tf).
     pub fn kind(&self) -> Option<Kind> {
-        Kind::of(&self.topic.type_name)
+        Kind::of(&self.topic.type_name).filter(|_| is_cdr(&self.topic))
     }
 }
 
@@ -231,6 +231,8 @@ pub struct Bag {
     pub storage: Storage,
     /// Its files, in order (a split recording has several).
     pub files: Vec<PathBuf>,
+    /// Files its metadata lists that are not there.
+    pub missing: Vec<PathBuf>,
 }
 
 /// Most messages of one pose topic (the text readers' limit on poses).
@@ -276,24 +278,34 @@ impl Bag {
                 path: path.to_path_buf(),
                 storage,
                 files: vec![path.to_path_buf()],
+                missing: Vec::new(),
             });
         }
         let metadata = read_metadata(path);
-        if let Some(text) = &metadata {
-            for mode in ["compression_mode: file", "compression_mode: message"] {
-                if text.contains(mode) {
-                    return Err(error(format!(
-                        "was recorded compressed by rosbag2 (`{mode}`): handeye reads MCAP's own \
-                         chunk compression but not rosbag2's; decompress it with `ros2 bag \
-                         decompress` (or record with `--storage-preset-profile zstd_fast`)"
-                    )));
-                }
-            }
+        // rosbag2 writes the mode in either case (`FILE`, `file`); only its own key counts.
+        let mode = metadata.as_deref().and_then(|text| {
+            text.lines()
+                .filter_map(|l| l.trim().strip_prefix("compression_mode:"))
+                .map(|v| {
+                    v.trim()
+                        .trim_matches(|c| c == '"' || c == '\'')
+                        .to_ascii_lowercase()
+                })
+                .find(|v| v == "file" || v == "message")
+        });
+        if let Some(mode) = mode {
+            return Err(error(format!(
+                "was recorded compressed by rosbag2 (compression_mode {mode}): handeye reads \
+                 MCAP's own chunk compression but not rosbag2's; decompress it with `ros2 bag \
+                 decompress` (or record with `--storage-preset-profile zstd_fast`)"
+            )));
         }
-        let mut files = metadata
+        let listed = metadata
             .as_deref()
             .map(|text| listed_files(text, path))
             .unwrap_or_default();
+        let (mut files, missing): (Vec<PathBuf>, Vec<PathBuf>) =
+            listed.into_iter().partition(|p| p.is_file());
         if files.is_empty() {
             let mut found: Vec<PathBuf> = std::fs::read_dir(path)
                 .map_err(|source| Error::Io {
@@ -326,7 +338,24 @@ impl Bag {
             path: path.to_path_buf(),
             storage,
             files,
+            missing,
         })
+    }
+
+    /// What the user should know before anything is read: files the metadata lists that are
+    /// not there (a split recording copied in part).
+    fn notes(&self) -> Vec<String> {
+        self.missing
+            .iter()
+            .map(|f| {
+                format!(
+                    "{}: its metadata.yaml lists {}, which is not there: the bag is read without \
+                     it",
+                    self.path.display(),
+                    f.display()
+                )
+            })
+            .collect()
     }
 
     /// The total size of the bag's files.
@@ -345,8 +374,10 @@ impl Bag {
         let walk = storage::walk(
             self.storage,
             &self.files,
-            &mut |topic| Kind::of(&topic.type_name) == Some(Kind::TfMessage),
-            &mut |topic, _, data| self.add_tf(&mut tree, topic, 0, data, &mut bad),
+            &mut |topic| is_cdr(topic) && Kind::of(&topic.type_name) == Some(Kind::TfMessage),
+            &mut |topic, receive_ns, data| {
+                self.add_tf(&mut tree, topic, receive_ns, data, &mut bad)
+            },
             progress,
         )?;
         tree.finish();
@@ -371,7 +402,8 @@ impl Bag {
                 rate_hz,
             })
             .collect();
-        let mut warnings = walk.damage;
+        let mut warnings = self.notes();
+        warnings.extend(walk.damage);
         warnings.extend(bad.warnings());
         Ok(BagInfo {
             storage: self.storage,
@@ -443,13 +475,13 @@ impl Bag {
         let mut hand_samples = TopicSamples::default();
         let mut eye_samples = TopicSamples::default();
         let mut seen_tf = false;
-        let mut kinds: Vec<(String, String)> = Vec::new();
+        let mut kinds: Vec<Topic> = Vec::new();
         let walk = storage::walk(
             self.storage,
             &self.files,
             &mut |topic| {
-                kinds.push((topic.name.clone(), topic.type_name.clone()));
-                let kind = Kind::of(&topic.type_name);
+                kinds.push(topic.clone());
+                let kind = Kind::of(&topic.type_name).filter(|_| is_cdr(topic));
                 let is_tf = kind == Some(Kind::TfMessage);
                 seen_tf |= is_tf;
                 let named = Some(&topic.name) == hand_topic.as_ref()
@@ -495,7 +527,8 @@ impl Bag {
             ));
         }
         let repeated_tf = tree.finish();
-        let mut warnings = walk.damage;
+        let mut warnings = self.notes();
+        warnings.extend(walk.damage);
         warnings.extend(bad.warnings());
         if repeated_tf > 0 {
             warnings.push(format!(
@@ -521,13 +554,27 @@ impl Bag {
                 }
                 Source::Topic(_) => {
                     let frames = samples.frames.clone();
-                    (samples.poses, frames, Vec::new())
+                    let mut notes = Vec::new();
+                    if samples.other_frames > 0 {
+                        notes.push(format!(
+                            "{}: {} messages are in another frame than the first's `{}`: one \
+                             stream must be the poses of one frame in one other; name the topic \
+                             of one camera or tracker",
+                            source.describe(),
+                            samples.other_frames,
+                            samples.frames.0
+                        ));
+                    }
+                    (samples.poses, frames, notes)
                 }
             };
+            // Said with the hand stream once; an error of either stream says them too, as they
+            // often are its reason.
+            let context = warnings.clone();
             if name == "hand" {
                 notes.append(&mut warnings);
             }
-            streams.push((self.stream(name, source, poses, notes)?, frames));
+            streams.push((self.stream(name, source, poses, notes, &context)?, frames));
         }
         let mut streams = streams.into_iter();
         let (Some((hand, (hand_parent, hand_child))), Some((eye, (eye_parent, eye_child)))) =
@@ -554,6 +601,7 @@ impl Bag {
         source: &Source,
         mut samples: Vec<(f64, Isometry3<f64>)>,
         mut warnings: Vec<String>,
+        context: &[String],
     ) -> Result<PoseStream> {
         samples.sort_by(|a, b| a.0.total_cmp(&b.0));
         let before = samples.len();
@@ -569,9 +617,15 @@ impl Bag {
             return Err(Error::Bag {
                 path: self.path.clone(),
                 message: format!(
-                    "the {role} stream ({}) has {} poses; hand-eye calibration needs at least 3",
+                    "the {role} stream ({}) has {} poses; hand-eye calibration needs at least \
+                     3{}",
                     source.describe(),
-                    samples.len()
+                    samples.len(),
+                    context
+                        .iter()
+                        .chain(&warnings)
+                        .map(|w| format!("; {w}"))
+                        .collect::<String>()
                 ),
             });
         }
@@ -595,38 +649,57 @@ fn frame(name: &str) -> &str {
 }
 
 /// Refuses a topic that the bag does not have or whose messages are no poses.
-fn check_topic(
-    wanted: &str,
-    role: &str,
-    topics: &[(String, String)],
-) -> std::result::Result<(), String> {
+fn check_topic(wanted: &str, role: &str, topics: &[Topic]) -> std::result::Result<(), String> {
     let poses: Vec<String> = topics
         .iter()
-        .filter(|(_, t)| Kind::of(t).is_some_and(|k| k != Kind::TfMessage))
-        .map(|(n, t)| format!("{n} ({t})"))
+        .filter(|t| is_cdr(t) && Kind::of(&t.type_name).is_some_and(|k| k != Kind::TfMessage))
+        .map(|t| format!("{} ({})", t.name, t.type_name))
         .collect();
     let listed = if poses.is_empty() {
         "it has no topic of poses".to_string()
     } else {
         format!("its topics of poses are {}", poses.join(", "))
     };
-    match topics.iter().find(|(n, _)| n == wanted) {
-        None => Err(format!(
+    let Some(topic) = topics.iter().find(|t| t.name == wanted) else {
+        return Err(format!(
             "has no topic `{wanted}` for the {role} poses; {listed}"
+        ));
+    };
+    let kind = Kind::of(&topic.type_name);
+    if topic.type_name.is_empty() {
+        return Err(format!(
+            "the topic `{wanted}` has no message type (its schema is missing): the bag is \
+             damaged or not made by rosbag2; {listed}"
+        ));
+    }
+    if !is_cdr(topic) {
+        return Err(format!(
+            "the topic `{wanted}` is encoded as `{}`, not CDR: handeye reads ROS 2 bags \
+             (convert a ROS 1 bag with `rosbags-convert`)",
+            topic.encoding
+        ));
+    }
+    match kind {
+        Some(Kind::TfMessage) => Err(format!(
+            "`{wanted}` is tf ({}): name two of its frames with --{role}-tf PARENT:CHILD \
+             instead",
+            topic.type_name
         )),
-        Some((_, t)) if Kind::of(t) == Some(Kind::TfMessage) => Err(format!(
-            "`{wanted}` is tf ({t}): name two of its frames with --{role}-tf PARENT:CHILD \
-             instead"
-        )),
-        Some((_, t)) if Kind::of(t).is_none() => {
+        None => {
             let names: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
             Err(format!(
-                "the topic `{wanted}` holds {t}, which is no pose; handeye reads {}; {listed}",
+                "the topic `{wanted}` holds {}, which is no pose; handeye reads {}; {listed}",
+                topic.type_name,
                 names.join(", ")
             ))
         }
         Some(_) => Ok(()),
     }
+}
+
+/// Whether a topic's messages are CDR, as every ROS 2 bag's are.
+fn is_cdr(topic: &Topic) -> bool {
+    topic.encoding.eq_ignore_ascii_case("cdr")
 }
 
 /// The poses of one topic as they are read.
@@ -635,6 +708,8 @@ struct TopicSamples {
     poses: Vec<(f64, Isometry3<f64>)>,
     /// The parent and child frame of the first message.
     frames: (String, String),
+    /// Messages whose parent frame is not the first message's.
+    other_frames: usize,
 }
 
 impl TopicSamples {
@@ -665,6 +740,8 @@ impl TopicSamples {
                 Ok(pose) => {
                     if self.poses.is_empty() {
                         self.frames = (frame(&s.parent).to_string(), frame(&s.child).to_string());
+                    } else if frame(&s.parent) != self.frames.0 {
+                        self.other_frames += 1;
                     }
                     let stamp = if s.unstamped {
                         bad.unstamped(&topic.name);
@@ -719,6 +796,10 @@ impl BadMessages {
 
 /// A rosbag2 folder's `metadata.yaml` (at most 1 MiB: it lists topics and files), if any.
 fn read_metadata(folder: &Path) -> Option<String> {
+    // Only a regular file is opened: a FIFO would block until a writer comes.
+    if !std::fs::metadata(folder.join("metadata.yaml")).is_ok_and(|m| m.is_file()) {
+        return None;
+    }
     let bytes =
         crate::pose::read_bounded_to(&folder.join("metadata.yaml"), 1 << 20, "metadata").ok()?;
     String::from_utf8(bytes).ok()
@@ -738,7 +819,6 @@ fn listed_files(metadata: &str, folder: &Path) -> Vec<PathBuf> {
         // Names only: a path out of the folder is not the bag's.
         .filter(|p| !p.contains('/') && !p.contains('\\') && *p != ".." && *p != ".")
         .map(|p| folder.join(p))
-        .filter(|p| p.is_file())
         .collect()
 }
 
@@ -746,56 +826,202 @@ impl BagInfo {
     /// A likely hand and eye source, for the example `bag info` prints and the window's first
     /// choice: the hand the longest moving chain of the largest tf tree (root to leaf), the
     /// eye the first topic of poses, else a moving leaf pair off the hand's chain.
-    pub fn suggest(&self) -> (Option<Source>, Option<Source>) {
-        let parent_of = |child: &str| self.pairs.iter().find(|p| p.child == child);
-        let is_parent = |frame: &str| self.pairs.iter().any(|p| p.parent == frame);
-        // Each leaf's chain up to its root, with whether any edge on it moves.
-        let mut chains: Vec<(Vec<&str>, bool)> = Vec::new();
-        for leaf in self.pairs.iter().filter(|p| !is_parent(&p.child)) {
-            let mut chain = vec![leaf.child.as_str()];
-            let mut moving = false;
-            while let Some(edge) = chain.last().and_then(|f| parent_of(f)) {
-                if chain.contains(&edge.parent.as_str()) || chain.len() > self.pairs.len() {
+    pub fn suggest<'a>(&'a self) -> (Option<Source>, Option<Source>) {
+        use std::collections::{HashMap, HashSet};
+        let parent_of: HashMap<&str, &FramePair> =
+            self.pairs.iter().map(|p| (p.child.as_str(), p)).collect();
+        let parents: HashSet<&str> = self.pairs.iter().map(|p| p.parent.as_str()).collect();
+        // Each frame's depth below its root and whether an edge above it moves, walked once
+        // per frame (memoised), so a tree of thousands of frames costs their number.
+        let mut memo: HashMap<&str, (usize, bool)> = HashMap::new();
+        for start in parent_of.keys() {
+            let mut path: Vec<&str> = Vec::new();
+            let mut seen: HashSet<&str> = HashSet::new();
+            let mut at = *start;
+            let base = loop {
+                if let Some(known) = memo.get(at) {
+                    break *known;
+                }
+                let Some(edge) = parent_of.get(at).filter(|_| seen.insert(at)) else {
+                    break (0, false);
+                };
+                path.push(at);
+                at = edge.parent.as_str();
+            };
+            let (mut depth, mut moving) = base;
+            for frame in path.into_iter().rev() {
+                depth += 1;
+                moving |= parent_of.get(frame).is_some_and(|e| !e.is_static);
+                memo.insert(frame, (depth, moving));
+            }
+        }
+        let leaf = memo
+            .iter()
+            .filter(|(frame, (_, moving))| *moving && !parents.contains(*frame))
+            .max_by(|a, b| a.1.0.cmp(&b.1.0).then_with(|| b.0.cmp(a.0)))
+            .map(|(frame, _)| *frame);
+        // The leaf's chain up to the root.
+        let hand_chain: Option<Vec<&str>> = leaf.map(|leaf| {
+            let mut chain = vec![leaf];
+            let mut seen: HashSet<&str> = [leaf].into();
+            while let Some(edge) = chain.last().and_then(|f| parent_of.get(f)) {
+                if !seen.insert(edge.parent.as_str()) {
                     break;
                 }
-                moving |= !edge.is_static;
                 chain.push(&edge.parent);
             }
-            chains.push((chain, moving));
-        }
-        let hand_chain = chains
-            .iter()
-            .filter(|(_, moving)| *moving)
-            .max_by_key(|(chain, _)| chain.len());
+            chain
+        });
+        let is_parent = |frame: &str| parents.contains(frame);
         // The chain's top is where its motion starts: static edges above it (a world frame
         // over the robot's base) are left off.
-        let hand = hand_chain.and_then(|(chain, _)| {
+        let hand = hand_chain.as_ref().and_then(|chain| {
             let top = chain
                 .iter()
                 .zip(chain.iter().skip(1))
                 .rev()
-                .find(|(child, _)| parent_of(child).is_some_and(|e| !e.is_static))
+                .find(|(child, _)| parent_of.get(*child).is_some_and(|e| !e.is_static))
                 .map(|(_, parent)| *parent)?;
             Some(Source::Tf {
                 parent: top.to_string(),
                 child: chain.first()?.to_string(),
             })
         });
-        let on_hand = |frame: &str| hand_chain.is_some_and(|(c, _)| c.contains(&frame));
+        let on_chain: HashSet<&str> = hand_chain.iter().flatten().copied().collect();
+        let on_hand = |frame: &str| on_chain.contains(frame);
         let eye = self
             .topics
             .iter()
             .find(|t| t.messages > 0 && t.kind().is_some_and(|k| k != Kind::TfMessage))
             .map(|t| Source::Topic(t.topic.name.clone()))
             .or_else(|| {
-                self.pairs
-                    .iter()
-                    .find(|p| !p.is_static && !is_parent(&p.child) && !on_hand(&p.child))
+                // A moving leaf pair in another tree than the hand's (the marker detector's
+                // camera → pattern), else any moving leaf pair off the hand's chain.
+                let root_of = |frame: &'a str| -> &'a str {
+                    let mut at = frame;
+                    let mut seen: HashSet<&str> = [frame].into();
+                    while let Some(edge) = parent_of.get(at) {
+                        if !seen.insert(edge.parent.as_str()) {
+                            break;
+                        }
+                        at = &edge.parent;
+                    }
+                    at
+                };
+                let leaves = || {
+                    self.pairs
+                        .iter()
+                        .filter(|p| !p.is_static && !is_parent(&p.child) && !on_hand(&p.child))
+                };
+                leaves()
+                    .find(|p| !on_hand(root_of(&p.parent)))
+                    .or_else(|| leaves().next())
                     .map(|p| Source::Tf {
                         parent: p.parent.clone(),
                         child: p.child.clone(),
                     })
             });
+        // A name no bag stream may have (control characters) is not suggested.
+        let fits = |s: &Source| {
+            BagSources {
+                hand: s.clone(),
+                eye: s.clone(),
+            }
+            .validate()
+            .is_ok()
+        };
+        let (hand, eye) = (hand.filter(fits), eye.filter(fits));
         (hand, eye)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn topic(name: &str, type_name: &str, encoding: &str) -> Topic {
+        Topic {
+            name: name.into(),
+            type_name: type_name.into(),
+            encoding: encoding.into(),
+        }
+    }
+
+    #[test]
+    fn a_topic_of_another_encoding_or_without_a_type_is_named_as_such() {
+        let topics = [
+            topic("/pose", "geometry_msgs/PoseStamped", "ros1"),
+            topic("/bare", "", "cdr"),
+            topic("/aruco/pose", "geometry_msgs/msg/PoseStamped", "cdr"),
+        ];
+        let e = check_topic("/pose", "eye", &topics).unwrap_err();
+        assert!(e.contains("encoded as `ros1`, not CDR"), "{e}");
+        let e = check_topic("/bare", "eye", &topics).unwrap_err();
+        assert!(e.contains("no message type"), "{e}");
+        assert!(check_topic("/aruco/pose", "eye", &topics).is_ok());
+        // Only the CDR topic is offered.
+        let e = check_topic("/nope", "eye", &topics).unwrap_err();
+        assert!(e.ends_with("its topics of poses are /aruco/pose (geometry_msgs/msg/PoseStamped)"));
+    }
+
+    fn pair(parent: &str, child: &str, is_static: bool) -> FramePair {
+        FramePair {
+            parent: parent.into(),
+            child: child.into(),
+            count: if is_static { 1 } else { 100 },
+            is_static,
+            rate_hz: (!is_static).then_some(100.0),
+        }
+    }
+
+    #[test]
+    fn the_suggestion_is_the_longest_moving_chain_below_its_static_top() {
+        // world -static-> base -> link_1 -> … -> link_5000 -static-> tool, and a camera tree.
+        let mut pairs = vec![pair("world", "base", true), pair("base", "link_1", false)];
+        for k in 1..5000 {
+            pairs.push(pair(
+                &format!("link_{k}"),
+                &format!("link_{}", k + 1),
+                false,
+            ));
+        }
+        pairs.push(pair("link_5000", "tool", true));
+        pairs.push(pair("base", "short", false));
+        pairs.push(pair("camera", "tag", false));
+        let info = BagInfo {
+            storage: Storage::Mcap,
+            files: Vec::new(),
+            bytes: 0,
+            topics: Vec::new(),
+            pairs,
+            warnings: Vec::new(),
+        };
+        let (hand, eye) = info.suggest();
+        assert_eq!(
+            hand,
+            Some(Source::Tf {
+                parent: "base".into(),
+                child: "tool".into()
+            })
+        );
+        assert_eq!(
+            eye,
+            Some(Source::Tf {
+                parent: "camera".into(),
+                child: "tag".into()
+            })
+        );
+    }
+
+    #[test]
+    fn a_frame_under_two_parents_is_named_among_the_frames() {
+        let mut tree = tf::TfTree::default();
+        tree.add("base", "tool0", 0.0, Isometry3::identity(), false)
+            .unwrap();
+        tree.add("odom", "tool0", 0.1, Isometry3::identity(), false)
+            .unwrap();
+        assert!(tree.frames().contains("odom"));
+        let e = tree.lookup("odom", "tool0").unwrap_err();
+        assert!(e.contains("two parents"), "{e}");
     }
 }

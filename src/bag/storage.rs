@@ -40,6 +40,10 @@ impl Storage {
 
     /// The storage of a file, from its first bytes.
     pub fn of_file(path: &Path) -> Option<Storage> {
+        // Only a regular file is opened: a FIFO would block until a writer comes.
+        if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+            return None;
+        }
         let mut start = [0u8; 16];
         let mut file = std::fs::File::open(path).ok()?;
         let mut read = 0;
@@ -99,9 +103,13 @@ pub struct Walk {
 /// What a walk hands each wanted message to: its topic, receive time (ns) and bytes.
 pub type Visit<'a> = dyn FnMut(&Topic, u64, &[u8]) -> Result<()> + 'a;
 
-/// The longest MCAP record read (a chunk or a message): a chunk of rosbag2 is under 1 MiB
-/// unless told otherwise, and a 4K image is 25 MiB.
-pub const MAX_RECORD_BYTES: usize = 512 << 20;
+/// The longest MCAP record read (a chunk or a message, decompressed): a chunk of rosbag2 is
+/// under 1 MiB unless told otherwise, and a 4K image is 25 MiB. It also bounds what a small
+/// compressed chunk may unfold into.
+pub const MAX_RECORD_BYTES: usize = 128 << 20;
+
+/// Most topics in a bag: a robot's recording has tens to hundreds.
+pub const MAX_TOPICS: usize = 10_000;
 
 /// Walks the files of a bag in order. `want` says once per topic whether its messages are
 /// needed; `visit` gets each such message with its receive time in nanoseconds; `progress`
@@ -119,6 +127,16 @@ pub fn walk(
             Storage::Mcap => walk_mcap(file, want, visit, progress)?,
             Storage::Sqlite => walk_sqlite(file, want, visit, progress)?,
         };
+        if one.topics.len() > MAX_TOPICS {
+            return Err(bag_error(
+                file,
+                format!(
+                    "declares {} topics, more than the {MAX_TOPICS} handeye reads: no robot's \
+                     recording has that many",
+                    one.topics.len()
+                ),
+            ));
+        }
         // Topics of split bags repeat in every file: their counts add up.
         for (topic, count) in one.topics {
             match walk.topics.iter_mut().find(|(t, _)| *t == topic) {
@@ -164,7 +182,9 @@ fn walk_mcap(
     let mut file = std::fs::File::open(path).map_err(io)?;
     let total = file.metadata().map_err(io)?.len();
     let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default().with_record_length_limit(MAX_RECORD_BYTES),
+        LinearReaderOptions::default()
+            .with_record_length_limit(MAX_RECORD_BYTES)
+            .with_validate_chunk_crcs(true),
     );
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     // Channel id → (topic, wanted, counts).
@@ -210,6 +230,15 @@ fn walk_mcap(
                         schemas.insert(header.id, header.name);
                     }
                     Record::Channel(channel) => {
+                        if channels.len() >= MAX_TOPICS {
+                            return Err(bag_error(
+                                path,
+                                format!(
+                                    "declares more than {MAX_TOPICS} topics, the most handeye \
+                                     reads: no robot's recording has that many"
+                                ),
+                            ));
+                        }
                         let topic = Topic {
                             name: channel.topic,
                             type_name: schemas.get(&channel.schema_id).cloned().unwrap_or_default(),
@@ -244,11 +273,17 @@ fn walk_mcap(
                 "{}: its index after the messages is damaged ({e}); every message was read",
                 path.display()
             )
-        } else {
+        } else if done >= total {
             format!(
                 "{}: reading stopped at byte {done} of {total} ({e}): the file ends inside a \
                  record, as a recording killed mid-write leaves it; the messages before it are \
                  used",
+                path.display()
+            )
+        } else {
+            format!(
+                "{}: reading stopped near byte {done} of {total} at a record that cannot be \
+                 read ({e}); the messages before it are used",
                 path.display()
             )
         }
@@ -301,7 +336,8 @@ fn walk_sqlite(
         }
     }
     let mut damage = Vec::new();
-    // Counts of every topic, from the index rosbag2 keeps on topic ids where it has one.
+    // Counts of every topic: one pass over the rows (rosbag2 indexes only the timestamps),
+    // which leaves the blobs in their overflow pages unread.
     {
         let mut statement = db
             .prepare(

@@ -9,9 +9,14 @@ use nalgebra::Isometry3;
 
 use crate::pose::interpolate_pose;
 
-/// Most transforms kept from a bag's tf (64 bytes each): a robot of 30 frames at 100 Hz for
-/// 20 minutes. Past it the bag is refused with this number rather than filling memory.
+/// Most transforms kept from a bag's tf (64 bytes each, up to twice that while a series
+/// grows): a robot of 30 frames at 100 Hz for 20 minutes. Past it the bag is refused with this
+/// number rather than filling memory.
 pub const MAX_TF_SAMPLES: usize = 4_000_000;
+
+/// Most frames in a bag's tf: a robot and its sensors have hundreds; beyond this the tree
+/// is no robot's, and walking it would take the time of its square.
+pub const MAX_TF_FRAMES: usize = 10_000;
 
 /// Poses by stamp, seconds.
 pub type Stamped = Vec<(f64, Isometry3<f64>)>;
@@ -52,6 +57,12 @@ impl TfTree {
                  times)"
             ));
         }
+        if !self.edges.contains_key(child) && self.edges.len() >= MAX_TF_FRAMES {
+            return Err(format!(
+                "its tf names more than {MAX_TF_FRAMES} child frames, the most handeye reads: no \
+                 robot has that many; check what publishes to /tf"
+            ));
+        }
         let edge = self.edges.entry(child.to_string()).or_default();
         if edge.parent.is_empty() {
             edge.parent = parent.to_string();
@@ -87,6 +98,7 @@ impl TfTree {
         for (child, edge) in &self.edges {
             frames.insert(child.as_str());
             frames.insert(edge.parent.as_str());
+            frames.extend(edge.other_parents.iter().map(String::as_str));
         }
         frames
     }
@@ -95,9 +107,10 @@ impl TfTree {
     /// frame itself first (a cycle, which tf2 refuses too, ends the chain).
     fn chain(&self, frame: &str) -> Vec<String> {
         let mut chain = vec![frame.to_string()];
+        let mut seen: std::collections::HashSet<&str> = [frame].into();
         let mut at = frame;
         while let Some(edge) = self.edges.get(at) {
-            if chain.contains(&edge.parent) || chain.len() > self.edges.len() {
+            if !seen.insert(edge.parent.as_str()) {
                 break;
             }
             chain.push(edge.parent.clone());
@@ -153,7 +166,20 @@ impl TfTree {
         }
         let up_target = self.chain(target);
         let up_source = self.chain(source);
-        let Some(common) = up_target.iter().find(|f| up_source.contains(f)) else {
+        // A frame under two parents makes the tree ambiguous wherever it is on the way.
+        for frame in up_target.iter().chain(&up_source) {
+            if let Some(edge) = self.edges.get(frame)
+                && let Some(other) = edge.other_parents.first()
+            {
+                return Err(format!(
+                    "the frame `{frame}` is published under two parents, `{}` and `{other}`: \
+                     tf2 would switch between them; record one tree",
+                    edge.parent
+                ));
+            }
+        }
+        let above_source: std::collections::HashSet<&String> = up_source.iter().collect();
+        let Some(common) = up_target.iter().find(|f| above_source.contains(f)) else {
             return Err(format!(
                 "`{target}` and `{source}` are in separate tf trees (rooted at `{}` and `{}`): \
                  no published transform connects them",
@@ -165,15 +191,6 @@ impl TfTree {
         // interpolated across).
         let from_target = self.edges_up(&up_target, common);
         let from_source = self.edges_up(&up_source, common);
-        for (child, edge, _) in from_target.iter().chain(&from_source) {
-            if let Some(other) = edge.other_parents.first() {
-                return Err(format!(
-                    "the frame `{child}` is published under two parents, `{}` and `{other}`: \
-                     tf2 would switch between them; record one tree",
-                    edge.parent
-                ));
-            }
-        }
         let clock = from_target
             .iter()
             .chain(&from_source)

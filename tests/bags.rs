@@ -347,3 +347,38 @@ fn what_is_no_bag_is_refused_and_a_bag_given_as_poses_is_pointed_to_bag() {
         assert!(e.contains("--bag"), "{e}");
     }
 }
+
+#[test]
+fn a_sqlite_row_that_is_no_message_is_left_out_and_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let db3 = dir.path().join("robot.db3");
+    std::fs::copy(fixture("robot_sqlite/robot_sqlite.db3"), &db3).unwrap();
+    let db = rusqlite::Connection::open(&db3).unwrap();
+    let changed = db
+        .execute(
+            "UPDATE messages SET data = 'not bytes' WHERE id = (SELECT MIN(id) FROM messages \
+             WHERE topic_id = (SELECT id FROM topics WHERE name = '/aruco/pose'))",
+            [],
+        )
+        .unwrap();
+    assert_eq!(changed, 1);
+    drop(db);
+    let read = Bag::open(&db3)
+        .unwrap()
+        .read(
+            &tf("base_link", "tool0"),
+            &topic("/aruco/pose"),
+            &mut |_, _| {},
+        )
+        .unwrap();
+    assert_eq!(read.eye.poses.len(), 59);
+    assert_stream(&read.eye, &source(Role::Eye)[1..], 1e-12);
+    assert!(
+        read.hand
+            .warnings
+            .iter()
+            .any(|w| w.contains("1 rows of the wanted topics are not a message")),
+        "{:?}",
+        read.hand.warnings
+    );
+}

@@ -304,7 +304,10 @@ fn walk_sqlite(
     let sql = |e: rusqlite::Error| {
         bag_error(
             path,
-            format!("is not a rosbag2 SQLite database ({e}): check the file, or give its folder"),
+            format!(
+                "cannot be read as a rosbag2 SQLite database ({e}): the file is damaged (a \
+                 recording killed mid-write?) or not a bag"
+            ),
         )
     };
     let db = Connection::open_with_flags(
@@ -396,6 +399,7 @@ fn walk_sqlite(
         let mut statement = db.prepare(&query).map_err(sql)?;
         let mut rows = statement.query([]).map_err(sql)?;
         let mut done = 0u64;
+        let mut unreadable = 0u64;
         loop {
             let row = match rows.next() {
                 Ok(Some(row)) => row,
@@ -410,9 +414,11 @@ fn walk_sqlite(
                 }
             };
             let (Ok(id), Ok(stamp)) = (row.get::<_, i64>(0), row.get::<_, i64>(1)) else {
+                unreadable += 1;
                 continue;
             };
             let Some(data) = row.get_ref(2).ok().and_then(|v| v.as_blob().ok()) else {
+                unreadable += 1;
                 continue;
             };
             if let Some((topic, _, _)) = topics.get(&id) {
@@ -424,6 +430,13 @@ fn walk_sqlite(
             }
         }
         progress(total, total);
+        if unreadable > 0 {
+            damage.push(format!(
+                "{}: {unreadable} rows of the wanted topics are not a message (a topic id, \
+                 timestamp or data of another type) and were left out",
+                path.display()
+            ));
+        }
     }
     Ok(Walk {
         topics: topics.into_values().map(|(t, _, c)| (t, c)).collect(),

@@ -111,12 +111,20 @@ impl TfTree {
         let mut at = frame;
         while let Some(edge) = self.edges.get(at) {
             if !seen.insert(edge.parent.as_str()) {
+                // A loop: the chain ends with the frame it came back to, which has an edge.
+                chain.push(edge.parent.clone());
                 break;
             }
             chain.push(edge.parent.clone());
             at = &edge.parent;
         }
         chain
+    }
+
+    /// The frame where a chain loops back onto itself, if it does.
+    fn loops(&self, chain: &[String]) -> Option<String> {
+        let last = chain.last()?;
+        (chain.len() > 1 && chain[..chain.len() - 1].contains(last)).then(|| last.clone())
     }
 
     /// The edges from the first frame of `chain` up to `common`, as (child, edge, the longest
@@ -166,6 +174,12 @@ impl TfTree {
         }
         let up_target = self.chain(target);
         let up_source = self.chain(source);
+        if let Some(frame) = self.loops(&up_target).or_else(|| self.loops(&up_source)) {
+            return Err(format!(
+                "the tf frames above `{target}` or `{source}` form a loop through `{frame}`: \
+                 tf2 refuses a tree with a loop; check which publisher sends it"
+            ));
+        }
         // A frame under two parents makes the tree ambiguous wherever it is on the way.
         for frame in up_target.iter().chain(&up_source) {
             if let Some(edge) = self.edges.get(frame)
@@ -353,6 +367,18 @@ mod tests {
         assert!(e.contains("separate tf trees"), "{e}");
         let e = tree.lookup("world", "base").unwrap_err();
         assert!(e.contains("static"), "{e}");
+    }
+
+    #[test]
+    fn a_loop_in_the_tree_is_refused() {
+        let mut tree = TfTree::default();
+        for (parent, child) in [("a", "b"), ("b", "c"), ("c", "a"), ("b", "tool")] {
+            tree.add(parent, child, 0.0, pose(0.1, 0.0), false).unwrap();
+            tree.add(parent, child, 1.0, pose(0.2, 0.0), false).unwrap();
+        }
+        tree.finish();
+        let e = tree.lookup("a", "tool").unwrap_err();
+        assert!(e.contains("form a loop"), "{e}");
     }
 
     #[test]

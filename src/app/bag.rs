@@ -389,6 +389,7 @@ pub fn bag_ui(app: &mut HandeyeApp, ctx: &egui::Context) {
             });
             ui.separator();
             egui::ScrollArea::both()
+                .auto_shrink([false, true])
                 .max_height(260.0)
                 .show(ui, |ui| listing_ui(ui, &info));
         });

@@ -88,14 +88,25 @@ fn invalid(config: Config) -> String {
 const TUM: &str = "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n";
 
 /// An MCAP file of `count` PoseStamped messages on `/pose`, of the type name and encoding
-/// given, CDR little endian as ROS 2 writes them.
-fn write_mcap(path: &Path, type_name: &str, encoding: &str, count: u32) {
+/// given, CDR little endian as ROS 2 writes them, and `others` further topics without
+/// messages.
+fn write_mcap(path: &Path, type_name: &str, encoding: &str, count: u32, others: usize) {
     let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
     let mut writer = mcap::Writer::new(file).unwrap();
     let schema = writer.add_schema(type_name, "ros2msg", b"").unwrap();
     let channel = writer
         .add_channel(schema, "/pose", encoding, &Default::default())
         .unwrap();
+    for k in 0..others {
+        writer
+            .add_channel(
+                schema,
+                &format!("/other_{k}"),
+                encoding,
+                &Default::default(),
+            )
+            .unwrap();
+    }
     for k in 0..count {
         let mut data = vec![0u8, 1, 0, 0];
         data.extend((1_700_000_000 + k as i32).to_le_bytes());
@@ -1236,20 +1247,18 @@ fn cases() -> BTreeMap<&'static str, Case> {
         }),
     );
     // Small MCAP files of /pose: two poses, and five in ROS 1's encoding.
-    for (id, type_name, encoding, count) in [
-        (
-            "bag/too-few-poses",
-            "geometry_msgs/msg/PoseStamped",
-            "cdr",
-            2,
-        ),
-        ("bag/not-cdr", "geometry_msgs/PoseStamped", "ros1", 5),
+    let pose = "geometry_msgs/msg/PoseStamped";
+    for (id, type_name, encoding, count, others) in [
+        ("bag/too-few-poses", pose, "cdr", 2, 0),
+        ("bag/not-cdr", "geometry_msgs/PoseStamped", "ros1", 5, 0),
+        ("bag/too-many-topics", pose, "cdr", 3, 10_000),
+        ("bag/topic-too-long", pose, "cdr", 1_000_001, 0),
     ] {
         add(
             id,
             Box::new(move |d| {
                 let path = d.join("poses.mcap");
-                write_mcap(&path, type_name, encoding, count);
+                write_mcap(&path, type_name, encoding, count, others);
                 handeye::bag::Bag::open(&path)
                     .unwrap()
                     .read(&topic("/pose"), &topic("/pose"), &mut |_, _| {})

@@ -604,13 +604,23 @@ pub fn estimate_offset(
                 })
                 .collect();
             let curvature_deg_per_s2 = parabola_curvature(&samples);
+            // Where no offset fits better than none (clocks already in step), none is the
+            // estimate: the search's last microseconds would be its own noise, and shifting
+            // the eye stream by them drops poses at the ends.
+            let at_zero = cost(0.0);
+            let (offset, minimum) = if at_zero <= minimum {
+                (0.0, at_zero)
+            } else {
+                (offset, minimum)
+            };
+            let interval_s = [interval_s[0].min(offset), interval_s[1].max(offset)];
             Ok((
                 offset,
                 interval_s,
                 curvature_deg_per_s2,
                 minimum,
                 error,
-                cost(0.0),
+                at_zero,
             ))
         },
     );

@@ -1394,3 +1394,47 @@ fn bag_info_lists_topics_and_frame_pairs_and_a_command_that_runs() {
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("PARENT:CHILD"), "{e}");
 }
+
+#[test]
+fn a_bag_in_step_keeps_every_frame_with_the_time_offset_auto_and_refuses_unit_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = bag_fixture("robot_mcap");
+    let out = dir.path().join("r.json");
+    // A relative topic name is the root namespace's, as ROS resolves it.
+    ok(&[
+        "calibrate",
+        "--bag",
+        &bag,
+        "--hand-tf",
+        "base_link:tool0",
+        "--eye-topic",
+        "aruco/pose",
+        "--time-offset",
+        "auto",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    let result: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    // The stamps are in step: no offset fits better than none, so none is taken.
+    assert_eq!(
+        result["time_offset_s"].as_f64(),
+        Some(0.0),
+        "{}",
+        result["time_offset_s"]
+    );
+    assert_eq!(result["time_alignment"]["offset_s"].as_f64(), Some(0.0));
+    // Lengths from a bag are metres: a unit flag would turn them into something else.
+    let refused = handeye(&[
+        "calibrate",
+        "--bag",
+        &bag,
+        "--hand-tf",
+        "base_link:tool0",
+        "--eye-topic",
+        "/aruco/pose",
+        "--hand-units",
+        "mm",
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+}

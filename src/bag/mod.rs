@@ -465,7 +465,9 @@ impl Bag {
             message,
         };
         let wants_tf = matches!(hand, Source::Tf { .. }) || matches!(eye, Source::Tf { .. });
+        // A relative name is resolved in the root namespace, as `ros2 topic echo` does.
         let topic_of = |s: &Source| match s {
+            Source::Topic(t) if !t.starts_with('/') => Some(format!("/{t}")),
             Source::Topic(t) => Some(t.clone()),
             Source::Tf { .. } => None,
         };
@@ -514,8 +516,8 @@ impl Bag {
             Some(damage) => error(format!("{message} ({damage})")),
             None => error(message),
         };
-        for (name, source) in [("hand", hand), ("eye", eye)] {
-            if let Source::Topic(wanted) = source {
+        for (name, wanted) in [("hand", &hand_topic), ("eye", &eye_topic)] {
+            if let Some(wanted) = wanted {
                 check_topic(wanted, name, &kinds).map_err(damaged)?;
             }
         }

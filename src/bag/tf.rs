@@ -214,9 +214,9 @@ impl TfTree {
             .filter(|e| !e.moving.is_empty());
         let Some(clock) = clock else {
             return Err(format!(
-                "the transform from `{source}` to `{target}` is static (only /tf_static \
-                 publishes the frames between them): hand-eye calibration needs the chain that \
-                 moves, such as the robot's base to its flange"
+                "`{target}:{source}` is static (only /tf_static publishes the frames between \
+                 them): hand-eye calibration needs the chain that moves, such as the robot's \
+                 base to its flange"
             ));
         };
         let at = |edge: &Edge, limit: f64, t: f64| -> Option<Isometry3<f64>> {

@@ -49,9 +49,11 @@ fn info(path: &std::path::Path, quiet: bool) -> Result<()> {
 }
 
 fn print_info(bag: &Bag, info: &BagInfo) -> Result<()> {
-    let span = info.span_s().map_or(0.0, |(a, b)| b - a);
+    let (first, last) = info.span_s().unwrap_or((0.0, 0.0));
+    let span = last - first;
     sayln!(
-        "{}: {}, {} file{}, {}, {} messages over {span:.2} s",
+        "{}: {}, {} file{}, {}, {} messages over {span:.2} s (receive times {first:.3} to \
+         {last:.3} s)",
         bag.path.display(),
         info.storage.name(),
         info.files.len(),

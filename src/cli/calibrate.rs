@@ -36,12 +36,13 @@ pub struct Args {
     /// given more than once, with at most one printed.
     #[arg(long, value_name = "FORMAT[:FILE]", value_parser = parse_export)]
     export: Vec<(Format, Option<PathBuf>)>,
-    /// The frame X maps into, as the exported files name it (default: gripper, or base when
-    /// the camera is fixed).
+    /// The frame X maps into, as the exported files name it (default: from a bag, the frame
+    /// its hand stream gives; otherwise gripper, or base when the camera is fixed).
     #[arg(long, value_name = "FRAME", requires = "export")]
     parent_frame: Option<String>,
-    /// The frame X maps from, as the exported files name it (default: camera): the frame the
-    /// eye poses are in, usually the camera's optical frame.
+    /// The frame X maps from, as the exported files name it (default: from a bag, the eye
+    /// stream's frame; otherwise camera): the frame the eye poses are in, usually the camera's
+    /// optical frame.
     #[arg(long, value_name = "FRAME", requires = "export")]
     child_frame: Option<String>,
     /// Resample the frames this many times and report standard deviations and 95% intervals

@@ -242,7 +242,7 @@ struct InputArgs {
     /// /aruco/pose).
     #[arg(long, value_name = "TOPIC", requires = "bag")]
     eye_topic: Option<String>,
-    /// A session file. With --hand/--eye (or --samples), `calibrate` saves the session there:
+    /// A session file. With --hand/--eye (or --samples, or --bag), `calibrate` saves the session there:
     /// inputs with SHA-256, reading options, parameters, result. Alone, the inputs, reading
     /// options and parameters come from the session (parameter flags are then ignored), and
     /// inputs changed since it was saved are named.
@@ -266,11 +266,13 @@ struct InputArgs {
     /// R = Rz(yaw) Ry(pitch) Rx(roll).
     #[arg(long, default_value = "zyx", value_parser = parse_euler_order)]
     euler_order: [u8; 3],
-    /// Length unit of the hand translations; with --eye-units both are converted to mm.
-    #[arg(long, value_enum, value_name = "UNIT")]
+    /// Length unit of the hand translations; with --eye-units both are converted to mm (not
+    /// with --bag: a bag's lengths are metres).
+    #[arg(long, value_enum, value_name = "UNIT", conflicts_with = "bag")]
     hand_units: Option<UnitArg>,
-    /// Length unit of the eye translations; with --hand-units both are converted to mm.
-    #[arg(long, value_enum, value_name = "UNIT")]
+    /// Length unit of the eye translations; with --hand-units both are converted to mm (not
+    /// with --bag).
+    #[arg(long, value_enum, value_name = "UNIT", conflicts_with = "bag")]
     eye_units: Option<UnitArg>,
     /// Multiply the hand translations by this factor (after --hand-units).
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR", value_parser = parse_scale, allow_negative_numbers = true)]

@@ -176,15 +176,6 @@ fn class_representatives(how: &Interpretation) -> Vec<Conventions> {
     }
 }
 
-/// The stream with its translations multiplied by `factor`.
-fn scaled(stream: &PoseStream, factor: f64) -> PoseStream {
-    let mut scaled = stream.clone();
-    for pose in &mut scaled.poses {
-        pose.pose.translation.vector *= factor;
-    }
-    scaled
-}
-
 /// Detection of the raw streams at an offset (the poses paired as they are).
 fn detect_at(
     hand: &PoseStream,
@@ -287,10 +278,10 @@ pub fn prepare(
         let flags = detect::unit_flags_for(power);
         if power < 0 {
             hand_scale = factor;
-            hand = scaled(&hand, factor);
+            hand = hand.scaled(factor);
         } else {
             eye_scale = factor;
-            eye = scaled(&eye, factor);
+            eye = eye.scaled(factor);
         }
         warnings.push(format!(
             "the {} translations are {factor} times smaller than the {} ones along the same \

@@ -76,7 +76,7 @@ enum State {
     /// Shown, for a choice.
     Ready(Bag, BagInfo),
     /// The chosen streams are being read.
-    Reading(Bag, BagInfo, Answer<(BagStreams, String)>),
+    Reading(Bag, BagInfo, BagSources, Answer<(BagStreams, String)>),
 }
 
 /// The bag being opened, until its streams are read or the picker is closed.
@@ -110,7 +110,7 @@ impl BagPicker {
     /// The bag's listing, once read.
     pub fn info(&self) -> Option<&BagInfo> {
         match &self.state {
-            State::Ready(_, info) | State::Reading(_, info, _) => Some(info),
+            State::Ready(_, info) | State::Reading(_, info, _, _) => Some(info),
             State::Listing(_) => None,
         }
     }
@@ -177,27 +177,20 @@ impl HandeyeApp {
         let (tx, rx) = channel();
         let waker = self.waker();
         let reader = bag.clone();
+        let streams = sources.clone();
         picker.progress.store(0, Ordering::Relaxed);
         let done = picker.progress.clone();
         std::thread::spawn(move || {
-            let (read, sha) = std::thread::scope(|scope| {
-                let hashing = scope.spawn(|| handeye::input::sha256_of(&reader.path));
-                let read = reader.read(&sources.hand, &sources.eye, &mut |read, total| {
+            let answer = reader
+                .read_hashed(&streams.hand, &streams.eye, &mut |read, total| {
                     done.store(read * 1000 / total.max(1), Ordering::Relaxed)
-                });
-                (read, hashing.join())
-            });
-            let answer = match (read, sha) {
-                (Ok(read), Ok(Ok(sha))) => Ok((read, sha)),
-                (Err(e), _) => Err(e.to_string()),
-                (_, Ok(Err(e))) => Err(e.to_string()),
-                (_, Err(_)) => Err("hashing the bag failed".to_string()),
-            };
+                })
+                .map_err(|e| e.to_string());
             let _ = tx.send(answer);
             waker.wake();
         });
         self.bag_picker = Some(BagPicker {
-            state: State::Reading(bag, info, rx),
+            state: State::Reading(bag, info, sources, rx),
             problem: None,
             ..picker
         });
@@ -232,12 +225,8 @@ impl HandeyeApp {
                 Err(TryRecvError::Empty) => State::Listing(rx),
                 Err(TryRecvError::Disconnected) => return,
             },
-            State::Reading(bag, info, rx) => match rx.try_recv() {
+            State::Reading(bag, info, sources, rx) => match rx.try_recv() {
                 Ok(Ok((read, sha256))) => {
-                    let sources = BagSources {
-                        hand: picker.hand.source().unwrap_or(Source::Topic(String::new())),
-                        eye: picker.eye.source().unwrap_or(Source::Topic(String::new())),
-                    };
                     let from_session = picker.preset.is_some();
                     self.take_bag_streams(&bag, read, &sha256, sources, from_session);
                     return;
@@ -246,7 +235,7 @@ impl HandeyeApp {
                     picker.problem = Some(e);
                     State::Ready(bag, info)
                 }
-                Err(TryRecvError::Empty) => State::Reading(bag, info, rx),
+                Err(TryRecvError::Empty) => State::Reading(bag, info, sources, rx),
                 Err(TryRecvError::Disconnected) => State::Ready(bag, info),
             },
             ready => ready,

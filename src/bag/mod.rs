@@ -83,22 +83,29 @@ impl BagSources {
     /// Refuses names that no bag could hold: empty, longer than 256 characters, or with
     /// control characters.
     pub fn validate(&self) -> std::result::Result<(), String> {
-        for source in [&self.hand, &self.eye] {
-            let names = match source {
-                Source::Tf { parent, child } => vec![parent, child],
-                Source::Topic(topic) => vec![topic],
-            };
-            for name in names {
-                if name.is_empty()
-                    || name.chars().count() > MAX_NAME_CHARS
-                    || name.chars().any(char::is_control)
-                {
-                    return Err(format!(
-                        "the bag stream name {:?} is not a tf frame or topic: names are 1 to \
-                         {MAX_NAME_CHARS} characters without control characters",
-                        crate::pose::printable(&name.chars().take(80).collect::<String>())
-                    ));
-                }
+        self.hand.validate()?;
+        self.eye.validate()
+    }
+}
+
+impl Source {
+    /// Refuses names that no bag could hold: empty, longer than 256 characters, or with
+    /// control characters.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        let names = match self {
+            Source::Tf { parent, child } => vec![parent, child],
+            Source::Topic(topic) => vec![topic],
+        };
+        for name in names {
+            if name.is_empty()
+                || name.chars().count() > MAX_NAME_CHARS
+                || name.chars().any(char::is_control)
+            {
+                return Err(format!(
+                    "the bag stream name {:?} is not a tf frame or topic: names are 1 to \
+                     {MAX_NAME_CHARS} characters without control characters",
+                    crate::pose::printable(&name.chars().take(80).collect::<String>())
+                ));
             }
         }
         Ok(())
@@ -476,16 +483,12 @@ impl Bag {
         let mut bad = BadMessages::default();
         let mut hand_samples = TopicSamples::default();
         let mut eye_samples = TopicSamples::default();
-        let mut seen_tf = false;
-        let mut kinds: Vec<Topic> = Vec::new();
         let walk = storage::walk(
             self.storage,
             &self.files,
             &mut |topic| {
-                kinds.push(topic.clone());
                 let kind = Kind::of(&topic.type_name).filter(|_| is_cdr(topic));
                 let is_tf = kind == Some(Kind::TfMessage);
-                seen_tf |= is_tf;
                 let named = Some(&topic.name) == hand_topic.as_ref()
                     || Some(&topic.name) == eye_topic.as_ref();
                 (wants_tf && is_tf) || (named && kind.is_some() && !is_tf)
@@ -516,11 +519,15 @@ impl Bag {
             Some(damage) => error(format!("{message} ({damage})")),
             None => error(message),
         };
+        let topics: Vec<Topic> = walk.topics.iter().map(|(t, _)| t.clone()).collect();
         for (name, wanted) in [("hand", &hand_topic), ("eye", &eye_topic)] {
             if let Some(wanted) = wanted {
-                check_topic(wanted, name, &kinds).map_err(damaged)?;
+                check_topic(wanted, name, &topics).map_err(damaged)?;
             }
         }
+        let seen_tf = topics
+            .iter()
+            .any(|t| is_cdr(t) && Kind::of(&t.type_name) == Some(Kind::TfMessage));
         if wants_tf && !seen_tf {
             return Err(damaged(
                 "has no /tf or /tf_static topic (no TFMessage at all): name a topic of poses \
@@ -594,6 +601,27 @@ impl Bag {
                 eye_child,
             },
         })
+    }
+
+    /// Reads as [`Bag::read`] does while the bag is hashed on a second thread for the
+    /// records (the SHA-256 of [`crate::input::sha256_of`]): the command line and the window
+    /// read bags so.
+    pub fn read_hashed(
+        &self,
+        hand: &Source,
+        eye: &Source,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<(BagStreams, String)> {
+        let (read, sha256) = std::thread::scope(|scope| {
+            let hashing = scope.spawn(|| crate::input::sha256_of(&self.path));
+            let read = self.read(hand, eye, progress);
+            (read, hashing.join())
+        });
+        let sha256 = sha256.map_err(|_| Error::Bag {
+            path: self.path.clone(),
+            message: "hashing the bag failed".into(),
+        })??;
+        Ok((read?, sha256))
     }
 
     /// A stream as the text readers make one: sorted, without repeated stamps, at least 3.
@@ -924,14 +952,7 @@ impl BagInfo {
                     })
             });
         // A name no bag stream may have (control characters) is not suggested.
-        let fits = |s: &Source| {
-            BagSources {
-                hand: s.clone(),
-                eye: s.clone(),
-            }
-            .validate()
-            .is_ok()
-        };
+        let fits = |s: &Source| s.validate().is_ok();
         let (hand, eye) = (hand.filter(fits), eye.filter(fits));
         (hand, eye)
     }

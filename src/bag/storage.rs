@@ -334,6 +334,15 @@ fn walk_sqlite(
             .map_err(sql)?;
         for row in rows {
             let (id, topic) = row.map_err(sql)?;
+            if topics.len() >= MAX_TOPICS {
+                return Err(bag_error(
+                    path,
+                    format!(
+                        "declares more than {MAX_TOPICS} topics, the most handeye reads: no \
+                         robot's recording has that many"
+                    ),
+                ));
+            }
             let wanted = want(&topic);
             topics.insert(id, (topic, wanted, Count::default()));
         }

@@ -895,26 +895,13 @@ fn read_bag(
         quiet || bag.bytes() < BAG_PROGRESS_BYTES,
         "reading the bag",
     );
-    let (read, sha256) = std::thread::scope(|scope| {
-        let hashing = scope.spawn(|| handeye::input::sha256_of(path));
-        let read = bag.read(&streams.hand, &streams.eye, &mut |done, total| {
+    let read = bag
+        .read_hashed(&streams.hand, &streams.eye, &mut |done, total| {
             bar.set_position(done * 100 / total.max(1))
-        });
-        (read, hashing.join())
-    });
+        })
+        .context("reading the bag");
     bar.finish_and_clear();
-    let read = read.context("reading the bag")?;
-    let sha256 = sha256
-        .map_err(|_| anyhow::anyhow!("hashing the bag failed"))?
-        .context("hashing the bag")?;
-    let scaled = |mut stream: pose::PoseStream, scale: f64| {
-        if scale != 1.0 {
-            for p in &mut stream.poses {
-                p.pose.translation.vector *= scale;
-            }
-        }
-        stream
-    };
+    let (read, sha256) = read?;
     let record = |role| InputFile {
         role,
         path: path.to_path_buf(),
@@ -922,11 +909,11 @@ fn read_bag(
     };
     Ok((
         handeye::input::StreamInput {
-            stream: scaled(read.hand, reading.hand_scale),
+            stream: read.hand.scaled(reading.hand_scale),
             record: record(InputRole::Hand),
         },
         handeye::input::StreamInput {
-            stream: scaled(read.eye, reading.eye_scale),
+            stream: read.eye.scaled(reading.eye_scale),
             record: record(InputRole::Eye),
         },
         read.frames,

@@ -252,6 +252,15 @@ pub struct PoseStream {
 }
 
 impl PoseStream {
+    /// The same stream with every translation multiplied by `factor`.
+    pub fn scaled(&self, factor: f64) -> PoseStream {
+        let mut scaled = self.clone();
+        for pose in &mut scaled.poses {
+            pose.pose.translation.vector *= factor;
+        }
+        scaled
+    }
+
     /// Whether every pose carries a timestamp.
     pub fn has_times(&self) -> bool {
         !self.poses.is_empty() && self.poses.iter().all(|p| p.time.is_some())

@@ -623,6 +623,63 @@ fn a_summary_of_a_million_axes_trains_codebooks_as_good_as_the_papers_training_o
     }
 }
 
+/// A recording turning about one axis has axes enough to summarise in too few directions:
+/// its final stage trains on a sample of them (on all of them it took 37 passes and 2.1 s at
+/// 1,500 frames), and the codebook is still applied to every axis exactly.
+#[test]
+fn axes_in_too_few_directions_train_on_a_sample_and_every_axis_gets_its_nearest_cell() {
+    use handeye::select::lbg;
+    use rand::SeedableRng;
+    let synthetic = synthesize(&SynthConfig {
+        frames: 600,
+        seed: 2,
+        single_axis: true,
+        ..SynthConfig::default()
+    });
+    let candidates = Motions::all(&synthetic.frames, Side::Eye).preselect(15f64.to_radians());
+    let size = 100;
+    // Enough to summarise by their count (128 bins per codevector, 4 axes per bin)...
+    assert!(LbgConfig::default().summarises(candidates.len(), size));
+    assert_eq!(candidates.len(), 140_362);
+    // ...but all within a few degrees of the roll axis (their mean, flipped onto z ≥ 0, is
+    // nearly a unit vector).
+    let flipped = Metric::Hemisphere.prepare(&candidates.axes);
+    let mean = flipped.iter().sum::<Vector3<f64>>() / flipped.len() as f64;
+    assert!(mean.norm() > 0.99, "mean axis {mean}");
+    for metric in [Metric::Hemisphere, Metric::Axial] {
+        let points = metric.prepare(&candidates.axes);
+        let train = |config: LbgConfig| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+            lbg(&points, size, metric, &config, &mut rng)
+        };
+        let paper = train(LbgConfig {
+            coarse_points_per_cell: None,
+            coarse_threshold: None,
+            summary_bins_per_cell: None,
+            ..LbgConfig::default()
+        });
+        let sampled = train(LbgConfig::default());
+        assert_eq!(sampled.vectors.len(), size);
+        assert_eq!(sampled.assignment.len(), points.len());
+        for (k, p) in points.iter().enumerate().step_by(97) {
+            let d = |c: usize| metric.distance(p, &sampled.vectors[c]);
+            let nearest = (0..size).map(d).fold(f64::INFINITY, f64::min);
+            assert!(
+                d(sampled.assignment[k] as usize) <= nearest + 1e-12,
+                "{metric:?} axis {k}"
+            );
+            assert!((sampled.distances[k] - d(sampled.assignment[k] as usize)).abs() < 1e-12);
+        }
+        // Measured: +4.9 % (hemisphere) and +4.4 % (axial) above the paper's training; the
+        // sample costs a few percent of distortion on axes that cannot determine X anyway.
+        let ratio = sampled.mean_distortion() / paper.mean_distortion();
+        assert!(
+            ratio < 1.10,
+            "{metric:?}: the sample's distortion is {ratio:.4} times the paper's"
+        );
+    }
+}
+
 /// Candidates read in place among all motions select, pair and report as their copy does:
 /// the pipeline no longer copies them.
 #[test]

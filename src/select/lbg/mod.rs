@@ -103,8 +103,9 @@ pub struct LbgConfig {
     /// Large sets of axes are trained on as a weighted summary of about this many bins per
     /// codevector (the splitting stages short of the final size on coarser summaries of the
     /// same axes), and the codebook is then applied to every axis exactly (`None`: train on
-    /// the axes). The paper's algorithm
-    /// on the axes (`coarse_points_per_cell: None`) never summarises.
+    /// the axes). Axes as many but in too few directions to summarise train their final stage
+    /// on every n-th axis, about this many per codevector, and are then assigned exactly too.
+    /// The paper's algorithm on the axes (`coarse_points_per_cell: None`) never summarises.
     #[serde(default = "default_summary")]
     pub summary_bins_per_cell: Option<usize>,
 }
@@ -249,15 +250,37 @@ pub(crate) fn lbg_on_source<S: PointSource + ?Sized>(
             .summary_per_cell()
             .and_then(|per_cell| summary::Summary::new(source, grid, size, per_cell, metric));
         let Some(summary) = summary else {
+            // Axes enough to summarise that the summary declined lie in too few directions
+            // (a recording turning about one axis): on all of them the final stage took 37
+            // passes and 2.1 s at 1,500 frames. Its codebook is trained on a sample instead,
+            // as many axes per codevector as the summary would have had bins, and then
+            // applied to every axis exactly.
+            let final_per_cell = config
+                .summary_per_cell()
+                .filter(|_| config.summarises(source.len(), size));
             if let Some(points) = source.as_slice() {
-                return train(Set::Points(points), size, metric, config, rng).0;
+                return train(
+                    Set::Points(points, final_per_cell),
+                    size,
+                    metric,
+                    config,
+                    rng,
+                )
+                .0;
             }
             let points: Vec<Vector3<f64>> = (0..source.len())
                 .into_par_iter()
                 .with_min_len(8192)
                 .map(|k| source.at(k))
                 .collect();
-            return train(Set::Points(&points), size, metric, config, rng).0;
+            return train(
+                Set::Points(&points, final_per_cell),
+                size,
+                metric,
+                config,
+                rng,
+            )
+            .0;
         };
         let (trained, states, lists) = train(Set::Summary(&summary), size, metric, config, rng);
         let (assignment, distances) =
@@ -275,8 +298,9 @@ pub(crate) fn lbg_on_source<S: PointSource + ?Sized>(
 #[derive(Clone, Copy)]
 enum Set<'a> {
     /// The points themselves; the coarse stages on every n-th
-    /// (`LbgConfig::coarse_points_per_cell`).
-    Points(&'a [Vector3<f64>]),
+    /// (`LbgConfig::coarse_points_per_cell`), the final stage too when a number of points per
+    /// codevector is given.
+    Points(&'a [Vector3<f64>], Option<usize>),
     /// A summary's bins; the coarse stages on its coarser levels.
     Summary(&'a summary::Summary),
 }
@@ -287,12 +311,15 @@ impl<'a> Set<'a> {
     /// past the last for its bins.
     fn key(self, target: usize, size: usize, config: &LbgConfig) -> usize {
         match self {
-            Set::Points(points) => match config.coarse_points_per_cell {
-                Some(per_cell) if target < size => {
-                    (points.len() / (target * per_cell.max(1))).max(1)
-                }
-                _ => 1,
-            },
+            Set::Points(points, final_per_cell) => {
+                let per_cell = match config.coarse_points_per_cell {
+                    Some(per_cell) if target < size => Some(per_cell),
+                    _ => final_per_cell,
+                };
+                per_cell.map_or(1, |per_cell| {
+                    (points.len() / (target.max(1) * per_cell.max(1))).max(1)
+                })
+            }
             Set::Summary(summary) => summary
                 .levels
                 .iter()
@@ -304,7 +331,7 @@ impl<'a> Set<'a> {
     /// The finest key: all points, or the summary's bins.
     fn finest(self) -> usize {
         match self {
-            Set::Points(_) => 1,
+            Set::Points(..) => 1,
             Set::Summary(summary) => summary.levels.len(),
         }
     }
@@ -313,7 +340,7 @@ impl<'a> Set<'a> {
     /// above 1.
     fn at(self, key: usize, sample: &'a [Vector3<f64>]) -> (&'a [Vector3<f64>], Weights<'a>) {
         match self {
-            Set::Points(points) => (if key > 1 { sample } else { points }, Weights(None)),
+            Set::Points(points, _) => (if key > 1 { sample } else { points }, Weights(None)),
             Set::Summary(summary) => match summary.levels.get(key) {
                 Some(level) => (
                     &level.points,
@@ -345,7 +372,7 @@ fn train(
     // to 6 % above the paper's training on some seeds, so a summary's coarse stages train on
     // coarser summaries instead.
     let mut key = match set {
-        Set::Points(_) => 1,
+        Set::Points(..) => 1,
         Set::Summary(_) => set.key(2, size, config),
     };
     let mut sample: Vec<Vector3<f64>> = Vec::new();
@@ -363,7 +390,7 @@ fn train(
             let previous = std::mem::take(&mut states);
             let searcher = Searcher::new(&vectors, metric, lists.take());
             states = match set {
-                Set::Points(points) => {
+                Set::Points(points, _) => {
                     if wanted > 1 {
                         sample = points.iter().step_by(wanted).copied().collect();
                     }
@@ -445,7 +472,13 @@ fn train(
         lists = neighbours;
     }
     if key != set.finest() {
-        states = full_search(points, &vectors, metric);
+        // Every point from the sample's states (the same as a full search).
+        let searcher = Searcher::new(&vectors, metric, lists.take());
+        states = match set {
+            Set::Points(..) if key > 1 => nearest_of_all(points, &searcher, metric),
+            _ => full_search(points, &vectors, metric),
+        };
+        lists = searcher.into_neighbours();
     }
     let codebook = Codebook {
         assignment: states.iter().map(|s| s.cell).collect(),

@@ -579,6 +579,31 @@ impl<'a> Searcher<'a> {
             .collect()
     }
 
+    /// The nearest codevector and its distance; ties go to either.
+    pub(super) fn nearest(&self, x: &Vector3<f64>, metric: Metric) -> (u32, f64) {
+        let tree = match self {
+            Searcher::Brute(_) => None,
+            Searcher::Tree { vectors, tree, .. } => {
+                tree.get_or_init(|| build_tree(vectors, metric)).as_deref()
+            }
+        };
+        let vectors = self.vectors();
+        let found = tree.map(|tree| {
+            tree.query(&[x.x, x.y, x.z])
+                .nearest_one::<SquaredEuclidean<f64>>()
+                .execute()
+                .item as usize
+                % vectors.len().max(1)
+        });
+        match found.and_then(|cell| Some((cell as u32, vectors.get(cell)?))) {
+            Some((cell, c)) => (cell, metric.euclidean(x, c)),
+            None => {
+                let state = search(x, vectors, metric);
+                (state.cell, state.upper)
+            }
+        }
+    }
+
     pub(super) fn search(&self, x: &Vector3<f64>, metric: Metric) -> PointState {
         let (vectors, tree) = match self {
             Searcher::Brute(vectors) => return search(x, vectors, metric),
@@ -629,6 +654,31 @@ impl<'a> Searcher<'a> {
         };
         near.state(unseen)
     }
+}
+
+/// Each point's nearest codevector alone, with no bounds (`rest` 0): for a codebook trained on
+/// a sample, applied to every point once. Neighbouring points in index order need not have
+/// neighbouring axes (on a recording turning about one axis they do not), so each is one tree
+/// query: inheriting from the point before searched nine in ten points there, half of them
+/// twice in neighbour lists before the tree.
+pub(super) fn nearest_of_all(
+    points: &[Vector3<f64>],
+    searcher: &Searcher,
+    metric: Metric,
+) -> Vec<PointState> {
+    points
+        .par_iter()
+        .with_min_len(4096)
+        .map(|x| {
+            let (cell, upper) = searcher.nearest(x, metric);
+            PointState {
+                cell,
+                second: cell,
+                upper,
+                rest: 0.0,
+            }
+        })
+        .collect()
 }
 
 pub(super) fn full_search(

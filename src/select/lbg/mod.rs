@@ -258,29 +258,20 @@ pub(crate) fn lbg_on_source<S: PointSource + ?Sized>(
             let final_per_cell = config
                 .summary_per_cell()
                 .filter(|_| config.summarises(source.len(), size));
-            if let Some(points) = source.as_slice() {
-                return train(
-                    Set::Points(points, final_per_cell),
-                    size,
-                    metric,
-                    config,
-                    rng,
-                )
-                .0;
-            }
-            let points: Vec<Vector3<f64>> = (0..source.len())
-                .into_par_iter()
-                .with_min_len(8192)
-                .map(|k| source.at(k))
-                .collect();
-            return train(
-                Set::Points(&points, final_per_cell),
-                size,
-                metric,
-                config,
-                rng,
-            )
-            .0;
+            let gathered: Vec<Vector3<f64>>;
+            let points = match source.as_slice() {
+                Some(points) => points,
+                None => {
+                    gathered = (0..source.len())
+                        .into_par_iter()
+                        .with_min_len(8192)
+                        .map(|k| source.at(k))
+                        .collect();
+                    &gathered
+                }
+            };
+            let set = Set::Points(points, final_per_cell);
+            return train(set, size, metric, config, rng).0;
         };
         let (trained, states, lists) = train(Set::Summary(&summary), size, metric, config, rng);
         let (assignment, distances) =
@@ -472,12 +463,9 @@ fn train(
         lists = neighbours;
     }
     if key != set.finest() {
-        // Every point from the sample's states (the same as a full search).
+        // Trained on a sample: every point's nearest codevector, once.
         let searcher = Searcher::new(&vectors, metric, lists.take());
-        states = match set {
-            Set::Points(..) if key > 1 => nearest_of_all(points, &searcher, metric),
-            _ => full_search(points, &vectors, metric),
-        };
+        states = nearest_of_all(points, &searcher, metric);
         lists = searcher.into_neighbours();
     }
     let codebook = Codebook {

@@ -530,15 +530,8 @@ impl<'a> Searcher<'a> {
     /// its nearest codevector (ties to the lower index) is among them.
     pub(super) fn candidates(&self, x: &Vector3<f64>, reach: f64, metric: Metric) -> Vec<u32> {
         let vectors = self.vectors();
-        let tree = match self {
-            Searcher::Brute(_) => None,
-            // The searcher's metric is the caller's: one tree serves `search` and this.
-            Searcher::Tree { tree, .. } => {
-                tree.get_or_init(|| build_tree(vectors, metric)).as_deref()
-            }
-        };
         let k = vectors.len();
-        if let Some(tree) = tree {
+        if let Some(tree) = self.tree() {
             // Entries per cell in the tree: one, or ±c for the axial metric.
             let entries = match metric {
                 Metric::Hemisphere => k,
@@ -579,16 +572,25 @@ impl<'a> Searcher<'a> {
             .collect()
     }
 
+    /// The k-d tree of the codevectors, built when first asked for (`None` for brute force, or
+    /// when it cannot be built). The searcher's metric is its callers': one tree serves
+    /// `search`, `candidates` and `nearest`.
+    fn tree(&self) -> Option<&Tree> {
+        match self {
+            Searcher::Brute(_) => None,
+            Searcher::Tree {
+                vectors,
+                metric,
+                tree,
+                ..
+            } => tree.get_or_init(|| build_tree(vectors, *metric)).as_deref(),
+        }
+    }
+
     /// The nearest codevector and its distance; ties go to either.
     pub(super) fn nearest(&self, x: &Vector3<f64>, metric: Metric) -> (u32, f64) {
-        let tree = match self {
-            Searcher::Brute(_) => None,
-            Searcher::Tree { vectors, tree, .. } => {
-                tree.get_or_init(|| build_tree(vectors, metric)).as_deref()
-            }
-        };
         let vectors = self.vectors();
-        let found = tree.map(|tree| {
+        let found = self.tree().map(|tree| {
             tree.query(&[x.x, x.y, x.z])
                 .nearest_one::<SquaredEuclidean<f64>>()
                 .execute()
@@ -605,17 +607,9 @@ impl<'a> Searcher<'a> {
     }
 
     pub(super) fn search(&self, x: &Vector3<f64>, metric: Metric) -> PointState {
-        let (vectors, tree) = match self {
-            Searcher::Brute(vectors) => return search(x, vectors, metric),
-            Searcher::Tree {
-                vectors,
-                metric,
-                tree,
-                ..
-            } => match tree.get_or_init(|| build_tree(vectors, *metric)) {
-                Some(tree) => (vectors, tree),
-                None => return search(x, vectors, *metric),
-            },
+        let vectors = self.vectors();
+        let Some(tree) = self.tree() else {
+            return search(x, vectors, metric);
         };
         let k = vectors.len();
         // Each cell has at most two entries (±c), so five entries hold three distinct cells.
@@ -659,8 +653,8 @@ impl<'a> Searcher<'a> {
 /// Each point's nearest codevector alone, with no bounds (`rest` 0): for a codebook trained on
 /// a sample, applied to every point once. Neighbouring points in index order need not have
 /// neighbouring axes (on a recording turning about one axis they do not), so each is one tree
-/// query: inheriting from the point before searched nine in ten points there, half of them
-/// twice in neighbour lists before the tree.
+/// query: inheriting from the point before searched nine in ten points there, and six in ten
+/// of those reached the tree after their neighbour lists.
 pub(super) fn nearest_of_all(
     points: &[Vector3<f64>],
     searcher: &Searcher,

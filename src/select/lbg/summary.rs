@@ -294,15 +294,7 @@ impl Summary {
         metric: Metric,
     ) -> Option<Summary> {
         let wanted = size.max(1).saturating_mul(per_cell.max(1));
-        // The bounds of `apply` hold for unit axes: anything else (which pre-selection never
-        // passes on) trains on the axes themselves.
-        let unit = |x: &Vector3<f64>| (x.norm_squared() - 1.0).abs() < 1e-6;
-        if !enough_axes(points.len(), size, per_cell)
-            || !(0..points.len())
-                .into_par_iter()
-                .with_min_len(8192)
-                .all(|k| unit(&points.at(k)))
-        {
+        if !enough_axes(points.len(), size, per_cell) {
             return None;
         }
         // A hemisphere holds three of the six faces' area.
@@ -328,7 +320,7 @@ impl Summary {
         let grid = grid.filter(|g| {
             g.len() == points.len() && g.par_iter().all(|&b| (b as usize) < 6 * FINE * FINE)
         });
-        let summary = Summary::on_grid(points, grid, (coarse, cap), &stages, faces, metric);
+        let summary = Summary::on_grid(points, grid, (coarse, cap), &stages, faces, metric)?;
         let enough = summary.points.len() * MIN_AXES_PER_BIN <= points.len()
             && summary.points.len() >= size.saturating_mul(MIN_BINS_PER_CELL);
         enough.then_some(summary)
@@ -336,7 +328,9 @@ impl Summary {
 
     /// The summary on a grid of `coarse` bins a side split where a bin holds more than `cap`
     /// axes, with coarser levels for the splitting `stages` (see [`coarse_levels`]; `faces`:
-    /// how many cube faces the axes can fill).
+    /// how many cube faces the axes can fill). `None` when a point is not a unit vector: the
+    /// bounds of `apply` hold only for unit axes, and anything else (which pre-selection never
+    /// passes on) trains on the axes themselves.
     fn on_grid<S: PointSource + ?Sized>(
         points: &S,
         grid: Option<&[u32]>,
@@ -344,7 +338,7 @@ impl Summary {
         stages: &[usize],
         faces: usize,
         metric: Metric,
-    ) -> Summary {
+    ) -> Option<Summary> {
         let own;
         let grid = match grid {
             Some(grid) => grid,
@@ -401,24 +395,33 @@ impl Summary {
             .with_min_len(8192)
             .map(|&g| of_fine[g as usize])
             .collect();
-        // The points of chunk c are c * chunk.. in order, as a slice's chunks would be.
-        let parts: Vec<(Vec<f64>, Vec<Vector3<f64>>)> = bin_of
+        // The points of chunk c are c * chunk.. in order, as a slice's chunks would be. The
+        // unit check rides on this pass: on its own it was a pass over a million axes read
+        // through their indices, 7 ms of a 114 ms recompute at 1,500 frames.
+        let unit = |x: &Vector3<f64>| (x.norm_squared() - 1.0).abs() < 1e-6;
+        let parts: Vec<(Vec<f64>, Vec<Vector3<f64>>, bool)> = bin_of
             .par_chunks(chunk)
             .enumerate()
             .map(|(c, bin_of)| {
                 let (mut counts, mut sums) = (vec![0.0f64; bins], vec![Vector3::zeros(); bins]);
+                let mut all_unit = true;
                 for (i, &b) in bin_of.iter().enumerate() {
+                    let x = points.at(c * chunk + i);
+                    all_unit &= unit(&x);
                     counts[b as usize] += 1.0;
-                    sums[b as usize] += points.at(c * chunk + i);
+                    sums[b as usize] += x;
                 }
-                (counts, sums)
+                (counts, sums, all_unit)
             })
             .collect();
+        if !parts.iter().all(|&(_, _, all_unit)| all_unit) {
+            return None;
+        }
         // Added in chunk order, not by rayon's reduction (whose order depends on the threads):
         // floating-point sums are then the same on any number of threads.
         let mut parts = parts.into_iter();
-        let (mut weights, mut sums) = parts.next().unwrap_or_default();
-        for (counts, part) in parts {
+        let (mut weights, mut sums, _) = parts.next().unwrap_or_default();
+        for (counts, part, _) in parts {
             for (a, b) in weights.iter_mut().zip(counts) {
                 *a += b;
             }
@@ -454,14 +457,14 @@ impl Summary {
                 a
             })
             .unwrap_or_default();
-        Summary {
+        Some(Summary {
             points: centres,
             weights,
             spread,
             bin_of,
             radius,
             levels,
-        }
+        })
     }
 
     /// Every axis's nearest codevector and its distortion, exactly: what training on the axes

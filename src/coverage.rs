@@ -109,14 +109,7 @@ pub fn coverage_with<'a>(
         let v = eigen.eigenvectors.column(k);
         [v[0], v[1], v[2]]
     });
-    // The gap is looked for among at most GAP_AXES of them, evenly strided.
-    let sample: Vec<Vector3<f64>> = candidates
-        .axes()
-        .filter(defined)
-        .step_by(count.div_ceil(GAP_AXES).max(1))
-        .copied()
-        .collect();
-    let (largest_gap_deg, gap_direction) = largest_gap(&sample);
+    let (largest_gap_deg, gap_direction) = largest_gap(&gap_sample(&candidates, count));
     let angle_histogram = all_angles
         .par_chunks(CHUNK)
         .map(|chunk| {
@@ -253,6 +246,26 @@ fn describe(v: &Vector3<f64>) -> String {
 
 /// The largest angle between a direction and its nearest axis, over directions spread evenly on
 /// the sphere (a Fibonacci lattice), and the direction where it occurs.
+/// The axes the gap is looked for among: at most about `GAP_AXES` of the candidates' defined
+/// axes (`defined` of them), evenly strided.
+fn gap_sample(candidates: &Picked, defined: usize) -> Vec<Vector3<f64>> {
+    let step = defined.div_ceil(GAP_AXES).max(1);
+    if defined == candidates.len() {
+        // Every axis defined (as pre-selection leaves them): the strided ones are read where
+        // they are, not found by walking a million axes on one core (3 ms at 1,500 frames).
+        return (0..candidates.len())
+            .step_by(step)
+            .filter_map(|k| candidates.axis(k).copied())
+            .collect();
+    }
+    candidates
+        .axes()
+        .filter(|a| a.norm() > 0.5)
+        .step_by(step)
+        .copied()
+        .collect()
+}
+
 fn largest_gap(axes: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
     if axes.is_empty() {
         return (90.0, Vector3::z());
@@ -323,6 +336,39 @@ mod tests {
                 nearest.min(1.0).acos().to_degrees()
             })
             .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_gap_sample_is_every_nth_defined_axis() {
+        use crate::synth::{SynthConfig, synthesize};
+        let frames = synthesize(&SynthConfig {
+            frames: 120,
+            seed: 2,
+            ..SynthConfig::default()
+        })
+        .frames;
+        let mut motions = Motions::all(&frames, Side::Eye);
+        let walk = |motions: &Motions| -> Vec<Vector3<f64>> {
+            let defined: Vec<Vector3<f64>> = (motions.axes.iter())
+                .filter(|a| a.norm() > 0.5)
+                .copied()
+                .collect();
+            let step = defined.len().div_ceil(GAP_AXES);
+            defined.into_iter().step_by(step).collect()
+        };
+        // 7,140 motions, every axis defined: every fourth, from the first.
+        assert_eq!(motions.len(), 7140);
+        assert!(motions.axes.iter().all(|a| a.norm() > 0.5));
+        let all = gap_sample(&(&motions).into(), motions.len());
+        assert_eq!(all.len(), 1785);
+        assert_eq!(all, walk(&motions));
+        assert_eq!(all[1], motions.axes[4]);
+        // Two without an axis: the ranks skip them (ranks 0-4 are motions 0, 2, 3, 4, 5).
+        motions.axes[1] = Vector3::zeros();
+        motions.axes[6] = Vector3::zeros();
+        let some = gap_sample(&(&motions).into(), motions.len() - 2);
+        assert_eq!(some, walk(&motions));
+        assert_eq!(some[1], motions.axes[5]);
     }
 
     #[test]

@@ -88,12 +88,13 @@ pub fn coverage_with<'a>(
     // A million candidates at real-recording sizes: the sums run on every core without a copy
     // of the axes, in fixed chunks added in order (the same sums on any number of threads).
     let candidates: Picked = candidates.into();
-    let defined = |a: &&Vector3<f64>| a.norm() > 0.5;
     // Picked ones in chunks of the picked, so the sums are those of a copy of them.
     let (sum, count) = match candidates.parts() {
-        (all, None) => crate::stats::axis_scatter(&all.axes, CHUNK, |a| defined(&a).then_some(*a)),
+        (all, None) => {
+            crate::stats::axis_scatter(&all.axes, CHUNK, |a| is_defined(a).then_some(*a))
+        }
         (all, Some(indices)) => crate::stats::axis_scatter(indices, CHUNK, |&k| {
-            all.axes.get(k).filter(defined).copied()
+            all.axes.get(k).filter(|a| is_defined(a)).copied()
         }),
     };
     let scatter: Matrix3<f64> = sum / count.max(1) as f64;
@@ -244,8 +245,11 @@ fn describe(v: &Vector3<f64>) -> String {
     }
 }
 
-/// The largest angle between a direction and its nearest axis, over directions spread evenly on
-/// the sphere (a Fibonacci lattice), and the direction where it occurs.
+/// Whether a motion has a rotation axis: the identity's is zero.
+fn is_defined(axis: &Vector3<f64>) -> bool {
+    axis.norm() > 0.5
+}
+
 /// The axes the gap is looked for among: at most about `GAP_AXES` of the candidates' defined
 /// axes (`defined` of them), evenly strided.
 fn gap_sample(candidates: &Picked, defined: usize) -> Vec<Vector3<f64>> {
@@ -260,12 +264,14 @@ fn gap_sample(candidates: &Picked, defined: usize) -> Vec<Vector3<f64>> {
     }
     candidates
         .axes()
-        .filter(|a| a.norm() > 0.5)
+        .filter(|a| is_defined(a))
         .step_by(step)
         .copied()
         .collect()
 }
 
+/// The largest angle between a direction and its nearest axis, over directions spread evenly on
+/// the sphere (a Fibonacci lattice), and the direction where it occurs.
 fn largest_gap(axes: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
     if axes.is_empty() {
         return (90.0, Vector3::z());
@@ -350,7 +356,7 @@ mod tests {
         let mut motions = Motions::all(&frames, Side::Eye);
         let walk = |motions: &Motions| -> Vec<Vector3<f64>> {
             let defined: Vec<Vector3<f64>> = (motions.axes.iter())
-                .filter(|a| a.norm() > 0.5)
+                .filter(|a| is_defined(a))
                 .copied()
                 .collect();
             let step = defined.len().div_ceil(GAP_AXES);

@@ -167,6 +167,23 @@ impl Prepared {
             select::Metric::Axial => &self.grids[1],
         };
         let grid = slot.get_or_init(|| select::fine_grid(&self.motions.axes, metric));
+        let (all, indices) = candidates.parts();
+        if std::ptr::eq(all, &self.motions) && grid.len() == all.axes.len() {
+            // Candidates of these very motions (as pre-selection picks them): each one's bin
+            // is at its own index. Found through the frame pairs and gathered into rayon's
+            // list of chunks, they took 61 M of a 1,500-frame recompute's 1,164 M instructions.
+            return match indices {
+                None => grid.get(..candidates.len()).map(<[u32]>::to_vec),
+                // `Picked::new` checked every index against these motions' axes, one bin each.
+                Some(indices) => Some(
+                    indices
+                        .par_iter()
+                        .with_min_len(16_384)
+                        .map(|&k| grid.get(k).copied().unwrap_or(0))
+                        .collect(),
+                ),
+            };
+        }
         let n = Motions::frames_of_all(self.motions.len())?;
         let bin = |&(i, j): &(u32, u32)| {
             let k = Motions::index_in_all(n, i as usize, j as usize)?;
@@ -917,6 +934,26 @@ mod tests {
                 config.metric
             ),
             "the bins of these candidates"
+        );
+        // Read at their own indices, or found through their frame pairs in a copy of the
+        // motions: the same bins.
+        let Pool::Kept(kept) = &vq.pool else {
+            panic!("vq's candidates are kept indices")
+        };
+        let copy = prepared.motions.clone();
+        let direct = prepared
+            .grid_of(Picked::new(&prepared.motions, kept).unwrap(), config.metric)
+            .unwrap();
+        let by_pairs = prepared
+            .grid_of(Picked::new(&copy, kept).unwrap(), config.metric)
+            .unwrap();
+        assert_eq!(direct, by_pairs);
+        assert_eq!(&direct, grid);
+        assert_eq!(
+            prepared
+                .grid_of((&prepared.motions).into(), config.metric)
+                .unwrap(),
+            prepared.grid_of((&copy).into(), config.metric).unwrap()
         );
         let all = config.selecting(Method::All);
         assert!(

@@ -125,10 +125,53 @@ fn bin(v: &Vector3<f64>, side: usize) -> usize {
     (face * side + cell(u)) * side + cell(w)
 }
 
+/// The count pyramid of the finest grid's `counts`, up to one bin a face: level l has sides
+/// of FINE >> l; bin (face, i, j) of a level holds bins (face, 2i.., 2j..) of the level below.
+fn pyramid(counts: Vec<u32>) -> Vec<Vec<u32>> {
+    let mut pyramid = vec![counts];
+    let mut side = FINE;
+    while side > 1 {
+        let half = side / 2;
+        let below = &pyramid[pyramid.len() - 1];
+        let mut level = vec![0u32; 6 * half * half];
+        for face in 0..6 {
+            for i in 0..side {
+                for j in 0..side {
+                    level[(face * half + i / 2) * half + j / 2] +=
+                        below[(face * side + i) * side + j];
+                }
+            }
+        }
+        pyramid.push(level);
+        side = half;
+    }
+    pyramid
+}
+
 /// The leaves of the count pyramid from a grid of `coarse` bins a side down: a block of at
 /// most `cap` axes (or of the finest grid) is one bin. Returns each fine grid bin's leaf
 /// (`u32::MAX` for empty ones) and each leaf's first fine grid bin, leaves in a fixed order.
 fn partition(levels: &[Vec<u32>], coarse: usize, cap: usize) -> (Vec<u32>, Vec<u32>) {
+    if coarse < FINE {
+        return walk(levels, coarse, cap);
+    }
+    // From the finest grid every occupied bin is a leaf, met in index order: the walk's
+    // leaves, without a push and a pop for each of the 393,216 bins (the summary's own
+    // partition at 1,500 frames, 1.1-1.7 ms of a recompute on one core).
+    let mut of_fine = vec![u32::MAX; 6 * FINE * FINE];
+    let mut first = Vec::new();
+    let counts = levels.first().map_or(&[][..], |c| &c[..]);
+    for (k, (&count, leaf)) in counts.iter().zip(of_fine.iter_mut()).enumerate() {
+        if count > 0 {
+            *leaf = first.len() as u32;
+            first.push(k as u32);
+        }
+    }
+    (of_fine, first)
+}
+
+/// [`partition`] by walking the pyramid depth first from each bin of the coarse grid.
+fn walk(levels: &[Vec<u32>], coarse: usize, cap: usize) -> (Vec<u32>, Vec<u32>) {
     let mut of_fine = vec![u32::MAX; 6 * FINE * FINE];
     let mut first = Vec::new();
     let top = coarse.max(1).trailing_zeros();
@@ -367,25 +410,7 @@ impl Summary {
                 a
             })
             .unwrap_or_default();
-        // The count pyramid, up to one bin a face: level l has sides of FINE >> l; bin
-        // (face, i, j) of a level holds bins (face, 2i.., 2j..) of the level below.
-        let mut pyramid = vec![counts];
-        let mut side = FINE;
-        while side > 1 {
-            let half = side / 2;
-            let below = &pyramid[pyramid.len() - 1];
-            let mut level = vec![0u32; 6 * half * half];
-            for face in 0..6 {
-                for i in 0..side {
-                    for j in 0..side {
-                        level[(face * half + i / 2) * half + j / 2] +=
-                            below[(face * side + i) * side + j];
-                    }
-                }
-            }
-            pyramid.push(level);
-            side = half;
-        }
+        let pyramid = pyramid(counts);
         // Each fine bin's summary bin: a coarse bin within its cap is one bin, others split.
         let (of_fine, first_cell) = partition(&pyramid, coarse, cap);
         let bins = first_cell.len();
@@ -550,6 +575,34 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    /// From the finest grid, the partition's shortcut gives the walk's leaves in the walk's
+    /// order, at any cap.
+    #[test]
+    fn the_finest_partition_is_the_walks() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let centres: Vec<Vector3<f64>> = (0..5).map(|_| random_unit(&mut rng)).collect();
+        let mut counts = vec![0u32; 6 * FINE * FINE];
+        for k in 0..60_000 {
+            // Dense bundles and a sparse background.
+            let x = if k % 3 == 0 {
+                random_unit(&mut rng)
+            } else {
+                (centres[k % 5] + random_unit(&mut rng) * 0.05).normalize()
+            };
+            counts[bin(&x, FINE)] += 1;
+        }
+        let occupied = counts.iter().filter(|&&c| c > 0).count();
+        let pyramid = pyramid(counts);
+        for cap in [1, 3, 1000] {
+            let (of_fine, first) = partition(&pyramid, FINE, cap);
+            assert_eq!(first.len(), occupied);
+            assert_eq!((of_fine.clone(), first.clone()), walk(&pyramid, FINE, cap));
+            // A coarser start merges bins: the walk, fewer leaves.
+            let (_, coarser) = partition(&pyramid, FINE / 2, cap);
+            assert_eq!(coarser.len() < first.len(), cap > 1, "cap {cap}");
+        }
+    }
 
     #[test]
     fn bins_cover_every_face_and_stay_in_range() {

@@ -514,7 +514,7 @@ impl Summary {
         // Per bin, the codevectors its axes can be nearest to: any axis of the bin is within
         // r of its point (triangle inequality), so a codevector farther than the nearest by
         // more than 2r is nearer to none of them.
-        let lists: Vec<Vec<u32>> = self
+        let lists: Vec<Reach> = self
             .points
             .par_iter()
             .zip(&self.radius)
@@ -535,11 +535,11 @@ impl Summary {
                     };
                     let upper = metric.euclidean(centre, own);
                     if runner_up.min(s.rest) > upper + reach {
-                        return vec![s.cell];
+                        return Reach::One(s.cell);
                     }
-                    return searcher.candidates_near(centre, s.cell, reach, metric);
+                    return Reach::Many(searcher.candidates_near(centre, s.cell, reach, metric));
                 }
-                searcher.candidates(centre, reach, metric)
+                Reach::Many(searcher.candidates(centre, reach, metric))
             })
             .collect();
         self.bin_of
@@ -549,7 +549,7 @@ impl Summary {
             .map(|(k, &b)| {
                 let x = &points.at(k);
                 // Bins index the lists, and the lists hold cells of these codevectors.
-                let list = &lists[b as usize];
+                let list = lists[b as usize].cells();
                 // In index order with a strict comparison: ties go to the lower index, as in
                 // a brute-force search.
                 let mut best = (0u32, f64::INFINITY);
@@ -567,6 +567,23 @@ impl Summary {
                 (best.0, metric.distortion(best.1))
             })
             .unzip()
+    }
+}
+
+/// The codevectors a bin's axes can be nearest to. Most bins have one, held in place rather
+/// than in a vector of its own for each of 60,000 bins at 1,500 frames (whose lists took
+/// 1.8-2.0 ms in all), which every axis then read from wherever the allocator had put it.
+enum Reach {
+    One(u32),
+    Many(Vec<u32>),
+}
+
+impl Reach {
+    fn cells(&self) -> &[u32] {
+        match self {
+            Reach::One(cell) => std::slice::from_ref(cell),
+            Reach::Many(cells) => cells,
+        }
     }
 }
 

@@ -7,11 +7,12 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use handeye::Config;
+use handeye::config::TimeOffset;
 use handeye::evaluate::{EvalConfig, motion_errors};
 use handeye::motion::{Motions, Side};
 use handeye::pipeline::calibrate;
 use handeye::select::{LbgConfig, Method, Metric, vq};
-use handeye::synth::{SynthConfig, synthesize};
+use handeye::synth::{StreamConfig, SynthConfig, synthesize, synthesize_streams};
 
 // The binary's allocator, so that the benchmarks time what the command and the app run.
 #[global_allocator]
@@ -161,9 +162,43 @@ fn final_fit(c: &mut Criterion) {
     group.finish();
 }
 
+/// The frames of a hand-held minute as `handeye synth --real-like --duration 55` writes it (a
+/// tracker at 100 Hz and a camera at 30 Hz, 0.12 s apart, four gaps, the detector's wandering
+/// error and 2 % outliers), paired by time at the known offset: 1,530 frames.
+fn real_like_frames() -> Option<handeye::pose::Frames> {
+    let config = SynthConfig {
+        eye_rotation_noise_deg: 0.5,
+        eye_translation_noise: 3.0,
+        hand_rotation_noise_deg: 0.05,
+        hand_translation_noise: 0.2,
+        outlier_fraction: 0.02,
+        eye_wander_rotation_deg: 0.2,
+        eye_wander_translation: 1.0,
+        wander_time_s: 0.2,
+        ..SynthConfig::default()
+    };
+    let streams = synthesize_streams(
+        &config,
+        &StreamConfig {
+            duration_s: 55.0,
+            offset_s: 0.12,
+            gaps: 4,
+            ..StreamConfig::default()
+        },
+    );
+    let known = Config {
+        time_offset: TimeOffset::Seconds(0.12),
+        ..Config::default()
+    };
+    let recording =
+        handeye::recording::prepare(streams.hand, streams.eye, &known, &Default::default()).ok()?;
+    Some(recording.pairing.frames)
+}
+
 /// Issue 18's first target: a recomputation after a θt or codebook change, the motions already
 /// computed, as the app's worker runs it (pre-selection, consistency filter, selection, solve,
-/// the final fit, Table 1's evaluation); 1,500 frames with codebook 500, and the paper's 270
+/// the final fit, Table 1's evaluation); 1,500 frames with codebook 500 (synthetic, and a
+/// hand-held real-like minute whose axes crowd into fewer directions), and the paper's 270
 /// with 600.
 fn recompute(c: &mut Criterion) {
     let mut group = c.benchmark_group("recompute");
@@ -171,8 +206,14 @@ fn recompute(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_secs(2))
         .measurement_time(Duration::from_secs(10));
-    for (n, codebook, seed) in [(270, 600, 3), (1500, 500, 7)] {
-        let frames = frames(n, seed);
+    let cases = [(270, 600, 3), (1500, 500, 7)]
+        .map(|(n, codebook, seed)| (format!("{n} frames"), codebook, Some(frames(n, seed))));
+    let real_like = ("real-like 1530 frames".to_string(), 500, real_like_frames());
+    for (name, codebook, frames) in cases.into_iter().chain([real_like]) {
+        let Some(frames) = frames else {
+            eprintln!("recompute/vq {name}: the recording could not be paired; skipped");
+            continue;
+        };
         let Ok(prepared) = handeye::pipeline::Prepared::new(&frames, Side::Eye) else {
             continue;
         };
@@ -183,7 +224,7 @@ fn recompute(c: &mut Criterion) {
         .checked() else {
             continue;
         };
-        group.bench_function(format!("vq {n} frames codebook {codebook}"), |b| {
+        group.bench_function(format!("vq {name} codebook {codebook}"), |b| {
             b.iter(|| {
                 handeye::pipeline::calibrate_prepared(black_box(&frames), &prepared, &config, None)
                     .map(|r| r.x)

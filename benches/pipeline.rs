@@ -162,9 +162,10 @@ fn final_fit(c: &mut Criterion) {
     group.finish();
 }
 
-/// The frames of a hand-held minute as `handeye synth --real-like --duration 55` writes it (a
-/// tracker at 100 Hz and a camera at 30 Hz, 0.12 s apart, four gaps, the detector's wandering
-/// error and 2 % outliers), paired by time at the known offset: 1,530 frames.
+/// The frames of a hand-held minute, the streams `handeye synth --real-like --duration 55`
+/// writes made in-process without the files (a tracker at 100 Hz and a camera at 30 Hz, 0.12 s
+/// apart, four gaps, the detector's wandering error and 2 % outliers), paired by time at the
+/// known offset: 1,530 frames.
 fn real_like_frames() -> Option<handeye::pose::Frames> {
     let config = SynthConfig {
         eye_rotation_noise_deg: 0.5,

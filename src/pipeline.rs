@@ -158,9 +158,10 @@ impl Prepared {
         })
     }
 
-    /// The fine grid's bin of each of `candidates` (motions of these frames, found by their
-    /// frame pair) for `metric`: what [`select::vq_on_grid`] takes. `None` for a pair that is
-    /// not among these motions.
+    /// The fine grid's bin of each of `candidates` for `metric`: what [`select::vq_on_grid`]
+    /// takes. Candidates of these motions are read at their own index; candidates of other
+    /// motions of these frames are found by their frame pair, `None` for a pair that is not
+    /// among these motions.
     fn grid_of(&self, candidates: Picked, metric: select::Metric) -> Option<Vec<u32>> {
         let slot = match metric {
             select::Metric::Hemisphere => &self.grids[0],

@@ -169,13 +169,14 @@ impl Prepared {
         };
         let grid = slot.get_or_init(|| select::fine_grid(&self.motions.axes, metric));
         let (all, indices) = candidates.parts();
-        if std::ptr::eq(all, &self.motions) && grid.len() == all.axes.len() {
+        if std::ptr::eq(all, &self.motions) {
             // Candidates of these very motions (as pre-selection picks them): each one's bin
             // is at its own index. Found through the frame pairs and gathered into rayon's
             // list of chunks, they took 61 M of a 1,500-frame recompute's 1,164 M instructions.
             return match indices {
+                // The grid holds a bin for each of these motions' axes.
                 None => grid.get(..candidates.len()).map(<[u32]>::to_vec),
-                // `Picked::new` checked every index against these motions' axes, one bin each.
+                // `Picked::new` checked every index against these motions' axes.
                 Some(indices) => Some(
                     indices
                         .par_iter()
@@ -190,14 +191,14 @@ impl Prepared {
             let k = Motions::index_in_all(n, i as usize, j as usize)?;
             grid.get(k).copied()
         };
-        match candidates.parts() {
-            (all, None) => all
+        match indices {
+            None => all
                 .frames
                 .par_iter()
                 .with_min_len(16_384)
                 .map(bin)
                 .collect(),
-            (all, Some(indices)) => indices
+            Some(indices) => indices
                 .par_iter()
                 .with_min_len(16_384)
                 .map(|&k| all.frames.get(k).and_then(bin))

@@ -222,7 +222,11 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                     .with_min_len(16_384)
                     .filter(|&k| m.passes(k, config.theta_t()))
                     .count();
-                send(Response::Motions {
+                // Shown with the first row, which follows within a frame's time or two: a frame
+                // of its own would take the cores the row needs where frames are costly
+                // (llvmpipe draws one in 70-100 ms of both), and the progress tick shows it
+                // where the chosen row is slow.
+                let _ = outbox.send(Response::Motions {
                     id,
                     prepared: prepared.clone(),
                     theta_t: config.theta_t(),

@@ -167,19 +167,8 @@ fn final_fit(c: &mut Criterion) {
 /// apart, four gaps, the detector's wandering error and 2 % outliers), paired by time at the
 /// known offset: 1,530 frames.
 fn real_like_frames() -> Option<handeye::pose::Frames> {
-    let config = SynthConfig {
-        eye_rotation_noise_deg: 0.5,
-        eye_translation_noise: 3.0,
-        hand_rotation_noise_deg: 0.05,
-        hand_translation_noise: 0.2,
-        outlier_fraction: 0.02,
-        eye_wander_rotation_deg: 0.2,
-        eye_wander_translation: 1.0,
-        wander_time_s: 0.2,
-        ..SynthConfig::default()
-    };
     let streams = synthesize_streams(
-        &config,
+        &SynthConfig::hand_held(),
         &StreamConfig {
             duration_s: 55.0,
             offset_s: 0.12,

@@ -81,6 +81,25 @@ impl Default for SynthConfig {
     }
 }
 
+impl SynthConfig {
+    /// The noise of a hand-held recording, as `handeye synth --real-like` makes it: a detector's
+    /// 0.5° and 3 mm on the eye poses with an error that wanders as the view changes, a
+    /// tracker's 0.05° and 0.2 mm on the hand poses, and 2 % of the eye poses wrong.
+    pub fn hand_held() -> SynthConfig {
+        SynthConfig {
+            eye_rotation_noise_deg: 0.5,
+            eye_translation_noise: 3.0,
+            hand_rotation_noise_deg: 0.05,
+            hand_translation_noise: 0.2,
+            outlier_fraction: 0.02,
+            eye_wander_rotation_deg: 0.2,
+            eye_wander_translation: 1.0,
+            wander_time_s: 0.2,
+            ..SynthConfig::default()
+        }
+    }
+}
+
 /// A synthetic sequence and its truth.
 #[derive(Debug, Clone)]
 pub struct Synthetic {

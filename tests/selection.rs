@@ -623,6 +623,69 @@ fn a_summary_of_a_million_axes_trains_codebooks_as_good_as_the_papers_training_o
     }
 }
 
+/// A hand-held minute (a 30 Hz camera with 0.5° of noise, tracker poses at 100 Hz, paired at a
+/// known offset): the noisy small rotations scatter thinly over the hemisphere beside the dense
+/// bundles, and the axes occupy more than twice the finest-grid bins the summary wants. It then
+/// trains on bins from a coarser grid, and its codebook is as good as the paper's training on
+/// every axis.
+#[test]
+fn a_hand_held_recordings_summary_trains_codebooks_as_good_as_the_papers() {
+    use handeye::config::TimeOffset;
+    use handeye::select::{fine_grid, lbg};
+    use handeye::synth::{StreamConfig, synthesize_streams};
+    use rand::SeedableRng;
+    let streams = synthesize_streams(
+        &SynthConfig::hand_held(),
+        &StreamConfig {
+            duration_s: 55.0,
+            offset_s: 0.12,
+            gaps: 4,
+            ..StreamConfig::default()
+        },
+    );
+    let known = Config {
+        time_offset: TimeOffset::Seconds(0.12),
+        ..Config::default()
+    };
+    let recording =
+        handeye::recording::prepare(streams.hand, streams.eye, &known, &Default::default())
+            .unwrap();
+    let all = Motions::all(&recording.pairing.frames, Side::Eye);
+    let candidates = all.preselect(15f64.to_radians());
+    assert_eq!(candidates.len(), 1_082_573);
+    let (size, metric) = (500, Metric::Hemisphere);
+    let points = metric.prepare(&candidates.axes);
+    let mut occupied = fine_grid(&points, metric);
+    occupied.sort_unstable();
+    occupied.dedup();
+    let wanted = size * handeye::select::SUMMARY_BINS_PER_CELL;
+    assert!(occupied.len() > 2 * wanted, "{} fine bins", occupied.len());
+    let train = |config: LbgConfig| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        lbg(&points, size, metric, &config, &mut rng)
+    };
+    let paper = train(LbgConfig {
+        coarse_points_per_cell: None,
+        coarse_threshold: None,
+        summary_bins_per_cell: None,
+        ..LbgConfig::default()
+    });
+    let summarised = train(LbgConfig::default());
+    assert_eq!(summarised.assignment.len(), points.len());
+    for (k, p) in points.iter().enumerate().step_by(997) {
+        let d = |c: usize| metric.distance(p, &summarised.vectors[c]);
+        let nearest = (0..size).map(d).fold(f64::INFINITY, f64::min);
+        assert!(d(summarised.assignment[k] as usize) <= nearest + 1e-12);
+    }
+    // Measured: +0.99 % (seed 1) and -0.39 % (seed 2); from the finest grid's 144,000 bins
+    // +0.73 % and -0.29 %.
+    let ratio = summarised.mean_distortion() / paper.mean_distortion();
+    assert!(
+        ratio < 1.02,
+        "the summary's distortion is {ratio:.4} times the paper's"
+    );
+}
+
 /// A recording turning about one axis has axes enough to summarise in too few directions:
 /// its final stage trains on a sample of them (on all of them it took 37 passes and 2.1 s at
 /// 1,500 frames), and the codebook is still applied to every axis exactly.

@@ -174,15 +174,8 @@ fn the_halves_of_a_long_real_like_recording_agree_and_the_seed_hardly_matters() 
     let streams = synthesize_streams(
         &SynthConfig {
             seed: 1,
-            eye_rotation_noise_deg: 0.5,
-            eye_translation_noise: 3.0,
-            eye_wander_rotation_deg: 0.2,
-            eye_wander_translation: 1.0,
-            wander_time_s: 0.2,
-            hand_rotation_noise_deg: 0.05,
-            hand_translation_noise: 0.2,
             outlier_fraction: 0.03,
-            ..SynthConfig::default()
+            ..SynthConfig::hand_held()
         },
         &StreamConfig {
             duration_s: 40.0,

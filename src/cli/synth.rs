@@ -92,9 +92,12 @@ pub fn run(args: Args) -> Result<()> {
         args.rate >= 0.01 && args.rate <= 1e4,
         "--rate must be from 0.01 to 10000 Hz"
     );
-    let outliers = args
-        .outliers
-        .unwrap_or(if args.real_like { 0.02 } else { 0.0 });
+    let (plain, held) = (SynthConfig::default(), SynthConfig::hand_held());
+    let outliers = args.outliers.unwrap_or(if args.real_like {
+        held.outlier_fraction
+    } else {
+        plain.outlier_fraction
+    });
     anyhow::ensure!(
         (0.0..=1.0).contains(&outliers),
         "--outliers is a fraction of the eye poses, from 0 to 1"
@@ -118,22 +121,38 @@ pub fn run(args: Args) -> Result<()> {
     };
     let eye_rotation_noise = pick(
         args.eye_rotation_noise,
-        [0.1, 0.5, 90.0],
+        [
+            plain.eye_rotation_noise_deg,
+            held.eye_rotation_noise_deg,
+            90.0,
+        ],
         "--eye-rotation-noise (degrees)",
     )?;
     let eye_translation_noise = pick(
         args.eye_translation_noise,
-        [0.5, 3.0, 1000.0],
+        [
+            plain.eye_translation_noise,
+            held.eye_translation_noise,
+            1000.0,
+        ],
         "--eye-translation-noise (mm)",
     )?;
     let hand_rotation_noise = pick(
         args.hand_rotation_noise,
-        [0.0, 0.05, 90.0],
+        [
+            plain.hand_rotation_noise_deg,
+            held.hand_rotation_noise_deg,
+            90.0,
+        ],
         "--hand-rotation-noise (degrees)",
     )?;
     let hand_translation_noise = pick(
         args.hand_translation_noise,
-        [0.0, 0.2, 1000.0],
+        [
+            plain.hand_translation_noise,
+            held.hand_translation_noise,
+            1000.0,
+        ],
         "--hand-translation-noise (mm)",
     )?;
     let config = SynthConfig {
@@ -227,10 +246,11 @@ fn real_like(args: &Args, config: SynthConfig) -> Result<()> {
     );
     anyhow::ensure!(args.gaps <= MAX_GAPS, "--gaps must be at most {MAX_GAPS}");
     // A detector's error wanders as the view changes.
+    let held = SynthConfig::hand_held();
     let config = SynthConfig {
-        eye_wander_rotation_deg: 0.2,
-        eye_wander_translation: 1.0,
-        wander_time_s: 0.2,
+        eye_wander_rotation_deg: held.eye_wander_rotation_deg,
+        eye_wander_translation: held.eye_wander_translation,
+        wander_time_s: held.wander_time_s,
         ..config
     };
     let streams = synthesize_streams(

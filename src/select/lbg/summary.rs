@@ -174,6 +174,41 @@ fn partition(levels: &[Vec<u32>], coarse: usize, cap: usize) -> (Vec<u32>, Vec<u
 fn walk(levels: &[Vec<u32>], coarse: usize, cap: usize) -> (Vec<u32>, Vec<u32>) {
     let mut of_fine = vec![u32::MAX; 6 * FINE * FINE];
     let mut first = Vec::new();
+    visit_leaves(levels, coarse, cap, |l, face, i, j| {
+        let block = 1 << l;
+        let leaf = first.len() as u32;
+        for fi in i * block..(i + 1) * block {
+            for fj in j * block..(j + 1) * block {
+                of_fine[(face * FINE + fi) * FINE + fj] = leaf;
+            }
+        }
+        first.push(((face * FINE + i * block) * FINE + j * block) as u32);
+    });
+    (of_fine, first)
+}
+
+/// How many leaves [`partition`] makes from a grid of `coarse` bins a side, without making
+/// them.
+fn leaf_count(levels: &[Vec<u32>], coarse: usize, cap: usize) -> usize {
+    if coarse >= FINE {
+        return levels
+            .first()
+            .map_or(0, |counts| counts.iter().filter(|&&c| c > 0).count());
+    }
+    let mut leaves = 0;
+    visit_leaves(levels, coarse, cap, |_, _, _, _| leaves += 1);
+    leaves
+}
+
+/// Calls `leaf` with (level, face, i, j) for each leaf of the pyramid from a grid of `coarse`
+/// bins a side down, in [`partition`]'s order: depth first, a block of at most `cap` axes (or
+/// of the finest grid) a leaf.
+fn visit_leaves(
+    levels: &[Vec<u32>],
+    coarse: usize,
+    cap: usize,
+    mut leaf: impl FnMut(usize, usize, usize, usize),
+) {
     let top = coarse.max(1).trailing_zeros();
     // Level l of the pyramid has sides of FINE >> l.
     let top = (FINE.trailing_zeros() - top) as usize;
@@ -192,14 +227,7 @@ fn walk(levels: &[Vec<u32>], coarse: usize, cap: usize) -> (Vec<u32>, Vec<u32>) 
                         continue;
                     }
                     if count <= cap || l == 0 {
-                        let block = 1 << l;
-                        let leaf = first.len() as u32;
-                        for fi in i * block..(i + 1) * block {
-                            for fj in j * block..(j + 1) * block {
-                                of_fine[(face * FINE + fi) * FINE + fj] = leaf;
-                            }
-                        }
-                        first.push(((face * FINE + i * block) * FINE + j * block) as u32);
+                        leaf(l, face, i, j);
                     } else {
                         for (di, dj) in [(1, 1), (1, 0), (0, 1), (0, 0)] {
                             stack.push((l - 1, face, 2 * i + di, 2 * j + dj));
@@ -209,7 +237,40 @@ fn walk(levels: &[Vec<u32>], coarse: usize, cap: usize) -> (Vec<u32>, Vec<u32>) 
             }
         }
     }
-    (of_fine, first)
+}
+
+/// The coarsest grid of at least `wanted` bins over the area the axes can fill (`faces` cube
+/// faces).
+fn area_grid(faces: usize, wanted: usize) -> usize {
+    let mut coarse = 1;
+    while faces * coarse * coarse < wanted && coarse < FINE {
+        coarse *= 2;
+    }
+    coarse
+}
+
+/// The grid the summary's partition of about `wanted` bins starts from: [`area_grid`], or for
+/// the hemisphere metric a coarser one while its partition still has `wanted` leaves. Axes fill
+/// only part of that area, and a hand-held recording's noisy small rotations scatter them
+/// thinly over much of the rest: at 1,500 frames (codebook 500) the finest grid held 144,000
+/// occupied bins where the summary wants 64,000, and its final stage took twice as long as on
+/// the 70,000 bins of the next coarser start, for the same distortion. The axial metric keeps
+/// the area's grid: its bins train as their mean direction, exact only to second order in
+/// their size, and the coarser start ended 0.4-0.8 % higher (docs/PERFORMANCE.md).
+fn start_grid(
+    levels: &[Vec<u32>],
+    faces: usize,
+    wanted: usize,
+    cap: usize,
+    metric: Metric,
+) -> usize {
+    let mut coarse = area_grid(faces, wanted);
+    if metric == Metric::Hemisphere {
+        while coarse > 1 && leaf_count(levels, coarse / 2, cap) >= wanted {
+            coarse /= 2;
+        }
+    }
+    coarse
 }
 
 /// Each bin's training point, weight and spread from its axes' count and sum.
@@ -260,10 +321,7 @@ fn coarse_levels(
     let mut finer = first_cell.len();
     for &stage in stages.iter().rev() {
         let wanted = stage.saturating_mul(COARSE_BINS_PER_CELL).max(1);
-        let mut coarse = 1;
-        while faces * coarse * coarse < wanted && coarse < FINE {
-            coarse *= 2;
-        }
+        let coarse = area_grid(faces, wanted);
         let cap = (2 * axes / wanted).max(1);
         let (of_fine, first_fine) = partition(pyramid, coarse, cap);
         let bins = first_fine.len();
@@ -345,13 +403,8 @@ impl Summary {
             Metric::Hemisphere => 3,
             Metric::Axial => 6,
         };
-        // The coarsest grid of at least `wanted` bins over where the axes can be; a bin of more
-        // than twice its share of the axes is split into the four of the next finer grid,
-        // down to the finest, so dense regions get small bins.
-        let mut coarse = 1;
-        while faces * coarse * coarse < wanted && coarse < FINE {
-            coarse *= 2;
-        }
+        // A bin of more than twice its share of the axes is split into the four of the next
+        // finer grid, down to the finest, so dense regions get small bins.
         let cap = (2 * points.len() / wanted).max(1);
         let mut stages = Vec::new();
         let mut target = 2;
@@ -363,21 +416,21 @@ impl Summary {
         let grid = grid.filter(|g| {
             g.len() == points.len() && g.par_iter().all(|&b| (b as usize) < 6 * FINE * FINE)
         });
-        let summary = Summary::on_grid(points, grid, (coarse, cap), &stages, faces, metric)?;
+        let summary = Summary::on_grid(points, grid, (wanted, cap), &stages, faces, metric)?;
         let enough = summary.points.len() * MIN_AXES_PER_BIN <= points.len()
             && summary.points.len() >= size.saturating_mul(MIN_BINS_PER_CELL);
         enough.then_some(summary)
     }
 
-    /// The summary on a grid of `coarse` bins a side split where a bin holds more than `cap`
-    /// axes, with coarser levels for the splitting `stages` (see [`coarse_levels`]; `faces`:
+    /// The summary of about `wanted` bins (from the grid of [`start_grid`]), a bin split where
+    /// it holds more than `cap` axes, with coarser levels for the splitting `stages` (see [`coarse_levels`]; `faces`:
     /// how many cube faces the axes can fill). `None` when a point is not a unit vector: the
     /// bounds of `apply` hold only for unit axes, and anything else (which pre-selection never
     /// passes on) trains on the axes themselves.
     fn on_grid<S: PointSource + ?Sized>(
         points: &S,
         grid: Option<&[u32]>,
-        (coarse, cap): (usize, usize),
+        (wanted, cap): (usize, usize),
         stages: &[usize],
         faces: usize,
         metric: Metric,
@@ -412,6 +465,7 @@ impl Summary {
             .unwrap_or_default();
         let pyramid = pyramid(counts);
         // Each fine bin's summary bin: a coarse bin within its cap is one bin, others split.
+        let coarse = start_grid(&pyramid, faces, wanted, cap, metric);
         let (of_fine, first_cell) = partition(&pyramid, coarse, cap);
         let bins = first_cell.len();
         // Every occupied fine bin lies in a counted block: of_fine holds a bin for it.
@@ -618,6 +672,64 @@ mod tests {
             // A coarser start merges bins: the walk, fewer leaves.
             let (_, coarser) = partition(&pyramid, FINE / 2, cap);
             assert_eq!(coarser.len() < first.len(), cap > 1, "cap {cap}");
+        }
+    }
+
+    /// Axes in a few dense bundles over a thin scatter (a hand-held recording's noisy small
+    /// rotations) occupy many more fine bins than the summary wants: the hemisphere's summary
+    /// then starts on the coarsest grid whose partition still has the bins it wants, the axial
+    /// one on the area's grid.
+    #[test]
+    fn a_thin_scatter_starts_the_hemisphere_summary_on_a_coarser_grid() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let centres: Vec<Vector3<f64>> = (0..5).map(|_| random_unit(&mut rng)).collect();
+        let axes: Vec<Vector3<f64>> = (0..120_000)
+            .map(|k| {
+                if k % 3 == 0 {
+                    random_unit(&mut rng)
+                } else {
+                    (centres[k % 5] + random_unit(&mut rng) * 0.1).normalize()
+                }
+            })
+            .collect();
+        let (size, per_cell) = (100, 128);
+        let wanted = size * per_cell;
+        let cap = 2 * axes.len() / wanted;
+        for metric in [Metric::Hemisphere, Metric::Axial] {
+            let points = metric.prepare(&axes);
+            let mut counts = vec![0u32; 6 * FINE * FINE];
+            for x in &points {
+                counts[bin(x, FINE)] += 1;
+            }
+            let pyramid = pyramid(counts);
+            // Counting the leaves gives the partition's number of them.
+            for coarse in [16, 64, 128, FINE] {
+                for cap in [1, cap, 500] {
+                    let (_, first) = partition(&pyramid, coarse, cap);
+                    assert_eq!(
+                        leaf_count(&pyramid, coarse, cap),
+                        first.len(),
+                        "{coarse} {cap}"
+                    );
+                }
+            }
+            let faces = if metric == Metric::Hemisphere { 3 } else { 6 };
+            let area = area_grid(faces, wanted);
+            let start = start_grid(&pyramid, faces, wanted, cap, metric);
+            let summary = Summary::new(&points[..], None, size, per_cell, metric).unwrap();
+            assert_eq!(summary.points.len(), leaf_count(&pyramid, start, cap));
+            if metric == Metric::Axial {
+                assert_eq!(start, area);
+                continue;
+            }
+            // The finest grid the area asks for holds far more bins than wanted; the start
+            // is the coarsest grid with at least as many as wanted.
+            assert_eq!(area, 128);
+            let at_area = leaf_count(&pyramid, area, cap);
+            assert!(at_area > 2 * wanted, "{at_area} bins from the area's grid");
+            assert!(start < area, "start {start}");
+            assert!(summary.points.len() >= wanted && summary.points.len() < at_area);
+            assert!(leaf_count(&pyramid, start / 2, cap) < wanted);
         }
     }
 

@@ -8,6 +8,7 @@
 use nalgebra::{Isometry3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::motion::MotionPair;
@@ -92,51 +93,144 @@ pub fn rotation_errors(
 /// The Table 1 errors of X: each drawn movement's eye motion
 /// is predicted as `B' = X⁻¹ A X` and compared with the measured B.
 pub fn motion_errors(frames: &Frames, x: &Isometry3<f64>, config: &EvalConfig) -> MotionErrors {
+    motion_errors_each(frames, std::slice::from_ref(x), config)
+        .pop()
+        .unwrap_or_default()
+}
+
+/// Movements drawn and judged at a time: the judging runs on every core, and the draws stay
+/// bounded in memory however many the evaluation asks for.
+const DRAW_BLOCK: usize = 4096;
+
+/// [`motion_errors`] of each of `xs` on the same drawn movements, each movement's motions
+/// computed once for all of them. The means are added in the order of the draws, so each
+/// result is [`motion_errors`]'s to the last digit on any number of threads.
+pub fn motion_errors_each(
+    frames: &Frames,
+    xs: &[Isometry3<f64>],
+    config: &EvalConfig,
+) -> Vec<MotionErrors> {
     let n = frames.len();
-    if n < 2 {
-        return MotionErrors::default();
+    if n < 2 || xs.is_empty() {
+        return vec![MotionErrors::default(); xs.len()];
     }
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let x_inverse = x.inverse();
-    let mut sums = MotionErrors::default();
-    let (mut translation_samples, mut samples) = (0usize, 0usize);
-    for _ in 0..config.repetitions * config.movements {
-        let i = rng.random_range(0..n);
-        let j = (i + rng.random_range(1..n)) % n;
-        let Some(m) = MotionPair::between(frames, i.min(j), i.max(j)) else {
-            continue;
-        };
+    let xs: Vec<(Isometry3<f64>, Isometry3<f64>)> = xs.iter().map(|x| (*x, x.inverse())).collect();
+    let mut sums = vec![Sums::default(); xs.len()];
+    let total = config.repetitions.saturating_mul(config.movements);
+    let mut pairs: Vec<(usize, usize)> = Vec::with_capacity(DRAW_BLOCK.min(total));
+    let mut judged: Vec<Option<Sample>> = Vec::with_capacity(DRAW_BLOCK.min(total) * xs.len());
+    let mut drawn = 0;
+    while drawn < total {
+        let block = DRAW_BLOCK.min(total - drawn);
+        drawn += block;
+        pairs.clear();
+        pairs.extend((0..block).map(|_| {
+            let i = rng.random_range(0..n);
+            let j = (i + rng.random_range(1..n)) % n;
+            (i.min(j), i.max(j))
+        }));
+        judged.clear();
+        judged.resize(block * xs.len(), None);
+        judged
+            .par_chunks_mut(xs.len())
+            .zip(pairs.par_iter())
+            .with_min_len(256)
+            .for_each(|(out, &(i, j))| {
+                if let Some(m) = MotionPair::between(frames, i, j) {
+                    for (o, (x, x_inverse)) in out.iter_mut().zip(&xs) {
+                        *o = Some(Sample::of(&m, x, x_inverse));
+                    }
+                }
+            });
+        for movement in judged.chunks(xs.len()) {
+            for (sum, sample) in sums.iter_mut().zip(movement) {
+                if let Some(sample) = sample {
+                    sum.add(sample);
+                }
+            }
+        }
+    }
+    sums.iter().map(Sums::means).collect()
+}
+
+/// One movement judged by one X.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    rotation: RotationErrors,
+    /// The relative error of the translation's norm (percent) and the angle between the
+    /// translations (degrees); none for a movement without translation.
+    translation: Option<(f64, f64)>,
+}
+
+impl Sample {
+    fn of(m: &MotionPair, x: &Isometry3<f64>, x_inverse: &Isometry3<f64>) -> Sample {
         let predicted = x_inverse * m.gripper_j_from_gripper_i * x;
         let measured = &m.camera_j_from_camera_i;
         let rotation = rotation_errors(&predicted.rotation, &measured.rotation);
-        sums.rotation.quaternion += rotation.quaternion;
-        for (s, r) in sums.rotation.cardan_deg.iter_mut().zip(rotation.cardan_deg) {
-            *s += r;
-        }
-        samples += 1;
         let (t_predicted, t_measured) = (predicted.translation.vector, measured.translation.vector);
         let norm = t_measured.norm();
-        if norm > 1e-12 {
-            sums.translation_percent += 100.0 * (t_predicted.norm() - norm).abs() / norm;
-            sums.translation_direction_deg += t_predicted.angle(&t_measured).to_degrees();
-            translation_samples += 1;
+        let translation = (norm > 1e-12).then(|| {
+            (
+                100.0 * (t_predicted.norm() - norm).abs() / norm,
+                t_predicted.angle(&t_measured).to_degrees(),
+            )
+        });
+        Sample {
+            rotation,
+            translation,
         }
     }
-    let per = |sum: f64, count: usize| {
-        if count > 0 {
-            sum / count as f64
-        } else {
-            f64::NAN
+}
+
+/// The sums of one X's samples, in the order drawn.
+#[derive(Debug, Clone, Copy, Default)]
+struct Sums {
+    errors: MotionErrors,
+    translation_samples: usize,
+}
+
+impl Sums {
+    fn add(&mut self, sample: &Sample) {
+        let sums = &mut self.errors;
+        sums.rotation.quaternion += sample.rotation.quaternion;
+        for (s, r) in sums
+            .rotation
+            .cardan_deg
+            .iter_mut()
+            .zip(sample.rotation.cardan_deg)
+        {
+            *s += r;
         }
-    };
-    MotionErrors {
-        translation_percent: per(sums.translation_percent, translation_samples),
-        translation_direction_deg: per(sums.translation_direction_deg, translation_samples),
-        rotation: RotationErrors {
-            quaternion: per(sums.rotation.quaternion, samples),
-            cardan_deg: sums.rotation.cardan_deg.map(|c| per(c, samples)),
-        },
-        samples,
+        sums.samples += 1;
+        if let Some((percent, direction)) = sample.translation {
+            sums.translation_percent += percent;
+            sums.translation_direction_deg += direction;
+            self.translation_samples += 1;
+        }
+    }
+
+    fn means(&self) -> MotionErrors {
+        let per = |sum: f64, count: usize| {
+            if count > 0 {
+                sum / count as f64
+            } else {
+                f64::NAN
+            }
+        };
+        let (sums, samples) = (&self.errors, self.errors.samples);
+        MotionErrors {
+            translation_percent: per(sums.translation_percent, self.translation_samples),
+            translation_direction_deg: per(
+                sums.translation_direction_deg,
+                self.translation_samples,
+            ),
+            rotation: RotationErrors {
+                quaternion: per(sums.rotation.quaternion, samples),
+                cardan_deg: sums.rotation.cardan_deg.map(|c| per(c, samples)),
+            },
+            samples,
+        }
     }
 }
 
@@ -153,5 +247,68 @@ pub fn truth_errors(x: &Isometry3<f64>, truth: &Isometry3<f64>) -> TruthErrors {
         translation_abs: difference.norm(),
         rotation: rotation_errors(&x.rotation, &truth.rotation),
         rotation_angle_deg: x.rotation.angle_to(&truth.rotation).to_degrees(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{SynthConfig, synthesize};
+    use nalgebra::{Translation3, Vector3};
+
+    /// The evaluation as one loop over the draws, summed as they come: what the blocks on
+    /// every core must give to the last digit.
+    fn one_by_one(frames: &Frames, x: &Isometry3<f64>, config: &EvalConfig) -> MotionErrors {
+        let n = frames.len();
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let mut sums = Sums::default();
+        for _ in 0..config.repetitions * config.movements {
+            let i = rng.random_range(0..n);
+            let j = (i + rng.random_range(1..n)) % n;
+            if let Some(m) = MotionPair::between(frames, i.min(j), i.max(j)) {
+                sums.add(&Sample::of(&m, x, &x.inverse()));
+            }
+        }
+        sums.means()
+    }
+
+    #[test]
+    fn the_errors_of_several_x_are_each_ones_own_to_the_last_digit_on_any_number_of_threads() {
+        let synthetic = synthesize(&SynthConfig {
+            frames: 60,
+            seed: 4,
+            ..SynthConfig::default()
+        });
+        let frames = &synthetic.frames;
+        let nudged = Isometry3::from_parts(
+            Translation3::new(1.0, -2.0, 0.5),
+            UnitQuaternion::from_scaled_axis(Vector3::new(0.01, 0.0, -0.02)),
+        ) * synthetic.x;
+        // Two blocks and a part of a third, and fewer draws than one block.
+        for (movements, repetitions) in [(100, 100), (7, 3)] {
+            let config = EvalConfig {
+                movements,
+                repetitions,
+                seed: 9,
+            };
+            let xs = [synthetic.x, nudged];
+            let each = motion_errors_each(frames, &xs, &config);
+            let one_thread = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap()
+                .install(|| motion_errors_each(frames, &xs, &config));
+            assert_eq!(each, one_thread);
+            for (k, x) in xs.iter().enumerate() {
+                let reference = one_by_one(frames, x, &config);
+                assert_eq!(each[k], reference, "X {k}, {movements} × {repetitions}");
+                assert_eq!(motion_errors(frames, x, &config), reference);
+                assert_eq!(reference.samples, movements * repetitions);
+            }
+            // The nudged X predicts worse, and the true one from noisy frames not perfectly.
+            assert!(each[1].rotation.quaternion > each[0].rotation.quaternion);
+            assert!(each[0].translation_percent > 0.0);
+        }
+        assert!(motion_errors_each(frames, &[], &EvalConfig::default()).is_empty());
     }
 }

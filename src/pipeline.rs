@@ -13,7 +13,7 @@ use crate::config::{Checked, Config};
 use crate::consistency::{self, Consistency};
 use crate::coverage::{Coverage, coverage_with};
 use crate::error::{Error, Result};
-use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, truth_errors};
+use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, motion_errors_each, truth_errors};
 use crate::motion::{MotionPair, Motions, Picked};
 use crate::pose::Frames;
 use crate::select::{self, Method, Selection};
@@ -617,10 +617,13 @@ fn calibrate_on(
     // Independent of each other, and each a millisecond or two: one per core.
     let ((errors, selected_errors), coverage) = rayon::join(
         || {
-            let errors = motion_errors(frames, &x, &config.eval);
-            let selected = (fit.frame_fit.is_some())
-                .then(|| motion_errors(frames, &fit.selected_x, &config.eval));
-            (errors, selected)
+            // The selection's X before the final fit is judged on the same movements.
+            let xs = match fit.frame_fit {
+                Some(_) => vec![x, fit.selected_x],
+                None => vec![x],
+            };
+            let mut judged = motion_errors_each(frames, &xs, &config.eval).into_iter();
+            (judged.next().unwrap_or_default(), judged.next())
         },
         || {
             let values = fit.system_values.clone();

@@ -72,15 +72,48 @@ pub fn coverage(
     selected: &[MotionPair],
     side: Side,
 ) -> Coverage {
-    coverage_with(candidates, &all.angles, selected, None, side)
+    coverage_with(
+        candidates,
+        angle_histogram(&all.angles),
+        selected,
+        None,
+        side,
+    )
 }
 
-/// [`coverage`] from the rotation angles of all motions, with the singular values of the
-/// selected motions' dual-quaternion system when the solver already has them
+/// How many of `angles` (radians) fall in each 15° bin from 0° to 180°: the coverage report's
+/// histogram of all motions' rotation angles. Counted in fixed chunks on every core.
+pub fn angle_histogram(angles: &[f64]) -> [usize; 12] {
+    angles
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            let mut histogram = [0usize; 12];
+            for &angle in chunk {
+                let bin = ((angle.to_degrees() / 15.0) as usize).min(11);
+                if let Some(slot) = histogram.get_mut(bin) {
+                    *slot += 1;
+                }
+            }
+            histogram
+        })
+        .reduce(
+            || [0usize; 12],
+            |mut a, b| {
+                for (a, b) in a.iter_mut().zip(b) {
+                    *a += b;
+                }
+                a
+            },
+        )
+}
+
+/// [`coverage`] from the histogram of all motions' rotation angles ([`angle_histogram`], which
+/// a data set computes once), with the singular values of the selected motions'
+/// dual-quaternion system when the solver already has them
 /// ([`crate::solve::solve_with_values`]).
 pub fn coverage_with<'a>(
     candidates: impl Into<Picked<'a>>,
-    all_angles: &[f64],
+    angle_histogram: [usize; 12],
     selected: &[MotionPair],
     singular_values: Option<Vec<f64>>,
     side: Side,
@@ -111,27 +144,6 @@ pub fn coverage_with<'a>(
         [v[0], v[1], v[2]]
     });
     let (largest_gap_deg, gap_direction) = largest_gap(&gap_sample(&candidates, count));
-    let angle_histogram = all_angles
-        .par_chunks(CHUNK)
-        .map(|chunk| {
-            let mut histogram = [0usize; 12];
-            for &angle in chunk {
-                let bin = ((angle.to_degrees() / 15.0) as usize).min(11);
-                if let Some(slot) = histogram.get_mut(bin) {
-                    *slot += 1;
-                }
-            }
-            histogram
-        })
-        .reduce(
-            || [0usize; 12],
-            |mut a, b| {
-                for (a, b) in a.iter_mut().zip(b) {
-                    *a += b;
-                }
-                a
-            },
-        );
     let mut angles: Vec<f64> = candidates.gather(|m| &m.angles, |&a| a);
     let middle = angles.len() / 2;
     let median_angle_deg = if angles.is_empty() {

@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use crate::config::{Checked, Config};
 use crate::consistency::{self, Consistency};
-use crate::coverage::{Coverage, coverage_with};
+use crate::coverage::{Coverage, angle_histogram, coverage_with};
 use crate::error::{Error, Result};
 use crate::evaluate::{MotionErrors, TruthErrors, motion_errors, motion_errors_each, truth_errors};
 use crate::motion::{MotionPair, Motions, Picked};
@@ -134,6 +134,10 @@ pub struct Prepared {
     /// Each motion's bin on vq's finest summary grid, per metric (hemisphere, axial): made
     /// when vq first needs it, then reused by every θt, codebook size and sweep point.
     grids: [OnceLock<Vec<u32>>; 2],
+    /// The coverage report's histogram of all motions' rotation angles, made when first asked
+    /// for: it depends on the data set alone (a pass over 1.17 M angles, about 2 ms of every
+    /// recompute at 1,500 frames before).
+    angle_histogram: OnceLock<[usize; 12]>,
 }
 
 /// The most frames whose N(N-1)/2 relative motions are computed: 8,000 frames are 32 million
@@ -155,7 +159,16 @@ impl Prepared {
             side,
             translation_scale: translation_scale(frames),
             grids: Default::default(),
+            angle_histogram: OnceLock::new(),
         })
+    }
+
+    /// The histogram of all motions' rotation angles in the coverage report
+    /// ([`crate::coverage::angle_histogram`]), computed once.
+    pub fn angle_histogram(&self) -> [usize; 12] {
+        *self
+            .angle_histogram
+            .get_or_init(|| crate::coverage::angle_histogram(&self.motions.angles))
     }
 
     /// The fine grid's bin of each of `candidates` for `metric`: what [`select::vq_on_grid`]
@@ -283,7 +296,7 @@ pub fn calibrate_methods(
             }
             match &shared {
                 Some((all, candidates)) => {
-                    let source = &all.as_deref().unwrap_or(prepared).motions;
+                    let source = all.as_deref().unwrap_or(prepared);
                     calibrate_on(frames, Some(source), candidates, &config, truth, start)
                 }
                 None => calibrate_timed(frames, Some(prepared), &config, truth, start),
@@ -578,8 +591,14 @@ fn calibrate_timed(
 ) -> Result<Calibration> {
     let (mut prepared, candidates) = prepare(frames, prepared, config)?;
     shed(&mut prepared);
-    let source = prepared.as_deref().map(|p| &p.motions);
-    calibrate_on(frames, source, &candidates, config, truth, start)
+    calibrate_on(
+        frames,
+        prepared.as_deref(),
+        &candidates,
+        config,
+        truth,
+        start,
+    )
 }
 
 /// Frees what motions computed for one calibration alone no longer need once its candidates
@@ -597,18 +616,18 @@ fn shed(prepared: &mut Option<Cow<Prepared>>) {
 /// temporal order without them).
 fn calibrate_on(
     frames: &Frames,
-    source: Option<&Motions>,
+    source: Option<&Prepared>,
     candidates: &Candidates,
     config: &Checked,
     truth: Option<&Isometry3<f64>>,
     start: Instant,
 ) -> Result<Calibration> {
-    let picked = candidates.picked(source)?;
+    let picked = candidates.picked(source.map(|p| &p.motions))?;
     // The coverage report's angle histogram is over all motions.
-    let all_angles: &[f64] = match (source, &candidates.pool) {
-        (Some(all), _) => &all.angles,
-        (None, Pool::Consecutive(consecutive)) => &consecutive.angles,
-        (None, Pool::Kept(_)) => &[],
+    let histogram = match (source, &candidates.pool) {
+        (Some(all), _) => all.angle_histogram(),
+        (None, Pool::Consecutive(consecutive)) => angle_histogram(&consecutive.angles),
+        (None, Pool::Kept(_)) => angle_histogram(&[]),
     };
     let fit = fit_picked(frames, picked, candidates, config)?;
     let x = fit.x;
@@ -627,7 +646,7 @@ fn calibrate_on(
         },
         || {
             let values = fit.system_values.clone();
-            coverage_with(picked, all_angles, &fit.motions, values, config.axes)
+            coverage_with(picked, histogram, &fit.motions, values, config.axes)
         },
     );
     let mut warnings = fit.selection.warnings.clone();

@@ -118,3 +118,39 @@ fn a_single_axis_recording_is_poor_and_names_the_axis() {
         result.coverage.warnings
     );
 }
+
+/// The histogram of all motions' angles is the data set's: a prepared data set keeps it, and
+/// every recompute on it reports the same counts as the angles themselves give, all motions
+/// counted once.
+#[test]
+fn the_angle_histogram_of_all_motions_is_kept_with_the_prepared_motions() {
+    use handeye::coverage::angle_histogram;
+    let synthetic = synthesize(&SynthConfig {
+        frames: 60,
+        seed: 3,
+        ..SynthConfig::default()
+    });
+    let prepared = pipeline::Prepared::new(&synthetic.frames, Side::Eye).unwrap();
+    let expected = angle_histogram(&prepared.motions.angles);
+    assert_eq!(expected.iter().sum::<usize>(), 60 * 59 / 2);
+    assert!(
+        expected.iter().filter(|&&c| c > 0).count() > 3,
+        "{expected:?}"
+    );
+    assert_eq!(prepared.angle_histogram(), expected);
+    for theta_t in [5.0, 30.0] {
+        let config = Config {
+            theta_t_deg: theta_t,
+            codebook: 40,
+            ..Config::default()
+        }
+        .checked()
+        .unwrap();
+        let result =
+            pipeline::calibrate_prepared(&synthetic.frames, &prepared, &config, None).unwrap();
+        assert_eq!(result.coverage.angle_histogram, expected, "θt {theta_t}");
+    }
+    // By hand: 10°, 20° and 179° fall in the first, second and last bin.
+    let by_hand = angle_histogram(&[10f64.to_radians(), 20f64.to_radians(), 179f64.to_radians()]);
+    assert_eq!(by_hand, [1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]);
+}

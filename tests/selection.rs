@@ -747,7 +747,7 @@ fn axes_in_too_few_directions_train_on_a_sample_and_every_axis_gets_its_nearest_
 /// the pipeline no longer copies them.
 #[test]
 fn motions_picked_in_place_select_as_their_copy() {
-    use handeye::coverage::coverage_with;
+    use handeye::coverage::{angle_histogram, coverage_with};
     use handeye::motion::{MotionPair, Picked};
     use handeye::select::vq_on_grid;
     let (frames, all) = motions(120, 4);
@@ -783,8 +783,20 @@ fn motions_picked_in_place_select_as_their_copy() {
         .filter_map(|&(i, j)| MotionPair::between(&frames, i as usize, j as usize))
         .collect();
     let (a, b) = (
-        coverage_with(&copy, &all.angles, &selected, None, Side::Eye),
-        coverage_with(picked, &all.angles, &selected, None, Side::Eye),
+        coverage_with(
+            &copy,
+            angle_histogram(&all.angles),
+            &selected,
+            None,
+            Side::Eye,
+        ),
+        coverage_with(
+            picked,
+            angle_histogram(&all.angles),
+            &selected,
+            None,
+            Side::Eye,
+        ),
     );
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
     // Reading through the wrong indices selects differently: the indices are used.

@@ -256,20 +256,47 @@ mod tests {
     use crate::synth::{SynthConfig, synthesize};
     use nalgebra::{Translation3, Vector3};
 
-    /// The evaluation as one loop over the draws, summed as they come: what the blocks on
-    /// every core must give to the last digit.
+    /// The evaluation as one loop over the draws, summed as they come (the code before the
+    /// blocks, word for word): what the blocks on every core must give to the last digit.
     fn one_by_one(frames: &Frames, x: &Isometry3<f64>, config: &EvalConfig) -> MotionErrors {
         let n = frames.len();
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        let mut sums = Sums::default();
+        let x_inverse = x.inverse();
+        let mut sums = MotionErrors::default();
+        let (mut translation_samples, mut samples) = (0usize, 0usize);
         for _ in 0..config.repetitions * config.movements {
             let i = rng.random_range(0..n);
             let j = (i + rng.random_range(1..n)) % n;
-            if let Some(m) = MotionPair::between(frames, i.min(j), i.max(j)) {
-                sums.add(&Sample::of(&m, x, &x.inverse()));
+            let Some(m) = MotionPair::between(frames, i.min(j), i.max(j)) else {
+                continue;
+            };
+            let predicted = x_inverse * m.gripper_j_from_gripper_i * x;
+            let measured = &m.camera_j_from_camera_i;
+            let rotation = rotation_errors(&predicted.rotation, &measured.rotation);
+            sums.rotation.quaternion += rotation.quaternion;
+            for (s, r) in sums.rotation.cardan_deg.iter_mut().zip(rotation.cardan_deg) {
+                *s += r;
+            }
+            samples += 1;
+            let (t_predicted, t_measured) =
+                (predicted.translation.vector, measured.translation.vector);
+            let norm = t_measured.norm();
+            if norm > 1e-12 {
+                sums.translation_percent += 100.0 * (t_predicted.norm() - norm).abs() / norm;
+                sums.translation_direction_deg += t_predicted.angle(&t_measured).to_degrees();
+                translation_samples += 1;
             }
         }
-        sums.means()
+        let per = |sum: f64, count: usize| sum / count as f64;
+        MotionErrors {
+            translation_percent: per(sums.translation_percent, translation_samples),
+            translation_direction_deg: per(sums.translation_direction_deg, translation_samples),
+            rotation: RotationErrors {
+                quaternion: per(sums.rotation.quaternion, samples),
+                cardan_deg: sums.rotation.cardan_deg.map(|c| per(c, samples)),
+            },
+            samples,
+        }
     }
 
     #[test]

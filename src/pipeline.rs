@@ -164,7 +164,8 @@ impl Prepared {
     }
 
     /// The histogram of all motions' rotation angles in the coverage report
-    /// ([`crate::coverage::angle_histogram`]), computed once.
+    /// ([`crate::coverage::angle_histogram`]), computed once: of the motions as [`Prepared::new`]
+    /// made them (like the grids, it is not made again if `motions` is changed afterwards).
     pub fn angle_histogram(&self) -> [usize; 12] {
         *self
             .angle_histogram

@@ -625,9 +625,9 @@ fn a_summary_of_a_million_axes_trains_codebooks_as_good_as_the_papers_training_o
 
 /// A hand-held minute (a 30 Hz camera with 0.5° of noise, tracker poses at 100 Hz, paired at a
 /// known offset): the noisy small rotations scatter thinly over the hemisphere beside the dense
-/// bundles, and the axes occupy more than twice the finest-grid bins the summary wants. It then
-/// trains on bins from a coarser grid, and its codebook is as good as the paper's training on
-/// every axis.
+/// bundles, and the axes occupy more than twice the finest-grid bins the summary wants (so its
+/// partition starts on a coarser grid, which the summary's unit tests check). The codebook is
+/// as good as the paper's training on every axis.
 #[test]
 fn a_hand_held_recordings_summary_trains_codebooks_as_good_as_the_papers() {
     use handeye::config::TimeOffset;

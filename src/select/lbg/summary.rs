@@ -266,8 +266,15 @@ fn start_grid(
 ) -> usize {
     let mut coarse = area_grid(faces, wanted);
     if metric == Metric::Hemisphere {
-        while coarse > 1 && leaf_count(levels, coarse / 2, cap) >= wanted {
-            coarse /= 2;
+        // Only while the partition changes: a start coarser than needed for the same leaves
+        // would also pull the coarse levels' starts down with it (see `coarse_levels`).
+        let mut leaves = leaf_count(levels, coarse, cap);
+        while coarse > 1 {
+            let coarser = leaf_count(levels, coarse / 2, cap);
+            if coarser < wanted || coarser == leaves {
+                break;
+            }
+            (coarse, leaves) = (coarse / 2, coarser);
         }
     }
     coarse
@@ -305,7 +312,9 @@ fn finish(
 }
 
 /// The coarse levels for the splitting stages (see [`Level`]), coarsest first: the fine bins'
-/// counts and sums merged into the leaves of a coarser partition of the same pyramid.
+/// counts and sums merged into the leaves of a coarser partition of the same pyramid. A level
+/// starts no finer than the summary's own partition did (`start`, from [`start_grid`]): with
+/// its larger cap it then merges whole summary bins, and never splits one between leaves.
 /// A stage whose level would not have at most half the bins of the next finer one trains on
 /// that finer one.
 fn coarse_levels(
@@ -313,7 +322,7 @@ fn coarse_levels(
     first_cell: &[u32],
     (counts, sums): (&[f64], &[Vector3<f64>]),
     stages: &[usize],
-    faces: usize,
+    (faces, start): (usize, usize),
     axes: usize,
     metric: Metric,
 ) -> Vec<Level> {
@@ -321,7 +330,7 @@ fn coarse_levels(
     let mut finer = first_cell.len();
     for &stage in stages.iter().rev() {
         let wanted = stage.saturating_mul(COARSE_BINS_PER_CELL).max(1);
-        let coarse = area_grid(faces, wanted);
+        let coarse = area_grid(faces, wanted).min(start);
         let cap = (2 * axes / wanted).max(1);
         let (of_fine, first_fine) = partition(pyramid, coarse, cap);
         let bins = first_fine.len();
@@ -330,8 +339,9 @@ fn coarse_levels(
             // own: the stage trains on that one.
             continue;
         }
-        // A fine bin lies inside one leaf of any coarser partition of the same pyramid, since
-        // a block within the fine cap is within every larger cap.
+        // A summary bin lies inside one leaf of any partition of the same pyramid from a start
+        // no finer than its own, since a block within the summary's cap is within every larger
+        // cap.
         let of_bin: Vec<u32> = first_cell
             .iter()
             .map(|&cell| of_fine.get(cell as usize).copied().unwrap_or(0))
@@ -513,7 +523,7 @@ impl Summary {
             &first_cell,
             (&weights, &sums),
             stages,
-            faces,
+            (faces, coarse),
             points.len(),
             metric,
         );
@@ -730,6 +740,81 @@ mod tests {
             assert!(start < area, "start {start}");
             assert!(summary.points.len() >= wanted && summary.points.len() < at_area);
             assert!(leaf_count(&pyramid, start / 2, cap) < wanted);
+        }
+    }
+
+    /// A summary that starts on a coarse grid has bins larger than the blocks a coarse level
+    /// would start from by its own area: the level then starts no finer, so that each summary
+    /// bin lies in one of its bins and every axis counts once in every level.
+    #[test]
+    fn coarse_levels_never_split_a_summary_bin_of_a_coarse_start() {
+        let mut rng = ChaCha8Rng::seed_from_u64(10);
+        // A dense bundle, which the summary splits down to single fine bins, beside a thin
+        // scatter, which it keeps in whole blocks of a 4-per-face grid.
+        let axes: Vec<Vector3<f64>> = (0..102_000)
+            .map(|k| {
+                let a = random_unit(&mut rng);
+                if k % 51 == 0 {
+                    a
+                } else {
+                    (Vector3::new(0.3, 0.2, 0.9) + a * 0.15).normalize()
+                }
+            })
+            .collect();
+        let metric = Metric::Hemisphere;
+        let points = metric.prepare(&axes);
+        let mut counts = vec![0u32; 6 * FINE * FINE];
+        for x in &points {
+            counts[bin(x, FINE)] += 1;
+        }
+        let pyramid = pyramid(counts);
+        let (start, cap) = (4, 50);
+        let (of_fine, first_cell) = partition(&pyramid, start, cap);
+        // Some summary bins are whole blocks of the 4-per-face grid: larger than the blocks
+        // of the 8-per-face grid that the first stages' level would start from by its area.
+        let mut sizes = vec![0usize; first_cell.len()];
+        for &leaf in &of_fine {
+            if let Some(n) = sizes.get_mut(leaf as usize) {
+                *n += 1;
+            }
+        }
+        let block = (FINE / 4) * (FINE / 4);
+        assert!(sizes.contains(&block), "no whole coarse block");
+        assert_eq!(area_grid(3, 2 * COARSE_BINS_PER_CELL), 8);
+        let mut weights = vec![0.0; first_cell.len()];
+        let mut sums = vec![Vector3::zeros(); first_cell.len()];
+        for x in &points {
+            let b = of_fine[bin(x, FINE)] as usize;
+            weights[b] += 1.0;
+            sums[b] += x;
+        }
+        let levels = coarse_levels(
+            &pyramid,
+            &first_cell,
+            (&weights, &sums),
+            &[2, 4],
+            (3, start),
+            points.len(),
+            metric,
+        );
+        assert!(!levels.is_empty(), "{} summary bins", first_cell.len());
+        for level in &levels {
+            let total: f64 = level.weights.iter().sum();
+            assert_eq!(total, points.len() as f64, "stage {}", level.up_to);
+            // No level bin is left without axes, as one would be if a summary bin counted in
+            // only one of the level bins it spans.
+            assert!(level.first.iter().all(|&f| (f as usize) < first_cell.len()));
+            assert!(
+                level.weights.iter().all(|&w| w > 0.0),
+                "stage {}",
+                level.up_to
+            );
+            assert!(
+                level
+                    .of_bin
+                    .iter()
+                    .all(|&b| (b as usize) < level.points.len())
+            );
         }
     }
 

@@ -433,10 +433,10 @@ impl Summary {
     }
 
     /// The summary of about `wanted` bins (from the grid of [`start_grid`]), a bin split where
-    /// it holds more than `cap` axes, with coarser levels for the splitting `stages` (see [`coarse_levels`]; `faces`:
-    /// how many cube faces the axes can fill). `None` when a point is not a unit vector: the
-    /// bounds of `apply` hold only for unit axes, and anything else (which pre-selection never
-    /// passes on) trains on the axes themselves.
+    /// it holds more than `cap` axes, with coarser levels for the splitting `stages` (see
+    /// [`coarse_levels`]; `faces`: how many cube faces the axes can fill). `None` when a point
+    /// is not a unit vector: the bounds of `apply` hold only for unit axes, and anything else
+    /// (which pre-selection never passes on) trains on the axes themselves.
     fn on_grid<S: PointSource + ?Sized>(
         points: &S,
         grid: Option<&[u32]>,

@@ -167,17 +167,10 @@ fn final_fit(c: &mut Criterion) {
 /// apart, four gaps, the detector's wandering error and 2 % outliers), paired by time at the
 /// known offset: 1,530 frames.
 fn real_like_frames() -> Option<handeye::pose::Frames> {
-    let streams = synthesize_streams(
-        &SynthConfig::hand_held(),
-        &StreamConfig {
-            duration_s: 55.0,
-            offset_s: 0.12,
-            gaps: 4,
-            ..StreamConfig::default()
-        },
-    );
+    let stream = StreamConfig::hand_held(55.0);
+    let streams = synthesize_streams(&SynthConfig::hand_held(), &stream);
     let known = Config {
-        time_offset: TimeOffset::Seconds(0.12),
+        time_offset: TimeOffset::Seconds(stream.offset_s),
         ..Config::default()
     };
     let recording =
@@ -188,7 +181,7 @@ fn real_like_frames() -> Option<handeye::pose::Frames> {
 /// Issue 18's first target: a recomputation after a θt or codebook change, the motions already
 /// computed, as the app's worker runs it (pre-selection, consistency filter, selection, solve,
 /// the final fit, Table 1's evaluation); 1,500 frames with codebook 500 (synthetic, and a
-/// hand-held real-like minute whose axes crowd into fewer directions), and the paper's 270
+/// hand-held real-like minute whose noisy axes scatter over more directions), and the paper's 270
 /// with 600.
 fn recompute(c: &mut Criterion) {
     let mut group = c.benchmark_group("recompute");

@@ -355,6 +355,19 @@ impl Default for StreamConfig {
     }
 }
 
+impl StreamConfig {
+    /// `duration_s` of hand-held recording as `handeye synth --real-like` makes it by default:
+    /// a tracker at 100 Hz and a camera at 30 Hz whose clock is 0.12 s behind, with four gaps.
+    pub fn hand_held(duration_s: f64) -> StreamConfig {
+        StreamConfig {
+            duration_s,
+            offset_s: 0.12,
+            gaps: 4,
+            ..StreamConfig::default()
+        }
+    }
+}
+
 /// The duration of one sweep of the trajectory in [`synthesize_streams`], seconds.
 const SWEEP_S: f64 = 20.0;
 

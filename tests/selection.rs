@@ -18,6 +18,35 @@ fn motions(frames: usize, seed: u64) -> (handeye::pose::Frames, Motions) {
     (synthetic.frames, all)
 }
 
+/// The paper's LBG, the reference for the faster training: every stage on every axis, iterated
+/// to the full threshold, no summary.
+fn papers_lbg() -> LbgConfig {
+    LbgConfig {
+        coarse_points_per_cell: None,
+        coarse_threshold: None,
+        summary_bins_per_cell: None,
+        ..LbgConfig::default()
+    }
+}
+
+/// Every `step`-th of `points` is in its nearest cell of `codebook` (exact ties either way).
+fn assert_nearest_cells(
+    points: &[Vector3<f64>],
+    codebook: &handeye::select::Codebook,
+    metric: Metric,
+    step: usize,
+) {
+    let size = codebook.vectors.len();
+    for (k, p) in points.iter().enumerate().step_by(step) {
+        let d = |c: usize| metric.distance(p, &codebook.vectors[c]);
+        let nearest = (0..size).map(d).fold(f64::INFINITY, f64::min);
+        assert!(
+            d(codebook.assignment[k] as usize) <= nearest + 1e-12,
+            "{metric:?} axis {k}"
+        );
+    }
+}
+
 #[test]
 fn all_relative_motions_are_there_once() {
     let (frames, all) = motions(40, 1);
@@ -596,22 +625,13 @@ fn a_summary_of_a_million_axes_trains_codebooks_as_good_as_the_papers_training_o
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             lbg(&points, size, metric, &config, &mut rng)
         };
-        let paper = LbgConfig {
-            coarse_points_per_cell: None,
-            coarse_threshold: None,
-            summary_bins_per_cell: None,
-            ..LbgConfig::default()
-        };
+        let paper = papers_lbg();
         for seed in [1, 2] {
             let (exact, summarised) = (train(paper, seed), train(LbgConfig::default(), seed));
             assert_eq!(summarised.vectors.len(), size);
             assert_eq!(summarised.assignment.len(), points.len());
             // Every axis is in its nearest cell, as after training on the axes.
-            for (k, p) in points.iter().enumerate().step_by(997) {
-                let d = |c: usize| metric.distance(p, &summarised.vectors[c]);
-                let nearest = (0..size).map(d).fold(f64::INFINITY, f64::min);
-                assert!(d(summarised.assignment[k] as usize) <= nearest + 1e-12);
-            }
+            assert_nearest_cells(&points, &summarised, metric, 997);
             // Measured: +1.1 % and +0.1 % (hemisphere), +1.1 % and +0.7 % (axial); which bins
             // the axes fall in moves it by about a percent either way.
             let ratio = summarised.mean_distortion() / exact.mean_distortion();
@@ -634,17 +654,10 @@ fn a_hand_held_recordings_summary_trains_codebooks_as_good_as_the_papers() {
     use handeye::select::{fine_grid, lbg};
     use handeye::synth::{StreamConfig, synthesize_streams};
     use rand::SeedableRng;
-    let streams = synthesize_streams(
-        &SynthConfig::hand_held(),
-        &StreamConfig {
-            duration_s: 55.0,
-            offset_s: 0.12,
-            gaps: 4,
-            ..StreamConfig::default()
-        },
-    );
+    let stream = StreamConfig::hand_held(55.0);
+    let streams = synthesize_streams(&SynthConfig::hand_held(), &stream);
     let known = Config {
-        time_offset: TimeOffset::Seconds(0.12),
+        time_offset: TimeOffset::Seconds(stream.offset_s),
         ..Config::default()
     };
     let recording =
@@ -664,19 +677,10 @@ fn a_hand_held_recordings_summary_trains_codebooks_as_good_as_the_papers() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         lbg(&points, size, metric, &config, &mut rng)
     };
-    let paper = train(LbgConfig {
-        coarse_points_per_cell: None,
-        coarse_threshold: None,
-        summary_bins_per_cell: None,
-        ..LbgConfig::default()
-    });
+    let paper = train(papers_lbg());
     let summarised = train(LbgConfig::default());
     assert_eq!(summarised.assignment.len(), points.len());
-    for (k, p) in points.iter().enumerate().step_by(997) {
-        let d = |c: usize| metric.distance(p, &summarised.vectors[c]);
-        let nearest = (0..size).map(d).fold(f64::INFINITY, f64::min);
-        assert!(d(summarised.assignment[k] as usize) <= nearest + 1e-12);
-    }
+    assert_nearest_cells(&points, &summarised, metric, 997);
     // Measured: +0.99 % (seed 1) and -0.39 % (seed 2); from the finest grid's 144,000 bins
     // +0.73 % and -0.29 %.
     let ratio = summarised.mean_distortion() / paper.mean_distortion();
@@ -715,23 +719,14 @@ fn axes_in_too_few_directions_train_on_a_sample_and_every_axis_gets_its_nearest_
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
             lbg(&points, size, metric, &config, &mut rng)
         };
-        let paper = train(LbgConfig {
-            coarse_points_per_cell: None,
-            coarse_threshold: None,
-            summary_bins_per_cell: None,
-            ..LbgConfig::default()
-        });
+        let paper = train(papers_lbg());
         let sampled = train(LbgConfig::default());
         assert_eq!(sampled.vectors.len(), size);
         assert_eq!(sampled.assignment.len(), points.len());
+        assert_nearest_cells(&points, &sampled, metric, 97);
         for (k, p) in points.iter().enumerate().step_by(97) {
-            let d = |c: usize| metric.distance(p, &sampled.vectors[c]);
-            let nearest = (0..size).map(d).fold(f64::INFINITY, f64::min);
-            assert!(
-                d(sampled.assignment[k] as usize) <= nearest + 1e-12,
-                "{metric:?} axis {k}"
-            );
-            assert!((sampled.distances[k] - d(sampled.assignment[k] as usize)).abs() < 1e-12);
+            let d = metric.distance(p, &sampled.vectors[sampled.assignment[k] as usize]);
+            assert!((sampled.distances[k] - d).abs() < 1e-12);
         }
         // Measured: +4.9 % (hemisphere) and +4.4 % (axial) above the paper's training; the
         // sample costs a few percent of distortion on axes that cannot determine X anyway.

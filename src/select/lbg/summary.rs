@@ -657,24 +657,45 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
+    /// `n` axes, every `every`-th uniform over the sphere, the others in bundles of `spread`
+    /// about `centres` in turn: dense bundles over a thin scatter, as hand-held recordings are.
+    fn scattered_bundles(
+        rng: &mut ChaCha8Rng,
+        n: usize,
+        centres: &[Vector3<f64>],
+        spread: f64,
+        every: usize,
+    ) -> Vec<Vector3<f64>> {
+        (0..n)
+            .map(|k| {
+                let a = random_unit(rng);
+                if k % every == 0 {
+                    a
+                } else {
+                    (centres[k % centres.len()] + a * spread).normalize()
+                }
+            })
+            .collect()
+    }
+
+    /// The count pyramid of `axes` on the finest grid.
+    fn pyramid_of(axes: &[Vector3<f64>]) -> Vec<Vec<u32>> {
+        let mut counts = vec![0u32; 6 * FINE * FINE];
+        for x in axes {
+            counts[bin(x, FINE)] += 1;
+        }
+        pyramid(counts)
+    }
+
     /// From the finest grid, the partition's shortcut gives the walk's leaves in the walk's
     /// order, at any cap.
     #[test]
     fn the_finest_partition_is_the_walks() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let centres: Vec<Vector3<f64>> = (0..5).map(|_| random_unit(&mut rng)).collect();
-        let mut counts = vec![0u32; 6 * FINE * FINE];
-        for k in 0..60_000 {
-            // Dense bundles and a sparse background.
-            let x = if k % 3 == 0 {
-                random_unit(&mut rng)
-            } else {
-                (centres[k % 5] + random_unit(&mut rng) * 0.05).normalize()
-            };
-            counts[bin(&x, FINE)] += 1;
-        }
-        let occupied = counts.iter().filter(|&&c| c > 0).count();
-        let pyramid = pyramid(counts);
+        let axes = scattered_bundles(&mut rng, 60_000, &centres, 0.05, 3);
+        let pyramid = pyramid_of(&axes);
+        let occupied = pyramid[0].iter().filter(|&&c| c > 0).count();
         for cap in [1, 3, 1000] {
             let (of_fine, first) = partition(&pyramid, FINE, cap);
             assert_eq!(first.len(), occupied);
@@ -693,25 +714,13 @@ mod tests {
     fn a_thin_scatter_starts_the_hemisphere_summary_on_a_coarser_grid() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let centres: Vec<Vector3<f64>> = (0..5).map(|_| random_unit(&mut rng)).collect();
-        let axes: Vec<Vector3<f64>> = (0..120_000)
-            .map(|k| {
-                if k % 3 == 0 {
-                    random_unit(&mut rng)
-                } else {
-                    (centres[k % 5] + random_unit(&mut rng) * 0.1).normalize()
-                }
-            })
-            .collect();
+        let axes = scattered_bundles(&mut rng, 120_000, &centres, 0.1, 3);
         let (size, per_cell) = (100, 128);
         let wanted = size * per_cell;
         let cap = 2 * axes.len() / wanted;
         for metric in [Metric::Hemisphere, Metric::Axial] {
             let points = metric.prepare(&axes);
-            let mut counts = vec![0u32; 6 * FINE * FINE];
-            for x in &points {
-                counts[bin(x, FINE)] += 1;
-            }
-            let pyramid = pyramid(counts);
+            let pyramid = pyramid_of(&points);
             // Counting the leaves gives the partition's number of them.
             for coarse in [16, 64, 128, FINE] {
                 for cap in [1, cap, 500] {
@@ -751,23 +760,11 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(10);
         // A dense bundle, which the summary splits down to single fine bins, beside a thin
         // scatter, which it keeps in whole blocks of a 4-per-face grid.
-        let axes: Vec<Vector3<f64>> = (0..102_000)
-            .map(|k| {
-                let a = random_unit(&mut rng);
-                if k % 51 == 0 {
-                    a
-                } else {
-                    (Vector3::new(0.3, 0.2, 0.9) + a * 0.15).normalize()
-                }
-            })
-            .collect();
+        let centre = Vector3::new(0.3, 0.2, 0.9);
+        let axes = scattered_bundles(&mut rng, 102_000, &[centre], 0.15, 51);
         let metric = Metric::Hemisphere;
         let points = metric.prepare(&axes);
-        let mut counts = vec![0u32; 6 * FINE * FINE];
-        for x in &points {
-            counts[bin(x, FINE)] += 1;
-        }
-        let pyramid = pyramid(counts);
+        let pyramid = pyramid_of(&points);
         let (start, cap) = (4, 50);
         let (of_fine, first_cell) = partition(&pyramid, start, cap);
         // Some summary bins are whole blocks of the 4-per-face grid: larger than the blocks

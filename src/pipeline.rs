@@ -173,50 +173,30 @@ impl Prepared {
     }
 
     /// The fine grid's bin of each of `candidates` for `metric`: what [`select::vq_on_grid`]
-    /// takes. Candidates of these motions are read at their own index; candidates of other
-    /// motions of these frames are found by their frame pair, `None` for a pair that is not
-    /// among these motions.
+    /// takes. Only candidates of these very motions are read from the grid (at their own
+    /// index); for candidates of other motions, `None`, and the summary bins them afresh.
     fn grid_of(&self, candidates: Picked, metric: select::Metric) -> Option<Vec<u32>> {
+        let (all, indices) = candidates.parts();
+        if !std::ptr::eq(all, &self.motions) {
+            return None;
+        }
         let slot = match metric {
             select::Metric::Hemisphere => &self.grids[0],
             select::Metric::Axial => &self.grids[1],
         };
         let grid = slot.get_or_init(|| select::fine_grid(&self.motions.axes, metric));
-        let (all, indices) = candidates.parts();
-        if std::ptr::eq(all, &self.motions) {
-            // Candidates of these very motions (as pre-selection picks them): each one's bin
-            // is at its own index. Found through the frame pairs and gathered into rayon's
-            // list of chunks, they took 61 M of a 1,500-frame recompute's 1,164 M instructions.
-            return match indices {
-                // The grid holds a bin for each of these motions' axes.
-                None => grid.get(..candidates.len()).map(<[u32]>::to_vec),
-                // `Picked::new` checked every index against these motions' axes.
-                Some(indices) => Some(
-                    indices
-                        .par_iter()
-                        .with_min_len(16_384)
-                        .map(|&k| grid.get(k).copied().unwrap_or(0))
-                        .collect(),
-                ),
-            };
-        }
-        let n = Motions::frames_of_all(self.motions.len())?;
-        let bin = |&(i, j): &(u32, u32)| {
-            let k = Motions::index_in_all(n, i as usize, j as usize)?;
-            grid.get(k).copied()
-        };
+        // Each candidate's bin is at its own index.
         match indices {
-            None => all
-                .frames
-                .par_iter()
-                .with_min_len(16_384)
-                .map(bin)
-                .collect(),
-            Some(indices) => indices
-                .par_iter()
-                .with_min_len(16_384)
-                .map(|&k| all.frames.get(k).and_then(bin))
-                .collect(),
+            // The grid holds a bin for each of these motions' axes.
+            None => grid.get(..candidates.len()).map(<[u32]>::to_vec),
+            // `Picked::new` checked every index against these motions' axes.
+            Some(indices) => Some(
+                indices
+                    .par_iter()
+                    .with_min_len(16_384)
+                    .map(|&k| grid.get(k).copied().unwrap_or(0))
+                    .collect(),
+            ),
         }
     }
 }
@@ -960,8 +940,8 @@ mod tests {
             ),
             "the bins of these candidates"
         );
-        // Read at their own indices, or found through their frame pairs in a copy of the
-        // motions: the same bins.
+        // Read at their own indices; candidates of a copy of the motions get no grid (the
+        // summary bins them itself).
         let Pool::Kept(kept) = &vq.pool else {
             panic!("vq's candidates are kept indices")
         };
@@ -969,17 +949,30 @@ mod tests {
         let direct = prepared
             .grid_of(Picked::new(&prepared.motions, kept).unwrap(), config.metric)
             .unwrap();
-        let by_pairs = prepared
-            .grid_of(Picked::new(&copy, kept).unwrap(), config.metric)
-            .unwrap();
-        assert_eq!(direct, by_pairs);
         assert_eq!(&direct, grid);
-        assert_eq!(
+        assert!(
             prepared
-                .grid_of((&prepared.motions).into(), config.metric)
-                .unwrap(),
-            prepared.grid_of((&copy).into(), config.metric).unwrap()
+                .grid_of(Picked::new(&copy, kept).unwrap(), config.metric)
+                .is_none()
         );
+        let whole = prepared
+            .grid_of((&prepared.motions).into(), config.metric)
+            .unwrap();
+        assert_eq!(
+            whole,
+            select::fine_grid(&prepared.motions.axes, config.metric)
+        );
+        assert!(prepared.grid_of((&copy).into(), config.metric).is_none());
+        // Each metric keeps its own grid: the sweep asks for both of one data set.
+        let other = match config.metric {
+            select::Metric::Hemisphere => select::Metric::Axial,
+            select::Metric::Axial => select::Metric::Hemisphere,
+        };
+        assert_eq!(
+            prepared.grid_of((&prepared.motions).into(), other).unwrap(),
+            select::fine_grid(&prepared.motions.axes, other)
+        );
+        assert_ne!(select::fine_grid(&prepared.motions.axes, other), whole);
         let all = config.selecting(Method::All);
         assert!(
             prepare(&frames, Some(&prepared), &all)

@@ -348,8 +348,8 @@ fn a_grid_computed_once_selects_as_binning_again_does() {
         let other = vq_on_grid(&candidates, Some(&shifted), 100, metric, &config, 5);
         assert_ne!(other.frames, given.frames, "{metric:?}");
     }
-    // Through the pipeline, whose data set keeps the grid of all motions and fetches the
-    // candidates' bins by their frame pairs: the selection binning the candidates gives.
+    // Through the pipeline, whose data set keeps the grid of all motions and reads the
+    // candidates' bins at their own indices: the selection binning the candidates gives.
     let synthetic = synthesize(&SynthConfig {
         frames: 700,
         seed: 3,

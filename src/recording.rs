@@ -267,12 +267,15 @@ pub fn prepare(
         how.declared_unit,
     )
     .name();
-    if how.fix_units
-        && how.declared_unit.is_none()
-        && let Some(power) = detect_at(&hand, &eye, config, how, given_offset, unit)
-            .and_then(|d| d.unit_ratio)
-            .and_then(detect::unit_power)
-    {
+    // The check of the streams as read, when they are checked for their units; kept for the
+    // conventions below if nothing it saw changes (about 1 ms of a 270-frame `calibrate`).
+    let mut as_read = (how.fix_units && how.declared_unit.is_none())
+        .then(|| detect_at(&hand, &eye, config, how, given_offset, unit));
+    let power = (as_read.as_ref().and_then(Option::as_ref))
+        .and_then(|d| d.unit_ratio)
+        .and_then(detect::unit_power);
+    if let Some(power) = power {
+        as_read = None;
         // Both into the smaller unit: the numbers of the stream in the larger unit grow.
         let factor = 10f64.powi(power.abs());
         let flags = detect::unit_flags_for(power);
@@ -305,7 +308,10 @@ pub fn prepare(
         _ => None,
     };
     let offset = alignment.map(|a| a.offset_s).or(given_offset);
-    let mut detection = detect_at(&hand, &eye, config, how, offset, unit);
+    let mut detection = match as_read.filter(|_| offset == given_offset) {
+        Some(detection) => detection,
+        None => detect_at(&hand, &eye, config, how, offset, unit),
+    };
     // The flags fix the numbers as they are in the files; after given units or scales the
     // streams were already scaled, and the same advice would go round in a circle.
     if !how.fix_units

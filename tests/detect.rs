@@ -324,6 +324,52 @@ fn a_unit_mix_is_named_with_the_flags_to_pass() {
     }
 }
 
+/// The streams are checked once as read for their units; that check stands for the
+/// conventions too only when nothing it saw changed. After a unit fix the conventions are
+/// checked on the scaled streams, whose units then agree.
+#[test]
+fn the_conventions_are_checked_on_the_streams_as_the_unit_fix_left_them() {
+    let s = recording(2, Setup::EyeInHand);
+    let how = Interpretation {
+        mode: Mode::Auto,
+        fix_units: true,
+        every: 1,
+        ..Interpretation::default()
+    };
+    for (scale, hand_scale) in [(1.0, 1.0), (0.001, 1000.0), (1000.0, 1.0)] {
+        let (hand, eye) = files(
+            &s,
+            Written {
+                hand_scale: scale,
+                ..AS_IS
+            },
+        );
+        let recording = prepare(hand, eye, &quick(), &how).unwrap();
+        // A hand in metres is multiplied up; a hand in micrometres leaves the eye to be.
+        assert_eq!(recording.hand_scale, hand_scale, "hand written × {scale}");
+        assert_eq!(
+            recording.eye_scale,
+            if scale > 1.0 { 1000.0 } else { 1.0 },
+            "hand written × {scale}"
+        );
+        let detection = recording.detection.unwrap();
+        let ratio = detection.unit_ratio.unwrap();
+        assert!(
+            (ratio - 1.0).abs() < 0.01,
+            "hand written × {scale}: {ratio}"
+        );
+        assert_eq!(detection.unit_flags, None, "hand written × {scale}");
+        assert_eq!(
+            recording.conventions.hand_poses,
+            HandConvention::BaseFromGripper
+        );
+        assert_eq!(
+            recording.conventions.eye_poses,
+            EyeConvention::CameraFromTarget
+        );
+    }
+}
+
 #[test]
 fn both_directions_of_one_real_hand_stream_give_one_x() {
     let Some(dir) = eth() else {

@@ -7,12 +7,11 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use handeye::Config;
-use handeye::config::TimeOffset;
 use handeye::evaluate::{EvalConfig, motion_errors};
 use handeye::motion::{Motions, Side};
 use handeye::pipeline::calibrate;
 use handeye::select::{LbgConfig, Method, Metric, vq};
-use handeye::synth::{StreamConfig, SynthConfig, synthesize, synthesize_streams};
+use handeye::synth::{SynthConfig, synthesize};
 
 // The binary's allocator, so that the benchmarks time what the command and the app run.
 #[global_allocator]
@@ -162,22 +161,6 @@ fn final_fit(c: &mut Criterion) {
     group.finish();
 }
 
-/// The frames of a hand-held minute, the streams `handeye synth --real-like --duration 55`
-/// writes made in-process without the files (a tracker at 100 Hz and a camera at 30 Hz, 0.12 s
-/// apart, four gaps, the detector's wandering error and 2 % outliers), paired by time at the
-/// known offset: 1,530 frames.
-fn real_like_frames() -> Option<handeye::pose::Frames> {
-    let stream = StreamConfig::hand_held(55.0);
-    let streams = synthesize_streams(&SynthConfig::hand_held(), &stream);
-    let known = Config {
-        time_offset: TimeOffset::Seconds(stream.offset_s),
-        ..Config::default()
-    };
-    let recording =
-        handeye::recording::prepare(streams.hand, streams.eye, &known, &Default::default()).ok()?;
-    Some(recording.pairing.frames)
-}
-
 /// Issue 18's first target: a recomputation after a θt or codebook change, the motions already
 /// computed, as the app's worker runs it (pre-selection, consistency filter, selection, solve,
 /// the final fit, Table 1's evaluation); 1,500 frames with codebook 500 (synthetic, and a
@@ -191,7 +174,14 @@ fn recompute(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(10));
     let cases = [(270, 600, 3), (1500, 500, 7)]
         .map(|(n, codebook, seed)| (format!("{n} frames"), codebook, Some(frames(n, seed))));
-    let real_like = ("real-like 1530 frames".to_string(), 500, real_like_frames());
+    // A hand-held minute as `handeye synth --real-like --duration 55` writes it (a tracker at
+    // 100 Hz, a camera at 30 Hz 0.12 s behind, four gaps, the detector's wandering error and 2 %
+    // outliers), paired at the known offset: 1,530 frames.
+    let real_like = (
+        "real-like 1530 frames".to_string(),
+        500,
+        handeye::synth::hand_held_frames(55.0).ok(),
+    );
     for (name, codebook, frames) in cases.into_iter().chain([real_like]) {
         let Some(frames) = frames else {
             eprintln!("recompute/vq {name}: the recording could not be paired; skipped");

@@ -384,6 +384,22 @@ pub struct Streams {
     pub constant: Isometry3<f64>,
 }
 
+/// The frames of `duration_s` of hand-held recording ([`SynthConfig::hand_held`] and
+/// [`StreamConfig::hand_held`], the streams `handeye synth --real-like` writes, made without
+/// the files), paired by time at their known clock offset: what the benchmarks and the tests of
+/// a real-like minute calibrate.
+pub fn hand_held_frames(duration_s: f64) -> crate::Result<Frames> {
+    let stream = StreamConfig::hand_held(duration_s);
+    let streams = synthesize_streams(&SynthConfig::hand_held(), &stream);
+    let known = crate::Config {
+        time_offset: crate::config::TimeOffset::Seconds(stream.offset_s),
+        ..crate::Config::default()
+    };
+    let recording =
+        crate::recording::prepare(streams.hand, streams.eye, &known, &Default::default())?;
+    Ok(recording.pairing.frames)
+}
+
 /// Hand poses at `streams.hand_rate_hz` and eye poses at `streams.eye_rate_hz` over
 /// `streams.duration_s` of one motion (the trajectory of [`synthesize`] at one sequence per
 /// 20 s; `config.frames` and `config.rate_hz` are unused), the eye clock running `streams.offset_s` behind the hand

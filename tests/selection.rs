@@ -650,20 +650,10 @@ fn a_summary_of_a_million_axes_trains_codebooks_as_good_as_the_papers_training_o
 /// as good as the paper's training on every axis.
 #[test]
 fn a_hand_held_recordings_summary_trains_codebooks_as_good_as_the_papers() {
-    use handeye::config::TimeOffset;
     use handeye::select::{fine_grid, lbg};
-    use handeye::synth::{StreamConfig, synthesize_streams};
     use rand::SeedableRng;
-    let stream = StreamConfig::hand_held(55.0);
-    let streams = synthesize_streams(&SynthConfig::hand_held(), &stream);
-    let known = Config {
-        time_offset: TimeOffset::Seconds(stream.offset_s),
-        ..Config::default()
-    };
-    let recording =
-        handeye::recording::prepare(streams.hand, streams.eye, &known, &Default::default())
-            .unwrap();
-    let all = Motions::all(&recording.pairing.frames, Side::Eye);
+    let frames = handeye::synth::hand_held_frames(55.0).unwrap();
+    let all = Motions::all(&frames, Side::Eye);
     let candidates = all.preselect(15f64.to_radians());
     assert_eq!(candidates.len(), 1_082_573);
     let (size, metric) = (500, Metric::Hemisphere);

@@ -21,6 +21,9 @@ pub struct SweepState {
     /// The points so far, drawn while the sweep runs.
     pub partial: Vec<SweepPoint>,
     pub started: Option<std::time::Instant>,
+    /// Seconds from the start until the first metric's curve (the one in use) was complete,
+    /// and until every point was.
+    pub took: (Option<f64>, Option<f64>),
 }
 
 impl SweepState {
@@ -33,6 +36,7 @@ impl SweepState {
             points: None,
             partial: Vec::new(),
             started: Some(std::time::Instant::now()),
+            took: (None, None),
         };
     }
 
@@ -58,7 +62,14 @@ impl SweepState {
         {
             self.done = points.len();
             self.total = total;
+            let elapsed = self.started.map(|t| t.elapsed().as_secs_f64());
+            let first = points.first().map(|p| p.metric);
+            let first_done = points.iter().filter(|p| Some(p.metric) == first).count();
+            if self.took.0.is_none() && first.is_some() && 2 * first_done >= total {
+                self.took.0 = elapsed;
+            }
             if finished {
+                self.took.1 = elapsed;
                 self.points = Some(points);
                 self.partial.clear();
             } else {
@@ -112,6 +123,15 @@ pub fn sweep_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             "vq at codebook sizes 50, 100, …; current size {}",
             app.settings.config.codebook
         ));
+        if let (Some(points), (first, Some(all))) = (&app.sweep.points, app.sweep.took) {
+            let curve = match (points.first(), first) {
+                (Some(p), Some(first)) => {
+                    format!(", the {} curve in {first:.1} s", p.metric.name())
+                }
+                _ => String::new(),
+            };
+            ui.weak(format!("{} points in {all:.1} s{curve}", points.len()));
+        }
     });
     // Drawn as the points arrive.
     let points = match &app.sweep.points {

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use handeye::select::Method;
+use handeye::select::{Method, Metric};
 
 use super::{HandeyeApp, Initial};
 use handeye::input::InputRole;
@@ -396,6 +396,8 @@ fn the_ui_does_not_wait_for_the_worker_and_shows_the_last_change() {
 #[test]
 fn the_sweep_tab_computes_both_metrics_in_the_background() {
     let mut harness = harness();
+    // Not the default metric, so that the order below is the one in use first.
+    harness.state_mut().settings.config.metric = Metric::Axial;
     settle(&mut harness);
     harness.state_mut().tab = super::Tab::Sweep;
     // While it runs, the points so far are drawn and the time left is estimated.
@@ -423,14 +425,23 @@ fn the_sweep_tab_computes_both_metrics_in_the_background() {
     harness.run_steps(2);
     let sweep = &harness.state().sweep;
     let points = sweep.points.as_ref().unwrap();
-    // Sizes 50, 100, …, 1100 (the sample keeps more motions than that), for both metrics.
+    // Sizes 50, 100, …, 1100 (the sample keeps more motions than that), for both metrics,
+    // the one in use first.
     assert_eq!(points.len(), 2 * 22);
+    let metrics: Vec<Metric> = points.iter().map(|p| p.metric).collect();
+    assert_eq!(metrics[..22], [Metric::Axial; 22]);
+    assert_eq!(metrics[22..], [Metric::Hemisphere; 22]);
     assert!(
         points
             .iter()
             .all(|p| p.truth.is_some() && p.used <= p.codebook)
     );
     harness.get_by_label("rotation error of X vs. truth (quaternion)");
+    // How long it took, the curve in use first.
+    let (first, all) = sweep.took;
+    assert!(first.unwrap() <= all.unwrap(), "{:?}", sweep.took);
+    harness.get_by_label_contains("44 points in ");
+    harness.get_by_label_contains(", the axial curve in ");
 }
 
 #[test]

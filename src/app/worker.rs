@@ -323,7 +323,7 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 config,
                 sizes,
             } => {
-                let metrics = [Metric::Hemisphere, Metric::Axial];
+                let metrics = sweep_order(config.metric);
                 let total = sizes.len() * metrics.len();
                 let ready = config.checked().ok().and_then(|config| {
                     Some((prepared(&mut cache, &data, config.axes).ok()?, config))
@@ -367,6 +367,15 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                 }
             }
         }
+    }
+}
+
+/// The metrics a sweep computes, the one in use first: its curve is the one the user is
+/// tuning, and is complete halfway through.
+pub(super) fn sweep_order(in_use: Metric) -> [Metric; 2] {
+    match in_use {
+        Metric::Hemisphere => [Metric::Hemisphere, Metric::Axial],
+        Metric::Axial => [Metric::Axial, Metric::Hemisphere],
     }
 }
 

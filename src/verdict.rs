@@ -12,9 +12,12 @@
 //!   three noisy components, the gap one), far more when conventions, units or clocks are wrong;
 //! - plausibility: what is mounted on the gripper sits closer to it than the fixed part to the
 //!   base, and closer than the pattern is to the camera;
+//! - the final fit: the fit over every frame moves the selection's X by about a frame's noise
+//!   when the motions and the frames agree, by hundreds of times when a reading is wrong;
 //! - determination: how well the motions pin X down, from the bootstrap's intervals when it ran,
 //!   else from the final fit's Jacobian with the frames' correlation accounted for; judged by how
-//!   far the uncertainty moves the pattern in the camera's view (0.5 % of its distance, 0.3°);
+//!   far the uncertainty moves the pattern in the camera's view (0.5 % of its distance, 0.3°),
+//!   and never good when the motions turn about one axis, whatever the figures say;
 //! - the recording: a clock offset that could not be pinned down, a small recording that θt
 //!   thinned, most motions rejected as inconsistent, most frames far off the fit.
 //!
@@ -136,6 +139,23 @@ const ROTATION_STD_DEG: f64 = 0.5;
 /// fraction of its distance (translation plus rotation times the distance; 0.5 % is 0.3° of
 /// view, about three pixels of a 640-pixel image over 60°).
 const VIEW_FRACTION: f64 = 0.005;
+/// Less than this share of the rotation axes' spread off their main axis (2/3 when even) and
+/// the motions turn about one axis: X's translation along it is not determined.
+const ONE_AXIS_SPREAD: f64 = 0.01;
+/// Rotations below this angle, radians, have axes too noisy to count.
+const ONE_AXIS_MIN_ANGLE: f64 = 0.087;
+/// What turning about one axis means for X, with the share of the axes' spread off it.
+fn one_axis_words(off_axis: f64) -> String {
+    format!(
+        "the motions turn about one axis ({:.2} % of the axis spread off it), which leaves X's \
+         translation along it undetermined; rotate about the other two axes too",
+        100.0 * off_axis
+    )
+}
+/// The final fit moving the selection's X by more than this many times a frame's rotation
+/// noise, or its translation noise, says the motions and the frames disagree.
+const FIT_MOVE_ROTATION: f64 = 10.0;
+const FIT_MOVE_TRANSLATION: f64 = 20.0;
 /// Without the final fit's noise, a time offset known only to within this many seconds either
 /// way is doubtful.
 const OFFSET_INTERVAL_S: f64 = 0.03;
@@ -324,25 +344,56 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
             message,
         });
     }
-    // Plausibility of X.
+    // Plausibility of X: one check, so that it cannot pass and fail at once.
     let length = calibration.x.translation.vector.norm();
-    checks.push(size_plausibility(recording, calibration, unit));
+    let mut plausibility = size_plausibility(recording, calibration, unit);
     let camera_distance = recording.units.camera_distance;
     if recording.conventions.setup == crate::pose::Setup::EyeInHand
         && camera_distance.is_finite()
         && length > 2.0 * camera_distance
     {
-        checks.push(Check {
-            name: "plausibility",
-            level: Level::Doubtful,
-            message: format!(
-                "the camera would sit {length:.4} {unit} from the gripper, more than twice its \
-                 distance from the pattern ({camera_distance:.4} {unit})"
-            ),
-        });
+        plausibility.level = Level::Doubtful;
+        let _ = write!(
+            plausibility.message,
+            "; that is more than twice the camera's distance from the pattern \
+             ({camera_distance:.4} {unit})"
+        );
+    }
+    checks.push(plausibility);
+    // The fit over every frame against the selection's X: it starts from it and moves it by
+    // about a frame's noise or less when the selected motions and the frames tell one story
+    // (measured: 0.3–3.9 times in rotation and 0.3–4.8 times in translation on the samples and
+    // the ETH flights), but by hundreds of times when conventions or clocks are wrong.
+    if let Some(f) = &calibration.frame_fit {
+        let rotation = f.rotation_change_deg / f.rotation_noise_deg;
+        let translation = f.translation_change / f.translation_noise;
+        let disagree = rotation > FIT_MOVE_ROTATION || translation > FIT_MOVE_TRANSLATION;
+        let mut message = format!(
+            "the fit over every frame moved the selection's X by {:.3}° and {} {unit}, {rotation:.1} \
+             and {translation:.1} times a frame's noise",
+            f.rotation_change_deg,
+            crate::numeric::fixed(f.translation_change, 4)
+        );
+        if disagree {
+            message.push_str(
+                ": the selected motions and the frames disagree; check the conventions, the \
+                 time offset and the units",
+            );
+        }
+        if rotation.is_finite() && translation.is_finite() {
+            checks.push(Check {
+                name: "final fit",
+                level: if disagree {
+                    Level::Doubtful
+                } else {
+                    Level::Good
+                },
+                message,
+            });
+        }
     }
     // Determination.
-    checks.push(determination(recording, calibration, unit));
+    checks.push(determination(recording, calibration, &motions, unit));
     // The recording.
     if let Some(a) = &recording.alignment {
         let [low, high] = a.interval_s;
@@ -464,8 +515,35 @@ fn size_plausibility(recording: &Recording, calibration: &Calibration, unit: &st
     }
 }
 
-fn determination(recording: &Recording, calibration: &Calibration, unit: &str) -> Check {
+/// The share of the motions' rotation-axis spread off their main axis (the scatter's two
+/// smaller eigenvalues over its trace; 2/3 for axes spread evenly), on the verdict's own
+/// motions, so that it does not move with θt or the codebook (the coverage report's is on
+/// the pre-selected ones).
+fn off_axis_spread(motions: &[MotionPair]) -> Option<f64> {
+    let (scatter, _) = crate::stats::axis_scatter(motions, 4096, |m| {
+        let rotation = &m.camera_j_from_camera_i.rotation;
+        (rotation.angle() > ONE_AXIS_MIN_ANGLE)
+            .then(|| rotation.axis().map(|a| a.into_inner()))
+            .flatten()
+    });
+    let eigen = crate::numeric::eigen3(scatter, "axis scatter").ok()?;
+    let total = eigen.eigenvalues.sum();
+    (total > 0.0).then(|| 1.0 - eigen.eigenvalues.max() / total)
+}
+
+fn determination(
+    recording: &Recording,
+    calibration: &Calibration,
+    motions: &[MotionPair],
+    unit: &str,
+) -> Check {
     let x = &calibration.x;
+    // Motions about one axis leave X's translation along it to the small rotations about the
+    // others and to noise that is rarely as independent as the fit assumes: a robot arm's
+    // simulated recording turning about one axis measured ±2.8 mm by the fit and ±146 mm by
+    // the bootstrap.
+    let off_axis = off_axis_spread(motions).unwrap_or(0.0);
+    let one_axis = off_axis < ONE_AXIS_SPREAD;
     let (translation, rotation, source) = if let Some(u) = &calibration.uncertainty {
         (
             u.translation.map(|i| i.std),
@@ -483,10 +561,30 @@ fn determination(recording: &Recording, calibration: &Calibration, unit: &str) -
             "the final fit".to_string(),
         )
     } else {
+        // No uncertainty to judge: whether the motions turn about more than one axis is all
+        // there is.
+        let coverage = &calibration.coverage;
+        let message = if one_axis {
+            format!(
+                "the motions leave part of X undetermined: {}",
+                one_axis_words(off_axis)
+            )
+        } else {
+            format!(
+                "the motions' rotations excite every direction of X (coverage {}); how closely \
+                 they pin it down was not measured without the final fit: --bootstrap 200 \
+                 measures it",
+                coverage.verdict.word()
+            )
+        };
         return Check {
             name: "determination",
-            level: Level::Good,
-            message: "not measured (no final fit, no bootstrap): see the coverage report".into(),
+            level: if one_axis {
+                Level::Doubtful
+            } else {
+                Level::Good
+            },
+            message,
         };
     };
     let length = x.translation.vector.norm();
@@ -518,25 +616,33 @@ fn determination(recording: &Recording, calibration: &Calibration, unit: &str) -
     // How far X's uncertainty moves the pattern in the camera's view, over its distance.
     let view = (worst_translation + worst_rotation.to_radians() * distance) / distance;
     let loose = !(worst_rotation <= ROTATION_STD_DEG && view <= VIEW_FRACTION);
+
     let mut message = format!(
         "X is determined to ±{worst_rotation:.3}° and ±{worst_translation:.4} {unit} (1σ, worst \
          axis, from {source}), which moves the pattern by {:.2} % of its distance as the camera \
          sees it",
         100.0 * view
     );
+    let advice = calibration.coverage.warnings.first().map_or(
+        "rotate about more axes and by larger angles",
+        String::as_str,
+    );
     if loose {
+        let _ = write!(message, ": too loose for X's {length:.4} {unit}; {advice}");
+    } else if one_axis {
         let _ = write!(
             message,
-            ": too loose for X's {length:.4} {unit}; {}",
-            calibration.coverage.warnings.first().map_or(
-                "rotate about more axes and by larger angles",
-                String::as_str
-            )
+            ", but that figure cannot be trusted: {}",
+            one_axis_words(off_axis)
         );
     }
     Check {
         name: "determination",
-        level: if loose { Level::Doubtful } else { Level::Good },
+        level: if loose || one_axis {
+            Level::Doubtful
+        } else {
+            Level::Good
+        },
         message,
     }
 }

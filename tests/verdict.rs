@@ -230,6 +230,51 @@ fn the_real_recordings_get_an_honest_verdict() {
         "robot_arm_sim/robot_arm_sim_camera.csv",
     );
     assert_ne!(v.level, Level::Good, "{}", v.text());
+    // Read as detected, X is 3.3 m long and the fit over every frame moves the selection's X
+    // by 29° and 1.4 m, hundreds of times a frame's noise; one plausibility check, not a
+    // passing and a failing one.
+    let fit = v.checks.iter().find(|c| c.name == "final fit").unwrap();
+    assert_eq!(fit.level, Level::Doubtful, "{}", v.text());
+    assert!(fit.message.contains("disagree"), "{}", fit.message);
+    let plausible: Vec<_> = v
+        .checks
+        .iter()
+        .filter(|c| c.name == "plausibility")
+        .collect();
+    assert_eq!(plausible.len(), 1, "{}", v.text());
+    assert_eq!(plausible[0].level, Level::Doubtful, "{}", v.text());
+    // Read the right way round, the final fit claims ±2.8 mm, which the one axis of rotation
+    // makes meaningless (the bootstrap: ±146 mm).
+    let declared = Interpretation {
+        declared: Declared {
+            hand_poses: Some(handeye::pose::HandConvention::BaseFromGripper),
+            eye_poses: Some(handeye::pose::EyeConvention::TargetFromCamera),
+            setup: None,
+        },
+        ..auto()
+    };
+    let recording = prepare(
+        read(
+            &dir.join("robot_arm_sim/robot_arm_sim_hand.csv"),
+            Role::Hand,
+        ),
+        read(
+            &dir.join("robot_arm_sim/robot_arm_sim_camera.csv"),
+            Role::Eye,
+        ),
+        &config,
+        &declared,
+    )
+    .unwrap();
+    let v = verdict(&recording, &config);
+    let determination = v.checks.iter().find(|c| c.name == "determination").unwrap();
+    assert_eq!(determination.level, Level::Doubtful, "{}", v.text());
+    assert!(
+        determination.message.contains("turn about one axis")
+            && determination.message.contains("cannot be trusted"),
+        "{}",
+        determination.message
+    );
     // The depth camera of the tracker recordings: read right, so never wrong.
     for (hand, eye) in [
         (
@@ -270,4 +315,69 @@ fn a_clean_eye_to_hand_recording_is_good_and_plausible() {
             plausibility.message
         );
     }
+}
+
+#[test]
+fn noise_free_frames_determine_x_exactly() {
+    let s = synthesize(&SynthConfig {
+        frames: 120,
+        seed: 2,
+        eye_rotation_noise_deg: 0.0,
+        eye_translation_noise: 0.0,
+        ..SynthConfig::default()
+    });
+    let recording = recording_of(&s, false, 1.0, &auto());
+    let config = Config {
+        conventions: recording.conventions,
+        ..quick()
+    };
+    let c =
+        pipeline::calibrate(&recording.pairing.frames, &config.checked().unwrap(), None).unwrap();
+    let v = judge(&recording, &c);
+    assert_eq!(v.level, Level::Good, "{}", v.text());
+    // Zero noise puts the fit's scales at their floors; the translations were once called
+    // unconstrained beside the rotations' information, 1e24 times theirs.
+    let fit = c.frame_fit.unwrap();
+    for std in fit.predicted_translation_std {
+        assert!(std.is_finite() && std < 1e-6, "{std}");
+    }
+    for std in fit.predicted_rotation_std_deg {
+        assert!(std.is_finite() && std < 1e-9, "{std}");
+    }
+}
+
+#[test]
+fn without_the_final_fit_determination_is_judged_by_the_axes_alone() {
+    let no_fit = Config {
+        frame_fit: false,
+        ..quick()
+    };
+    let clean = synthesize(&SynthConfig {
+        frames: 120,
+        seed: 3,
+        ..SynthConfig::default()
+    });
+    let v = verdict(&recording_of(&clean, false, 1.0, &auto()), &no_fit);
+    let check = v.checks.iter().find(|c| c.name == "determination").unwrap();
+    assert_eq!(check.level, Level::Good, "{}", v.text());
+    assert!(check.message.contains("--bootstrap"), "{}", check.message);
+    assert!(
+        v.checks.iter().all(|c| c.name != "final fit"),
+        "{}",
+        v.text()
+    );
+    let one_axis = synthesize(&SynthConfig {
+        frames: 120,
+        seed: 6,
+        single_axis: true,
+        ..SynthConfig::default()
+    });
+    let v = verdict(&recording_of(&one_axis, false, 1.0, &auto()), &no_fit);
+    let check = v.checks.iter().find(|c| c.name == "determination").unwrap();
+    assert_eq!(check.level, Level::Doubtful, "{}", v.text());
+    assert!(
+        check.message.contains("turn about one axis"),
+        "{}",
+        check.message
+    );
 }

@@ -615,11 +615,20 @@ fn predicted_std(
     if !(information.iter().all(|v| v.is_finite()) && squares.is_finite()) {
         return nothing;
     }
+    // Equilibrated to a unit diagonal first: the rotations are in radians over their noise and
+    // the translations in units of theirs, so on noise-free frames (scales at their floors)
+    // the rotations' information is 1e24 times the translations', and every translation would
+    // look unconstrained beside it. The covariance is unchanged by the scaling.
+    // A parameter no frame informs at all keeps a zero row, and is unconstrained below.
+    let diagonal = information.diagonal();
+    let unit = diagonal.map(|d| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 });
+    let equilibrated: SMatrix<f64, 12, 12> =
+        SMatrix::from_fn(|i, j| information[(i, j)] * unit[i] * unit[j]);
     // By eigenvalues rather than an inverse: motions about one axis leave directions of X that
     // no frame constrains (the translation along that axis), and their standard deviation is
     // infinite, not whatever an inverse of a nearly singular matrix gives.
     let Some(eigen) =
-        nalgebra::SymmetricEigen::try_new(information, f64::EPSILON, EIGEN_ITERATIONS)
+        nalgebra::SymmetricEigen::try_new(equilibrated, f64::EPSILON, EIGEN_ITERATIONS)
     else {
         return nothing;
     };
@@ -633,6 +642,9 @@ fn predicted_std(
     let variance = squares / dof;
     // X's parameters: rotation (radians) and translation (in units of the translation scale).
     let std = |k: usize| {
+        if diagonal[k] <= 0.0 {
+            return f64::INFINITY;
+        }
         let mut sum = 0.0;
         for (i, &lambda) in eigen.eigenvalues.iter().enumerate() {
             let weight = eigen.eigenvectors[(k, i)].powi(2);
@@ -644,7 +656,7 @@ fn predicted_std(
             }
             sum += weight / lambda;
         }
-        (sum * variance).sqrt()
+        (sum * variance).sqrt() * unit[k]
     };
     (
         [0, 1, 2].map(|k| std(k + 3) * translation_scale),

@@ -774,6 +774,9 @@ pub struct SweepPoint {
     pub codebook: usize,
     /// Motions used.
     pub used: usize,
+    /// Motions vq chose from (those left after θt and the consistency filter): a larger
+    /// codebook is clamped to them.
+    pub candidates: usize,
     /// Table 1 errors.
     pub errors: MotionErrors,
     /// Errors against ground truth.
@@ -848,7 +851,23 @@ pub fn sweep_prepared(
         };
         shared.grid = grid;
         let picked = shared.picked(Some(&source.motions))?;
+        let candidates = picked.len();
+        // Every size from the candidates' number on is clamped to it and selects the same
+        // motions: computed once (a sweep to 100,000 over 4,838 candidates computed 1,900
+        // identical points in 205 s).
+        let mut clamped: Option<SweepPoint> = None;
         for &codebook in sizes {
+            if let Some(point) = clamped.as_ref().filter(|_| codebook >= candidates) {
+                points.push(SweepPoint {
+                    codebook,
+                    seconds: 0.0,
+                    ..point.clone()
+                });
+                if !progress(&points) {
+                    return Ok(points);
+                }
+                continue;
+            }
             // The figure compares selections, so the final fit (which brings every codebook
             // size to nearly the same X) is left out.
             let config = config.with(|c| {
@@ -860,14 +879,19 @@ pub fn sweep_prepared(
             let start = Instant::now();
             let fit = fit_picked(frames, picked, &shared, &config)?;
             let seconds = start.elapsed().as_secs_f64();
-            points.push(SweepPoint {
+            let point = SweepPoint {
                 metric,
                 codebook,
                 used: fit.counts.used,
+                candidates,
                 errors: motion_errors(frames, &fit.x, &config.eval),
                 truth: truth.map(|t| truth_errors(&fit.x, t)),
                 seconds,
-            });
+            };
+            if codebook >= candidates {
+                clamped = Some(point.clone());
+            }
+            points.push(point);
             if !progress(&points) {
                 return Ok(points);
             }
@@ -890,6 +914,53 @@ mod tests {
         });
         let prepared = Prepared::new(&synthetic.frames, Side::Eye).unwrap();
         (synthetic.frames, prepared)
+    }
+
+    /// Sizes from the candidates' number on are clamped to it: computed once, each point the
+    /// first one's but for its size.
+    #[test]
+    fn sweep_sizes_past_the_candidates_are_computed_once() {
+        let (frames, prepared) = recording(40);
+        let config = Config::default().checked().unwrap();
+        let sizes = [30, 5_000, 9_000, 20_000];
+        let mut calls = 0;
+        let points = sweep_prepared(
+            &frames,
+            &prepared,
+            &config,
+            &sizes,
+            &[select::Metric::Hemisphere],
+            None,
+            |_| {
+                calls += 1;
+                true
+            },
+        )
+        .unwrap();
+        assert_eq!(calls, 4);
+        let candidates = points[0].candidates;
+        assert!((30..5_000).contains(&candidates), "{candidates}");
+        assert_eq!(points.iter().map(|p| p.codebook).collect::<Vec<_>>(), sizes);
+        assert!(points.iter().all(|p| p.candidates == candidates));
+        for p in &points[2..] {
+            assert_eq!(p.seconds, 0.0);
+            assert_eq!(p.used, points[1].used);
+            assert_eq!(p.errors, points[1].errors);
+        }
+        assert!(points[1].seconds > 0.0);
+        // The clamped size computed on its own gives the same point.
+        let alone = sweep_prepared(
+            &frames,
+            &prepared,
+            &config,
+            &[candidates],
+            &[select::Metric::Hemisphere],
+            None,
+            |_| true,
+        )
+        .unwrap();
+        assert_eq!(alone[0].errors, points[3].errors);
+        assert_eq!(alone[0].used, points[3].used);
     }
 
     /// Kept candidates read the motions they were kept from, and refuse to read without them

@@ -231,6 +231,40 @@ fn sweep_writes_csv_for_both_metrics_and_a_plot() {
     ]);
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
     assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 3);
+    // Sizes past the motions left after θt are clamped to them, said once, computed once.
+    let out = handeye(&[
+        "sweep",
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+        "--codebook",
+        "200:5000:1600",
+        "--metric",
+        "hemisphere",
+        "--repetitions",
+        "2",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("note: 3 of the sizes are above the ") && stderr.contains("computed once"),
+        "{stderr}"
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    // The three clamped rows: the same motions used and the same errors.
+    assert!(
+        rows[2][2..12] == rows[1][2..12] && rows[3][2..12] == rows[1][2..12],
+        "{text}"
+    );
 }
 
 #[test]

@@ -129,6 +129,15 @@ pub fn run(args: Args) -> Result<()> {
     )
     .context("sweeping the codebook size")?;
     bar.finish_and_clear();
+    if let Some(p) = points.iter().find(|p| p.codebook > p.candidates) {
+        let above = points.iter().filter(|q| q.codebook > q.candidates).count();
+        note!(
+            "note: {above} of the sizes are above the {n} motions left after θt and the \
+             consistency filter: each is clamped to {n} and gives one result, computed once (a \
+             lower θt keeps more motions)",
+            n = p.candidates
+        );
+    }
     write_csv(&args.out, &points)?;
     if let Some(plot) = &args.plot {
         super::plot::plot_sweep(plot, &points)?;

@@ -772,8 +772,13 @@ fn time_offset_auto_is_reported_and_written() {
     assert!(stderr.contains("time offset: +0.04"), "{stderr}");
     let (_, result) = run(&["--time-offset", "0.04"]);
     assert_eq!(result["time_offset_s"].as_f64(), Some(0.04));
-    let (_, result) = run(&[]);
-    assert!(result["time_offset_s"].is_null());
+    // Unasked, streams on two clocks are aligned all the same; asked for none, they are not.
+    let (stderr, result) = run(&[]);
+    let offset = result["time_offset_s"].as_f64().unwrap();
+    assert!((offset - 0.04).abs() < 2e-3, "{offset}");
+    assert!(stderr.contains("on two clocks"), "{stderr}");
+    let (_, result) = run(&["--time-offset", "0"]);
+    assert_eq!(result["time_offset_s"].as_f64(), Some(0.0));
     let bad = handeye(&[
         "calibrate",
         "--hand",
@@ -1471,4 +1476,50 @@ fn a_bag_in_step_keeps_every_frame_with_the_time_offset_auto_and_refuses_unit_fl
         "mm",
     ]);
     assert_eq!(refused.status.code(), Some(2));
+}
+
+#[test]
+fn streams_on_two_clocks_are_aligned_unless_the_offset_is_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundled = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample_data/tracker_camera");
+    let file = |name: &str| bundled.join(name).to_str().unwrap().to_string();
+    let result = dir.path().join("result.json");
+    let run = |extra: &[&str]| {
+        let (hand, eye, truth) = (file("hand.csv"), file("eye.csv"), file("truth.json"));
+        let mut args: Vec<String> = ["calibrate", "--codebook", "200", "--truth", &truth]
+            .into_iter()
+            .chain(["--hand", &hand, "--eye", &eye])
+            .chain(["--out", result.to_str().unwrap()])
+            .map(String::from)
+            .collect();
+        args.extend(extra.iter().map(|a| a.to_string()));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = handeye(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success(), "{stderr}");
+        let json: Value = serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
+        (stderr, json)
+    };
+    // A tracker at 100 Hz and a camera at 30 Hz, 0.12 s apart: estimated without being asked,
+    // and said so.
+    let (stderr, json) = run(&[]);
+    assert!(
+        stderr.contains("on two clocks: their offset was estimated"),
+        "{stderr}"
+    );
+    let offset = json["time_offset_s"].as_f64().unwrap();
+    assert!((offset - 0.12).abs() < 0.01, "{offset}");
+    // Measured 0.6 mm and 0.09° from the truth (7.3 mm and 1.41° paired as recorded).
+    let gt = &json["truth_errors"];
+    assert!(gt["rotation_angle_deg"].as_f64().unwrap() < 0.3, "{gt}");
+    // Given, the offset is the user's: here none.
+    let (stderr, json) = run(&["--time-offset", "0"]);
+    assert!(!stderr.contains("two clocks"), "{stderr}");
+    assert_eq!(
+        json["time_offset_s"].as_f64(),
+        Some(0.0),
+        "{}",
+        json["time_offset_s"]
+    );
+    assert!(json["truth_errors"]["rotation_angle_deg"].as_f64().unwrap() > 0.5);
 }

@@ -210,3 +210,37 @@ fn conventions_invert_the_poses() {
     let identity = pairing.frames.camera_from_target[2] * eye.poses[2].pose;
     assert!(identity.translation.vector.norm() < 1e-12);
 }
+
+/// Streams are on two clocks when the stamps of neither are all among the other's: a tracker
+/// at 100 Hz and a camera at 30 Hz are, one clock with samples dropped is not, and streams
+/// without stamps never are.
+#[test]
+fn two_clocks_are_told_from_one_clock_with_drops() {
+    let at = |times: &[f64]| -> Vec<(Option<f64>, Isometry3<f64>)> {
+        times
+            .iter()
+            .map(|&t| (Some(t), Isometry3::identity()))
+            .collect()
+    };
+    let hundred: Vec<f64> = (0..300).map(|k| k as f64 * 0.01).collect();
+    let thirty: Vec<f64> = (0..90).map(|k| 0.005 + k as f64 / 30.0).collect();
+    let dropped: Vec<f64> = hundred
+        .iter()
+        .copied()
+        .filter(|t| !(1.0..1.5).contains(t))
+        .collect();
+    let tracker = stream("hand", &at(&hundred));
+    assert!(tracker.two_clocks(&stream("eye", &at(&thirty))));
+    assert!(stream("eye", &at(&thirty)).two_clocks(&tracker));
+    assert!(!tracker.two_clocks(&stream("eye", &at(&dropped))));
+    assert!(!stream("eye", &at(&dropped)).two_clocks(&tracker));
+    assert!(!tracker.two_clocks(&stream("eye", &at(&hundred))));
+    // A millionth of a second is still one sample; a thousandth is not.
+    let late: Vec<f64> = hundred.iter().map(|t| t + 1e-7).collect();
+    assert!(!tracker.two_clocks(&stream("eye", &at(&late))));
+    let later: Vec<f64> = hundred.iter().map(|t| t + 1e-3).collect();
+    assert!(tracker.two_clocks(&stream("eye", &at(&later))));
+    let unstamped: Vec<(Option<f64>, Isometry3<f64>)> =
+        (0..300).map(|_| (None, Isometry3::identity())).collect();
+    assert!(!tracker.two_clocks(&stream("eye", &unstamped)));
+}

@@ -747,7 +747,7 @@ impl HandeyeApp {
         // in step: their offset is estimated unless the user says otherwise.
         if std::mem::take(&mut self.fresh_clocks)
             && self.settings.config.time_offset == handeye::config::TimeOffset::None
-            && two_clocks(&self.loaded.hand().stream, &self.loaded.eye().stream)
+            && (self.loaded.hand().stream).two_clocks(&self.loaded.eye().stream)
         {
             self.settings.config.time_offset = handeye::config::TimeOffset::Auto;
         }
@@ -1335,20 +1335,6 @@ impl FrameLog {
             );
         }
     }
-}
-
-/// Whether two streams carry timestamps that are not one sample for one sample the same.
-fn two_clocks(hand: &PoseStream, eye: &PoseStream) -> bool {
-    let same = hand.poses.len() == eye.poses.len()
-        && hand
-            .poses
-            .iter()
-            .zip(&eye.poses)
-            .all(|(h, e)| match (h.time, e.time) {
-                (Some(a), Some(b)) => (a - b).abs() <= 1e-6,
-                _ => false,
-            });
-    hand.has_times() && eye.has_times() && !same
 }
 
 /// The bundled sample's inputs are recorded as `sample …`, not as files.

@@ -303,7 +303,9 @@ struct InputArgs {
     #[arg(long, value_parser = choice::<Mode>(), default_value = "auto")]
     conventions: Mode,
     /// Seconds to add to the eye timestamps to put them on the hand clock (negative numbers
-    /// too), or `auto` to estimate them from the calibration residual.
+    /// too), or `auto` to estimate them from the calibration residual. Without it, streams
+    /// whose timestamps differ (two clocks) are aligned as with `auto`, others paired as they
+    /// are.
     #[arg(long, value_name = "auto|SECONDS", value_parser = parse_time_offset, allow_negative_numbers = true)]
     time_offset: Option<TimeOffset>,
     /// A ground-truth X (JSON with "gripper_from_camera": {"matrix": ...}) for the gt errors.
@@ -800,19 +802,65 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         .cloned()
         .collect();
     let mut inputs = vec![hand.record, eye.record];
-    let recording =
-        match handeye::recording::prepare(hand.stream, eye.stream, config, &sources.interpretation)
-        {
-            Ok(recording) => recording,
-            Err(error) => {
-                if !input.quiet {
-                    for warning in &read_warnings {
-                        note!("warning: {warning}");
-                    }
+    // As the window does: streams on two clocks (a tracker's and a camera's timestamps) are
+    // aligned unless --time-offset says otherwise, since pairing them as recorded puts every
+    // frame's hand and eye poses a latency apart (7 mm and 1.4° off on the bundled sample).
+    let implicit = input.time_offset.is_none()
+        && sources.opened.is_none()
+        && config.time_offset == TimeOffset::None
+        && hand.stream.two_clocks(&eye.stream);
+    let as_recorded = implicit.then(|| (hand.stream.clone(), eye.stream.clone()));
+    if implicit {
+        config.time_offset = TimeOffset::Auto;
+    }
+    let prepared =
+        handeye::recording::prepare(hand.stream, eye.stream, config, &sources.interpretation);
+    let mut offset_note = None;
+    let prepared = match (prepared, as_recorded) {
+        (Err(error), Some((hand, eye))) => {
+            // Estimated unasked and not found: paired as recorded, and said why.
+            let unaligned = Config {
+                time_offset: TimeOffset::None,
+                ..config.clone()
+            };
+            match handeye::recording::prepare(hand, eye, &unaligned, &sources.interpretation) {
+                Ok(recording) => {
+                    config.time_offset = TimeOffset::None;
+                    offset_note = Some(format!(
+                        "warning: the hand and eye timestamps are on two clocks, but their \
+                         offset could not be estimated ({}): paired as recorded; give \
+                         --time-offset SECONDS if they are not on one clock",
+                        error
+                    ));
+                    Ok(recording)
                 }
-                return Err(error).context("pairing hand and eye poses");
+                // Unasked, the estimate's failure is not the user's problem: what pairing as
+                // recorded says is, as before the estimate was made unasked.
+                Err(as_recorded) => Err(as_recorded),
             }
-        };
+        }
+        (prepared, _) => {
+            if implicit && prepared.is_ok() {
+                offset_note = Some(
+                    "note: the hand and eye timestamps are on two clocks: their offset was \
+                     estimated (--time-offset 0 pairs them as recorded)"
+                        .to_string(),
+                );
+            }
+            prepared
+        }
+    };
+    let recording = match prepared {
+        Ok(recording) => recording,
+        Err(error) => {
+            if !input.quiet {
+                for warning in &read_warnings {
+                    note!("warning: {warning}");
+                }
+            }
+            return Err(error).context("pairing hand and eye poses");
+        }
+    };
     config.conventions = recording.conventions;
     let reading = handeye::session::SessionReading::new(
         &recording.reading(&sources.reading),
@@ -854,6 +902,9 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
             display(eye_path),
             pairing.paired
         );
+        if let Some(line) = offset_note {
+            note!("{line}");
+        }
         if let Some(a) = &recording.alignment {
             note!("{}", handeye::report::alignment_line(a));
         } else if let Some(s) = pairing.time_offset_s {

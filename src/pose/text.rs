@@ -265,7 +265,31 @@ impl PoseStream {
     pub fn has_times(&self) -> bool {
         !self.poses.is_empty() && self.poses.iter().all(|p| p.time.is_some())
     }
+
+    /// Whether this stream and `other` both carry timestamps and the stamps of neither are all
+    /// among the other's: two clocks (a tracker and a camera), whose offset is worth
+    /// estimating. Streams stamped on one clock, one of them with samples dropped, are not.
+    pub fn two_clocks(&self, other: &PoseStream) -> bool {
+        if !(self.has_times() && other.has_times()) {
+            return false;
+        }
+        let (shorter, longer) = if self.poses.len() <= other.poses.len() {
+            (self, other)
+        } else {
+            (other, self)
+        };
+        let mut stamps: Vec<f64> = longer.poses.iter().filter_map(|p| p.time).collect();
+        stamps.sort_by(f64::total_cmp);
+        let among = |t: f64| {
+            let k = stamps.partition_point(|&s| s < t - ONE_CLOCK_S);
+            stamps.get(k).is_some_and(|&s| (s - t).abs() <= ONE_CLOCK_S)
+        };
+        !shorter.poses.iter().filter_map(|p| p.time).all(among)
+    }
 }
+
+/// Timestamps this close are one sample's on one clock, seconds.
+const ONE_CLOCK_S: f64 = 1e-6;
 
 /// The text of a file handeye reads (a pose, truth or session file), refusing files larger
 /// than 512 MiB and text that is not UTF-8, with the file (and line) in the error.

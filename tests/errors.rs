@@ -6,6 +6,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 use handeye::pose::{Format, ReadOptions, Role, parse_poses_with, read_poses};
 use handeye::select::Method;
 use handeye::synth::{SynthConfig, synthesize};
@@ -156,10 +158,9 @@ fn cases() -> BTreeMap<&'static str, Case> {
     );
     add(
         "read/never-ends",
-        Box::new(|_| {
-            read_poses(Path::new("/dev/zero"), None)
-                .unwrap_err()
-                .to_string()
+        Box::new(|d| match common::endless_text(d) {
+            Some(endless) => read_poses(&endless, None).unwrap_err().to_string(),
+            None => panic!("read/never-ends needs mkfifo to make a stream that never ends"),
         }),
     );
     add(

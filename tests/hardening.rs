@@ -1236,7 +1236,7 @@ fn what_the_second_sweep_found_is_handled() {
         let message = handeye::session::Session::open(Path::new("/dev/zero"))
             .unwrap_err()
             .to_string();
-        assert!(message.contains("bytes a session may have"), "{message}");
+        assert!(message.contains("the file holds NUL bytes"), "{message}");
     }
     let out = run(&["synth", "--out", ".", "--rate", "1e-300"], d);
     assert!(!out.status.success());

@@ -4,6 +4,8 @@
 
 use std::path::Path;
 
+mod common;
+
 use handeye::pose::{Format, ReadOptions, Role, parse_poses_with, read_poses};
 use handeye::synth::{SynthConfig, synthesize};
 use handeye::{Config, Error, pipeline};
@@ -183,23 +185,34 @@ fn every_keeps_every_kth_frame_from_the_first() {
 
 #[test]
 fn a_device_that_never_ends_is_refused_after_the_size_limit() {
-    let zero = Path::new("/dev/zero");
-    if !zero.exists() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(endless) = common::endless_text(dir.path()) else {
+        eprintln!("skipped: no mkfifo to make a stream that never ends");
         return;
+    };
+    let message = read_poses(&endless, None).unwrap_err().to_string();
+    assert!(
+        message.contains("a device or a stream that does not end"),
+        "{message}"
+    );
+    // A device of zeros or random bytes is not text: refused at its first bytes, not after the
+    // limit (512 MiB and 1.3 GB of memory for /dev/zero).
+    for (device, words) in [
+        ("/dev/zero", "the file holds NUL bytes"),
+        ("/dev/urandom", "not UTF-8 text"),
+    ] {
+        let device = Path::new(device);
+        if !device.exists() {
+            continue;
+        }
+        let message = read_poses(device, None).unwrap_err().to_string();
+        assert!(message.contains(words), "{message}");
+        // Hashing an input (for results and sessions) reads it the same way.
+        let message = handeye::input::InputFile::new(handeye::input::InputRole::Hand, device)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains(words), "{message}");
     }
-    let message = read_poses(zero, None).unwrap_err().to_string();
-    assert!(
-        message.contains("a device or a stream that does not end"),
-        "{message}"
-    );
-    // Hashing an input (for results and sessions) is bounded the same way.
-    let message = handeye::input::InputFile::new(handeye::input::InputRole::Hand, zero)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        message.contains("a device or a stream that does not end"),
-        "{message}"
-    );
 }
 
 #[test]

@@ -321,10 +321,36 @@ pub fn read_bounded_to(path: &Path, limit: u64, kind: &str) -> Result<Vec<u8>> {
     if size > limit {
         return Err(too_large(size));
     }
+    let mut file = std::fs::File::open(path).map_err(io_error)?;
     let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
-        .map_err(io_error)?;
+    let mut chunk = vec![0u8; READ_CHUNK];
+    // Bytes known to be UTF-8 without NUL: a device of zeros or of random bytes is refused at
+    // its first chunk instead of after `limit` bytes (512 MiB and 1.3 GB of memory for
+    // /dev/zero).
+    let mut text_up_to = 0;
+    loop {
+        let n = match file.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(io_error(e)),
+        };
+        bytes.extend_from_slice(chunk.get(..n).unwrap_or_default());
+        if bytes.len() as u64 > limit {
+            break;
+        }
+        let fresh = bytes.get(text_up_to..).unwrap_or_default();
+        let valid = match std::str::from_utf8(fresh) {
+            Ok(_) => fresh.len(),
+            // A character cut by the chunk's end is completed by the next one.
+            Err(e) if e.error_len().is_none() => e.valid_up_to(),
+            Err(_) => return Err(not_text(bytes, path)),
+        };
+        if fresh.get(..valid).unwrap_or_default().contains(&0) {
+            return Err(not_text(bytes, path));
+        }
+        text_up_to += valid;
+    }
     if bytes.len() as u64 > limit {
         return Err(Error::Parse {
             path: path.to_path_buf(),
@@ -337,6 +363,21 @@ pub fn read_bounded_to(path: &Path, limit: u64, kind: &str) -> Result<Vec<u8>> {
     }
     Ok(bytes)
 }
+
+/// What a file read so far is refused for, as [`text_from_bytes`] says it.
+fn not_text(bytes: Vec<u8>, path: &Path) -> Error {
+    match text_from_bytes(bytes, path) {
+        Err(e) => e,
+        Ok(_) => Error::Parse {
+            path: path.to_path_buf(),
+            line: 0,
+            message: "the file is not UTF-8 text".into(),
+        },
+    }
+}
+
+/// Bytes read at a time.
+const READ_CHUNK: usize = 1 << 16;
 
 /// The bytes as text without a leading UTF-8 byte-order mark (editors on Windows write one), or
 /// an error naming the line where they stop being UTF-8.

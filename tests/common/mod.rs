@@ -70,3 +70,27 @@ pub fn stream(poses: Vec<nalgebra::Isometry3<f64>>, times: &[f64], name: &str) -
         warnings: Vec::new(),
     }
 }
+
+/// A named pipe in `dir` that a thread fills with pose lines for as long as it is read: a
+/// stream of valid text that never ends. `None` where `mkfifo` is missing.
+pub fn endless_text(dir: &Path) -> Option<PathBuf> {
+    let path = dir.join("endless.txt");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&path)
+        .status()
+        .ok()?;
+    if !made.success() {
+        return None;
+    }
+    let writer = path.clone();
+    std::thread::spawn(move || {
+        use std::io::Write as _;
+        let Ok(mut pipe) = std::fs::OpenOptions::new().write(true).open(&writer) else {
+            return;
+        };
+        let lines = "0 0 0 0 0 0 0 1\n".repeat(4096);
+        // Ends when the reader closes its end (the write fails with a broken pipe).
+        while pipe.write_all(lines.as_bytes()).is_ok() {}
+    });
+    Some(path)
+}

@@ -785,11 +785,18 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
     if let Some((e, near, far)) = fov_says
         && chosen.eye_poses != e
     {
+        // Said as what it is: the user's declaration, or the default the data could not
+        // overrule, and in either case the flag that reads them the other way.
+        let (how, which) = match declared.eye_poses {
+            Some(_) => ("declared", "the declared eye poses"),
+            None => ("the default", "they"),
+        };
         doubts.push(format!(
-            "read as {} (declared), the eye poses put the pattern {far:.0}° from the camera's \
-             optical axis (median), read as {} {near:.0}°: the declared eye poses look \
-             inverted",
+            "read as {} ({how}), the eye poses put the pattern {far:.0}° from the camera's \
+             optical axis (median), read as {} {near:.0}°: {which} look inverted; pass \
+             --eye-poses {} if so",
             chosen.eye_poses.name(),
+            e.name(),
             e.name()
         ));
     }

@@ -1466,7 +1466,8 @@ fn a_declared_eye_direction_the_data_contradict_is_doubted_and_the_truth_says_wh
     assert_eq!(code, Some(0));
     assert!(stderr.contains("verdict: doubtful"), "{stderr}");
     assert!(
-        stderr.contains("the declared eye poses look inverted"),
+        stderr
+            .contains("the declared eye poses look inverted; pass --eye-poses camera_from_target"),
         "{stderr}"
     );
     assert!(

@@ -233,6 +233,15 @@ fn the_real_recordings_get_an_honest_verdict() {
     // Read as detected, X is 3.3 m long and the fit over every frame moves the selection's X
     // by 29° and 1.4 m, hundreds of times a frame's noise; one plausibility check, not a
     // passing and a failing one.
+    // The eye poses as read by default look inverted: said as the default, with the flag.
+    assert!(
+        v.checks.iter().any(|c| c.name == "conventions"
+            && c.message
+                .contains("read as camera_from_target (the default)")
+            && c.message.contains("pass --eye-poses target_from_camera")),
+        "{}",
+        v.text()
+    );
     let fit = v.checks.iter().find(|c| c.name == "final fit").unwrap();
     assert_eq!(fit.level, Level::Doubtful, "{}", v.text());
     assert!(fit.message.contains("disagree"), "{}", fit.message);

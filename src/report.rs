@@ -746,7 +746,23 @@ pub fn uncertainty_summary(
     };
     let _ = writeln!(s, "  translation ({unit}): {}", join(&translation, ""));
     let _ = writeln!(s, "  rotation: {}", join(&rotation, "about "));
+    if let Some(line) = far_resamples(u) {
+        let _ = writeln!(s, "  ! {line}");
+    }
     s
+}
+
+/// What a few resamples far outside the intervals mean, when there are any.
+pub fn far_resamples(u: &crate::uncertainty::Uncertainty) -> Option<String> {
+    let far = (u.translation.iter().chain(&u.rotation_deg))
+        .map(|i| i.far)
+        .max()
+        .filter(|&far| far > 0)?;
+    Some(format!(
+        "{far} of {} resamples lie more than three interval widths outside the 95% intervals: \
+         the 1σ figures are mostly theirs; in some resamples the motions hardly pin X down",
+        u.samples
+    ))
 }
 
 /// Decimals that show a length in `unit` to a micrometre (in metres as in millimetres).

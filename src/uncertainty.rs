@@ -34,6 +34,9 @@ pub struct Interval {
     pub low: f64,
     /// 97.5th percentile.
     pub high: f64,
+    /// Resamples more than three interval widths outside the interval: a few solutions far
+    /// off make the standard deviation many times what the interval suggests.
+    pub far: usize,
 }
 
 impl Interval {
@@ -231,6 +234,7 @@ fn interval(values: &mut [f64]) -> Interval {
             std: f64::NAN,
             low: f64::NAN,
             high: f64::NAN,
+            far: 0,
         };
     }
     let mean = values.iter().sum::<f64>() / n as f64;
@@ -244,12 +248,23 @@ fn interval(values: &mut [f64]) -> Interval {
         let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN);
         at(below) * (1.0 - fraction) + at(above) * fraction
     };
+    let (low, high) = (quantile(0.025), quantile(0.975));
+    let reach = FAR_WIDTHS * (high - low);
+    let far = values
+        .iter()
+        .filter(|&&v| v < low - reach || v > high + reach)
+        .count();
     Interval {
         std: variance.sqrt(),
-        low: quantile(0.025),
-        high: quantile(0.975),
+        low,
+        high,
+        far,
     }
 }
+
+/// Interval widths outside the interval beyond which a resample is far off (none of 10,000
+/// normal draws is: that is 7.8 σ out).
+const FAR_WIDTHS: f64 = 3.0;
 
 /// The statistics of the resampled solutions around the estimate.
 pub fn summarize(

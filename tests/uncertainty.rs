@@ -381,3 +381,41 @@ fn one_resample_is_refused() {
     assert!(matches!(error, Error::InvalidParameter(_)));
     assert!(error.to_string().contains("--bootstrap"), "{error}");
 }
+
+/// A few resamples far off inflate the standard deviation far past what the percentile
+/// interval says: counted, and said in the summary, so that ± and [low, high] do not seem to
+/// contradict each other (the robot arm turning about one axis: ±0.15 m against an interval
+/// 0.02 m wide, from 3 of 200 resamples).
+#[test]
+fn far_resamples_are_counted_and_said() {
+    use handeye::uncertainty::summarize;
+    use nalgebra::{Translation3, UnitQuaternion};
+    let estimate = Isometry3::identity();
+    let near = |k: usize| {
+        // Spread evenly over ±1 mm, as the bulk of the resamples.
+        let t = (k as f64 / 196.0 - 0.5) * 2e-3;
+        Isometry3::from_parts(Translation3::new(t, 0.0, 0.0), UnitQuaternion::identity())
+    };
+    let mut solutions: Vec<Isometry3<f64>> = (0..197).map(near).collect();
+    let clean = summarize(&estimate, &solutions, 0, 1);
+    assert!(clean.translation.iter().all(|i| i.far == 0));
+    assert!(handeye::report::far_resamples(&clean).is_none());
+    for far in [0.5, -0.7, 0.9] {
+        solutions.push(Isometry3::from_parts(
+            Translation3::new(far, 0.0, 0.0),
+            UnitQuaternion::identity(),
+        ));
+    }
+    let u = summarize(&estimate, &solutions, 0, 1);
+    let x = &u.translation[0];
+    assert_eq!(x.far, 3);
+    assert!(x.std > 20.0 * (x.high - x.low), "{x:?}");
+    assert_eq!(u.translation[1].far, 0);
+    let line = handeye::report::far_resamples(&u).unwrap();
+    assert!(
+        line.starts_with("3 of 200 resamples lie more than"),
+        "{line}"
+    );
+    let summary = handeye::report::uncertainty_summary(&u, &estimate, "m");
+    assert!(summary.contains(&format!("  ! {line}")), "{summary}");
+}

@@ -82,8 +82,9 @@ pub enum Response {
         method: Method,
         done: usize,
         total: usize,
-        /// The intervals and the chosen row's verdict judged again with them.
-        result: Option<Result<Judged, String>>,
+        /// The intervals and the chosen row's verdict judged again with them (boxed: the
+        /// other answers are small).
+        result: Option<Result<Box<Judged>, String>>,
     },
     /// Sweep progress with the points so far, and at the end all of them.
     Sweep {
@@ -296,10 +297,10 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                                 .recording
                                 .as_ref()
                                 .map(|r| handeye::verdict::judge(r, &chosen));
-                            Some(Ok(Judged {
+                            Some(Ok(Box::new(Judged {
                                 uncertainty,
                                 verdict,
-                            }))
+                            })))
                         }
                         Ok(None) => None,
                         Err(e) => Some(Err(e.to_string())),

@@ -50,6 +50,9 @@ pub(crate) fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
                 }
             });
         ui.weak("rotation: small rotations about X's own axes, from the estimate");
+        if let Some(line) = handeye::report::far_resamples(u) {
+            ui.colored_label(Color32::from_rgb(160, 100, 0), format!("⚠ {line}"));
+        }
     } else if let Some((done, total)) = app.results.bootstrap_progress() {
         ui.add(
             egui::ProgressBar::new(done as f32 / total.max(1) as f32)

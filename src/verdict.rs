@@ -394,6 +394,24 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
     }
     // Determination.
     checks.push(determination(recording, calibration, &motions, unit));
+    // Motions about one axis tell the readings of the poses apart poorly: the synthetic
+    // single-axis recording, eye-in-hand, was read as eye-to-hand with a residual 32.6 times
+    // lower than the other way round. A reading the data chose is then not confirmed.
+    let off_axis = off_axis_spread(&motions).unwrap_or(0.0);
+    if off_axis < ONE_AXIS_SPREAD {
+        for check in checks
+            .iter_mut()
+            .filter(|c| c.name == "conventions" && c.level == Level::Good)
+        {
+            check.level = Level::Doubtful;
+            let _ = write!(
+                check.message,
+                ", but {}, and tell the readings of the poses apart poorly: declare \
+                 --hand-poses, --eye-poses and --setup",
+                one_axis_words(off_axis)
+            );
+        }
+    }
     // The recording.
     if let Some(a) = &recording.alignment {
         let [low, high] = a.interval_s;

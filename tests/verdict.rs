@@ -159,6 +159,22 @@ fn rotations_about_one_axis_leave_x_loose_and_say_so() {
     let check = v.checks.iter().find(|c| c.name == "determination").unwrap();
     assert_eq!(check.level, Level::Doubtful, "{}", v.text());
     assert!(check.message.contains("undetermined"), "{}", check.message);
+    // Nor can such motions confirm a reading of the poses: `synth --single-axis` as it comes,
+    // eye-in-hand, reads best as eye-to-hand, 32.6 times better than the other way round.
+    let s = synthesize(&SynthConfig {
+        single_axis: true,
+        ..SynthConfig::default()
+    });
+    let v = verdict(&recording_of(&s, false, 1.0, &auto()), &quick());
+    let conventions = v.checks.iter().find(|c| c.name == "conventions").unwrap();
+    assert_eq!(conventions.level, Level::Doubtful, "{}", v.text());
+    assert!(
+        conventions
+            .message
+            .contains("declare --hand-poses, --eye-poses and --setup"),
+        "{}",
+        conventions.message
+    );
 }
 
 #[test]

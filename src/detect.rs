@@ -755,8 +755,9 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
         ));
     } else {
         doubts.push(format!(
-            "the readings of the pose directions fit almost equally well (median rotation \
-             residuals {best:.3}° and {worst:.3}°): the recording does not tell which way the \
+            "the readings of the pose directions fit too alike to tell apart (median rotation \
+             residuals {best:.3}° and {worst:.3}°, {separation:.1}× apart where \
+             {CLEAR_SEPARATION:.0}× would tell): the recording does not tell which way the \
              poses point, usually because its rotations are too small or about too few axes"
         ));
     }
@@ -771,10 +772,15 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
                 chosen_candidate.mounted_length, chosen_candidate.fixed_length, t.mounted_length
             ));
         } else if chosen_size <= 0 && mode == Mode::Auto {
+            // The size prior compares, within a reading, what rides on the gripper with the
+            // fixed part: said with those two lengths, not the two readings' X.
             doubts.push(format!(
-                "the tied readings give transforms of {:.4} {unit} and {:.4} {unit}: too alike \
-                 in size to say which is the camera's mount",
-                chosen_candidate.x_length(),
+                "read this way, what sits on the gripper is {:.4} {unit} from it and the fixed \
+                 part {:.4} {unit} from the base, too alike (under {SIZE_UNDECIDED}×) to tell by \
+                 size from the tied reading, whose X is {:.4} {unit}: declare --hand-poses and \
+                 --eye-poses if you know them",
+                chosen_candidate.mounted_length,
+                chosen_candidate.fixed_length,
                 t.x_length()
             ));
         }

@@ -159,6 +159,15 @@ fn rotations_about_one_axis_leave_x_loose_and_say_so() {
     let check = v.checks.iter().find(|c| c.name == "determination").unwrap();
     assert_eq!(check.level, Level::Doubtful, "{}", v.text());
     assert!(check.message.contains("undetermined"), "{}", check.message);
+    // The tie the size prior could not break is said with the lengths it compared (what rides
+    // on the gripper against the fixed part), not with the two readings' X.
+    assert!(
+        v.checks.iter().any(|c| c.name == "conventions"
+            && c.message.contains("what sits on the gripper is")
+            && c.message.contains("too alike (under 1.5×) to tell by size")),
+        "{}",
+        v.text()
+    );
     // Nor can such motions confirm a reading of the poses: `synth --single-axis` as it comes,
     // eye-in-hand, reads best as eye-to-hand, 32.6 times better than the other way round.
     let s = synthesize(&SynthConfig {

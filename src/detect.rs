@@ -774,11 +774,15 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
         } else if chosen_size <= 0 && mode == Mode::Auto {
             // The size prior compares, within a reading, what rides on the gripper with the
             // fixed part: said with those two lengths, not the two readings' X.
+            let weighed = if chosen_size == 0 {
+                format!("too alike (under {SIZE_UNDECIDED}×) to tell by size from")
+            } else {
+                "which speaks against this reading, though not for".to_string()
+            };
             doubts.push(format!(
                 "read this way, what sits on the gripper is {:.4} {unit} from it and the fixed \
-                 part {:.4} {unit} from the base, too alike (under {SIZE_UNDECIDED}×) to tell by \
-                 size from the tied reading, whose X is {:.4} {unit}: declare --hand-poses and \
-                 --eye-poses if you know them",
+                 part {:.4} {unit} from the base, {weighed} the tied reading, whose X is {:.4} \
+                 {unit}: declare --hand-poses and --eye-poses if you know them",
                 chosen_candidate.mounted_length,
                 chosen_candidate.fixed_length,
                 t.x_length()

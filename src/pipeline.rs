@@ -835,6 +835,11 @@ pub fn sweep_prepared(
 ) -> Result<Vec<SweepPoint>> {
     let mut points = Vec::with_capacity(sizes.len() * metrics.len());
     let config = config.selecting(Method::Vq);
+    // Every size checked first: a size past the candidates is not computed, but still has to
+    // be one that could be.
+    for &codebook in sizes {
+        config.with(|c| c.codebook = codebook)?;
+    }
     // The same for every point: only the codebook and the metric change.
     let (own, mut shared) = prepare(frames, Some(prepared), &config)?;
     // The motions the candidates came from: the caller's, or the other side's made by `prepare`.
@@ -961,6 +966,17 @@ mod tests {
         .unwrap();
         assert_eq!(alone[0].errors, points[3].errors);
         assert_eq!(alone[0].used, points[3].used);
+        // A size past the limit is refused though it would not be computed.
+        let too_large = sweep_prepared(
+            &frames,
+            &prepared,
+            &config,
+            &[30, 5_000, crate::config::MAX_CODEBOOK + 1],
+            &[select::Metric::Hemisphere],
+            None,
+            |_| true,
+        );
+        assert!(too_large.is_err());
     }
 
     /// Kept candidates read the motions they were kept from, and refuse to read without them

@@ -759,8 +759,9 @@ pub fn far_resamples(u: &crate::uncertainty::Uncertainty) -> Option<String> {
         .max()
         .filter(|&far| far > 0)?;
     Some(format!(
-        "{far} of {} resamples lie more than three interval widths outside the 95% intervals: \
-         the 1σ figures are mostly theirs; in some resamples the motions hardly pin X down",
+        "on the worst axis {far} of {} resamples lie more than three interval widths outside \
+         its 95% interval: the 1σ figures are mostly theirs; in some resamples the motions \
+         hardly pin X down",
         u.samples
     ))
 }

@@ -81,6 +81,22 @@ pub fn pair(
         None => pair_streams(hand, eye, &config.conventions, config.max_gap_s)?,
     };
     pairing.time_offset_s = offset;
+    // Paired by index or by name, a given offset shifts nothing: not reported as added. (An
+    // estimate needs timestamps, and one of zero leaves stamps in step paired by index.)
+    if let TimeOffset::Seconds(s) = config.time_offset
+        && s != 0.0
+        && pairing.method != crate::pose::PairingMethod::Interpolated
+    {
+        pairing.warnings.push(format!(
+            "the time offset of {s} s shifts nothing: the poses are paired {}, not by time \
+             (both files need timestamps to pair by time)",
+            match pairing.method {
+                crate::pose::PairingMethod::ByKey => "by the index in their names",
+                _ => "by index",
+            }
+        ));
+        pairing.time_offset_s = None;
+    }
     Ok((pairing, alignment))
 }
 

@@ -249,7 +249,9 @@ fn interval(values: &mut [f64]) -> Interval {
         at(below) * (1.0 - fraction) + at(above) * fraction
     };
     let (low, high) = (quantile(0.025), quantile(0.975));
-    let reach = FAR_WIDTHS * (high - low);
+    // Floored, so that resamples all alike but for rounding are not far from each other.
+    let scale = low.abs().max(high.abs()).max(1.0);
+    let reach = (FAR_WIDTHS * (high - low)).max(1e-9 * scale);
     let far = values
         .iter()
         .filter(|&&v| v < low - reach || v > high + reach)
@@ -262,8 +264,8 @@ fn interval(values: &mut [f64]) -> Interval {
     }
 }
 
-/// Interval widths outside the interval beyond which a resample is far off (none of 10,000
-/// normal draws is: that is 7.8 σ out).
+/// Interval widths outside the interval beyond which a resample is far off (for normal
+/// resamples 1.96 + 3 × 3.92 = 13.7 σ out: none ever is).
 const FAR_WIDTHS: f64 = 3.0;
 
 /// The statistics of the resampled solutions around the estimate.

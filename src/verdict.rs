@@ -156,6 +156,9 @@ fn one_axis_words(off_axis: f64) -> String {
 /// noise, or its translation noise, says the motions and the frames disagree.
 const FIT_MOVE_ROTATION: f64 = 10.0;
 const FIT_MOVE_TRANSLATION: f64 = 20.0;
+/// Moves below these (degrees, and a fraction of X's length) never count as disagreeing.
+const FIT_MOVE_MIN_DEG: f64 = 0.05;
+const FIT_MOVE_MIN_FRACTION: f64 = 1e-3;
 /// Without the final fit's noise, a time offset known only to within this many seconds either
 /// way is doubtful.
 const OFFSET_INTERVAL_S: f64 = 0.03;
@@ -367,7 +370,11 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
     if let Some(f) = &calibration.frame_fit {
         let rotation = f.rotation_change_deg / f.rotation_noise_deg;
         let translation = f.translation_change / f.translation_noise;
-        let disagree = rotation > FIT_MOVE_ROTATION || translation > FIT_MOVE_TRANSLATION;
+        // Noise at its floor (noise-free frames) makes any rounding a multiple of it.
+        let length = calibration.x.translation.vector.norm();
+        let disagree = (rotation > FIT_MOVE_ROTATION && f.rotation_change_deg > FIT_MOVE_MIN_DEG)
+            || (translation > FIT_MOVE_TRANSLATION
+                && f.translation_change > FIT_MOVE_MIN_FRACTION * length);
         let mut message = format!(
             "the fit over every frame moved the selection's X by {:.3}° and {} {unit}, {rotation:.1} \
              and {translation:.1} times a frame's noise",
@@ -396,9 +403,15 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
     checks.push(determination(recording, calibration, &motions, unit));
     // Motions about one axis tell the readings of the poses apart poorly: the synthetic
     // single-axis recording, eye-in-hand, was read as eye-to-hand with a residual 32.6 times
-    // lower than the other way round. A reading the data chose is then not confirmed.
-    let off_axis = off_axis_spread(&motions).unwrap_or(0.0);
-    if off_axis < ONE_AXIS_SPREAD {
+    // lower than the other way round. A reading the data chose over the declared or default
+    // one is then not confirmed.
+    let chosen_over_given = recording
+        .detection
+        .as_ref()
+        .is_some_and(|d| d.mode == crate::detect::Mode::Auto && d.chosen != d.given);
+    if let Some(off_axis) = off_axis_spread(&motions).filter(|o| *o < ONE_AXIS_SPREAD)
+        && chosen_over_given
+    {
         for check in checks
             .iter_mut()
             .filter(|c| c.name == "conventions" && c.level == Level::Good)
@@ -406,9 +419,11 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
             check.level = Level::Doubtful;
             let _ = write!(
                 check.message,
-                ", but {}, and tell the readings of the poses apart poorly: declare \
-                 --hand-poses, --eye-poses and --setup",
-                one_axis_words(off_axis)
+                "; but it was chosen over the declared or default reading from motions that \
+                 turn about one axis ({:.2} % of the axis spread off it), which tell the \
+                 readings apart poorly: pass --hand-poses, --eye-poses and --setup if you know \
+                 them",
+                100.0 * off_axis
             );
         }
     }
@@ -560,7 +575,8 @@ fn determination(
     // others and to noise that is rarely as independent as the fit assumes: a robot arm's
     // simulated recording turning about one axis measured ±2.8 mm by the fit and ±146 mm by
     // the bootstrap.
-    let off_axis = off_axis_spread(motions).unwrap_or(0.0);
+    // Too few rotations to measure the spread claim nothing.
+    let off_axis = off_axis_spread(motions).unwrap_or(f64::INFINITY);
     let one_axis = off_axis < ONE_AXIS_SPREAD;
     let (translation, rotation, source) = if let Some(u) = &calibration.uncertainty {
         (

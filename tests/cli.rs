@@ -776,7 +776,7 @@ fn time_offset_auto_is_reported_and_written() {
     let (stderr, result) = run(&[]);
     let offset = result["time_offset_s"].as_f64().unwrap();
     assert!((offset - 0.04).abs() < 2e-3, "{offset}");
-    assert!(stderr.contains("on two clocks"), "{stderr}");
+    assert!(stderr.contains("stamped at different times"), "{stderr}");
     let (_, result) = run(&["--time-offset", "0"]);
     assert_eq!(result["time_offset_s"].as_f64(), Some(0.0));
     let bad = handeye(&[
@@ -1504,7 +1504,7 @@ fn streams_on_two_clocks_are_aligned_unless_the_offset_is_given() {
     // and said so.
     let (stderr, json) = run(&[]);
     assert!(
-        stderr.contains("on two clocks: their offset was estimated"),
+        stderr.contains("stamped at different times (two clocks, or two rates): their offset was"),
         "{stderr}"
     );
     let offset = json["time_offset_s"].as_f64().unwrap();
@@ -1514,7 +1514,7 @@ fn streams_on_two_clocks_are_aligned_unless_the_offset_is_given() {
     assert!(gt["rotation_angle_deg"].as_f64().unwrap() < 0.3, "{gt}");
     // Given, the offset is the user's: here none.
     let (stderr, json) = run(&["--time-offset", "0"]);
-    assert!(!stderr.contains("two clocks"), "{stderr}");
+    assert!(!stderr.contains("stamped at different times"), "{stderr}");
     assert_eq!(
         json["time_offset_s"].as_f64(),
         Some(0.0),
@@ -1522,4 +1522,48 @@ fn streams_on_two_clocks_are_aligned_unless_the_offset_is_given() {
         json["time_offset_s"]
     );
     assert!(json["truth_errors"]["rotation_angle_deg"].as_f64().unwrap() > 0.5);
+}
+
+#[test]
+fn an_offset_given_for_poses_paired_by_index_is_said_to_shift_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (hand, eye, _) = synth(dir.path(), 40);
+    // The same poses without their timestamps: seven columns a line.
+    let strip = |path: &str, name: &str| {
+        let text: String = std::fs::read_to_string(path)
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| l.split_whitespace().skip(1).collect::<Vec<_>>().join(" ") + "\n")
+            .collect();
+        let out = dir.path().join(name);
+        std::fs::write(&out, text).unwrap();
+        out.to_str().unwrap().to_string()
+    };
+    let (hand, eye) = (strip(&hand, "hand.txt"), strip(&eye, "eye.txt"));
+    let json = dir.path().join("r.json");
+    let out = handeye(&[
+        "calibrate",
+        "--time-offset",
+        "0.5",
+        "--out",
+        json.to_str().unwrap(),
+        "--hand",
+        &hand,
+        "--eye",
+        &eye,
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("the time offset of 0.5 s shifts nothing: the poses are paired by index"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("added to the eye timestamps"), "{stderr}");
+    let result: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(
+        result["time_offset_s"].is_null(),
+        "{}",
+        result["time_offset_s"]
+    );
 }

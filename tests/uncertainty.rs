@@ -413,9 +413,17 @@ fn far_resamples_are_counted_and_said() {
     assert_eq!(u.translation[1].far, 0);
     let line = handeye::report::far_resamples(&u).unwrap();
     assert!(
-        line.starts_with("3 of 200 resamples lie more than"),
+        line.starts_with("on the worst axis 3 of 200 resamples lie more than"),
         "{line}"
     );
+    // Resamples alike but for rounding are not far from each other.
+    let alike: Vec<Isometry3<f64>> = (0..200)
+        .map(|k| {
+            let t = 0.1 + if k % 50 == 0 { 1e-15 } else { 0.0 };
+            Isometry3::from_parts(Translation3::new(t, 0.0, 0.0), UnitQuaternion::identity())
+        })
+        .collect();
+    assert_eq!(summarize(&estimate, &alike, 0, 1).translation[0].far, 0);
     let summary = handeye::report::uncertainty_summary(&u, &estimate, "m");
     assert!(summary.contains(&format!("  ! {line}")), "{summary}");
 }

@@ -164,7 +164,8 @@ fn rotations_about_one_axis_leave_x_loose_and_say_so() {
     assert!(
         v.checks.iter().any(|c| c.name == "conventions"
             && c.message.contains("what sits on the gripper is")
-            && c.message.contains("too alike (under 1.5×) to tell by size")),
+            && c.message
+                .contains("too alike (under 1.5×) to tell by size from the tied reading")),
         "{}",
         v.text()
     );
@@ -180,7 +181,7 @@ fn rotations_about_one_axis_leave_x_loose_and_say_so() {
     assert!(
         conventions
             .message
-            .contains("declare --hand-poses, --eye-poses and --setup"),
+            .contains("pass --hand-poses, --eye-poses and --setup if you know them"),
         "{}",
         conventions.message
     );

@@ -151,7 +151,8 @@ fn next_move(c: &Calibration) -> String {
 
 /// The complete lines of a file being written: up to its last newline.
 fn complete_lines(path: &Path) -> handeye::Result<Vec<u8>> {
-    let mut bytes = pose::read_bounded(path)?;
+    // Checked as text only up to the last newline, by the reader after this.
+    let mut bytes = pose::read_bounded_bytes(path)?;
     let end = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
     bytes.truncate(end);
     Ok(bytes)

@@ -827,7 +827,7 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
                 Ok(recording) => {
                     config.time_offset = TimeOffset::None;
                     offset_note = Some(format!(
-                        "warning: the hand and eye timestamps are on two clocks, but their \
+                        "warning: the hand and eye poses are stamped at different times, but their \
                          offset could not be estimated ({}): paired as recorded; give \
                          --time-offset SECONDS if they are not on one clock",
                         error
@@ -842,8 +842,9 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         (prepared, _) => {
             if implicit && prepared.is_ok() {
                 offset_note = Some(
-                    "note: the hand and eye timestamps are on two clocks: their offset was \
-                     estimated (--time-offset 0 pairs them as recorded)"
+                    "note: the hand and eye poses are stamped at different times (two clocks, or \
+                     two rates): their offset was estimated (--time-offset 0 pairs them as \
+                     recorded)"
                         .to_string(),
                 );
             }

@@ -129,12 +129,16 @@ pub fn run(args: Args) -> Result<()> {
     )
     .context("sweeping the codebook size")?;
     bar.finish_and_clear();
-    if let Some(p) = points.iter().find(|p| p.codebook > p.candidates) {
-        let above = points.iter().filter(|q| q.codebook > q.candidates).count();
+    if let Some(p) = points
+        .iter()
+        .find(|p| p.codebook > p.candidates)
+        .filter(|_| !args.input.quiet)
+    {
+        let above = sizes.iter().filter(|&&size| size > p.candidates).count();
         note!(
             "note: {above} of the sizes are above the {n} motions left after θt and the \
-             consistency filter: each is clamped to {n} and gives one result, computed once (a \
-             lower θt keeps more motions)",
+             consistency filter: each is clamped to {n} and gives one result, computed once \
+             per metric (a lower θt keeps more motions)",
             n = p.candidates
         );
     }

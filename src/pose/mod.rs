@@ -19,7 +19,7 @@ pub(crate) use text::finish;
 pub use text::{
     AngleUnit, Format, MAX_FILE_BYTES, MAX_ROTATION_VECTOR, MAX_TIMESTAMP, MAX_TRANSLATION,
     PoseStream, QuatOrder, ReadOptions, Role, SCALE_LIMITS, StampedPose, check_scale, printable,
-    read_bounded, read_bounded_to, read_text_file, text_from_bytes,
+    read_bounded, read_bounded_bytes, read_bounded_to, read_text_file, text_from_bytes,
 };
 pub use truth::{
     length_unit, parse_truth, parse_truth_and_unit, read_truth, truth_from_json, truth_in_unit,

@@ -304,9 +304,20 @@ pub fn read_bounded(path: &Path) -> Result<Vec<u8>> {
     read_bounded_to(path, MAX_FILE_BYTES, "a pose file")
 }
 
+/// [`read_bounded`] without the check that the bytes are text: for a file being written,
+/// whose tail past its last newline may be anything until it is written.
+pub fn read_bounded_bytes(path: &Path) -> Result<Vec<u8>> {
+    read_limited(path, MAX_FILE_BYTES, "a pose file", false)
+}
+
 /// The bytes of a file, refusing more than `limit` (what `kind` of file may have), counted on
 /// what is read.
 pub fn read_bounded_to(path: &Path, limit: u64, kind: &str) -> Result<Vec<u8>> {
+    read_limited(path, limit, kind, true)
+}
+
+/// [`read_bounded_to`], checking that the bytes are text as they come when `text` is set.
+fn read_limited(path: &Path, limit: u64, kind: &str, text: bool) -> Result<Vec<u8>> {
     use std::io::Read;
     let io_error = |source| Error::Io {
         path: path.to_path_buf(),
@@ -339,6 +350,9 @@ pub fn read_bounded_to(path: &Path, limit: u64, kind: &str) -> Result<Vec<u8>> {
         if bytes.len() as u64 > limit {
             break;
         }
+        if !text {
+            continue;
+        }
         let fresh = bytes.get(text_up_to..).unwrap_or_default();
         let valid = match std::str::from_utf8(fresh) {
             Ok(_) => fresh.len(),
@@ -347,6 +361,9 @@ pub fn read_bounded_to(path: &Path, limit: u64, kind: &str) -> Result<Vec<u8>> {
             Err(_) => return Err(not_text(bytes, path)),
         };
         if fresh.get(..valid).unwrap_or_default().contains(&0) {
+            // Up to the valid text, so that the NUL, not a character cut at the chunk's end,
+            // is what is named.
+            bytes.truncate(text_up_to + valid);
             return Err(not_text(bytes, path));
         }
         text_up_to += valid;

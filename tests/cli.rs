@@ -906,6 +906,18 @@ fn a_real_like_recording_needs_no_flags_but_the_time_offset() {
             String::from_utf8_lossy(&out.stderr).contains(flag),
             "{flag}"
         );
+        // Refused, it leaves no folder behind.
+        let fresh = dir.path().join("never");
+        let refused = handeye(&[
+            "synth",
+            "--real-like",
+            flag,
+            value,
+            "--out",
+            fresh.to_str().unwrap(),
+        ]);
+        assert_eq!(refused.status.code(), Some(1));
+        assert!(!fresh.exists(), "{flag}: {fresh:?} was made");
     }
 }
 

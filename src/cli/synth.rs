@@ -169,8 +169,6 @@ pub fn run(args: Args) -> Result<()> {
         outlier_translation: args.outlier_translation,
         ..SynthConfig::default()
     };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
     if args.real_like {
         return real_like(&args, config);
     }
@@ -220,6 +218,7 @@ pub fn run(args: Args) -> Result<()> {
     )?;
     let truth = report::truth_json(&synthetic.x, &Config::default());
     refuse_existing(&args, &["hand.tum", "eye.tum", "truth.json"])?;
+    make_folder(&args)?;
     report::write_atomic(&args.out.join("hand.tum"), hand.as_bytes())?;
     report::write_atomic(&args.out.join("eye.tum"), eye.as_bytes())?;
     report::write_atomic(
@@ -299,6 +298,7 @@ fn real_like(args: &Args, config: SynthConfig) -> Result<()> {
     // This recording is in metres, and so is its X.
     truth["units"]["translation"] = serde_json::json!("m");
     refuse_existing(args, &["hand.csv", "eye.csv", "truth.json"])?;
+    make_folder(args)?;
     report::write_atomic(
         &args.out.join("hand.csv"),
         write_poses(Format::Csv, &hand)?.as_bytes(),
@@ -320,6 +320,12 @@ fn real_like(args: &Args, config: SynthConfig) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// The output folder, made only once everything asked for has been checked and made: a refused
+/// `synth` leaves nothing behind.
+fn make_folder(args: &Args) -> Result<()> {
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))
 }
 
 /// A recording is often the only copy of a measurement: replacing one takes --force.

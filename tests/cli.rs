@@ -1579,3 +1579,13 @@ fn an_offset_given_for_poses_paired_by_index_is_said_to_shift_nothing() {
         result["time_offset_s"]
     );
 }
+
+/// Built without the window, `gui` says why instead of being an unknown command.
+#[cfg(not(feature = "gui"))]
+#[test]
+fn gui_without_the_window_says_how_to_get_it() {
+    let out = handeye(&["gui", "--hand", "hand.csv"]);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("built without its window"), "{stderr}");
+}

@@ -83,6 +83,13 @@ enum Command {
     /// Open the app (the default with no arguments), optionally with files.
     #[cfg(feature = "gui")]
     Gui(GuiArgs),
+    /// Without the app, `gui` says so instead of being an unknown command.
+    #[cfg(not(feature = "gui"))]
+    #[command(hide = true)]
+    Gui {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+        rest: Vec<String>,
+    },
 }
 
 #[cfg(feature = "gui")]
@@ -190,6 +197,12 @@ fn dispatch(cli: Cli) -> Result<()> {
         None => gui(GuiArgs::default()),
         #[cfg(not(feature = "gui"))]
         None => no_window(),
+        #[cfg(not(feature = "gui"))]
+        Some(Command::Gui { .. }) => anyhow::bail!(
+            "this handeye was built without its window (the cargo feature `gui`): build it with \
+             the default features (`cargo build --release`), or use the commands of `handeye \
+             --help`"
+        ),
     }
 }
 

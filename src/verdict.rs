@@ -400,7 +400,10 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
         }
     }
     // Determination.
-    checks.push(determination(recording, calibration, &motions, unit));
+    // The share of the axes' spread off their main axis, for determination and conventions;
+    // too few rotations to measure it claim nothing.
+    let off_axis = off_axis_spread(&motions);
+    checks.push(determination(recording, calibration, off_axis, unit));
     // Motions about one axis tell the readings of the poses apart poorly: the synthetic
     // single-axis recording, eye-in-hand, was read as eye-to-hand with a residual 32.6 times
     // lower than the other way round. A reading the data chose over the declared or default
@@ -409,7 +412,7 @@ pub fn judge(recording: &Recording, calibration: &Calibration) -> Verdict {
         .detection
         .as_ref()
         .is_some_and(|d| d.mode == crate::detect::Mode::Auto && d.chosen != d.given);
-    if let Some(off_axis) = off_axis_spread(&motions).filter(|o| *o < ONE_AXIS_SPREAD)
+    if let Some(off_axis) = off_axis.filter(|o| *o < ONE_AXIS_SPREAD)
         && chosen_over_given
     {
         for check in checks
@@ -567,7 +570,7 @@ fn off_axis_spread(motions: &[MotionPair]) -> Option<f64> {
 fn determination(
     recording: &Recording,
     calibration: &Calibration,
-    motions: &[MotionPair],
+    off_axis: Option<f64>,
     unit: &str,
 ) -> Check {
     let x = &calibration.x;
@@ -575,8 +578,7 @@ fn determination(
     // others and to noise that is rarely as independent as the fit assumes: a robot arm's
     // simulated recording turning about one axis measured ±2.8 mm by the fit and ±146 mm by
     // the bootstrap.
-    // Too few rotations to measure the spread claim nothing.
-    let off_axis = off_axis_spread(motions).unwrap_or(f64::INFINITY);
+    let off_axis = off_axis.unwrap_or(f64::INFINITY);
     let one_axis = off_axis < ONE_AXIS_SPREAD;
     let (translation, rotation, source) = if let Some(u) = &calibration.uncertainty {
         (

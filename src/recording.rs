@@ -239,6 +239,47 @@ fn check_rotations(frames: &Frames, hand: &PoseStream, eye: &PoseStream) -> Resu
     Ok(())
 }
 
+/// How [`prepare_unasked`] settled a time offset the user left open.
+#[derive(Debug)]
+pub enum Unasked {
+    /// Stamped alike (one clock, or no timestamps): paired as they are.
+    OneClock,
+    /// Stamped at different times: the offset was estimated.
+    Estimated,
+    /// Stamped at different times, but the estimate was refused, for this reason: paired as
+    /// recorded.
+    Refused(Error),
+}
+
+/// [`prepare`] with the time offset left open (`config.time_offset` is not read): streams
+/// stamped at different times ([`PoseStream::two_clocks`]) are aligned as with
+/// [`TimeOffset::Auto`], since pairing a tracker's and a camera's poses as recorded puts every
+/// frame's two a latency apart (7 mm and 1.4° off on the bundled tracker sample). An estimate
+/// refused leaves them paired as recorded; when that fails too, its error is returned, as
+/// before the estimate was made unasked. With the recording, the offset it was made with.
+pub fn prepare_unasked(
+    hand: PoseStream,
+    eye: PoseStream,
+    config: &Config,
+    how: &Interpretation,
+) -> Result<(Recording, TimeOffset, Unasked)> {
+    let with = |time_offset| Config {
+        time_offset,
+        ..config.clone()
+    };
+    if !hand.two_clocks(&eye) {
+        let recording = prepare(hand, eye, &with(TimeOffset::None), how)?;
+        return Ok((recording, TimeOffset::None, Unasked::OneClock));
+    }
+    match prepare(hand.clone(), eye.clone(), &with(TimeOffset::Auto), how) {
+        Ok(recording) => Ok((recording, TimeOffset::Auto, Unasked::Estimated)),
+        Err(refused) => {
+            let recording = prepare(hand, eye, &with(TimeOffset::None), how)?;
+            Ok((recording, TimeOffset::None, Unasked::Refused(refused)))
+        }
+    }
+}
+
 /// The median rotation from the first frame above which a stream counts as rotating.
 const MOVING_DEG: f64 = 5.0;
 /// A stream that turns by less than this fraction of the other's cannot be its partner.

@@ -3,6 +3,8 @@
 //! different motions are refused, and calibrating with `auto` gives the calibration of the
 //! true offset.
 
+mod common;
+
 use handeye::config::TimeOffset;
 use handeye::pose::{Conventions, PoseStream};
 use handeye::synth::{StreamConfig, Streams, SynthConfig, synthesize_streams};
@@ -216,4 +218,47 @@ fn auto_needs_timestamps_and_says_what_to_do() {
         error.to_string().contains("--time-offset SECONDS"),
         "{error}"
     );
+}
+
+/// An offset left open: streams stamped at different times are aligned, one clock is paired as
+/// it is, and an estimate refused (here: too few eye poses to estimate from) leaves them paired
+/// as recorded, with the reason.
+#[test]
+fn an_offset_left_open_is_estimated_for_two_clocks_only() {
+    use handeye::recording::{Interpretation, Unasked, prepare_unasked};
+    let s = handeye::synth::synthesize(&SynthConfig {
+        frames: 60,
+        ..SynthConfig::default()
+    });
+    let stream = |poses: &[Isometry3<f64>], times: &[f64], name: &str| {
+        common::stream(poses.to_vec(), times, name)
+    };
+    let times: Vec<f64> = (0..60).map(|k| k as f64 * 0.1).collect();
+    let hand = stream(&s.frames.base_from_gripper, &times, "hand");
+    let how = Interpretation::default();
+    let config = Config::default();
+    // One clock: nothing to estimate.
+    let eye = stream(&s.frames.camera_from_target, &times, "eye");
+    let (_, offset, how_set) = prepare_unasked(hand.clone(), eye, &config, &how).unwrap();
+    assert_eq!(offset, TimeOffset::None);
+    assert!(matches!(how_set, Unasked::OneClock), "{how_set:?}");
+    // Stamped 0.03 s later: estimated.
+    let later: Vec<f64> = times.iter().map(|t| t + 0.03).collect();
+    let eye = stream(&s.frames.camera_from_target, &later, "eye");
+    let (recording, offset, how_set) = prepare_unasked(hand.clone(), eye, &config, &how).unwrap();
+    assert_eq!(offset, TimeOffset::Auto);
+    assert!(matches!(how_set, Unasked::Estimated), "{how_set:?}");
+    assert!(recording.alignment.is_some());
+    // Eight eye poses: too few to estimate from, paired as recorded all the same.
+    let eye = stream(&s.frames.camera_from_target[..8], &later[..8], "eye");
+    let (recording, offset, how_set) = prepare_unasked(hand, eye, &config, &how).unwrap();
+    assert_eq!(offset, TimeOffset::None);
+    let Unasked::Refused(reason) = how_set else {
+        panic!("{how_set:?}")
+    };
+    assert!(
+        reason.to_string().contains("could not be estimated"),
+        "{reason}"
+    );
+    assert_eq!(recording.pairing.frames.len(), 8);
 }

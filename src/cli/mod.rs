@@ -46,6 +46,7 @@ use handeye::named::Named;
 use handeye::pose::{
     self, AngleUnit, EyeConvention, Format, HandConvention, QuatOrder, ReadOptions, Setup,
 };
+use handeye::recording::Unasked;
 use handeye::recording::{Interpretation, Recording};
 use handeye::select::{LbgConfig, Method, Metric};
 use handeye::solve::Solver;
@@ -815,54 +816,36 @@ fn load(input: &InputArgs, config: &mut Config) -> Result<Loaded> {
         .cloned()
         .collect();
     let mut inputs = vec![hand.record, eye.record];
-    // As the window does: streams on two clocks (a tracker's and a camera's timestamps) are
-    // aligned unless --time-offset says otherwise, since pairing them as recorded puts every
-    // frame's hand and eye poses a latency apart (7 mm and 1.4° off on the bundled sample).
-    let implicit = input.time_offset.is_none()
-        && sources.opened.is_none()
-        && config.time_offset == TimeOffset::None
-        && hand.stream.two_clocks(&eye.stream);
-    let as_recorded = implicit.then(|| (hand.stream.clone(), eye.stream.clone()));
-    if implicit {
-        config.time_offset = TimeOffset::Auto;
-    }
-    let prepared =
-        handeye::recording::prepare(hand.stream, eye.stream, config, &sources.interpretation);
+    // As the window does: the offset of streams stamped at different times is estimated
+    // unless --time-offset (or an opened session) gives it.
     let mut offset_note = None;
-    let prepared = match (prepared, as_recorded) {
-        (Err(error), Some((hand, eye))) => {
-            // Estimated unasked and not found: paired as recorded, and said why.
-            let unaligned = Config {
-                time_offset: TimeOffset::None,
-                ..config.clone()
-            };
-            match handeye::recording::prepare(hand, eye, &unaligned, &sources.interpretation) {
-                Ok(recording) => {
-                    config.time_offset = TimeOffset::None;
-                    offset_note = Some(format!(
-                        "warning: the hand and eye poses are stamped at different times, but their \
-                         offset could not be estimated ({}): paired as recorded; give \
-                         --time-offset SECONDS if they are not on one clock",
-                        error
-                    ));
-                    Ok(recording)
-                }
-                // Unasked, the estimate's failure is not the user's problem: what pairing as
-                // recorded says is, as before the estimate was made unasked.
-                Err(as_recorded) => Err(as_recorded),
-            }
-        }
-        (prepared, _) => {
-            if implicit && prepared.is_ok() {
-                offset_note = Some(
-                    "note: the hand and eye poses are stamped at different times (two clocks, or \
-                     two rates): their offset was estimated (--time-offset 0 pairs them as \
-                     recorded)"
+    let prepared = if input.time_offset.is_none() && sources.opened.is_none() {
+        handeye::recording::prepare_unasked(
+            hand.stream,
+            eye.stream,
+            config,
+            &sources.interpretation,
+        )
+        .map(|(recording, time_offset, how)| {
+            config.time_offset = time_offset;
+            offset_note = match how {
+                Unasked::OneClock => None,
+                Unasked::Estimated => Some(
+                    "note: the hand and eye poses are stamped at different times (two \
+                     clocks, or two rates): their offset was estimated (--time-offset 0 pairs \
+                     them as recorded)"
                         .to_string(),
-                );
-            }
-            prepared
-        }
+                ),
+                Unasked::Refused(error) => Some(format!(
+                    "warning: the hand and eye poses are stamped at different times, but \
+                     their offset could not be estimated ({error}): paired as recorded; give \
+                     --time-offset SECONDS if they are not on one clock"
+                )),
+            };
+            recording
+        })
+    } else {
+        handeye::recording::prepare(hand.stream, eye.stream, config, &sources.interpretation)
     };
     let recording = match prepared {
         Ok(recording) => recording,

@@ -113,18 +113,14 @@ impl Consistency {
 /// The median of the gaps at `indices` (0 for none). The gaps are f32: selecting among them
 /// and widening the one selected gives the f64 median exactly (widening keeps the order).
 fn median_gap(gaps: &[f32], indices: Option<&[usize]>) -> f64 {
-    let mut values: Vec<f32> = match indices {
+    let median = match indices {
         // Indices past the end have no gap and are left out.
-        Some(indices) => crate::stats::filter_map_exact(indices.len(), |i| {
+        Some(indices) => crate::stats::median_f32(indices.len(), |i| {
             indices.get(i).and_then(|&k| gaps.get(k)).copied()
         }),
-        None => gaps.to_vec(),
+        None => crate::stats::median_f32(gaps.len(), |i| gaps.get(i).copied()),
     };
-    if values.is_empty() {
-        return 0.0;
-    }
-    let middle = values.len() / 2;
-    f64::from(*values.select_nth_unstable_by(middle, f32::total_cmp).1)
+    median.map_or(0.0, f64::from)
 }
 
 /// The tolerances for these candidates (without judging them yet). `translation_scale` is a

@@ -17,6 +17,57 @@ pub(crate) fn median_in_place(values: &mut [f64]) -> Option<f64> {
     Some(*values.select_nth_unstable_by(middle, f64::total_cmp).1)
 }
 
+/// The value at position `n / 2` in `f32::total_cmp` order of the `n` values `value` gives for
+/// `0..len` (`None` skips an item): what `select_nth_unstable_by(n / 2, f32::total_cmp)` of them
+/// collected would return, without collecting them. A million consistency gaps were copied out
+/// and selected in place at every recompute, about a tenth of it at 1,500 frames; here one pass
+/// counts the values by the top 16 bits of their order key, and a second selects among the few
+/// that share the median's bucket. `value` must give the same answer both times.
+pub(crate) fn median_f32(len: usize, value: impl Fn(usize) -> Option<f32>) -> Option<f32> {
+    // Unsigned keys in total_cmp order: negative floats reversed below the positive ones.
+    let key = |v: f32| {
+        let bits = v.to_bits();
+        if bits >> 31 == 1 {
+            !bits
+        } else {
+            bits | 1 << 31
+        }
+    };
+    let mut counts = vec![0usize; 1 << 16];
+    let mut n = 0usize;
+    for v in (0..len).filter_map(&value) {
+        // A 16-bit bucket of a 65,536-long table.
+        counts[(key(v) >> 16) as usize] += 1;
+        n += 1;
+    }
+    if n == 0 {
+        return None;
+    }
+    let mut rank = n / 2;
+    let mut bucket = 0u32;
+    for (b, &count) in counts.iter().enumerate() {
+        if rank < count {
+            bucket = b as u32;
+            break;
+        }
+        rank -= count;
+    }
+    let mut same: Vec<u32> = Vec::with_capacity(counts.get(bucket as usize).copied().unwrap_or(0));
+    same.extend(
+        (0..len)
+            .filter_map(&value)
+            .map(key)
+            .filter(|k| k >> 16 == bucket),
+    );
+    // The bucket holds the rank-th of its values, unless `value` changed its answers.
+    if rank >= same.len() {
+        return None;
+    }
+    let (_, &mut k, _) = same.select_nth_unstable(rank);
+    let bits = if k >> 31 == 1 { k & !(1 << 31) } else { !k };
+    Some(f32::from_bits(bits))
+}
+
 /// Items per chunk of [`filter_map_exact`]: many chunks per core.
 const FILTER_CHUNK: usize = 16_384;
 
@@ -94,6 +145,67 @@ pub(crate) fn axis_scatter<T: Sync>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What [`median_f32`] stands for: the values collected and selected in place.
+    fn selected(values: &[Option<f32>]) -> Option<u32> {
+        let mut kept: Vec<f32> = values.iter().flatten().copied().collect();
+        let middle = kept.len() / 2;
+        (!kept.is_empty()).then(|| {
+            kept.select_nth_unstable_by(middle, f32::total_cmp)
+                .1
+                .to_bits()
+        })
+    }
+
+    #[test]
+    fn the_bucketed_median_is_the_selected_one_to_the_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let special = [
+            0.0f32,
+            -0.0,
+            f32::NAN,
+            -f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN_POSITIVE,
+            f32::from_bits(1),
+            -1.5,
+            1e-30,
+        ];
+        for len in [0usize, 1, 2, 3, 4, 5, 10, 101, 1000, 65_537] {
+            for kind in 0..5 {
+                let values: Vec<Option<f32>> = (0..len)
+                    .map(|k| match kind {
+                        // Gaps as the consistency filter has them: small, positive, a few octaves.
+                        0 => Some(rng.random_range(0.0f32..1e-3).powi(2)),
+                        // Signed and far apart.
+                        1 => Some(
+                            rng.random_range(-1e6f32..1e6) * rng.random_range(0.0f32..1.0).powi(8),
+                        ),
+                        // The awkward ones, mixed with skipped items.
+                        2 => (k % 3 != 1).then(|| special[rng.random_range(0..special.len())]),
+                        // All in one bucket: the second pass selects among all of them.
+                        3 => Some(1.0 + (k % 7) as f32 * f32::EPSILON),
+                        // Every value the same.
+                        _ => Some(0.25),
+                    })
+                    .collect();
+                let median = median_f32(len, |i| values.get(i).copied().flatten());
+                assert_eq!(
+                    median.map(f32::to_bits),
+                    selected(&values),
+                    "{len} values of kind {kind}"
+                );
+            }
+        }
+        // Nothing given, nothing kept.
+        assert_eq!(median_f32(0, |_| Some(1.0)), None);
+        assert_eq!(median_f32(1000, |_| None), None);
+        // The upper median of an even count, as select_nth_unstable at n / 2 gives it.
+        let four = [4.0f32, 1.0, 3.0, 2.0];
+        assert_eq!(median_f32(4, |i| four.get(i).copied()), Some(3.0));
+    }
 
     #[test]
     fn the_exact_filter_keeps_what_a_plain_filter_keeps_in_order() {

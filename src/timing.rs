@@ -17,13 +17,12 @@
 //! minimum; how sharp the minimum is (its curvature, and the offsets whose residual is within
 //! two standard errors of it) is part of the result.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::{Config, TimeOffset};
 use crate::error::{Error, Result};
-use crate::motion::MotionPair;
 use crate::pose::{Conventions, Pairing, PoseStream, pair_streams};
 
 /// What alignment found.
@@ -356,47 +355,46 @@ fn motion_pairs(eye: &[(f64, Isometry3<f64>)]) -> Vec<(usize, usize)> {
     pairs
 }
 
-/// Each eye pose with the hand pose interpolated at its time plus `offset`, both in the
-/// pipeline's conventions; `None` where the hand stream has no pose (before or after it, or
-/// across a gap: that pose would be made up). Computed once per offset: the residual's frames
-/// and its motions (each pose in up to five) share them.
-fn paired_at(
-    hand: &Timed,
-    eye: &[(f64, Isometry3<f64>)],
-    offset: f64,
-    conventions: &Conventions,
-) -> Vec<Option<(Isometry3<f64>, Isometry3<f64>)>> {
-    let mut walk = Walk {
-        poses: &hand.poses,
-        after: 0,
-    };
-    eye.iter()
-        .map(|(t, e)| {
-            let h = walk.at(t + offset, hand.max_step)?;
-            Some((
-                conventions.hand_to_internal(h),
-                conventions.eye_to_internal(*e),
-            ))
-        })
-        .collect()
+/// What the residual needs of the eye stream, the same at every offset and so computed once
+/// per reading: each eye pose's rotation in the pipeline's conventions, and per motion pair
+/// (i, j) the eye motion's rotation logarithm (Park-Martin's β) and its axis for the check of
+/// the rotation axes. Recomputed at each of the scan's hundreds of offsets, they were a quarter
+/// of the estimate's instructions.
+struct EyeSide {
+    rotations: Vec<UnitQuaternion<f64>>,
+    pairs: Vec<(usize, usize)>,
+    logs: Vec<Vector3<f64>>,
+    axes: Vec<Option<Vector3<f64>>>,
 }
 
-/// The motions (i, j) of the paired poses; pairs without a hand pose are skipped.
-fn motions_at(
-    paired: &[Option<(Isometry3<f64>, Isometry3<f64>)>],
-    pairs: &[(usize, usize)],
-) -> Vec<MotionPair> {
-    pairs
-        .iter()
-        .filter_map(|&(i, j)| {
-            let ((hi, ei), (hj, ej)) = ((*paired.get(i)?)?, (*paired.get(j)?)?);
-            Some(MotionPair {
-                frames: (i as u32, j as u32),
-                gripper_j_from_gripper_i: hj.inv_mul(&hi),
-                camera_j_from_camera_i: ej * ei.inverse(),
-            })
-        })
-        .collect()
+impl EyeSide {
+    fn new(
+        eye: &[(f64, Isometry3<f64>)],
+        pairs: &[(usize, usize)],
+        conventions: &Conventions,
+    ) -> EyeSide {
+        let poses: Vec<Isometry3<f64>> = eye
+            .iter()
+            .map(|(_, e)| conventions.eye_to_internal(*e))
+            .collect();
+        let mut side = EyeSide {
+            rotations: poses.iter().map(|e| e.rotation).collect(),
+            pairs: Vec::with_capacity(pairs.len()),
+            logs: Vec::with_capacity(pairs.len()),
+            axes: Vec::with_capacity(pairs.len()),
+        };
+        for &(i, j) in pairs {
+            let (Some(ei), Some(ej)) = (poses.get(i), poses.get(j)) else {
+                continue;
+            };
+            // camera_j_from_camera_i, as `MotionPair` has it.
+            let rotation = (ej * ei.inverse()).rotation;
+            side.pairs.push((i, j));
+            side.logs.push(rotation.scaled_axis());
+            side.axes.push(crate::solve::eye_axis(&rotation));
+        }
+        side
+    }
 }
 
 /// The residual at one offset, frame by frame: with each eye pose E paired to the hand pose H
@@ -406,26 +404,47 @@ fn motions_at(
 /// lets translation noise bend the rotation by degrees); X and C are then refined by turns,
 /// each the mean rotation given the other. Returns the mean squared rotation residual and its
 /// standard error (radians²): every frame's noise is its own, so the frames are independent.
-/// `None` when X cannot be solved or too few eye poses have a hand pose.
+/// `None` when X cannot be solved or too few eye poses have a hand pose (where the hand stream
+/// has none: before or after it, or across a gap, where that pose would be made up).
 fn residual(
     hand: &Timed,
     eye: &[(f64, Isometry3<f64>)],
-    pairs: &[(usize, usize)],
+    side: &EyeSide,
     offset: f64,
     conventions: &Conventions,
 ) -> Option<(f64, f64)> {
-    let paired = paired_at(hand, eye, offset, conventions);
-    let frames: Vec<(UnitQuaternion<f64>, UnitQuaternion<f64>)> = paired
+    let mut walk = Walk {
+        poses: &hand.poses,
+        after: 0,
+    };
+    // The hand pose at each eye pose's time plus the offset, base_from_gripper's rotation.
+    let hand_at: Vec<Option<UnitQuaternion<f64>>> = eye
         .iter()
-        .flatten()
-        .map(|(h, e)| (h.rotation, e.rotation))
+        .map(|(t, _)| {
+            let h = walk.at(t + offset, hand.max_step)?;
+            Some(conventions.hand_to_internal(h).rotation)
+        })
+        .collect();
+    let frames: Vec<(UnitQuaternion<f64>, UnitQuaternion<f64>)> = hand_at
+        .iter()
+        .zip(&side.rotations)
+        .filter_map(|(h, e)| Some(((*h)?, *e)))
         .collect();
     // Offsets that leave most of the recording without a hand pose are not comparable.
     if frames.len() * 2 < eye.len() || frames.len() < 10 {
         return None;
     }
-    let motions = motions_at(&paired, pairs);
-    let mut x = crate::solve::park_rotation(&motions).ok()?;
+    // The motions whose both poses have a hand pose: gripper_j_from_gripper_i's logarithm.
+    let mut axes = Vec::with_capacity(side.pairs.len());
+    let mut logs = Vec::with_capacity(side.pairs.len());
+    for ((&(i, j), beta), axis) in side.pairs.iter().zip(&side.logs).zip(&side.axes) {
+        let (Some(Some(hi)), Some(Some(hj))) = (hand_at.get(i), hand_at.get(j)) else {
+            continue;
+        };
+        logs.push(((hj.inverse() * hi).scaled_axis(), *beta));
+        axes.push(*axis);
+    }
+    let mut x = crate::solve::park_rotation(&axes, &logs).ok()?;
     let mut c = UnitQuaternion::identity();
     for _ in 0..4 {
         c = crate::solve::mean_rotation(frames.iter().map(|(h, e)| h * x * e))?;
@@ -509,13 +528,13 @@ pub fn estimate_offset(
     let mut best: Option<(f64, f64, Conventions)> = None;
     let mut scans = Vec::new();
     for conventions in readings {
+        let side = EyeSide::new(&eye_poses, &scan_pairs, conventions);
         // On every core: the offsets are independent, and the results come in order.
         let curve: Vec<(f64, f64, f64)> = (-steps..=steps)
             .into_par_iter()
             .filter_map(|k| {
                 let offset = k as f64 * SCAN_STEP_S;
-                let (mean, error) =
-                    residual(&hand_timed, &eye_poses, &scan_pairs, offset, conventions)?;
+                let (mean, error) = residual(&hand_timed, &eye_poses, &side, offset, conventions)?;
                 Some((offset, mean, error))
             })
             .collect();
@@ -540,8 +559,8 @@ pub fn estimate_offset(
     let (peak, refined) = rayon::join(
         || correlation_peak(&hand_poses, &eye_poses, max_offset_s),
         || -> Result<_> {
-            let at =
-                |offset: f64| residual(&hand_timed, &eye_poses, &all_pairs, offset, &conventions);
+            let side = EyeSide::new(&eye_poses, &all_pairs, &conventions);
+            let at = |offset: f64| residual(&hand_timed, &eye_poses, &side, offset, &conventions);
             let cost = |offset: f64| at(offset).map_or(f64::INFINITY, |(m, _)| m);
             let offset = golden_section(
                 (coarse - 1.5 * SCAN_STEP_S).max(-max_offset_s),

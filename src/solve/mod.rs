@@ -113,33 +113,52 @@ pub fn solve_with_values(
 /// translation's least squares took most of Park's time. Unlike [`solve`] it does not refuse
 /// a hand that hardly rotates (the translation's system would be singular): the scan's
 /// residual is then high at every offset, and the scan says it has no clear minimum.
-pub fn park_rotation(motions: &[MotionPair]) -> Result<UnitQuaternion<f64>> {
-    check_excitation(motions)?;
-    let rotation = park::rotation(motions)?;
+///
+/// The motions come as what the scan keeps of them: each one's eye rotation axis as
+/// [`eye_axis`] gives it, and its hand and eye rotation logarithms (α, β), in the same order.
+/// The eye side is the same at every offset, so the scan computes it once.
+pub fn park_rotation(
+    eye_axes: &[Option<Vector3<f64>>],
+    logs: &[(Vector3<f64>, Vector3<f64>)],
+) -> Result<UnitQuaternion<f64>> {
+    check_axes(eye_axes, |axis| *axis)?;
+    let rotation = park::rotation_of_logs(logs.iter().copied())?;
     if rotation.coords.iter().all(|v| v.is_finite()) {
         Ok(rotation)
     } else {
         Err(Error::Degenerate(format!(
             "the park solver produced a non-finite rotation from {} motions",
-            motions.len()
+            logs.len()
         )))
     }
+}
+
+/// A motion's eye rotation axis as the check of the rotation axes counts it: none for a
+/// motion that does not rotate.
+pub fn eye_axis(camera_j_from_camera_i: &UnitQuaternion<f64>) -> Option<Vector3<f64>> {
+    let (axis, angle) = axis_angle(camera_j_from_camera_i);
+    (angle > 1e-9).then_some(axis)
 }
 
 /// Refuses motion sets that cannot determine X: fewer than two motions, or all rotation axes
 /// parallel.
 fn check_excitation(motions: &[MotionPair]) -> Result<()> {
-    if motions.len() < 2 {
+    check_axes(motions, |m| eye_axis(&m.camera_j_from_camera_i.rotation))
+}
+
+/// [`check_excitation`] of motions given as `items`, `axis` the eye rotation axis of each.
+fn check_axes<T: Sync>(
+    items: &[T],
+    axis: impl Fn(&T) -> Option<Vector3<f64>> + Sync,
+) -> Result<()> {
+    if items.len() < 2 {
         return Err(Error::Degenerate(format!(
             "{} motion(s) given; at least two with non-parallel rotation axes are needed",
-            motions.len()
+            items.len()
         )));
     }
     // The scatter of the rotating motions' axes, the same on any number of threads.
-    let (sum, count) = crate::stats::axis_scatter(motions, 4096, |m| {
-        let (axis, angle) = axis_angle(&m.camera_j_from_camera_i.rotation);
-        (angle > 1e-9).then_some(axis)
-    });
+    let (sum, count) = crate::stats::axis_scatter(items, 4096, axis);
     let spread = if count < 2 {
         0.0
     } else {
@@ -159,7 +178,7 @@ fn check_excitation(motions: &[MotionPair]) -> Result<()> {
             "the rotation axes of all {} motions are parallel (within {PARALLEL_AXES_DEG}°), so \
              the rotation about that axis and the translation along it are not determined: \
              record rotations about at least two different axes",
-            motions.len()
+            items.len()
         )));
     }
     Ok(())

@@ -144,16 +144,9 @@ pub fn coverage_with<'a>(
         [v[0], v[1], v[2]]
     });
     let (largest_gap_deg, gap_direction) = largest_gap(&gap_sample(&candidates, count));
-    let mut angles: Vec<f64> = candidates.gather(|m| &m.angles, |&a| a);
-    let middle = angles.len() / 2;
-    let median_angle_deg = if angles.is_empty() {
-        0.0
-    } else {
-        angles
-            .select_nth_unstable_by(middle, f64::total_cmp)
-            .1
-            .to_degrees()
-    };
+    // Without a copy of a million angles, as the consistency filter's medians.
+    let median_angle = crate::stats::median_f64(candidates.len(), |k| candidates.angle(k));
+    let median_angle_deg = median_angle.map_or(0.0, f64::to_degrees);
     let singular_values = singular_values.unwrap_or_else(|| system_singular_values(selected));
     let conditioning = match (singular_values.first(), singular_values.get(5)) {
         (Some(&first), Some(&sixth)) if first > 0.0 => sixth / first,
@@ -195,7 +188,7 @@ pub fn coverage_with<'a>(
             describe(&gap_direction)
         ));
     }
-    if median_angle_deg < 20.0 && !angles.is_empty() {
+    if median_angle_deg < 20.0 && median_angle.is_some() {
         verdict = verdict.max_severity(Verdict::Weak);
         warnings.push(format!(
             "rotations are small (median {median_angle_deg:.0}° after pre-selection): larger rotations, towards 90°, lower the error"

@@ -33,39 +33,71 @@ pub(crate) fn median_f32(len: usize, value: impl Fn(usize) -> Option<f32>) -> Op
             bits | 1 << 31
         }
     };
+    let k = bucketed_median(len, |i| value(i).map(key), |k| (k >> 16) as usize)?;
+    Some(f32::from_bits(if k >> 31 == 1 {
+        k & !(1 << 31)
+    } else {
+        !k
+    }))
+}
+
+/// [`median_f32`] of f64 values, in `f64::total_cmp` order (its buckets: sign, exponent and the
+/// top four bits of the mantissa).
+pub(crate) fn median_f64(len: usize, value: impl Fn(usize) -> Option<f64>) -> Option<f64> {
+    let key = |v: f64| {
+        let bits = v.to_bits();
+        if bits >> 63 == 1 {
+            !bits
+        } else {
+            bits | 1 << 63
+        }
+    };
+    let k = bucketed_median(len, |i| value(i).map(key), |k| (k >> 48) as usize)?;
+    Some(f64::from_bits(if k >> 63 == 1 {
+        k & !(1 << 63)
+    } else {
+        !k
+    }))
+}
+
+/// The key at position `n / 2` of the `n` keys `key` gives, by a count of their buckets (below
+/// 65,536) and a selection among the keys of the median's bucket.
+fn bucketed_median<K: Ord + Copy>(
+    len: usize,
+    key: impl Fn(usize) -> Option<K>,
+    bucket: impl Fn(K) -> usize,
+) -> Option<K> {
     let mut counts = vec![0usize; 1 << 16];
     let mut n = 0usize;
-    for v in (0..len).filter_map(&value) {
-        // A 16-bit bucket of a 65,536-long table.
-        counts[(key(v) >> 16) as usize] += 1;
+    for k in (0..len).filter_map(&key) {
+        if let Some(count) = counts.get_mut(bucket(k)) {
+            *count += 1;
+        }
         n += 1;
     }
     if n == 0 {
         return None;
     }
     let mut rank = n / 2;
-    let mut bucket = 0u32;
+    let mut median_bucket = 0;
     for (b, &count) in counts.iter().enumerate() {
         if rank < count {
-            bucket = b as u32;
+            median_bucket = b;
             break;
         }
         rank -= count;
     }
-    let mut same: Vec<u32> = Vec::with_capacity(counts.get(bucket as usize).copied().unwrap_or(0));
+    let mut same: Vec<K> = Vec::with_capacity(counts.get(median_bucket).copied().unwrap_or(0));
     same.extend(
         (0..len)
-            .filter_map(&value)
-            .map(key)
-            .filter(|k| k >> 16 == bucket),
+            .filter_map(&key)
+            .filter(|&k| bucket(k) == median_bucket),
     );
-    // The bucket holds the rank-th of its values, unless `value` changed its answers.
+    // The bucket holds the rank-th of its keys, unless `key` changed its answers.
     if rank >= same.len() {
         return None;
     }
-    let (_, &mut k, _) = same.select_nth_unstable(rank);
-    let bits = if k >> 31 == 1 { k & !(1 << 31) } else { !k };
-    Some(f32::from_bits(bits))
+    Some(*same.select_nth_unstable(rank).1)
 }
 
 /// Items per chunk of [`filter_map_exact`]: many chunks per core.
@@ -198,6 +230,27 @@ mod tests {
                     "{len} values of kind {kind}"
                 );
             }
+        }
+        // The same for f64, from the same values widened and from angles as the coverage
+        // report has them.
+        for len in [0usize, 1, 2, 7, 1000, 65_537] {
+            let values: Vec<Option<f64>> = (0..len)
+                .map(|k| match k % 4 {
+                    0 => Some(rng.random_range(0.26f64..2.88)),
+                    1 => Some(f64::from(special[rng.random_range(0..special.len())])),
+                    2 => Some(-rng.random_range(0.0f64..1e-300)),
+                    _ => (k % 8 != 3).then(|| rng.random_range(0.26f64..0.27)),
+                })
+                .collect();
+            let mut kept: Vec<f64> = values.iter().flatten().copied().collect();
+            let middle = kept.len() / 2;
+            let selected = (!kept.is_empty()).then(|| {
+                kept.select_nth_unstable_by(middle, f64::total_cmp)
+                    .1
+                    .to_bits()
+            });
+            let median = median_f64(len, |i| values.get(i).copied().flatten());
+            assert_eq!(median.map(f64::to_bits), selected, "{len} f64 values");
         }
         // Nothing given, nothing kept.
         assert_eq!(median_f32(0, |_| Some(1.0)), None);

@@ -144,8 +144,14 @@ pub fn coverage_with<'a>(
         [v[0], v[1], v[2]]
     });
     let (largest_gap_deg, gap_direction) = largest_gap(&gap_sample(&candidates, count));
-    // Without a copy of a million angles, as the consistency filter's medians.
-    let median_angle = crate::stats::median_f64(candidates.len(), |k| candidates.angle(k));
+    // Without a copy of a million angles, as the consistency filter's medians; of a whole set,
+    // its whole column of angles, as before.
+    let median_angle = match candidates.parts() {
+        (all, None) => crate::stats::median_f64(all.angles.len(), |k| all.angles.get(k).copied()),
+        (all, Some(indices)) => crate::stats::median_f64(indices.len(), |i| {
+            indices.get(i).and_then(|&k| all.angles.get(k)).copied()
+        }),
+    };
     let median_angle_deg = median_angle.map_or(0.0, f64::to_degrees);
     let singular_values = singular_values.unwrap_or_else(|| system_singular_values(selected));
     let conditioning = match (singular_values.first(), singular_values.get(5)) {

@@ -154,3 +154,23 @@ fn the_angle_histogram_of_all_motions_is_kept_with_the_prepared_motions() {
     let by_hand = angle_histogram(&[10f64.to_radians(), 20f64.to_radians(), 179f64.to_radians()]);
     assert_eq!(by_hand, [1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]);
 }
+
+#[test]
+fn the_median_angle_of_a_whole_set_reads_its_whole_column_of_angles() {
+    // Angles with no frames or axes beside them: the median is still theirs (the upper one of
+    // an even count), and small rotations are still said to be small.
+    let motions = Motions {
+        angles: vec![0.3, 0.1, 0.2, 0.05],
+        ..Default::default()
+    };
+    let report = coverage(&motions, &motions, &[], Side::Eye);
+    assert_eq!(report.median_angle_deg, 0.2f64.to_degrees());
+    assert!(
+        report
+            .warnings
+            .iter()
+            .any(|w| w.contains("rotations are small")),
+        "{:?}",
+        report.warnings
+    );
+}

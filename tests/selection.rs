@@ -590,7 +590,7 @@ fn coarse_stages_stop_at_their_own_threshold_and_never_iterate_longer_than_the_f
     // The shortcut costs nothing in quality: the final stage trains on every axis to the final
     // threshold either way, and the codebook's distortion is no more than 1 % above the full
     // training's (it may settle lower, in another local optimum).
-    let distortion = |c: &handeye::select::Codebook| c.distances.iter().sum::<f64>();
+    let distortion = |c: &handeye::select::Codebook| c.distortion;
     let (coarse_d, full_d) = (distortion(&coarse), distortion(&full));
     assert!(coarse_d <= 1.01 * full_d, "{coarse_d} against {full_d}");
     // A coarse threshold below the final one changes nothing: the larger of the two applies.
@@ -714,9 +714,11 @@ fn axes_in_too_few_directions_train_on_a_sample_and_every_axis_gets_its_nearest_
         assert_eq!(sampled.vectors.len(), size);
         assert_eq!(sampled.assignment.len(), points.len());
         assert_nearest_cells(&points, &sampled, metric, 97);
-        for (k, p) in points.iter().enumerate().step_by(97) {
-            let d = metric.distance(p, &sampled.vectors[sampled.assignment[k] as usize]);
-            assert!((sampled.distances[k] - d).abs() < 1e-12);
+        // Each cell's motion is a point of the cell, at its own distance.
+        for (cell, nearest) in sampled.nearest.iter().enumerate() {
+            let Some((k, d)) = *nearest else { continue };
+            assert_eq!(sampled.assignment[k] as usize, cell);
+            assert!((metric.distance(&points[k], &sampled.vectors[cell]) - d).abs() < 1e-12);
         }
         // Measured: +4.9 % (hemisphere) and +4.4 % (axial) above the paper's training; the
         // sample costs a few percent of distortion on axes that cannot determine X anyway.

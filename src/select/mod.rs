@@ -10,8 +10,8 @@ mod vq;
 
 pub use exhaustive::{ScoredPair, best_pairs, exhaustive};
 pub use lbg::{
-    COARSE_POINTS_PER_CELL, COARSE_THRESHOLD, Codebook, LbgConfig, Metric, SUMMARY_BINS_PER_CELL,
-    fine_grid, lbg, lbg_on_grid,
+    COARSE_POINTS_PER_CELL, COARSE_THRESHOLD, Codebook, LbgConfig, Metric, NearestPoint,
+    SUMMARY_BINS_PER_CELL, fine_grid, lbg, lbg_on_grid,
 };
 pub use temporal::temporal;
 pub use vq::{VqCell, vq, vq_on_grid};

@@ -88,21 +88,13 @@ pub fn vq_on_grid<'a>(
             motion: None,
         })
         .collect();
-    let mut best = vec![f64::INFINITY; cells.len()];
-    for (p, (&cell, &d)) in codebook
-        .assignment
-        .iter()
-        .zip(&codebook.distances)
-        .enumerate()
-    {
-        let cell = cell as usize;
-        if let (Some(c), Some(b)) = (cells.get_mut(cell), best.get_mut(cell)) {
+    for &cell in &codebook.assignment {
+        if let Some(c) = cells.get_mut(cell as usize) {
             c.size += 1;
-            if d < *b {
-                *b = d;
-                c.chosen = Some(p);
-            }
         }
+    }
+    for (c, nearest) in cells.iter_mut().zip(&codebook.nearest) {
+        c.chosen = nearest.map(|(p, _)| p);
     }
     for cell in &mut cells {
         cell.motion = cell

@@ -148,6 +148,10 @@ impl Default for LbgConfig {
     }
 }
 
+/// A cell's point nearest to its codevector and that point's distortion, `None` for an empty
+/// cell.
+pub type NearestPoint = Option<(usize, f64)>;
+
 /// A trained codebook and the partition of the points it induces.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Codebook {
@@ -155,17 +159,70 @@ pub struct Codebook {
     pub vectors: Vec<Vector3<f64>>,
     /// For each point, the index of its nearest codevector.
     pub assignment: Vec<u32>,
-    /// For each point, its distance to that codevector.
-    pub distances: Vec<f64>,
+    /// For each codevector, the point of its cell nearest to it and that point's distortion
+    /// (the first of equals), `None` for an empty cell: the real motion vq picks for the cell.
+    pub nearest: Vec<NearestPoint>,
+    /// The points' distortions about their codevectors, summed.
+    pub distortion: f64,
     /// Total Lloyd iterations run.
     pub iterations: usize,
 }
 
 impl Codebook {
-    /// Mean distance of the points to their codevectors.
+    /// Mean distortion of the points about their codevectors.
     pub fn mean_distortion(&self) -> f64 {
-        self.distances.iter().sum::<f64>() / self.distances.len().max(1) as f64
+        self.distortion / self.assignment.len().max(1) as f64
     }
+}
+
+/// Points per chunk of [`assign_all`]: each chunk keeps a nearest point per cell.
+const ASSIGN_CHUNK: usize = 1 << 17;
+
+/// Writes each point's cell into `assignment` on every core, from `nearest(k)`, point k's cell
+/// and distortion; returns each of the `cells` cells' nearest point (as [`Codebook::nearest`])
+/// and the distortions' sum. Without a distortion per point kept: at 5,000 frames that was
+/// 90 MB at the peak. Chunks of a fixed size are added in order, so the result does not depend
+/// on the number of threads, and a later point replaces an earlier one only when strictly
+/// nearer, so the first of equals stays.
+pub(super) fn assign_all(
+    assignment: &mut [u32],
+    cells: usize,
+    nearest: impl Fn(usize) -> (u32, f64) + Sync,
+) -> (Vec<NearestPoint>, f64) {
+    let offer = |best: &mut [NearestPoint], cell: u32, k: usize, d: f64| {
+        if let Some(b) = best.get_mut(cell as usize)
+            && d < b.map_or(f64::INFINITY, |(_, bd)| bd)
+        {
+            *b = Some((k, d));
+        }
+    };
+    let parts: Vec<(Vec<NearestPoint>, f64)> = assignment
+        .par_chunks_mut(ASSIGN_CHUNK)
+        .enumerate()
+        .map(|(c, out)| {
+            let mut best = vec![None; cells];
+            let mut total = 0.0;
+            for (i, slot) in out.iter_mut().enumerate() {
+                let k = c * ASSIGN_CHUNK + i;
+                let (cell, d) = nearest(k);
+                *slot = cell;
+                total += d;
+                offer(&mut best, cell, k, d);
+            }
+            (best, total)
+        })
+        .collect();
+    let mut best = vec![None; cells];
+    let mut total = 0.0;
+    for (part, sum) in parts {
+        for (cell, found) in part.into_iter().enumerate() {
+            if let Some((k, d)) = found {
+                offer(&mut best, cell as u32, k, d);
+            }
+        }
+        total += sum;
+    }
+    (best, total)
 }
 
 /// Trains a codebook of `size` vectors on `points` (already prepared for the metric).
@@ -274,12 +331,13 @@ pub(crate) fn lbg_on_source<S: PointSource + ?Sized>(
             return train(set, size, metric, config, rng).0;
         };
         let (trained, states, lists) = train(Set::Summary(&summary), size, metric, config, rng);
-        let (assignment, distances) =
+        let (assignment, nearest, distortion) =
             summary.apply(source, &trained.vectors, (&states, lists), metric);
         Codebook {
             vectors: trained.vectors,
             assignment,
-            distances,
+            nearest,
+            distortion,
             iterations: trained.iterations,
         }
     })
@@ -468,9 +526,17 @@ fn train(
         states = nearest_of_all(points, &searcher, metric);
         lists = searcher.into_neighbours();
     }
+    let mut assignment = vec![0; states.len()];
+    let (nearest, distortion) = assign_all(&mut assignment, vectors.len(), |k| {
+        // As many states as points.
+        states
+            .get(k)
+            .map_or((u32::MAX, 0.0), |s| (s.cell, metric.distortion(s.upper)))
+    });
     let codebook = Codebook {
-        assignment: states.iter().map(|s| s.cell).collect(),
-        distances: states.iter().map(|s| metric.distortion(s.upper)).collect(),
+        assignment,
+        nearest,
+        distortion,
         vectors,
         iterations,
     };
@@ -522,6 +588,71 @@ mod tests {
         (0..n).map(|_| random_unit(&mut rng)).collect()
     }
 
+    /// That a partition of `points` by `vectors` is brute force's: every point's cell, each
+    /// cell's nearest point (the first of equals) with its distortion, and the distortions' sum.
+    pub(super) fn assert_brute_partition(
+        points: &[Vector3<f64>],
+        vectors: &[Vector3<f64>],
+        (assignment, nearest, distortion): (&[u32], &[NearestPoint], f64),
+        metric: Metric,
+    ) {
+        assert_eq!(assignment.len(), points.len());
+        assert_eq!(nearest.len(), vectors.len());
+        let mut best: Vec<NearestPoint> = vec![None; vectors.len()];
+        let mut total = 0.0;
+        for (p, x) in points.iter().enumerate() {
+            let brute = search(x, vectors, metric);
+            assert_eq!(assignment[p], brute.cell, "{metric:?} point {p}");
+            let d = metric.distortion(brute.upper);
+            total += d;
+            let b = &mut best[brute.cell as usize];
+            if d < b.map_or(f64::INFINITY, |(_, bd)| bd) {
+                *b = Some((p, d));
+            }
+        }
+        assert_eq!(nearest, &best[..], "{metric:?}: each cell's nearest point");
+        assert!(
+            (distortion - total).abs() <= 1e-12 * total.max(1.0),
+            "{metric:?}: {distortion} against {total}"
+        );
+    }
+
+    #[test]
+    fn the_partition_of_every_point_keeps_the_first_of_equals_on_any_number_of_threads() {
+        // More points than a chunk, with a cell's nearest point repeated in a later chunk.
+        let n = 2 * ASSIGN_CHUNK + 5;
+        let at = |k: usize| {
+            (
+                (k % 3) as u32,
+                if k % 3 == 1 {
+                    0.5
+                } else {
+                    1.0 + (k % 7) as f64
+                },
+            )
+        };
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut assignment = vec![0; n];
+            let (nearest, total) = pool.install(|| assign_all(&mut assignment, 4, at));
+            assert!(assignment.iter().enumerate().all(|(k, &c)| c == at(k).0));
+            // Cell 0: distortion 1 first at k = 0 (k % 7 == 0); cell 1: 0.5 first at k = 1;
+            // cell 2: 1 + 2 % 7 ... the least is at k = 14 (14 % 3 == 2, 14 % 7 == 0).
+            assert_eq!(
+                nearest,
+                vec![Some((0, 1.0)), Some((1, 0.5)), Some((14, 1.0)), None]
+            );
+            let sequential: f64 = (0..n).map(|k| at(k).1).sum();
+            assert!(
+                (total - sequential).abs() < 1e-9 * sequential,
+                "{threads} threads"
+            );
+        }
+    }
+
     #[test]
     fn bounded_reassignment_matches_brute_force() {
         for metric in [Metric::Hemisphere, Metric::Axial] {
@@ -529,10 +660,14 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(3);
             let codebook = lbg(&points, 77, metric, &LbgConfig::default(), &mut rng);
             assert_eq!(codebook.vectors.len(), 77);
-            for (p, x) in points.iter().enumerate() {
+            assert_brute_partition(
+                &points,
+                &codebook.vectors,
+                (&codebook.assignment, &codebook.nearest, codebook.distortion),
+                metric,
+            );
+            for x in &points {
                 let brute = search(x, &codebook.vectors, metric);
-                assert_eq!(codebook.assignment[p], brute.cell, "{metric:?} point {p}");
-                assert!((codebook.distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
                 assert!(
                     (metric.distortion(brute.upper)
                         - metric.distance(x, &codebook.vectors[brute.cell as usize]))

@@ -570,7 +570,7 @@ impl Summary {
         vectors: &[Vector3<f64>],
         (states, lists): (&[PointState], Option<Neighbours>),
         metric: Metric,
-    ) -> (Vec<u32>, Vec<f64>) {
+    ) -> (Vec<u32>, Vec<NearestPoint>, f64) {
         // The summary is of these points: one bin per point.
         debug_assert_eq!(self.bin_of.len(), points.len());
         // The training's lists, kept unless they went stale; the tree only if a bin needs it.
@@ -606,31 +606,33 @@ impl Summary {
                 Reach::Many(searcher.candidates(centre, reach, metric))
             })
             .collect();
-        self.bin_of
-            .par_iter()
-            .enumerate()
-            .with_min_len(8192)
-            .map(|(k, &b)| {
-                let x = &points.at(k);
-                // Bins index the lists, and the lists hold cells of these codevectors.
-                let list = lists[b as usize].cells();
-                // In index order with a strict comparison: ties go to the lower index, as in
-                // a brute-force search.
-                let mut best = (0u32, f64::INFINITY);
-                for &cell in list {
-                    let d = metric.euclidean(x, &vectors[cell as usize]);
-                    if d < best.1 {
-                        best = (cell, d);
-                    }
+        let mut assignment = vec![0; self.bin_of.len()];
+        let (nearest, distortion) = assign_all(&mut assignment, vectors.len(), |k| {
+            let x = &points.at(k);
+            // Each axis has a bin, the bins index the lists, and the lists hold cells of these
+            // codevectors.
+            let list = self
+                .bin_of
+                .get(k)
+                .and_then(|&b| lists.get(b as usize))
+                .map_or(&[][..], Reach::cells);
+            // In index order with a strict comparison: ties go to the lower index, as in a
+            // brute-force search.
+            let mut best = (0u32, f64::INFINITY);
+            for &cell in list {
+                let d = metric.euclidean(x, &vectors[cell as usize]);
+                if d < best.1 {
+                    best = (cell, d);
                 }
-                if list.is_empty() {
-                    // Not for unit axes and finite codevectors; brute force keeps it exact.
-                    let state = search(x, vectors, metric);
-                    best = (state.cell, state.upper);
-                }
-                (best.0, metric.distortion(best.1))
-            })
-            .unzip()
+            }
+            if list.is_empty() {
+                // Not for unit axes and finite codevectors; brute force keeps it exact.
+                let state = search(x, vectors, metric);
+                best = (state.cell, state.upper);
+            }
+            (best.0, metric.distortion(best.1))
+        });
+        (assignment, nearest, distortion)
     }
 }
 
@@ -653,6 +655,7 @@ impl Reach {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::assert_brute_partition;
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -869,12 +872,9 @@ mod tests {
             let states = full_search(&summary.points, &vectors, metric);
             let lists = || Searcher::new(&vectors, metric, None).into_neighbours();
             for with in [(&states[..], None), (&states[..], lists()), (&[][..], None)] {
-                let (cells, distances) = summary.apply(&points[..], &vectors, with, metric);
-                for (p, x) in points.iter().enumerate() {
-                    let brute = search(x, &vectors, metric);
-                    assert_eq!(cells[p], brute.cell, "{metric:?} axis {p}");
-                    assert!((distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
-                }
+                let (cells, nearest, distortion) =
+                    summary.apply(&points[..], &vectors, with, metric);
+                assert_brute_partition(&points, &vectors, (&cells, &nearest, distortion), metric);
             }
         }
     }
@@ -890,11 +890,12 @@ mod tests {
             assert!(Summary::new(&points[..], None, 40, SUMMARY_BINS_PER_CELL, metric).is_some());
             let codebook = lbg(&points, 40, metric, &LbgConfig::default(), &mut rng);
             assert_eq!(codebook.vectors.len(), 40);
-            for (p, x) in points.iter().enumerate() {
-                let brute = search(x, &codebook.vectors, metric);
-                assert_eq!(codebook.assignment[p], brute.cell, "{metric:?} axis {p}");
-                assert!((codebook.distances[p] - metric.distortion(brute.upper)).abs() < 1e-12);
-            }
+            assert_brute_partition(
+                &points,
+                &codebook.vectors,
+                (&codebook.assignment, &codebook.nearest, codebook.distortion),
+                metric,
+            );
         }
     }
 

@@ -714,11 +714,18 @@ fn axes_in_too_few_directions_train_on_a_sample_and_every_axis_gets_its_nearest_
         assert_eq!(sampled.vectors.len(), size);
         assert_eq!(sampled.assignment.len(), points.len());
         assert_nearest_cells(&points, &sampled, metric, 97);
-        // Each cell's motion is a point of the cell, at its own distance.
-        for (cell, nearest) in sampled.nearest.iter().enumerate() {
-            let Some((k, d)) = *nearest else { continue };
-            assert_eq!(sampled.assignment[k] as usize, cell);
-            assert!((metric.distance(&points[k], &sampled.vectors[cell]) - d).abs() < 1e-12);
+        // Every cell with points has its nearest one, a point of the cell at its own
+        // distance, and no point of the cell is nearer.
+        assert_eq!(sampled.nearest.len(), size);
+        for (k, p) in points.iter().enumerate().step_by(97) {
+            let cell = sampled.assignment[k] as usize;
+            let Some((nearest, d)) = sampled.nearest[cell] else {
+                panic!("{metric:?}: cell {cell} holds point {k} but has no nearest point");
+            };
+            assert_eq!(sampled.assignment[nearest] as usize, cell);
+            let own = metric.distance(&points[nearest], &sampled.vectors[cell]);
+            assert!((own - d).abs() < 1e-12);
+            assert!(d <= metric.distance(p, &sampled.vectors[cell]) + 1e-12);
         }
         // Measured: +4.9 % (hemisphere) and +4.4 % (axial) above the paper's training; the
         // sample costs a few percent of distortion on axes that cannot determine X anyway.

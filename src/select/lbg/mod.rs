@@ -175,8 +175,17 @@ impl Codebook {
     }
 }
 
-/// Points per chunk of [`assign_all`]: each chunk keeps a nearest point per cell.
-const ASSIGN_CHUNK: usize = 1 << 17;
+/// Points per chunk of [`assign_all`] for `len` points and `cells` cells, from those two alone
+/// (so the same on any number of threads): enough chunks for both cores on a few tens of
+/// thousands of points, at most 64, and at most 2^20 nearest-point slots in all (24 MB), since
+/// each chunk keeps one per cell.
+fn assign_chunk(len: usize, cells: usize) -> usize {
+    let chunks = (len / 8192)
+        .clamp(1, 64)
+        .min((1 << 20) / cells.max(1))
+        .max(1);
+    len.div_ceil(chunks).max(1)
+}
 
 /// Writes each point's cell into `assignment` on every core, from `nearest(k)`, point k's cell
 /// and distortion; returns each of the `cells` cells' nearest point (as [`Codebook::nearest`])
@@ -196,14 +205,15 @@ pub(super) fn assign_all(
             *b = Some((k, d));
         }
     };
+    let chunk = assign_chunk(assignment.len(), cells);
     let parts: Vec<(Vec<NearestPoint>, f64)> = assignment
-        .par_chunks_mut(ASSIGN_CHUNK)
+        .par_chunks_mut(chunk)
         .enumerate()
         .map(|(c, out)| {
             let mut best = vec![None; cells];
             let mut total = 0.0;
             for (i, slot) in out.iter_mut().enumerate() {
-                let k = c * ASSIGN_CHUNK + i;
+                let k = c * chunk + i;
                 let (cell, d) = nearest(k);
                 *slot = cell;
                 total += d;
@@ -620,7 +630,11 @@ mod tests {
     #[test]
     fn the_partition_of_every_point_keeps_the_first_of_equals_on_any_number_of_threads() {
         // More points than a chunk, with a cell's nearest point repeated in a later chunk.
-        let n = 2 * ASSIGN_CHUNK + 5;
+        let n = 2 * assign_chunk(1_000_000, 4) + 5;
+        assert!(n / assign_chunk(n, 4) >= 2, "several chunks");
+        // Chunks for both cores on small sets, and bounded slots for large codebooks.
+        assert_eq!(60_000usize.div_ceil(assign_chunk(60_000, 100)), 7);
+        assert!(10_000_000usize.div_ceil(assign_chunk(10_000_000, 100_000)) <= 10);
         let at = |k: usize| {
             (
                 (k % 3) as u32,

@@ -609,13 +609,9 @@ impl Summary {
         let mut assignment = vec![0; self.bin_of.len()];
         let (nearest, distortion) = assign_all(&mut assignment, vectors.len(), |k| {
             let x = &points.at(k);
-            // Each axis has a bin, the bins index the lists, and the lists hold cells of these
-            // codevectors.
-            let list = self
-                .bin_of
-                .get(k)
-                .and_then(|&b| lists.get(b as usize))
-                .map_or(&[][..], Reach::cells);
+            // One bin per axis (as many as `assignment`), bins index the lists, and the lists
+            // hold cells of these codevectors.
+            let list = lists[self.bin_of[k] as usize].cells();
             // In index order with a strict comparison: ties go to the lower index, as in a
             // brute-force search.
             let mut best = (0u32, f64::INFINITY);

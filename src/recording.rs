@@ -303,11 +303,14 @@ pub fn prepare(
         _ => None,
     };
     // The camera-to-pattern distance does not depend on which way the eye poses point.
-    let unit = Units::of(
-        &Frames::new(Vec::new(), eye.poses.iter().map(|p| p.pose).collect()),
-        how.declared_unit,
-    )
-    .name();
+    let unit_of = |eye: &PoseStream| {
+        Units::of(
+            &Frames::new(Vec::new(), eye.poses.iter().map(|p| p.pose).collect()),
+            how.declared_unit,
+        )
+        .name()
+    };
+    let mut unit = unit_of(&eye);
     // The check of the streams as read, when they are checked for their units; kept for the
     // conventions below if nothing it saw changes (about 1 ms of a 270-frame `calibrate`).
     let mut as_read = (how.fix_units && how.declared_unit.is_none())
@@ -320,20 +323,45 @@ pub fn prepare(
         // Both into the smaller unit: the numbers of the stream in the larger unit grow.
         let factor = 10f64.powi(power.abs());
         let flags = detect::unit_flags_for(power);
-        if power < 0 {
-            hand_scale = factor;
-            hand = hand.scaled(factor);
+        let (smaller, larger) = if power < 0 {
+            ("hand", "eye")
         } else {
-            eye_scale = factor;
-            eye = eye.scaled(factor);
+            ("eye", "hand")
+        };
+        // Numbers 100 times apart are metres against centimetres, the one such pair in use.
+        // Centimetres would then be read as millimetres (a camera sees its pattern from 10 to
+        // 5,000 of either), and a ROS export would be ten times too short: both streams go on
+        // to millimetres, which the camera-to-pattern distance tells.
+        let onwards = if power.abs() == 2 { 10.0 } else { 1.0 };
+        let (scale_smaller, scale_larger) = (factor * onwards, onwards);
+        (hand_scale, eye_scale) = if power < 0 {
+            (scale_smaller, scale_larger)
+        } else {
+            (scale_larger, scale_smaller)
+        };
+        if hand_scale != 1.0 {
+            hand = hand.scaled(hand_scale);
         }
-        warnings.push(format!(
-            "the {} translations are {factor} times smaller than the {} ones along the same \
-             rotation axes, where they must be equal: they were multiplied by {factor} (the \
-             units differ; {flags} says so, or give --hand-scale/--eye-scale)",
-            if power < 0 { "hand" } else { "eye" },
-            if power < 0 { "eye" } else { "hand" },
-        ));
+        if eye_scale != 1.0 {
+            eye = eye.scaled(eye_scale);
+        }
+        // The conventions' words below give lengths in the unit of the scaled streams.
+        unit = unit_of(&eye);
+        warnings.push(if onwards == 1.0 {
+            format!(
+                "the {smaller} translations are {factor} times smaller than the {larger} ones \
+                 along the same rotation axes, where they must be equal: they were multiplied by \
+                 {factor} (the units differ; {flags} says so, or give --hand-scale/--eye-scale)"
+            )
+        } else {
+            format!(
+                "the {smaller} translations are {factor} times smaller than the {larger} ones \
+                 along the same rotation axes, where they must be equal: read as metres against \
+                 centimetres, both were converted to millimetres (the {smaller} translations \
+                 multiplied by {scale_smaller}, the {larger} ones by {scale_larger}; {flags} \
+                 says so, or give --hand-scale/--eye-scale)"
+            )
+        });
     }
     // Streams in different time units have no offset to find: said as what it is.
     if config.time_offset == TimeOffset::Auto && hand.has_times() && eye.has_times() {

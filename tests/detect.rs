@@ -324,18 +324,23 @@ fn a_unit_mix_is_named_with_the_flags_to_pass() {
     }
 }
 
+/// Detection as the command line runs it with no flags: conventions detected, units fixed.
+fn fixing_units() -> Interpretation {
+    Interpretation {
+        mode: Mode::Auto,
+        fix_units: true,
+        every: 1,
+        ..Interpretation::default()
+    }
+}
+
 /// The streams are checked once as read for their units; that check stands for the
 /// conventions too only when nothing it saw changed. After a unit fix the conventions are
 /// checked on the scaled streams, whose units then agree.
 #[test]
 fn the_conventions_are_checked_on_the_streams_as_the_unit_fix_left_them() {
     let s = recording(2, Setup::EyeInHand);
-    let how = Interpretation {
-        mode: Mode::Auto,
-        fix_units: true,
-        every: 1,
-        ..Interpretation::default()
-    };
+    let how = fixing_units();
     for (scale, hand_scale) in [(1.0, 1.0), (0.001, 1000.0), (1000.0, 1.0)] {
         let (hand, eye) = files(
             &s,
@@ -366,6 +371,61 @@ fn the_conventions_are_checked_on_the_streams_as_the_unit_fix_left_them() {
         assert_eq!(
             recording.conventions.eye_poses,
             EyeConvention::CameraFromTarget
+        );
+    }
+}
+
+/// Numbers 100 times apart are centimetres against metres: both streams go on to millimetres,
+/// so that the lengths are read in the unit they are in (centimetres read as millimetres made
+/// X and its exports ten times too short).
+#[test]
+fn centimetres_against_metres_are_converted_to_millimetres_both() {
+    let s = recording(2, Setup::EyeInHand);
+    let how = fixing_units();
+    // The synthetic recording is in mm: hand in cm and eye in m, then the other way round.
+    for (hand_written, eye_written, hand_scale, eye_scale) in
+        [(0.1, 0.001, 10.0, 1000.0), (0.001, 0.1, 1000.0, 10.0)]
+    {
+        let (hand, eye) = files(
+            &s,
+            Written {
+                hand_scale: hand_written,
+                eye_scale: eye_written,
+                ..AS_IS
+            },
+        );
+        let recording = prepare(hand, eye, &quick(), &how).unwrap();
+        let case = format!("hand × {hand_written}, eye × {eye_written}");
+        assert_eq!(
+            (recording.hand_scale, recording.eye_scale),
+            (hand_scale, eye_scale),
+            "{case}"
+        );
+        assert_eq!(recording.units.length, Some("mm"), "{case}");
+        assert!(
+            recording
+                .warnings
+                .iter()
+                .any(|w| w.contains("both were converted to millimetres")),
+            "{case}: {:?}",
+            recording.warnings
+        );
+        // The lengths the conventions are judged by are in that unit too.
+        let words = format!("{:?}", recording.detection);
+        assert!(!words.contains(" m from"), "{case}: {words}");
+        let config = Config {
+            conventions: recording.conventions,
+            ..quick()
+        };
+        let x = pipeline::calibrate(&recording.pairing.frames, &config.checked().unwrap(), None)
+            .unwrap()
+            .x;
+        let error = (x.translation.vector - s.x.translation.vector).norm();
+        assert!(
+            error < 0.05 * s.x.translation.vector.norm(),
+            "{case}: X {} mm against the truth {} mm",
+            x.translation.vector,
+            s.x.translation.vector
         );
     }
 }

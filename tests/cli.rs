@@ -1011,6 +1011,8 @@ fn two_outputs_naming_one_file_are_refused_before_anything_is_written() {
     assert!(!result.exists() && !csv.exists());
 }
 
+/// The window's flags; a build without the window refuses `gui` before reading them.
+#[cfg(feature = "gui")]
 #[test]
 fn following_needs_both_files() {
     let out = handeye(&["gui", "--follow"]);

@@ -125,6 +125,18 @@ pub enum Error {
         /// Eye file.
         eye: PathBuf,
     },
+    /// One file holds the other's poses inverted, pose by pose.
+    #[error(
+        "the eye input {eye} holds the poses of the hand input {hand} inverted, pose by pose: \
+         both describe one body's motion, and X would come out as the identity; give the eye \
+         poses' file or folder (the camera's poses against the pattern) as --eye"
+    )]
+    InvertedStreams {
+        /// Hand file.
+        hand: PathBuf,
+        /// Eye file.
+        eye: PathBuf,
+    },
     /// The time spans of the streams differ by a factor of a time unit.
     #[error(
         "the timestamps of {longer} span {longer_span:.6} and those of {shorter} span \

@@ -772,6 +772,29 @@ fn recordings_that_cannot_be_one_motion_are_refused_instead_of_calibrated() {
     let (code, stderr) = calibrate_stderr(d, "hand.tum", "hand.tum");
     assert_eq!(code, Some(1));
     assert!(stderr.contains("hold the same poses"), "{stderr}");
+    // The same file inverted pose by pose (ETH publishes its tracker's body both ways): every
+    // motion is the same on both sides, and X came out as the identity, called good.
+    let inverted = rewrite(&lines, |_, f| {
+        let v: Vec<f64> = f.iter().filter_map(|x| x.parse().ok()).collect();
+        if let [t, x, y, z, qx, qy, qz, qw] = v[..] {
+            let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                qw, qx, qy, qz,
+            ));
+            let pose = Isometry3::from_parts(nalgebra::Translation3::new(x, y, z), q).inverse();
+            let (p, r) = (pose.translation.vector, pose.rotation.coords);
+            *f = [t, p.x, p.y, p.z, r.x, r.y, r.z, r.w]
+                .iter()
+                .map(|v| format!("{v:.9}"))
+                .collect();
+        }
+    });
+    std::fs::write(d.join("inverted.tum"), inverted).unwrap();
+    let (code, stderr) = calibrate_stderr(d, "hand.tum", "inverted.tum");
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains("holds the poses of the hand input hand.tum inverted, pose by pose"),
+        "{stderr}"
+    );
     // A hand that never turns while the eye does.
     let still = rewrite(&lines, |_, f| {
         if f.len() == 8 {

@@ -171,6 +171,25 @@ pub struct Pairing {
     pub warnings: Vec<String>,
 }
 
+/// Whether each pose of one stream is the inverse of the other's at the same place and time,
+/// to the digits a text file keeps (a millionth of a radian, a millionth of the translation).
+fn inverse_of_each_other(hand: &PoseStream, eye: &PoseStream) -> bool {
+    hand.poses.len() == eye.poses.len()
+        && hand.poses.len() >= 2
+        && hand.poses.iter().zip(&eye.poses).all(|(h, e)| {
+            let same_time = match (h.time, e.time) {
+                (Some(a), Some(b)) => (a - b).abs() <= SAME_TIME_TOLERANCE_S,
+                (None, None) => true,
+                _ => false,
+            };
+            let both = h.pose * e.pose;
+            let scale = h.pose.translation.vector.norm().max(1.0);
+            same_time
+                && both.rotation.angle() < 1e-6
+                && both.translation.vector.norm() < 1e-6 * scale
+        })
+}
+
 /// Pairs a hand stream with an eye stream and applies the conventions.
 ///
 /// `max_gap_s` drops eye poses further than that from the nearest hand sample when
@@ -186,6 +205,14 @@ pub fn pair_streams(
     // and every check "good".
     if !hand.format.holds_both() && hand.poses == eye.poses {
         return Err(Error::SameStreams {
+            hand: hand.path.clone(),
+            eye: eye.path.clone(),
+        });
+    }
+    // Or a file and its inverse (the same tracker body both ways, as ETH publishes it): every
+    // motion is the same on both sides, and X the identity with a zero residual.
+    if !hand.format.holds_both() && inverse_of_each_other(hand, eye) {
+        return Err(Error::InvertedStreams {
             hand: hand.path.clone(),
             eye: eye.path.clone(),
         });

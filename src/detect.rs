@@ -756,7 +756,7 @@ pub fn detect(raw: &Frames, declared: &Declared, mode: Mode, unit: &str) -> Opti
     } else {
         doubts.push(format!(
             "the readings of the pose directions fit too alike to tell apart (median rotation \
-             residuals {best:.3}° and {worst:.3}°, {separation:.1}× apart where \
+             residuals {best:.3}° and {worst:.3}°, {separation:.2}× apart where \
              {CLEAR_SEPARATION:.0}× would tell): the recording does not tell which way the \
              poses point, usually because its rotations are too small or about too few axes"
         ));

@@ -217,7 +217,7 @@ pub enum Error {
     #[error(
         "exhaustive search over {motions} pre-selected motions would score {pairs:.2e} pairs, \
          more than the {limit:.0e} it is allowed (a few seconds): use --select vq, raise θt \
-         (--theta-t), or use fewer frames"
+         (--theta-t), or use fewer frames (--every K)"
     )]
     TooManyPairs {
         /// Pre-selected motions.

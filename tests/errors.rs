@@ -717,6 +717,27 @@ fn cases() -> BTreeMap<&'static str, Case> {
         }),
     );
     add(
+        "pair/inverted-poses",
+        Box::new(|_| {
+            let tum: String = (0..20)
+                .map(|k| {
+                    let half = 0.05 * k as f64;
+                    format!("{k} {k} 1 0 0 0 {} {}\n", half.sin(), half.cos())
+                })
+                .collect();
+            let hand = parse_poses_with(&tum, Path::new("h.tum"), &ReadOptions::default());
+            let hand = hand.unwrap();
+            let mut eye = hand.clone();
+            eye.path = "e.tum".into();
+            for p in &mut eye.poses {
+                p.pose = p.pose.inverse();
+            }
+            handeye::pose::pair_streams(&hand, &eye, &handeye::pose::Conventions::default(), None)
+                .unwrap_err()
+                .to_string()
+        }),
+    );
+    add(
         "pair/time-units",
         Box::new(|_| {
             let tum = |scale: f64| -> String {

@@ -1582,9 +1582,9 @@ fn library_messages_read_in_the_windows_terms() {
             "could not be estimated: flat; choose Time offset ▸ fixed and enter the seconds",
         ),
         (
-            "(a few seconds): use --select vq, raise θt (--theta-t), or use fewer frames",
+            "(a few seconds): use --select vq, raise θt (--theta-t), or use fewer frames (--every K)",
             "(a few seconds): choose Selection ▸ vq, raise θt (the θt slider), or use fewer \
-             frames",
+             frames (every Kth frame)",
         ),
         ("no flags here", "no flags here"),
     ];

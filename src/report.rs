@@ -746,10 +746,24 @@ pub fn uncertainty_summary(
     };
     let _ = writeln!(s, "  translation ({unit}): {}", join(&translation, ""));
     let _ = writeln!(s, "  rotation: {}", join(&rotation, "about "));
-    if let Some(line) = far_resamples(u) {
+    for line in [few_resamples(u), far_resamples(u)].into_iter().flatten() {
         let _ = writeln!(s, "  ! {line}");
     }
     s
+}
+
+/// Fewer resamples than this put the 2.5th and 97.5th percentiles at or next to the extremes.
+pub const FEW_RESAMPLES: usize = 40;
+
+/// What intervals from too few resamples are worth, when there were too few.
+pub fn few_resamples(u: &crate::uncertainty::Uncertainty) -> Option<String> {
+    (u.samples < FEW_RESAMPLES).then(|| {
+        format!(
+            "{} resamples are too few for 95% intervals: each is about the range of the \
+             resamples, and the 1σ figures are rough; 200 is a good start",
+            u.samples
+        )
+    })
 }
 
 /// What a few resamples far outside the intervals mean, when there are any.

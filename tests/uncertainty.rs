@@ -400,6 +400,25 @@ fn far_resamples_are_counted_and_said() {
     let clean = summarize(&estimate, &solutions, 0, 1);
     assert!(clean.translation.iter().all(|i| i.far == 0));
     assert!(handeye::report::far_resamples(&clean).is_none());
+    assert!(handeye::report::few_resamples(&clean).is_none());
+    // Two resamples gave "95% intervals" that were only their range, without a word.
+    for n in [2, handeye::report::FEW_RESAMPLES - 1] {
+        let few = summarize(&estimate, &solutions[..n], 0, 1);
+        let line = handeye::report::few_resamples(&few).expect("too few");
+        assert!(
+            line.starts_with(&format!("{n} resamples are too few")),
+            "{line}"
+        );
+        let summary = handeye::report::uncertainty_summary(&few, &estimate, "mm");
+        assert!(summary.contains(&line), "{summary}");
+    }
+    let enough = summarize(
+        &estimate,
+        &solutions[..handeye::report::FEW_RESAMPLES],
+        0,
+        1,
+    );
+    assert!(handeye::report::few_resamples(&enough).is_none());
     for far in [0.5, -0.7, 0.9] {
         solutions.push(Isometry3::from_parts(
             Translation3::new(far, 0.0, 0.0),

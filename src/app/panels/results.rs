@@ -50,7 +50,11 @@ pub(crate) fn checks_ui(app: &HandeyeApp, ui: &mut Ui) {
                 }
             });
         ui.weak("rotation: small rotations about X's own axes, from the estimate");
-        if let Some(line) = handeye::report::far_resamples(u) {
+        let warnings = [
+            handeye::report::few_resamples(u),
+            handeye::report::far_resamples(u),
+        ];
+        for line in warnings.into_iter().flatten() {
             ui.colored_label(Color32::from_rgb(160, 100, 0), format!("⚠ {line}"));
         }
     } else if let Some((done, total)) = app.results.bootstrap_progress() {

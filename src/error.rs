@@ -158,8 +158,9 @@ pub enum Error {
     /// The hand and eye streams share no time.
     #[error(
         "no eye pose of {eye} ({eye_start:.3} s to {eye_end:.3} s) lies within the time range of \
-         {hand} ({hand_start:.3} s to {hand_end:.3} s){gap_note}: check that both files use the \
-         same clock"
+         {hand} ({hand_start:.3} s to {hand_end:.3} s){gap_note}: {}check that both files use \
+         the same clock",
+        if gap_note.is_empty() { "" } else { "raise --max-gap, or " }
     )]
     NoOverlap {
         /// Hand file.

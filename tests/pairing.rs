@@ -185,7 +185,30 @@ fn time_ranges_that_do_not_overlap_are_an_error() {
             .collect::<Vec<_>>(),
     );
     match pair_streams(&hand, &eye, &Conventions::default(), None) {
-        Err(e @ Error::NoOverlap { .. }) => assert!(e.to_string().contains("same clock"), "{e}"),
+        Err(e @ Error::NoOverlap { .. }) => {
+            let e = e.to_string();
+            assert!(
+                e.contains(": check that both files use the same clock"),
+                "{e}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // Poses the largest gap dropped: raising it is the first thing to try.
+    let eye = stream(
+        "eye.txt",
+        &(0..5)
+            .map(|k| (Some(k as f64 + 0.5), eye_at(k)))
+            .collect::<Vec<_>>(),
+    );
+    match pair_streams(&hand, &eye, &Conventions::default(), Some(0.0)) {
+        Err(e @ Error::NoOverlap { .. }) => {
+            let e = e.to_string();
+            assert!(
+                e.contains("closer than --max-gap 0 s to a hand sample: raise --max-gap, or check"),
+                "{e}"
+            );
+        }
         other => panic!("{other:?}"),
     }
 }

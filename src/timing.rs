@@ -361,10 +361,11 @@ fn motion_pairs(eye: &[(f64, Isometry3<f64>)]) -> Vec<(usize, usize)> {
 /// the rotation axes. Recomputed at each of the scan's hundreds of offsets, they were a quarter
 /// of the estimate's instructions.
 struct EyeSide {
-    rotations: Vec<UnitQuaternion<f64>>,
+    camera_from_target: Vec<UnitQuaternion<f64>>,
     pairs: Vec<(usize, usize)>,
-    logs: Vec<Vector3<f64>>,
-    axes: Vec<Option<Vector3<f64>>>,
+    /// camera_j_from_camera_i's logarithm and axis, per pair.
+    camera_logs: Vec<Vector3<f64>>,
+    axes_in_camera: Vec<Option<Vector3<f64>>>,
 }
 
 impl EyeSide {
@@ -373,25 +374,27 @@ impl EyeSide {
         pairs: &[(usize, usize)],
         conventions: &Conventions,
     ) -> EyeSide {
-        let poses: Vec<Isometry3<f64>> = eye
+        let camera_from_target: Vec<Isometry3<f64>> = eye
             .iter()
             .map(|(_, e)| conventions.eye_to_internal(*e))
             .collect();
         let mut side = EyeSide {
-            rotations: poses.iter().map(|e| e.rotation).collect(),
+            camera_from_target: camera_from_target.iter().map(|e| e.rotation).collect(),
             pairs: Vec::with_capacity(pairs.len()),
-            logs: Vec::with_capacity(pairs.len()),
-            axes: Vec::with_capacity(pairs.len()),
+            camera_logs: Vec::with_capacity(pairs.len()),
+            axes_in_camera: Vec::with_capacity(pairs.len()),
         };
         for &(i, j) in pairs {
-            let (Some(ei), Some(ej)) = (poses.get(i), poses.get(j)) else {
+            let (Some(ei), Some(ej)) = (camera_from_target.get(i), camera_from_target.get(j))
+            else {
                 continue;
             };
-            // camera_j_from_camera_i, as `MotionPair` has it.
-            let rotation = (ej * ei.inverse()).rotation;
+            // As `MotionPair` has it.
+            let camera_j_from_camera_i = (ej * ei.inverse()).rotation;
             side.pairs.push((i, j));
-            side.logs.push(rotation.scaled_axis());
-            side.axes.push(crate::solve::eye_axis(&rotation));
+            side.camera_logs.push(camera_j_from_camera_i.scaled_axis());
+            side.axes_in_camera
+                .push(crate::solve::eye_axis(&camera_j_from_camera_i));
         }
         side
     }
@@ -417,17 +420,17 @@ fn residual(
         poses: &hand.poses,
         after: 0,
     };
-    // The hand pose at each eye pose's time plus the offset, base_from_gripper's rotation.
-    let hand_at: Vec<Option<UnitQuaternion<f64>>> = eye
+    // The hand pose at each eye pose's time plus the offset (its rotation).
+    let base_from_gripper: Vec<Option<UnitQuaternion<f64>>> = eye
         .iter()
         .map(|(t, _)| {
             let h = walk.at(t + offset, hand.max_step)?;
             Some(conventions.hand_to_internal(h).rotation)
         })
         .collect();
-    let frames: Vec<(UnitQuaternion<f64>, UnitQuaternion<f64>)> = hand_at
+    let frames: Vec<(UnitQuaternion<f64>, UnitQuaternion<f64>)> = base_from_gripper
         .iter()
-        .zip(&side.rotations)
+        .zip(&side.camera_from_target)
         .filter_map(|(h, e)| Some(((*h)?, *e)))
         .collect();
     // Offsets that leave most of the recording without a hand pose are not comparable.
@@ -437,8 +440,14 @@ fn residual(
     // The motions whose both poses have a hand pose: gripper_j_from_gripper_i's logarithm.
     let mut axes = Vec::with_capacity(side.pairs.len());
     let mut logs = Vec::with_capacity(side.pairs.len());
-    for ((&(i, j), beta), axis) in side.pairs.iter().zip(&side.logs).zip(&side.axes) {
-        let (Some(Some(hi)), Some(Some(hj))) = (hand_at.get(i), hand_at.get(j)) else {
+    let eye_side = side
+        .pairs
+        .iter()
+        .zip(&side.camera_logs)
+        .zip(&side.axes_in_camera);
+    for ((&(i, j), beta), axis) in eye_side {
+        let (Some(Some(hi)), Some(Some(hj))) = (base_from_gripper.get(i), base_from_gripper.get(j))
+        else {
             continue;
         };
         logs.push(((hj.inverse() * hi).scaled_axis(), *beta));

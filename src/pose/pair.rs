@@ -3,11 +3,9 @@
 
 use nalgebra::{Isometry3, Translation3};
 
+use super::text::stamped_alike;
 use super::{Conventions, PoseStream, StampedPose};
 use crate::error::{Error, Result};
-
-/// Timestamps closer than this are taken as equal when deciding whether to pair by index.
-const SAME_TIME_TOLERANCE_S: f64 = 1e-6;
 
 /// Without `--max-gap`, an eye pose further than this many median hand sample intervals from
 /// a hand sample is dropped rather than paired with a hand pose interpolated across a gap.
@@ -177,14 +175,9 @@ fn inverse_of_each_other(hand: &PoseStream, eye: &PoseStream) -> bool {
     hand.poses.len() == eye.poses.len()
         && hand.poses.len() >= 2
         && hand.poses.iter().zip(&eye.poses).all(|(h, e)| {
-            let same_time = match (h.time, e.time) {
-                (Some(a), Some(b)) => (a - b).abs() <= SAME_TIME_TOLERANCE_S,
-                (None, None) => true,
-                _ => false,
-            };
             let both = h.pose * e.pose;
             let scale = h.pose.translation.vector.norm().max(1.0);
-            same_time
+            stamped_alike(h.time, e.time)
                 && both.rotation.angle() < 1e-6
                 && both.translation.vector.norm() < 1e-6 * scale
         })
@@ -222,9 +215,12 @@ pub fn pair_streams(
     let in_step = same_length
         && (!hand_timed
             || !eye_timed
-            || hand.poses.iter().zip(&eye.poses).all(|(h, e)| {
-                matches!((h.time, e.time), (Some(a), Some(b)) if (a - b).abs() <= SAME_TIME_TOLERANCE_S)
-            }));
+            // Both stamped here: every pair of times is compared.
+            || hand
+                .poses
+                .iter()
+                .zip(&eye.poses)
+                .all(|(h, e)| stamped_alike(h.time, e.time)));
     let keyed = |s: &PoseStream| !s.poses.is_empty() && s.poses.iter().all(|p| p.key.is_some());
     let by_key = !hand_timed && !eye_timed && keyed(hand) && keyed(eye);
     let same_keys = by_key

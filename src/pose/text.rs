@@ -281,15 +281,26 @@ impl PoseStream {
         let mut stamps: Vec<f64> = longer.poses.iter().filter_map(|p| p.time).collect();
         stamps.sort_by(f64::total_cmp);
         let among = |t: f64| {
-            let k = stamps.partition_point(|&s| s < t - ONE_CLOCK_S);
-            stamps.get(k).is_some_and(|&s| (s - t).abs() <= ONE_CLOCK_S)
+            let k = stamps.partition_point(|&s| s < t - SAME_TIME_S);
+            stamps.get(k).is_some_and(|&s| (s - t).abs() <= SAME_TIME_S)
         };
         !shorter.poses.iter().filter_map(|p| p.time).all(among)
     }
 }
 
-/// Timestamps this close are one sample's on one clock, seconds.
-const ONE_CLOCK_S: f64 = 1e-6;
+/// Timestamps this close are one sample's on one clock, seconds: for pairing by index, for
+/// telling two clocks apart and a stream from its inverse.
+pub(crate) const SAME_TIME_S: f64 = 1e-6;
+
+/// Whether two samples are stamped alike: both at the same time within [`SAME_TIME_S`], or
+/// neither stamped.
+pub(crate) fn stamped_alike(a: Option<f64>, b: Option<f64>) -> bool {
+    match (a, b) {
+        (Some(a), Some(b)) => (a - b).abs() <= SAME_TIME_S,
+        (None, None) => true,
+        _ => false,
+    }
+}
 
 /// The text of a file handeye reads (a pose, truth or session file), refusing files larger
 /// than 512 MiB and text that is not UTF-8, with the file (and line) in the error.

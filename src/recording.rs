@@ -347,21 +347,25 @@ pub fn prepare(
         }
         // The conventions' words below give lengths in the unit of the scaled streams.
         unit = unit_of(&eye);
-        warnings.push(if onwards == 1.0 {
-            format!(
-                "the {smaller} translations are {factor} times smaller than the {larger} ones \
-                 along the same rotation axes, where they must be equal: they were multiplied by \
-                 {factor} (the units differ; {flags} says so, or give --hand-scale/--eye-scale)"
+        let (done, why) = if onwards == 1.0 {
+            (
+                format!("they were multiplied by {factor}"),
+                "the units differ".to_string(),
             )
         } else {
-            format!(
-                "the {smaller} translations are {factor} times smaller than the {larger} ones \
-                 along the same rotation axes, where they must be equal: read as metres against \
-                 centimetres, both were converted to millimetres (the {smaller} translations \
-                 multiplied by {scale_smaller}, the {larger} ones by {scale_larger}; {flags} \
-                 says so, or give --hand-scale/--eye-scale)"
+            (
+                "read as metres against centimetres, both were converted to millimetres".into(),
+                format!(
+                    "the {smaller} translations multiplied by {scale_smaller}, the {larger} ones \
+                     by {scale_larger}"
+                ),
             )
-        });
+        };
+        warnings.push(format!(
+            "the {smaller} translations are {factor} times smaller than the {larger} ones along \
+             the same rotation axes, where they must be equal: {done} ({why}; {flags} says so, \
+             or give --hand-scale/--eye-scale)"
+        ));
     }
     // Streams in different time units have no offset to find: said as what it is.
     if config.time_offset == TimeOffset::Auto && hand.has_times() && eye.has_times() {

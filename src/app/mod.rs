@@ -84,7 +84,11 @@ pub fn launch(launch: Launch) -> anyhow::Result<()> {
     eframe::run_native(
         "handeye",
         options,
-        Box::new(|cc| Ok(Box::new(HandeyeApp::new(cc, initial)))),
+        Box::new(|cc| {
+            let mut app = HandeyeApp::new(cc, initial);
+            app.panels_on_clear();
+            Ok(Box::new(app))
+        }),
     )
     .map_err(|e| {
         anyhow::anyhow!(
@@ -332,6 +336,9 @@ pub struct HandeyeApp {
     pub frames_are_costly: bool,
     /// How many pairings were started: each reads, detects and aligns the whole recording.
     pub pairings: u64,
+    /// The panels' colour of each theme (dark, light), when the window's clear paints it and
+    /// the panels draw no fill of their own (see [`HandeyeApp::panels_on_clear`]).
+    panel_clear: Option<[egui::Color32; 2]>,
     /// When the last frame started (see [`HandeyeApp::pace`]).
     last_frame: Option<Instant>,
     /// Set by the calculation threads when they send something: a frame that shows news is
@@ -421,6 +428,7 @@ impl HandeyeApp {
             renderer,
             frames_are_costly,
             pairings: 0,
+            panel_clear: None,
             last_frame: None,
             news,
             declared_unit: None,
@@ -1468,6 +1476,24 @@ impl HandeyeApp {
         self.last_frame = Some(Instant::now());
         start.elapsed()
     }
+
+    /// Lets the clear of each frame paint the panels' background instead of their own fills.
+    /// On a software renderer (Mesa's llvmpipe) a fill is blended pixel by pixel: one over the
+    /// whole window at 1280 × 720 cost 60–90 ms of the two cores a frame, the clear almost
+    /// nothing. The window looks the same. Only the real window does this, since a test
+    /// harness clears to transparent.
+    pub fn panels_on_clear(&mut self) {
+        let fill_of = |theme| self.ctx.style_of(theme).visuals.panel_fill;
+        self.panel_clear = Some([fill_of(egui::Theme::Dark), fill_of(egui::Theme::Light)]);
+        self.ctx
+            .all_styles_mut(|style| style.visuals.panel_fill = egui::Color32::TRANSPARENT);
+    }
+
+    /// The panels' colour that the clear paints, in the dark or the light theme.
+    fn panel_clear(&self, dark: bool) -> Option<egui::Color32> {
+        self.panel_clear
+            .map(|[dark_fill, light_fill]| if dark { dark_fill } else { light_fill })
+    }
 }
 
 /// How long a frame waits (see [`HandeyeApp::pace`]), `since` the last frame started.
@@ -1538,6 +1564,13 @@ pub(crate) fn busy(ui: &mut egui::Ui, frames_are_costly: bool) {
 }
 
 impl eframe::App for HandeyeApp {
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        // eframe's own default where the panels paint themselves.
+        self.panel_clear(visuals.dark_mode)
+            .unwrap_or(egui::Color32::from_rgba_unmultiplied(12, 12, 12, 180))
+            .to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         let waited = self.pace(&ctx);
@@ -1549,7 +1582,16 @@ impl eframe::App for HandeyeApp {
         self.shortcuts(&ctx);
         self.request();
         self.update_points();
-        panels::ui(self, ui);
+        // Where the clear paints the panels, their colour stays in the stack of every Ui
+        // within, though nothing paints it there: what is drawn "on the background" (a scroll
+        // area's fade) takes its colour from the stack. The scope is there either way, so that
+        // the panels' ids (and their sizes kept in egui's memory) do not depend on it.
+        let behind = self
+            .panel_clear(ctx.global_style().visuals.dark_mode)
+            .unwrap_or(egui::Color32::TRANSPARENT);
+        let info = egui::UiStackInfo::default().with_frame(egui::Frame::NONE.fill(behind));
+        let window = egui::UiBuilder::new().id_salt("window").ui_stack_info(info);
+        ui.scope_builder(window, |ui| panels::ui(self, ui));
         let pointer_down = ctx.input(|i| i.pointer.any_down());
         self.history.observe(self.history_state(), pointer_down);
         if let Some(again) = self.autosave_tick() {

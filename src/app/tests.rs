@@ -371,6 +371,53 @@ fn the_window_renders_the_sphere_and_the_table() {
     harness.snapshot_options("sweep_tab", &options);
 }
 
+/// The real window lets its clear paint the panels' background (a fill over the whole window
+/// cost a software renderer about 90 ms a frame). A test harness clears to transparent, so the
+/// frame without the fills, laid over that clear colour, must be the frame the fills drew.
+#[test]
+fn panels_painted_by_the_clear_look_as_their_own_fills_did() {
+    if !gpu_available() {
+        return;
+    }
+    let mut harness = wgpu_harness();
+    settle(&mut harness);
+    let filled = harness.render().unwrap();
+    harness.state_mut().panels_on_clear();
+    harness.run_steps(2);
+    let visuals = harness.ctx.global_style().visuals.clone();
+    assert_eq!(visuals.panel_fill, egui::Color32::TRANSPARENT);
+    let clear = eframe::App::clear_color(harness.state(), &visuals);
+    assert_eq!(
+        clear,
+        egui::Color32::from_gray(248).to_normalized_gamma_f32()
+    );
+    let cleared = harness.render().unwrap();
+    assert_eq!(filled.dimensions(), cleared.dimensions());
+    let (mut see_through, mut differ) = (0usize, 0usize);
+    for (f, c) in filled.pixels().zip(cleared.pixels()) {
+        if c[3] < 255 {
+            see_through += 1;
+        }
+        // Premultiplied "over": what the window shows where the clear lies under the frame.
+        let behind = 1.0 - f32::from(c[3]) / 255.0;
+        let shown = |k: usize| f32::from(c[k]) + clear[k] * 255.0 * behind;
+        if (0..3).any(|k| (shown(k) - f32::from(f[k])).abs() > 2.0) {
+            differ += 1;
+        }
+    }
+    let pixels = (filled.width() * filled.height()) as usize;
+    assert!(
+        see_through > pixels / 2,
+        "{see_through} of {pixels} pixels show the clear"
+    );
+    // 55 pixels of the translucent sphere round differently; a scroll area's fade lost with
+    // the panels' colour was 843.
+    assert!(
+        differ < 200,
+        "{differ} of {pixels} pixels differ by more than 2 levels"
+    );
+}
+
 #[test]
 fn the_ui_does_not_wait_for_the_worker_and_shows_the_last_change() {
     let mut harness = harness();

@@ -1,8 +1,11 @@
 //! The unit sphere of rotation axes, drawn by wgpu inside egui through a paint callback.
 //!
 //! GPU resources are made once and kept in egui-wgpu's callback resources; the point buffer is
-//! rewritten only when the points change (their generation number), not every frame. View maths
-//! in glam f32; the axes themselves come from the library in f64.
+//! rewritten only when the points change (their generation number), not every frame. The sphere
+//! is drawn into a texture of its own only when its points, camera or size change, and that
+//! texture is laid into every frame: on a software renderer its tens of thousands of dots cost
+//! about 45 ms a frame, the copy a few. View maths in glam f32; the axes themselves come from
+//! the library in f64.
 
 use std::sync::Arc;
 
@@ -45,7 +48,7 @@ impl PointInstance {
 }
 
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 struct Uniforms {
     view_proj: [[f32; 4]; 4],
     eye_dir: [f32; 4],
@@ -142,6 +145,60 @@ pub struct SphereResources {
     point_capacity: usize,
     point_count: u32,
     generation: u64,
+    /// The format of egui's target, which the sphere's own texture shares.
+    format: wgpu::TextureFormat,
+    blit: wgpu::RenderPipeline,
+    blit_layout: wgpu::BindGroupLayout,
+    /// The sphere as last drawn, when it has been.
+    drawn: Option<Drawn>,
+}
+
+/// The sphere drawn into a texture, and what it was drawn from.
+struct Drawn {
+    view: wgpu::TextureView,
+    bind_group: wgpu::BindGroup,
+    size: [u32; 2],
+    /// The points' generation and the uniforms it was drawn with.
+    from: Option<(u64, Uniforms)>,
+}
+
+impl Drawn {
+    fn new(
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        format: wgpu::TextureFormat,
+        size: [u32; 2],
+    ) -> Drawn {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("sphere drawn"),
+            size: wgpu::Extent3d {
+                width: size[0],
+                height: size[1],
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sphere drawn bind group"),
+            layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            }],
+        });
+        Drawn {
+            view,
+            bind_group,
+            size,
+            from: None,
+        }
+    }
 }
 
 /// Makes the pipelines and meshes and stores them in the renderer; call once at start-up.
@@ -284,6 +341,7 @@ impl SphereResources {
         });
         let point_capacity = 1024;
         let point_buffer = point_buffer(device, point_capacity);
+        let (blit, blit_layout) = blit_pipeline(device, format);
         SphereResources {
             surface,
             lines,
@@ -299,8 +357,84 @@ impl SphereResources {
             point_capacity,
             point_count: 0,
             generation: u64::MAX,
+            format,
+            blit,
+            blit_layout,
+            drawn: None,
         }
     }
+
+    /// Draws the sphere: surface, grid and points.
+    fn draw(&self, render_pass: &mut wgpu::RenderPass<'_>) {
+        render_pass.set_bind_group(0, &self.bind_group, &[]);
+        render_pass.set_pipeline(&self.surface);
+        render_pass.set_vertex_buffer(0, self.sphere_vertices.slice(..));
+        render_pass.set_index_buffer(self.sphere_indices.slice(..), wgpu::IndexFormat::Uint32);
+        render_pass.draw_indexed(0..self.sphere_index_count, 0, 0..1);
+        render_pass.set_pipeline(&self.lines);
+        render_pass.set_vertex_buffer(0, self.line_vertices.slice(..));
+        render_pass.draw(0..self.line_vertex_count, 0..1);
+        if self.point_count > 0 {
+            render_pass.set_pipeline(&self.points);
+            render_pass.set_vertex_buffer(0, self.point_buffer.slice(..));
+            render_pass.draw(0..6, 0..self.point_count);
+        }
+    }
+}
+
+/// The pipeline that lays the drawn sphere into egui's pass, and the layout of its texture.
+fn blit_pipeline(
+    device: &wgpu::Device,
+    format: wgpu::TextureFormat,
+) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+    let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("sphere blit shader"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("../../assets/shaders/blit.wgsl").into()),
+    });
+    let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("sphere drawn layout"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        }],
+    });
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("sphere blit layout"),
+        bind_group_layouts: &[Some(&bind_group_layout)],
+        ..Default::default()
+    });
+    let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("sphere blit"),
+        layout: Some(&layout),
+        vertex: wgpu::VertexState {
+            module: &shader,
+            entry_point: Some("vs_blit"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        fragment: Some(wgpu::FragmentState {
+            module: &shader,
+            entry_point: Some("fs_blit"),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format,
+                blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        multiview_mask: None,
+        cache: None,
+    });
+    (pipeline, bind_group_layout)
 }
 
 fn point_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
@@ -405,7 +539,7 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         screen: &egui_wgpu::ScreenDescriptor,
-        _encoder: &mut wgpu::CommandEncoder,
+        encoder: &mut wgpu::CommandEncoder,
         resources: &mut egui_wgpu::CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
         let Some(r) = resources.get_mut::<SphereResources>() else {
@@ -430,7 +564,32 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
             eye_dir: self.camera.eye_dir().extend(0.0).to_array(),
             viewport: [width, height, self.pixels_per_point, 0.0],
         };
-        queue.write_buffer(&r.uniforms, 0, bytemuck::bytes_of(&uniforms));
+        let largest = device.limits().max_texture_dimension_2d.max(1);
+        let size = [width, height].map(|v| (v.round() as u32).clamp(1, largest));
+        if r.drawn.as_ref().is_none_or(|drawn| drawn.size != size) {
+            r.drawn = Some(Drawn::new(device, &r.blit_layout, r.format, size));
+        }
+        let from = Some((self.generation, uniforms));
+        if let Some(drawn) = r.drawn.as_ref().filter(|drawn| drawn.from != from) {
+            queue.write_buffer(&r.uniforms, 0, bytemuck::bytes_of(&uniforms));
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("sphere"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &drawn.view,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                    depth_slice: None,
+                })],
+                ..Default::default()
+            });
+            r.draw(&mut pass);
+        }
+        if let Some(drawn) = r.drawn.as_mut() {
+            drawn.from = from;
+        }
         Vec::new()
     }
 
@@ -444,18 +603,10 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
             return;
         };
         let _ = info;
-        render_pass.set_bind_group(0, &r.bind_group, &[]);
-        render_pass.set_pipeline(&r.surface);
-        render_pass.set_vertex_buffer(0, r.sphere_vertices.slice(..));
-        render_pass.set_index_buffer(r.sphere_indices.slice(..), wgpu::IndexFormat::Uint32);
-        render_pass.draw_indexed(0..r.sphere_index_count, 0, 0..1);
-        render_pass.set_pipeline(&r.lines);
-        render_pass.set_vertex_buffer(0, r.line_vertices.slice(..));
-        render_pass.draw(0..r.line_vertex_count, 0..1);
-        if r.point_count > 0 {
-            render_pass.set_pipeline(&r.points);
-            render_pass.set_vertex_buffer(0, r.point_buffer.slice(..));
-            render_pass.draw(0..6, 0..r.point_count);
+        if let Some(drawn) = &r.drawn {
+            render_pass.set_pipeline(&r.blit);
+            render_pass.set_bind_group(0, &drawn.bind_group, &[]);
+            render_pass.draw(0..3, 0..1);
         }
     }
 }

@@ -418,6 +418,57 @@ fn panels_painted_by_the_clear_look_as_their_own_fills_did() {
     );
 }
 
+/// The sphere is drawn into a texture of its own and laid into each frame, drawn again only
+/// when its points, camera or size change: after an orbit its pixels are those of a window
+/// that started with the new camera, not the old view.
+#[test]
+fn the_sphere_is_drawn_again_when_the_camera_moves() {
+    if !gpu_available() {
+        return;
+    }
+    let moved = super::sphere::OrbitCamera {
+        yaw: 0.7,
+        pitch: 0.9,
+        distance: 3.4,
+    };
+    let sphere_pixels = |harness: &mut Harness<'static, HandeyeApp>| {
+        let image = harness.render().unwrap();
+        let ppp = harness.ctx.pixels_per_point();
+        let rect = harness.state().sphere_rect.unwrap();
+        let (x0, y0) = ((rect.min.x * ppp) as u32, (rect.min.y * ppp) as u32);
+        let (w, h) = ((rect.width() * ppp) as u32, (rect.height() * ppp) as u32);
+        let mut pixels = Vec::new();
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                pixels.push(image.get_pixel(x, y).0);
+            }
+        }
+        pixels
+    };
+    let mut orbited = wgpu_harness();
+    settle(&mut orbited);
+    let before = sphere_pixels(&mut orbited);
+    orbited.state_mut().settings.camera = moved;
+    orbited.run_steps(2);
+    let after = sphere_pixels(&mut orbited);
+    let mut fresh = wgpu_harness();
+    fresh.state_mut().settings.camera = moved;
+    settle(&mut fresh);
+    let expected = sphere_pixels(&mut fresh);
+    let differ = |a: &[[u8; 4]], b: &[[u8; 4]]| {
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .zip(b)
+            .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 2))
+            .count()
+    };
+    assert!(
+        differ(&before, &after) > after.len() / 20,
+        "the orbit left the sphere as it was"
+    );
+    assert_eq!(differ(&after, &expected), 0, "of {} pixels", after.len());
+}
+
 #[test]
 fn the_ui_does_not_wait_for_the_worker_and_shows_the_last_change() {
     let mut harness = harness();

@@ -1,5 +1,6 @@
-// The sphere as last drawn into its own texture, laid into egui's pass texel for texel. Its
-// colours are premultiplied already, as egui's render pass blends them.
+// The sphere as last drawn into its own texture, laid into egui's pass texel for texel (the
+// texture has the size in whole pixels that egui gives the callback's viewport). Its colours
+// are premultiplied already, as egui's render pass blends them.
 
 @group(0) @binding(0) var drawn: texture_2d<f32>;
 

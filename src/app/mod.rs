@@ -1481,8 +1481,12 @@ impl HandeyeApp {
     /// On a software renderer (Mesa's llvmpipe) a fill is blended pixel by pixel: one over the
     /// whole window at 1280 × 720 cost 60–90 ms of the two cores a frame, the clear almost
     /// nothing. The window looks the same. Only the real window does this, since a test
-    /// harness clears to transparent.
+    /// harness clears to transparent. Once: a second call would take the transparent fill for
+    /// the panels' colour. A style set later brings the fills back, which costs only speed.
     pub fn panels_on_clear(&mut self) {
+        if self.panel_clear.is_some() {
+            return;
+        }
         let fill_of = |theme| self.ctx.style_of(theme).visuals.panel_fill;
         self.panel_clear = Some([fill_of(egui::Theme::Dark), fill_of(egui::Theme::Light)]);
         self.ctx
@@ -1585,7 +1589,8 @@ impl eframe::App for HandeyeApp {
         // Where the clear paints the panels, their colour stays in the stack of every Ui
         // within, though nothing paints it there: what is drawn "on the background" (a scroll
         // area's fade) takes its colour from the stack. The scope is there either way, so that
-        // the panels' ids (and their sizes kept in egui's memory) do not depend on it.
+        // the panels' ids (and their sizes kept in egui's memory) do not depend on it; it
+        // moved them once, so panel sizes and open sections saved before it start afresh.
         let behind = self
             .panel_clear(ctx.global_style().visuals.dark_mode)
             .unwrap_or(egui::Color32::TRANSPARENT);

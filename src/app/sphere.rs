@@ -127,6 +127,9 @@ pub struct SphereCallback {
     pub pixels_per_point: f32,
     /// Size of the sphere's rectangle in physical pixels.
     pub size_px: [f32; 2],
+    /// The sphere's rectangle in points, as the callback was added with: the texture takes
+    /// the whole pixels egui draws the callback into, so that it is laid in texel for texel.
+    pub rect: egui::Rect,
 }
 
 /// The GPU side, made once per renderer.
@@ -554,7 +557,6 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
             r.point_count = self.points.len() as u32;
             r.generation = self.generation;
         }
-        let _ = screen;
         let [width, height] = self.size_px.map(|v| v.max(1.0));
         let uniforms = Uniforms {
             view_proj: self
@@ -565,7 +567,13 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
             viewport: [width, height, self.pixels_per_point, 0.0],
         };
         let largest = device.limits().max_texture_dimension_2d.max(1);
-        let size = [width, height].map(|v| (v.round() as u32).clamp(1, largest));
+        let pixels = egui::epaint::ViewportInPixels::from_points(
+            &self.rect,
+            screen.pixels_per_point,
+            screen.size_in_pixels,
+        );
+        let size = [pixels.width_px, pixels.height_px]
+            .map(|v| u32::try_from(v).unwrap_or(0).clamp(1, largest));
         if r.drawn.as_ref().is_none_or(|drawn| drawn.size != size) {
             r.drawn = Some(Drawn::new(device, &r.blit_layout, r.format, size));
         }
@@ -602,8 +610,13 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
         let Some(r) = resources.get::<SphereResources>() else {
             return;
         };
-        let _ = info;
         if let Some(drawn) = &r.drawn {
+            let pixels = info.viewport_in_pixels();
+            debug_assert_eq!(
+                [pixels.width_px, pixels.height_px].map(|v| u32::try_from(v).unwrap_or(0).max(1)),
+                drawn.size,
+                "the sphere's texture is laid into a viewport of another size"
+            );
             render_pass.set_pipeline(&r.blit);
             render_pass.set_bind_group(0, &drawn.bind_group, &[]);
             render_pass.draw(0..3, 0..1);

@@ -372,8 +372,9 @@ fn the_window_renders_the_sphere_and_the_table() {
 }
 
 /// The real window lets its clear paint the panels' background (a fill over the whole window
-/// cost a software renderer about 90 ms a frame). A test harness clears to transparent, so the
-/// frame without the fills, laid over that clear colour, must be the frame the fills drew.
+/// cost a software renderer 60–90 ms a frame). A test harness clears to transparent, so the
+/// frame without the fills, laid over that clear colour, must be the frame the fills drew, in
+/// either theme.
 #[test]
 fn panels_painted_by_the_clear_look_as_their_own_fills_did() {
     if !gpu_available() {
@@ -381,56 +382,80 @@ fn panels_painted_by_the_clear_look_as_their_own_fills_did() {
     }
     let mut harness = wgpu_harness();
     settle(&mut harness);
-    let filled = harness.render().unwrap();
-    harness.state_mut().panels_on_clear();
-    harness.run_steps(2);
-    let visuals = harness.ctx.global_style().visuals.clone();
-    assert_eq!(visuals.panel_fill, egui::Color32::TRANSPARENT);
-    let clear = eframe::App::clear_color(harness.state(), &visuals);
-    assert_eq!(
-        clear,
-        egui::Color32::from_gray(248).to_normalized_gamma_f32()
-    );
-    let cleared = harness.render().unwrap();
-    assert_eq!(filled.dimensions(), cleared.dimensions());
-    let (mut see_through, mut differ) = (0usize, 0usize);
-    for (f, c) in filled.pixels().zip(cleared.pixels()) {
-        if c[3] < 255 {
-            see_through += 1;
-        }
-        // Premultiplied "over": what the window shows where the clear lies under the frame.
-        let behind = 1.0 - f32::from(c[3]) / 255.0;
-        let shown = |k: usize| f32::from(c[k]) + clear[k] * 255.0 * behind;
-        if (0..3).any(|k| (shown(k) - f32::from(f[k])).abs() > 2.0) {
-            differ += 1;
-        }
+    let themes = [(egui::Theme::Light, 248), (egui::Theme::Dark, 27)];
+    let mut filled = Vec::new();
+    for (theme, _) in themes {
+        harness.ctx.set_theme(theme);
+        harness.run_steps(2);
+        filled.push(harness.render().unwrap());
     }
-    let pixels = (filled.width() * filled.height()) as usize;
-    assert!(
-        see_through > pixels / 2,
-        "{see_through} of {pixels} pixels show the clear"
-    );
-    // 55 pixels of the translucent sphere round differently; a scroll area's fade lost with
-    // the panels' colour was 843.
-    assert!(
-        differ < 200,
-        "{differ} of {pixels} pixels differ by more than 2 levels"
-    );
+    harness.state_mut().panels_on_clear();
+    // A second call changes nothing (it would otherwise take the transparent fill for the
+    // panels' colour).
+    harness.state_mut().panels_on_clear();
+    for ((theme, grey), filled) in themes.into_iter().zip(filled) {
+        harness.ctx.set_theme(theme);
+        harness.run_steps(2);
+        let visuals = harness.ctx.global_style().visuals.clone();
+        assert_eq!(visuals.panel_fill, egui::Color32::TRANSPARENT);
+        let clear = eframe::App::clear_color(harness.state(), &visuals);
+        assert_eq!(
+            clear,
+            egui::Color32::from_gray(grey).to_normalized_gamma_f32()
+        );
+        let cleared = harness.render().unwrap();
+        assert_eq!(filled.dimensions(), cleared.dimensions());
+        let (mut see_through, mut differ) = (0usize, 0usize);
+        for (f, c) in filled.pixels().zip(cleared.pixels()) {
+            if c[3] < 255 {
+                see_through += 1;
+            }
+            // Premultiplied "over": what the window shows where the clear lies under the frame.
+            let behind = 1.0 - f32::from(c[3]) / 255.0;
+            let shown = |k: usize| f32::from(c[k]) + clear[k] * 255.0 * behind;
+            if (0..3).any(|k| (shown(k) - f32::from(f[k])).abs() > 2.0) {
+                differ += 1;
+            }
+        }
+        let pixels = (filled.width() * filled.height()) as usize;
+        assert!(
+            see_through > pixels / 2,
+            "{theme:?}: {see_through} of {pixels} show the clear"
+        );
+        // 55 pixels of the translucent sphere round differently in the light theme; a scroll
+        // area's fade lost with the panels' colour was 843.
+        assert!(
+            differ < 200,
+            "{theme:?}: {differ} of {pixels} differ by more than 2 levels"
+        );
+    }
 }
 
 /// The sphere is drawn into a texture of its own and laid into each frame, drawn again only
-/// when its points, camera or size change: after an orbit its pixels are those of a window
-/// that started with the new camera, not the old view.
+/// when its points, camera or size change: after each such change its pixels are those of a
+/// window that started with it, not the view before.
 #[test]
-fn the_sphere_is_drawn_again_when_the_camera_moves() {
+fn the_sphere_is_drawn_again_when_its_camera_points_or_size_change() {
     if !gpu_available() {
         return;
     }
-    let moved = super::sphere::OrbitCamera {
-        yaw: 0.7,
-        pitch: 0.9,
-        distance: 3.4,
-    };
+    type Change = fn(&mut Harness<'static, HandeyeApp>);
+    let changes: [(&str, Change); 3] = [
+        ("camera", |h| {
+            h.state_mut().settings.camera = super::sphere::OrbitCamera {
+                yaw: 0.7,
+                pitch: 0.9,
+                distance: 3.4,
+            }
+        }),
+        ("points", |h| {
+            let settings = &mut h.state_mut().settings;
+            settings.show_rejected = !settings.show_rejected;
+        }),
+        ("size", |h| {
+            h.set_size(egui::vec2(1280.0, 760.5));
+        }),
+    ];
     let sphere_pixels = |harness: &mut Harness<'static, HandeyeApp>| {
         let image = harness.render().unwrap();
         let ppp = harness.ctx.pixels_per_point();
@@ -445,28 +470,37 @@ fn the_sphere_is_drawn_again_when_the_camera_moves() {
         }
         pixels
     };
-    let mut orbited = wgpu_harness();
-    settle(&mut orbited);
-    let before = sphere_pixels(&mut orbited);
-    orbited.state_mut().settings.camera = moved;
-    orbited.run_steps(2);
-    let after = sphere_pixels(&mut orbited);
-    let mut fresh = wgpu_harness();
-    fresh.state_mut().settings.camera = moved;
-    settle(&mut fresh);
-    let expected = sphere_pixels(&mut fresh);
     let differ = |a: &[[u8; 4]], b: &[[u8; 4]]| {
-        assert_eq!(a.len(), b.len());
+        if a.len() != b.len() {
+            return a.len().max(b.len());
+        }
         a.iter()
             .zip(b)
             .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 2))
             .count()
     };
-    assert!(
-        differ(&before, &after) > after.len() / 20,
-        "the orbit left the sphere as it was"
-    );
-    assert_eq!(differ(&after, &expected), 0, "of {} pixels", after.len());
+    for (what, change) in changes {
+        let mut changed = wgpu_harness();
+        settle(&mut changed);
+        let before = sphere_pixels(&mut changed);
+        change(&mut changed);
+        settle(&mut changed);
+        let after = sphere_pixels(&mut changed);
+        let mut fresh = wgpu_harness();
+        change(&mut fresh);
+        settle(&mut fresh);
+        let expected = sphere_pixels(&mut fresh);
+        assert!(
+            differ(&before, &after) > 100,
+            "{what}: the sphere stayed as it was"
+        );
+        assert_eq!(
+            differ(&after, &expected),
+            0,
+            "{what}: of {} pixels",
+            after.len()
+        );
+    }
 }
 
 #[test]
@@ -1920,21 +1954,28 @@ fn following_growing_files_rereads_complete_lines_and_recomputes() {
         })
     };
     let start = Instant::now();
-    while harness.state().loaded.eye().stream.poses.len() < eye_lines.len() {
+    // Both files, not the eye's alone: a poll can read the hand file just before its last
+    // piece lands and the eye file just after.
+    let read = |h: &Harness<'static, HandeyeApp>| {
+        let loaded = &h.state().loaded;
+        (
+            loaded.hand().stream.poses.len(),
+            loaded.eye().stream.poses.len(),
+        )
+    };
+    while read(&harness) < (hand_lines.len(), eye_lines.len()) {
         harness.step();
+        let (hand_read, eye_read) = read(&harness);
         assert!(
             start.elapsed() < Duration::from_secs(60),
-            "the app read {} of {} eye poses",
-            harness.state().loaded.eye().stream.poses.len(),
+            "the app read {hand_read} of {} hand poses and {eye_read} of {} eye poses",
+            hand_lines.len(),
             eye_lines.len()
         );
         std::thread::sleep(Duration::from_millis(20));
     }
     writer.join().unwrap();
-    assert_eq!(
-        harness.state().loaded.hand().stream.poses.len(),
-        hand_lines.len()
-    );
+    assert_eq!(read(&harness), (hand_lines.len(), eye_lines.len()));
     settle(&mut harness);
     let app = harness.state();
     let frames = app.pairing().unwrap().paired;

@@ -45,6 +45,7 @@ pub(crate) fn sphere_ui(app: &mut HandeyeApp, ui: &mut Ui) {
             generation,
             pixels_per_point: ppp,
             size_px: [rect.width() * ppp, rect.height() * ppp],
+            rect,
         },
     ));
     let stride = app

@@ -124,9 +124,6 @@ pub struct SphereCallback {
     pub camera: OrbitCamera,
     pub points: Arc<Vec<PointInstance>>,
     pub generation: u64,
-    pub pixels_per_point: f32,
-    /// Size of the sphere's rectangle in physical pixels.
-    pub size_px: [f32; 2],
     /// The sphere's rectangle in points, as the callback was added with: the texture takes
     /// the whole pixels egui draws the callback into, so that it is laid in texel for texel.
     pub rect: egui::Rect,
@@ -440,6 +437,11 @@ fn blit_pipeline(
     (pipeline, bind_group_layout)
 }
 
+/// The width and height of a viewport in whole pixels, at least one each (a texture's size).
+fn whole_pixels(viewport: &egui::epaint::ViewportInPixels) -> [u32; 2] {
+    [viewport.width_px, viewport.height_px].map(|v| u32::try_from(v).unwrap_or(0).max(1))
+}
+
 fn point_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("axis points"),
@@ -557,23 +559,20 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
             r.point_count = self.points.len() as u32;
             r.generation = self.generation;
         }
-        let [width, height] = self.size_px.map(|v| v.max(1.0));
+        let ppp = screen.pixels_per_point;
+        let [width, height] = [self.rect.width(), self.rect.height()].map(|v| (v * ppp).max(1.0));
         let uniforms = Uniforms {
             view_proj: self
                 .camera
                 .clip_from_world(width / height)
                 .to_cols_array_2d(),
             eye_dir: self.camera.eye_dir().extend(0.0).to_array(),
-            viewport: [width, height, self.pixels_per_point, 0.0],
+            viewport: [width, height, ppp, 0.0],
         };
         let largest = device.limits().max_texture_dimension_2d.max(1);
-        let pixels = egui::epaint::ViewportInPixels::from_points(
-            &self.rect,
-            screen.pixels_per_point,
-            screen.size_in_pixels,
-        );
-        let size = [pixels.width_px, pixels.height_px]
-            .map(|v| u32::try_from(v).unwrap_or(0).clamp(1, largest));
+        let viewport =
+            egui::epaint::ViewportInPixels::from_points(&self.rect, ppp, screen.size_in_pixels);
+        let size = whole_pixels(&viewport).map(|v| v.min(largest));
         if r.drawn.as_ref().is_none_or(|drawn| drawn.size != size) {
             r.drawn = Some(Drawn::new(device, &r.blit_layout, r.format, size));
         }
@@ -611,9 +610,8 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
             return;
         };
         if let Some(drawn) = &r.drawn {
-            let pixels = info.viewport_in_pixels();
             debug_assert_eq!(
-                [pixels.width_px, pixels.height_px].map(|v| u32::try_from(v).unwrap_or(0).max(1)),
+                whole_pixels(&info.viewport_in_pixels()),
                 drawn.size,
                 "the sphere's texture is laid into a viewport of another size"
             );

@@ -36,15 +36,12 @@ pub(crate) fn sphere_ui(app: &mut HandeyeApp, ui: &mut Ui) {
         return;
     }
     let (points, generation) = app.points();
-    let ppp = ui.ctx().pixels_per_point();
     ui.painter().add(egui_wgpu::Callback::new_paint_callback(
         rect,
         SphereCallback {
             camera: app.settings.camera,
             points,
             generation,
-            pixels_per_point: ppp,
-            size_px: [rect.width() * ppp, rect.height() * ppp],
             rect,
         },
     ));

@@ -323,30 +323,26 @@ pub fn prepare(
         // Both into the smaller unit: the numbers of the stream in the larger unit grow.
         let factor = 10f64.powi(power.abs());
         let flags = detect::unit_flags_for(power);
-        let (smaller, larger) = if power < 0 {
-            ("hand", "eye")
-        } else {
-            ("eye", "hand")
-        };
         // Numbers 100 times apart are metres against centimetres, the one such pair in use.
         // Centimetres would then be read as millimetres (a camera sees its pattern from 10 to
         // 5,000 of either), and a ROS export would be ten times too short: both streams go on
         // to millimetres, which the camera-to-pattern distance tells.
         let onwards = if power.abs() == 2 { 10.0 } else { 1.0 };
         let (scale_smaller, scale_larger) = (factor * onwards, onwards);
-        (hand_scale, eye_scale) = if power < 0 {
-            (scale_smaller, scale_larger)
+        let (smaller, larger, scales) = if power < 0 {
+            ("hand", "eye", (scale_smaller, scale_larger))
         } else {
-            (scale_larger, scale_smaller)
+            ("eye", "hand", (scale_larger, scale_smaller))
         };
+        (hand_scale, eye_scale) = scales;
         if hand_scale != 1.0 {
             hand = hand.scaled(hand_scale);
         }
         if eye_scale != 1.0 {
             eye = eye.scaled(eye_scale);
+            // The conventions' words below give lengths in the unit of the scaled streams.
+            unit = unit_of(&eye);
         }
-        // The conventions' words below give lengths in the unit of the scaled streams.
-        unit = unit_of(&eye);
         let (done, why) = if onwards == 1.0 {
             (
                 format!("they were multiplied by {factor}"),

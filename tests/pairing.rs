@@ -178,39 +178,30 @@ fn time_ranges_that_do_not_overlap_are_an_error() {
             .map(|k| (Some(k as f64), hand_at(k as f64)))
             .collect::<Vec<_>>(),
     );
-    let eye = stream(
-        "eye.txt",
-        &(0..5)
-            .map(|k| (Some(100.0 + k as f64), eye_at(k)))
-            .collect::<Vec<_>>(),
-    );
-    match pair_streams(&hand, &eye, &Conventions::default(), None) {
-        Err(e @ Error::NoOverlap { .. }) => {
-            let e = e.to_string();
-            assert!(
-                e.contains(": check that both files use the same clock"),
-                "{e}"
-            );
+    // The error of eye poses stamped `k + shift` against this hand, with `max_gap`.
+    let no_overlap = |shift: f64, max_gap: Option<f64>| {
+        let eye = stream(
+            "eye.txt",
+            &(0..5)
+                .map(|k| (Some(k as f64 + shift), eye_at(k)))
+                .collect::<Vec<_>>(),
+        );
+        match pair_streams(&hand, &eye, &Conventions::default(), max_gap) {
+            Err(e @ Error::NoOverlap { .. }) => e.to_string(),
+            other => panic!("{other:?}"),
         }
-        other => panic!("{other:?}"),
-    }
+    };
+    let e = no_overlap(100.0, None);
+    assert!(
+        e.contains(": check that both files use the same clock"),
+        "{e}"
+    );
     // Poses the largest gap dropped: raising it is the first thing to try.
-    let eye = stream(
-        "eye.txt",
-        &(0..5)
-            .map(|k| (Some(k as f64 + 0.5), eye_at(k)))
-            .collect::<Vec<_>>(),
+    let e = no_overlap(0.5, Some(0.0));
+    assert!(
+        e.contains("closer than --max-gap 0 s to a hand sample: raise --max-gap, or check"),
+        "{e}"
     );
-    match pair_streams(&hand, &eye, &Conventions::default(), Some(0.0)) {
-        Err(e @ Error::NoOverlap { .. }) => {
-            let e = e.to_string();
-            assert!(
-                e.contains("closer than --max-gap 0 s to a hand sample: raise --max-gap, or check"),
-                "{e}"
-            );
-        }
-        other => panic!("{other:?}"),
-    }
 }
 
 #[test]

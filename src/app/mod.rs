@@ -330,7 +330,7 @@ pub struct HandeyeApp {
     /// The wgpu adapter, for About.
     pub renderer: Option<String>,
     /// Whether every frame is rasterised on the CPU (a software adapter such as Mesa's
-    /// llvmpipe): a frame then costs about 160 ms of the cores a calculation needs, so while one
+    /// llvmpipe): a frame then costs about 40 ms of the cores a calculation needs, so while one
     /// runs the window shows progress once a second instead of animating (continuous frames
     /// made the calculations two to three times slower).
     pub frames_are_costly: bool,
@@ -1444,9 +1444,10 @@ impl HandeyeApp {
     /// costly. egui asks for the next frame itself whenever the layout changes (new widgets, a
     /// grid's or a scroll area's new size), and a frame that changes the layout again asks for
     /// another: on a software adapter, opening a 1,500-frame recording drew 20 frames before
-    /// its first row, back to back, 70-100 ms of both cores each. Waiting here leaves the
-    /// cores to the calculation; a frame with input or with news from a calculation is drawn
-    /// at once, and news arriving during the wait ends it. Returns the wait.
+    /// its first row, back to back, 70-100 ms of both cores each (before the panels' fill and
+    /// the sphere's redraw left the frames). Waiting here leaves the cores to the calculation;
+    /// a frame with input or with news from a calculation is drawn at once, and news arriving
+    /// during the wait ends it. Returns the wait.
     fn pace(&mut self, ctx: &egui::Context) -> std::time::Duration {
         // A second pass of the same frame (egui reruns one when the layout asks for it) has
         // handed its input to the first: it is never made to wait.
@@ -1547,7 +1548,7 @@ impl HandeyeApp {
 const COSTLY_WAKE: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// Wakes the window for news from a calculation thread. An immediate request costs egui two
-/// frames; where frames are costly (a software adapter: 70-100 ms of both cores each at
+/// frames; where frames are costly (a software adapter: about 40 ms of both cores each at
 /// 1280 × 720) a short delay costs one, shared by all the news of that interval.
 fn wake_for(ctx: &egui::Context, frames_are_costly: bool) {
     if frames_are_costly {

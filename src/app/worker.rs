@@ -225,7 +225,7 @@ fn run(inbox: &Receiver<Request>, outbox: &Sender<Response>, wake: &dyn Fn()) {
                     .count();
                 // Shown with the first row, which follows within a frame's time or two: a frame
                 // of its own would take the cores the row needs where frames are costly
-                // (llvmpipe draws one in 70-100 ms of both), and the progress tick shows it
+                // (llvmpipe draws one in about 40 ms of both), and the progress tick shows it
                 // where the chosen row is slow.
                 let _ = outbox.send(Response::Motions {
                     id,
